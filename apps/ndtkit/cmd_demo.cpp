@@ -1,0 +1,143 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The built-in demonstration: a simulated street, an NDT map from one pass, and scan-to-map
+// positioning of the other scans with P2D and D2D from perturbed starts.
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+
+#include "common.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/map/map_file.hpp"
+#include "ndtkit/registration/align.hpp"
+#include "ndtkit/registration/source.hpp"
+#include "ndtkit/sim/analytic_scene.hpp"
+
+namespace ndtkit::app {
+namespace {
+
+struct DemoOptions {
+  CommonOptions common;
+  std::string out = "out/demo";
+  std::uint32_t seed = 1;
+  int scans = 41;
+  double perturb_m = 0.5, perturb_deg = 3.0;
+};
+
+struct MethodStats {
+  std::string name;
+  double source_cell_m = 0.0;
+  std::vector<double> pos_err, rot_err, time_ms;
+};
+
+nlohmann::json summarise(const MethodStats& m) {
+  double sp = 0, sr = 0;
+  int ok = 0;
+  for (std::size_t i = 0; i < m.pos_err.size(); ++i) {
+    sp += m.pos_err[i] * m.pos_err[i];
+    sr += m.rot_err[i] * m.rot_err[i];
+    ok += m.pos_err[i] < 1.0;
+  }
+  const double n = std::max<std::size_t>(1, m.pos_err.size());
+  std::vector<double> t = m.time_ms;
+  std::sort(t.begin(), t.end());
+  return {{"method", m.name},
+          {"source_cell_m", m.source_cell_m},
+          {"scans", m.pos_err.size()},
+          {"success_pct", 100.0 * ok / n},
+          {"ate_pos_m", std::sqrt(sp / n)},  // seed 001 Eq. 6
+          {"ate_rot_deg", std::sqrt(sr / n)},  // seed 001 Eq. 7
+          {"median_time_ms", t.empty() ? 0.0 : t[t.size() / 2]}};
+}
+
+void run(const DemoOptions& o) {
+  config::Config cfg = load(o.common);
+  std::filesystem::create_directories(o.out);
+  const sim::Scene scene = sim::make_street_scene(o.seed, 160.0);
+  sim::LidarModel lidar;
+  lidar.range_noise_m = 0.02;
+  std::vector<Eigen::Isometry3d> T_world_lidar;
+  for (int i = 0; i < o.scans; ++i) {
+    const double x = -40.0 + 80.0 * i / std::max(1, o.scans - 1);
+    T_world_lidar.push_back(lie::pose_from_xyzrpy(x, 0.4 * std::sin(0.05 * x), 1.8, 0.0, 0.0,
+                                                  0.05 * std::cos(0.05 * x)));
+  }
+  spdlog::info("simulating {} scans of a {}-beam lidar in a street scene (seed {})", o.scans,
+               lidar.beams, o.seed);
+  map::NdtMap world_map(cfg.map, "world");
+  std::vector<PointCloud> scans(o.scans);
+  for (int i = 0; i < o.scans; ++i) {
+    scans[i] = sim::simulate_scan(scene, T_world_lidar[i], lidar, o.seed * 1000u + i);
+    if (i % 2 == 0) world_map.insert(scans[i], T_world_lidar[i]);
+  }
+  const std::string map_path = o.out + "/street.ndtmap";
+  map::save_ndt_map(map_path, world_map);
+  const map::MapFileInfo info = map::read_map_file(map_path).info;
+  spdlog::info("map from the even scans: {} cells, {} B -> {}", info.cells, info.file_bytes,
+               map_path);
+  const registration::NdtTarget target = registration::make_target(map::load_ndt_map(map_path));
+  std::vector<MethodStats> methods = {{"p2d", 0.0, {}, {}, {}},
+                                      {"d2d", cfg.source.cell_size_m, {}, {}, {}}};
+  std::mt19937 rng(o.seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int i = 1; i < o.scans; i += 2) {
+    Eigen::Vector3d dt(g(rng), g(rng), 0.2 * g(rng)), dr(0.1 * g(rng), 0.1 * g(rng), g(rng));
+    Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();  // error in the lidar frame
+    delta.linear() = lie::so3_exp(dr.normalized() * lie::rad(o.perturb_deg));
+    delta.translation() = dt.normalized() * o.perturb_m;
+    const Eigen::Isometry3d init = T_world_lidar[i] * delta;
+    for (MethodStats& m : methods) {
+      const auto r = m.name == "p2d"
+                         ? registration::align_p2d(
+                               target, registration::prepare_p2d_source(scans[i], cfg.source),
+                               init, cfg.registration)
+                         : registration::align_d2d(
+                               target,
+                               registration::prepare_d2d_source(scans[i], cfg.source, cfg.map),
+                               init, cfg.registration);
+      const Eigen::Isometry3d E = T_world_lidar[i].inverse() * r.T_target_source;  // Eq. 2
+      m.pos_err.push_back(E.translation().norm());                                  // Eq. 3
+      m.rot_err.push_back(lie::deg(lie::rotation_angle(E.linear())));               // Eq. 4
+      m.time_ms.push_back(r.time_ms);
+    }
+  }
+  nlohmann::json rows = nlohmann::json::array();
+  std::cout << "| method | source cell (m) | scans | success % | ATE pos (m) | ATE rot (deg) | "
+               "median ms |\n|---|---|---|---|---|---|---|\n";
+  for (const MethodStats& m : methods) {
+    nlohmann::json row = summarise(m);
+    row["map_type"] = "ndt";
+    row["map_bytes"] = info.file_bytes;
+    std::cout << fmt::format("| {} | {} | {} | {:.1f} | {:.4f} | {:.4f} | {:.2f} |\n", m.name,
+                             m.source_cell_m, row["scans"].get<int>(),
+                             row["success_pct"].get<double>(), row["ate_pos_m"].get<double>(),
+                             row["ate_rot_deg"].get<double>(),
+                             row["median_time_ms"].get<double>());
+    rows.push_back(row);
+  }
+  const nlohmann::json out{{"map", map_path}, {"map_cells", info.cells}, {"rows", rows}};
+  io::write_file_atomic(o.out + "/results.json", out.dump(2) + "\n");
+  spdlog::info("results: {}/results.json", o.out);
+  if (o.common.json) std::cout << out.dump(2) << "\n";
+}
+
+}  // namespace
+
+void register_demo(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  auto* cmd = app.add_subcommand("demo", "simulated street: build a map, position scans on it");
+  cmd->add_option("--out", o->out, "output directory");
+  cmd->add_option("--seed", o->seed, "scene seed");
+  cmd->add_option("--scans", o->scans, "number of simulated scans (>= 2)")
+      ->check(CLI::Range(2, 100000));
+  cmd->add_option("--perturb-m", o->perturb_m, "initial position error, m");
+  cmd->add_option("--perturb-deg", o->perturb_deg, "initial rotation error, deg");
+  add_common(*cmd, o->common);
+  cmd->callback([o] { run(*o); });
+}
+
+}  // namespace ndtkit::app

@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "common.hpp"
+
+#include <sstream>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+
+namespace ndtkit::app {
+
+void add_common(CLI::App& cmd, CommonOptions& o) {
+  cmd.add_option("--config", o.config_path, "YAML configuration (see 'ndtkit config dump')");
+  cmd.add_flag("--json", o.json, "print machine-readable JSON on stdout");
+  cmd.add_option("--threads", o.threads, "threads (default: the configuration's num_threads)")
+      ->check(CLI::PositiveNumber);
+}
+
+config::Config load(const CommonOptions& o) {
+  config::Config cfg;
+  if (!o.config_path.empty()) cfg = config::load_config(o.config_path);
+  if (o.threads > 0) cfg.registration.num_threads = o.threads;
+  cfg.validate();
+  return cfg;
+}
+
+nlohmann::json to_json(const Eigen::Isometry3d& T) {
+  nlohmann::json j = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) j.push_back(T.matrix()(r, c));
+  return j;
+}
+
+nlohmann::json to_json(const registration::RegistrationResult& r) {
+  nlohmann::json H = nlohmann::json::array();
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k) H.push_back(r.H(i, k));
+  return {{"T_target_source", to_json(r.T_target_source)},
+          {"converged", r.converged},
+          {"reason", registration::to_string(r.reason)},
+          {"iterations", r.iterations},
+          {"evaluations", r.evaluations},
+          {"score", r.score},
+          {"correspondences", r.num_correspondences},
+          {"source_elements", r.num_source},
+          {"hessian", H},
+          {"time_ms", r.time_ms}};
+}
+
+Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option) {
+  std::istringstream in(text);
+  double v[6];
+  for (double& x : v) {
+    if (!(in >> x)) {
+      throw InvalidArgument(option + ": expected six numbers \"x y z roll pitch yaw\" (m, deg)");
+    }
+  }
+  std::string rest;
+  if (in >> rest) throw InvalidArgument(option + ": more than six numbers");
+  return lie::pose_from_xyzrpy(v[0], v[1], v[2], lie::rad(v[3]), lie::rad(v[4]), lie::rad(v[5]));
+}
+
+}  // namespace ndtkit::app

@@ -1,0 +1,34 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Shared pieces of the ndtkit command-line program (not part of the library).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "ndtkit/config/config.hpp"
+#include "ndtkit/registration/types.hpp"
+
+namespace ndtkit::app {
+
+/// Options every figure-producing command shares.
+struct CommonOptions {
+  std::string config_path;
+  bool json = false;
+  int threads = 0;  ///< 0: keep the configured value
+};
+void add_common(CLI::App& cmd, CommonOptions& o);
+config::Config load(const CommonOptions& o);
+
+nlohmann::json to_json(const Eigen::Isometry3d& T);  ///< 16 numbers, row-major
+nlohmann::json to_json(const registration::RegistrationResult& r);
+/// "x y z roll pitch yaw" (m, deg; R = Rz(yaw) Ry(pitch) Rx(roll)).
+Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option);
+
+void register_config(CLI::App& app);
+void register_map(CLI::App& app);
+void register_register(CLI::App& app);
+void register_demo(CLI::App& app);
+
+}  // namespace ndtkit::app

@@ -1,0 +1,9 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Benchmarks compare against the real peer (PCL's NDT) in the same process.
+find_package(PCL 1.12 REQUIRED COMPONENTS common io registration filters)
+find_package(nlohmann_json REQUIRED)
+add_executable(ndtkit_bench_registration bench_registration.cpp)
+target_link_libraries(ndtkit_bench_registration PRIVATE ndtkit::registration ndtkit::io
+  nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+target_include_directories(ndtkit_bench_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+ndtkit_target_options(ndtkit_bench_registration)

@@ -1,0 +1,34 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// PCD (ascii, binary, binary_compressed) and PLY point clouds, read and written with PCL's io.
+// PCL stays inside the .cpp: this header does not include it.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/io/kitti.hpp"
+
+namespace ndtkit::io {
+
+enum class PcdEncoding { ascii, binary, binary_compressed };
+
+struct CloudReadReport : ReadReport {
+  /// Fields present in the file that ndtkit does not use (documented drop, e.g. "normal_x").
+  std::vector<std::string> ignored_fields;
+};
+
+/// Reads x, y, z (required), intensity (or scalar_intensity / scalar_Intensity), label, time
+/// (or t / timestamp) and ring when present. Non-finite points are dropped and counted.
+PointCloud read_pcd(const std::filesystem::path& path, CloudReadReport* report = nullptr);
+PointCloud read_ply(const std::filesystem::path& path, CloudReadReport* report = nullptr);
+/// Dispatches on the extension: .pcd, .ply or .bin (KITTI).
+PointCloud read_cloud(const std::filesystem::path& path, CloudReadReport* report = nullptr);
+
+/// Writes x y z intensity (+ label, time, ring when present); atomically.
+void write_pcd(const std::filesystem::path& path, const PointCloud& cloud,
+               PcdEncoding encoding = PcdEncoding::binary);
+void write_ply(const std::filesystem::path& path, const PointCloud& cloud);
+
+}  // namespace ndtkit::io

@@ -1,0 +1,78 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// KITTI / SemanticKITTI readers and writers. Frames: KITTI poses.txt holds T_cam0_camk (left
+// camera); calib.txt's Tr is T_cam0_velo; lidar poses are T_velo0_velok = Tr^-1 P_k Tr.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ndtkit/core/point_cloud.hpp"
+
+namespace ndtkit::io {
+
+/// What a reader dropped, so that nothing is lost silently.
+struct ReadReport {
+  std::size_t points_read = 0;
+  std::size_t dropped_non_finite = 0;  ///< NaN/inf coordinates (and their labels)
+};
+
+/// KITTI .bin: float32 x y z intensity per point. FormatError if the size is not a multiple of
+/// 16 bytes (truncated file). Non-finite points are dropped and counted in `report`.
+PointCloud read_kitti_bin(const std::filesystem::path& path, ReadReport* report = nullptr);
+void write_kitti_bin(const std::filesystem::path& path, const PointCloud& cloud);
+
+/// SemanticKITTI .label: one uint32 per point (semantic low 16 bits, instance high 16 bits).
+std::vector<std::uint32_t> read_labels(const std::filesystem::path& path);
+void write_labels(const std::filesystem::path& path, const std::vector<std::uint32_t>& labels);
+
+/// A scan and its labels read together; the label count must equal the raw point count (before
+/// non-finite points are dropped, which drops their labels too).
+PointCloud read_labelled_scan(const std::filesystem::path& bin, const std::filesystem::path& label,
+                              ReadReport* report = nullptr);
+
+/// KITTI poses.txt: 12 numbers per line, row-major 3x4 [R|t].
+std::vector<Eigen::Isometry3d> read_kitti_poses(const std::filesystem::path& path);
+void write_kitti_poses(const std::filesystem::path& path,
+                       const std::vector<Eigen::Isometry3d>& poses);
+
+/// calib.txt's `Tr:` entry (T_cam0_velo); identity if the file has no Tr line is NOT assumed:
+/// FormatError names the file.
+Eigen::Isometry3d read_kitti_calib_tr(const std::filesystem::path& path);
+
+/// times.txt: one timestamp (s) per line.
+std::vector<double> read_kitti_times(const std::filesystem::path& path);
+
+/// A sequence directory in SemanticKITTI layout: velodyne/NNNNNN.bin, optional labels/*.label,
+/// poses.txt (optional), calib.txt (required with poses), times.txt (optional).
+class KittiSequence {
+ public:
+  explicit KittiSequence(std::filesystem::path dir);
+
+  std::size_t size() const { return scans_.size(); }
+  bool has_labels() const { return has_labels_; }
+  bool has_poses() const { return !T_lidar0_lidar_.empty(); }
+  const std::filesystem::path& dir() const { return dir_; }
+  /// Lidar pose of scan i in the first lidar frame ("lidar0"): Tr^-1 P_i Tr.
+  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const;
+  const std::vector<Eigen::Isometry3d>& lidar_poses() const { return T_lidar0_lidar_; }
+  std::optional<double> time(std::size_t i) const;
+  /// Reads scan i (with labels when the sequence has them).
+  PointCloud scan(std::size_t i, ReadReport* report = nullptr) const;
+  std::filesystem::path scan_path(std::size_t i) const { return scans_.at(i); }
+
+ private:
+  std::filesystem::path dir_;
+  std::vector<std::filesystem::path> scans_;
+  bool has_labels_ = false;
+  std::vector<Eigen::Isometry3d> T_lidar0_lidar_;
+  std::vector<double> times_;
+};
+
+/// Frame selection "A:B[:STEP]" (B exclusive, empty B = end) over a sequence of n scans.
+std::vector<std::size_t> parse_frame_range(const std::string& spec, std::size_t n);
+
+}  // namespace ndtkit::io

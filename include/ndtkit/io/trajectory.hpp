@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Trajectories in TUM (t tx ty tz qx qy qz qw) and KITTI (row-major 3x4) formats, full precision.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace ndtkit::io {
+
+/// poses[i] = T_frame_child at stamps[i] (e.g. T_map_lidar).
+struct Trajectory {
+  std::string frame = "map";
+  std::string child_frame = "lidar";
+  std::vector<double> stamps;  ///< seconds; may be empty for KITTI files
+  std::vector<Eigen::Isometry3d> poses;
+  std::size_t size() const { return poses.size(); }
+};
+
+/// '#' lines are comments. FormatError names file and line on a malformed row.
+Trajectory read_tum(const std::filesystem::path& path);
+void write_tum(const std::filesystem::path& path, const Trajectory& traj);
+
+/// KITTI poses; stamps from `times` when given (must have the same length).
+Trajectory read_kitti_trajectory(const std::filesystem::path& path,
+                                 const std::filesystem::path& times = {});
+void write_kitti_trajectory(const std::filesystem::path& path, const Trajectory& traj);
+
+}  // namespace ndtkit::io

@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The versioned binary map file shared by NDT and EA-NDT maps.
+//
+// Layout (little endian): an 80-byte header, the frame name, then `cells` records.
+//   0  char[8] magic "NDTKITMP"     8 u32 version (1)      12 u32 type (1 ndt, 2 ea-ndt)
+//   16 u32 cell_bytes (44 | 48)    20 u32 frame length    24 f64 cell_size_m
+//   32 f64[3] origin (map frame)   56 u64 cell count      64 u32 min_points_per_cell
+//   68 f32 min_eigen_ratio         72 u32 CRC-32 of the cell records
+//   76 u32 CRC-32 of bytes 0..75 and the frame name
+// Cell record, 4-byte values as in seed 001 Eq. 8: x y z (mean relative to origin, m), intensity,
+// covariance upper triangle xx xy xz yy yz zz (m^2), point count (u32); EA-NDT adds a u32 label.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "ndtkit/map/ndt_map.hpp"
+
+namespace ndtkit::map {
+
+enum class MapType : std::uint32_t { ndt = 1, ea_ndt = 2 };
+
+const char* to_string(MapType t);
+
+inline constexpr std::uint32_t kMapFileVersion = 1;
+inline constexpr std::size_t kMapHeaderBytes = 80;
+/// Bytes per stored cell by seed 001 Eq. 8.
+constexpr std::uint32_t cell_bytes(MapType t) { return t == MapType::ndt ? 44u : 48u; }
+
+struct MapFileInfo {
+  MapType type = MapType::ndt;
+  std::uint32_t version = kMapFileVersion;
+  double cell_size_m = 1.0;
+  std::string frame = "map";
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  std::uint64_t cells = 0;
+  std::uint32_t cell_bytes = 44;
+  std::uint32_t min_points_per_cell = 5;
+  float min_eigen_ratio = 0.01f;
+  std::uint64_t file_bytes = 0;  ///< total size on disk
+};
+
+/// One cell as stored (values already in float precision).
+struct StoredCell {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();  ///< map frame (origin added back on read)
+  float intensity = 0.0f;
+  std::array<float, 6> cov{};  ///< xx xy xz yy yz zz
+  std::uint32_t count = 0;
+  std::uint32_t label = 0;  ///< EA-NDT only
+};
+
+struct MapFileContent {
+  MapFileInfo info;
+  std::vector<StoredCell> cells;
+};
+
+/// Writes atomically (temporary file + rename). `info.cells`, `cell_bytes` and `file_bytes` are
+/// filled from the content.
+void write_map_file(const std::filesystem::path& path, const MapFileContent& content);
+
+/// Reads and checks a map file: magic, version, type, sizes, both checksums. FormatError names the
+/// file and the problem.
+MapFileContent read_map_file(const std::filesystem::path& path);
+
+/// Saves the cells of `map` that have at least min_points_per_cell points.
+void save_ndt_map(const std::filesystem::path& path, const NdtMap& map);
+NdtMap load_ndt_map(const std::filesystem::path& path);
+
+/// Converts an in-memory NDT map into stored records (cells below min_points dropped).
+MapFileContent to_map_file_content(const NdtMap& map);
+NdtMap from_map_file_content(const MapFileContent& content);
+
+}  // namespace ndtkit::map

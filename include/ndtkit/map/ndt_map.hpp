@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// A hashed voxel grid of Gaussian cells (classic NDT map) that grows scan by scan.
+#pragma once
+
+#include <tsl/robin_map.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/core/voxel_key.hpp"
+#include "ndtkit/map/cell_stats.hpp"
+
+namespace ndtkit::map {
+
+struct NdtMapConfig {
+  double cell_size_m = 1.0;              ///< voxel edge length, metres (> 0)
+  std::uint32_t min_points_per_cell = 5;  ///< cells with fewer points are not used as Gaussians
+  double min_eigen_ratio = 0.01;         ///< eigenvalue floor relative to the largest (Magnusson)
+  void validate() const;                 ///< throws ConfigError naming the bad field
+};
+
+class NdtMap {
+ public:
+  explicit NdtMap(NdtMapConfig config = {}, std::string frame = "map");
+
+  /// Adds every finite point of `cloud`, mapped into the map frame by T_map_cloud.
+  void insert(const PointCloud& cloud, const Isometry3d& T_map_cloud);
+  /// Adds one point (map frame).
+  void insert_point(const Eigen::Vector3d& p_map, double intensity);
+  /// Exact merge of another map with the same cell size (seed 003 Eq. 1-2 per cell).
+  void merge(const NdtMap& other);
+  /// Adds (merges) prepared statistics into the voxel that contains `stats.mean`.
+  void merge_cell(const CellStats& stats);
+
+  const NdtMapConfig& config() const { return config_; }
+  const std::string& frame() const { return frame_; }
+  double cell_size() const { return config_.cell_size_m; }
+  /// Number of voxels with at least one point.
+  std::size_t size() const { return cells_.size(); }
+  /// Number of voxels with at least min_points_per_cell points.
+  std::size_t usable_size() const;
+  const std::vector<CellStats>& cells() const { return cells_; }
+  const std::vector<std::uint64_t>& keys() const { return keys_; }
+  /// Index into cells() of the voxel containing p, or -1.
+  std::int64_t find(const Eigen::Vector3d& p_map) const;
+
+ private:
+  CellStats& cell_at(const Eigen::Vector3d& p_map);
+
+  NdtMapConfig config_;
+  std::string frame_;
+  double inv_cell_;
+  tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index_;
+  std::vector<std::uint64_t> keys_;
+  std::vector<CellStats> cells_;
+};
+
+/// Builds one map from a cloud in its own frame (the source NDT of a scan).
+NdtMap build_ndt_map(const PointCloud& cloud, const NdtMapConfig& config);
+
+}  // namespace ndtkit::map

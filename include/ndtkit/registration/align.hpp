@@ -1,0 +1,29 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Scan registration entry points: P2D-NDT (points to a target NDT) and D2D-NDT (source NDT cells
+// to a target NDT, with independent source and target cell sizes, seed 001 §3.3.2).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <span>
+#include <vector>
+
+#include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/registration/target.hpp"
+#include "ndtkit/registration/types.hpp"
+
+namespace ndtkit::registration {
+
+/// Newton's method with an Armijo line search on evaluate_p2d.
+RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vector3d> points,
+                             const Eigen::Isometry3d& T_target_source_init,
+                             const RegistrationSettings& settings = {});
+
+/// Newton's method with an Armijo line search on evaluate_d2d.
+RegistrationResult align_d2d(const NdtTarget& target, std::span<const Gaussian> source,
+                             const Eigen::Isometry3d& T_target_source_init,
+                             const RegistrationSettings& settings = {});
+
+/// Finite points of a cloud as doubles (the P2D source).
+std::vector<Eigen::Vector3d> to_points(const PointCloud& cloud);
+
+}  // namespace ndtkit::registration

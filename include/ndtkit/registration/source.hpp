@@ -1,0 +1,31 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Turning a scan into a registration source: P2D points or D2D source Gaussians.
+#pragma once
+
+#include <vector>
+
+#include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/map/ndt_map.hpp"
+#include "ndtkit/registration/target.hpp"
+
+namespace ndtkit::registration {
+
+struct SourceConfig {
+  double voxel_m = 0.1;      ///< averaging voxel filter for P2D source points, m (0 = off)
+  double cell_size_m = 2.0;  ///< D2D source NDT cell size, m (seed 001: 1, 2 or 4 on a 1 m map)
+  double min_range_m = 0.5;  ///< points closer to the sensor are dropped, m
+  void validate() const;     ///< throws ConfigError naming the field
+};
+
+/// Drops points closer than min_range_m (and non-finite ones).
+PointCloud range_filtered(const PointCloud& scan, double min_range_m);
+
+/// Range filter, then the averaging voxel filter: the P2D source points.
+std::vector<Eigen::Vector3d> prepare_p2d_source(const PointCloud& scan, const SourceConfig& cfg);
+
+/// Range filter, then an NDT of the scan at cfg.cell_size_m (min points and eigenvalue floor of
+/// `cells`): the D2D source Gaussians.
+std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
+                                         const map::NdtMapConfig& cells);
+
+}  // namespace ndtkit::registration

@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Settings and result of NDT scan registration (P2D and D2D share both).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstddef>
+#include <string>
+
+namespace ndtkit::registration {
+
+/// Which target leaves are visited around a query position.
+enum class Neighbourhood { k1 = 1, k7 = 7, k27 = 27 };
+
+struct RegistrationSettings {
+  int max_iterations = 35;
+  /// Converged when one accepted Newton step moves less than BOTH tolerances. These compare the
+  /// step itself (metres, radians), not its square (the PCL 1.13 trap).
+  double translation_tolerance_m = 5e-4;
+  double rotation_tolerance_rad = 1e-4;
+  /// Expected fraction of outlier points (Magnusson 2009 Eq. 6.8; PCL's default 0.55).
+  double outlier_ratio = 0.55;
+  Neighbourhood neighbourhood = Neighbourhood::k7;
+  /// Longest translation of one Newton step, metres; longer steps are scaled down.
+  double max_step_m = 1.0;
+  /// Longest rotation of one Newton step, radians.
+  double max_step_rad = 0.1;
+  /// Armijo backtracking: sufficient-decrease constant and the number of halvings.
+  double armijo_c1 = 1e-4;
+  int max_line_search_steps = 10;
+  /// Threads used by this call (>= 1). The result is bitwise identical for any thread count.
+  int num_threads = 1;
+  void validate() const;  ///< throws ConfigError naming the field
+};
+
+enum class StopReason {
+  converged,             ///< step below both tolerances
+  max_iterations,        ///< iteration budget used up
+  no_correspondences,    ///< no source element near any target cell
+  line_search_failed,    ///< no step decreased the cost: at a (numerical) minimum
+};
+const char* to_string(StopReason r);
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+struct RegistrationResult {
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();
+  bool converged = false;
+  StopReason reason = StopReason::max_iterations;
+  int iterations = 0;
+  int evaluations = 0;  ///< cost evaluations (iterations plus line-search trials)
+  /// NDT score sum -d1 exp(-d2/2 s) over correspondences (higher is better, >= 0).
+  double score = 0.0;
+  std::size_t num_correspondences = 0;
+  std::size_t num_source = 0;  ///< source points (P2D) or source cells (D2D) used
+  /// Hessian and gradient of the cost (= -score) at the result w.r.t. the left perturbation
+  /// (rho, phi): p' = Exp(phi) (T p) + rho. Its inverse, scaled, approximates the pose covariance.
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  double time_ms = 0.0;
+};
+
+/// Gaussian score constants d1, d2 of Magnusson 2009 Eq. 6.8 for a cell size and outlier ratio.
+struct GaussConstants {
+  double d1 = 0.0;  ///< negative
+  double d2 = 0.0;  ///< positive
+};
+GaussConstants gauss_constants(double cell_size_m, double outlier_ratio);
+
+/// Applies the left perturbation (rho, phi): T' = [Exp(phi) R, Exp(phi) t + rho].
+Eigen::Isometry3d apply_perturbation(const Eigen::Isometry3d& T, const Vector6d& delta);
+
+}  // namespace ndtkit::registration

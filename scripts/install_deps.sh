@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# Installs every Debian 12 package ndtkit needs to build, test and benchmark.
+set -euo pipefail
+SUDO=""
+[[ $(id -u) -ne 0 ]] && SUDO="sudo"
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libtbb-dev libyaml-cpp-dev libfmt-dev libspdlog-dev nlohmann-json3-dev
+  libcli11-dev robin-map-dev zlib1g-dev libpcl-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if (( ${#missing[@]} )); then
+  echo "installing: ${missing[*]}"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# The README's test command: install, build, run every test.
+#   scripts/test.sh             Release build in build/
+#   scripts/test.sh --sanitize  AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install_deps.sh
+if [[ ${1:-} == --sanitize ]]; then
+  bash scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNDTKIT_SANITIZE=ON \
+    -DNDTKIT_BUILD_BENCH=OFF -DNDTKIT_BUILD_APPS=OFF
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
+  ctest --test-dir build-asan --output-on-failure -j 2
+else
+  bash scripts/build.sh build
+  ctest --test-dir build --output-on-failure -j 2
+  # The CLI end to end: the demo and a map round trip.
+  ./build/apps/ndtkit config dump > /dev/null
+  ./build/apps/ndtkit demo --out build/ci-demo --scans 9 > /dev/null
+  ./build/apps/ndtkit map info build/ci-demo/street.ndtmap --json > /dev/null
+fi

@@ -1,0 +1,30 @@
+# SPDX-License-Identifier: BSD-3-Clause
+ndtkit_module(core
+  SOURCES core/point_cloud.cpp
+  DEPS Eigen3::Eigen fmt::fmt tsl::robin_map)
+
+ndtkit_module(io
+  SOURCES io/atomic_file.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
+  DEPS ndtkit::core
+  PRIVATE_DEPS ${PCL_LIBRARIES})
+target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})
+
+ndtkit_module(map
+  SOURCES map/cell_stats.cpp map/ndt_map.cpp map/map_file.cpp map/build.cpp
+  DEPS ndtkit::core ndtkit::io TBB::tbb
+  PRIVATE_DEPS ZLIB::ZLIB)
+
+ndtkit_module(registration
+  SOURCES registration/types.cpp registration/target.cpp registration/ndt_cost.cpp
+          registration/align.cpp registration/source.cpp
+  DEPS ndtkit::core ndtkit::map TBB::tbb)
+
+ndtkit_module(config
+  SOURCES config/config.cpp
+  DEPS ndtkit::map ndtkit::registration
+  PRIVATE_DEPS yaml-cpp)
+
+ndtkit_module(sim
+  SOURCES sim/analytic_scene.cpp
+  DEPS ndtkit::core)

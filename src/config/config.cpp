@@ -1,0 +1,177 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/config/config.hpp"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "ndtkit/core/error.hpp"
+
+namespace ndtkit::config {
+namespace {
+
+using registration::Neighbourhood;
+
+/// Every field of every section, once: name, member, documentation. Load and dump both use it.
+template <typename V>
+void visit(map::NdtMapConfig& c, V& v) {
+  v("cell_size_m", c.cell_size_m, "NDT map voxel edge length, metres");
+  v("min_points_per_cell", c.min_points_per_cell, "cells with fewer points are not Gaussians");
+  v("min_eigen_ratio", c.min_eigen_ratio,
+    "covariance eigenvalue floor relative to the largest (Magnusson 2009)");
+}
+template <typename V>
+void visit(SourceConfig& c, V& v) {
+  v("voxel_m", c.voxel_m, "averaging voxel filter of P2D source points, metres (0 = off)");
+  v("cell_size_m", c.cell_size_m, "D2D source NDT cell size, metres");
+  v("min_range_m", c.min_range_m, "drop points closer to the sensor, metres");
+}
+template <typename V>
+void visit(registration::RegistrationSettings& c, V& v) {
+  v("max_iterations", c.max_iterations, "Newton iterations at most");
+  v("translation_tolerance_m", c.translation_tolerance_m,
+    "converged when a step moves less than this (metres) and...");
+  v("rotation_tolerance_rad", c.rotation_tolerance_rad, "...turns less than this (radians)");
+  v("outlier_ratio", c.outlier_ratio, "expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)");
+  v("neighbourhood", c.neighbourhood, "target leaves visited per query: 1, 7 or 27");
+  v("max_step_m", c.max_step_m, "longest translation of one step, metres");
+  v("max_step_rad", c.max_step_rad, "longest rotation of one step, radians");
+  v("armijo_c1", c.armijo_c1, "line-search sufficient-decrease constant, (0, 0.5)");
+  v("max_line_search_steps", c.max_line_search_steps, "line-search trials per iteration");
+  v("num_threads", c.num_threads, "threads per registration call");
+}
+
+template <typename T>
+T convert(const YAML::Node& node, const std::string& key) {
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw ConfigError(fmt::format("{}: invalid value '{}'", key, YAML::Dump(node)));
+  }
+}
+
+struct Loader {
+  const YAML::Node& section;
+  std::string prefix;
+  std::vector<std::string> seen;
+  template <typename T>
+  void operator()(const char* name, T& field, const char*) {
+    seen.emplace_back(name);
+    const YAML::Node n = section[name];
+    if (!n) return;
+    const std::string key = prefix + "." + name;
+    if constexpr (std::is_same_v<T, Neighbourhood>) {
+      const int k = convert<int>(n, key);
+      if (k != 1 && k != 7 && k != 27) {
+        throw ConfigError(fmt::format("{}: must be 1, 7 or 27, got {}", key, k));
+      }
+      field = static_cast<Neighbourhood>(k);
+    } else if constexpr (std::is_unsigned_v<T>) {
+      const long long x = convert<long long>(n, key);
+      if (x < 0) throw ConfigError(fmt::format("{}: must be >= 0, got {}", key, x));
+      field = static_cast<T>(x);
+    } else {
+      field = convert<T>(n, key);
+      if constexpr (std::is_floating_point_v<T>) {
+        if (!std::isfinite(field)) throw ConfigError(fmt::format("{}: must be finite", key));
+      }
+    }
+  }
+};
+
+struct Dumper {
+  std::ostringstream& out;
+  template <typename T>
+  void operator()(const char* name, T& field, const char* doc) {
+    if constexpr (std::is_same_v<T, Neighbourhood>) {
+      out << fmt::format("  {}: {}  # {}\n", name, static_cast<int>(field), doc);
+    } else {
+      out << fmt::format("  {}: {}  # {}\n", name, field, doc);
+    }
+  }
+};
+
+template <typename Section>
+void load_section(const YAML::Node& root, const char* name, Section& s) {
+  const YAML::Node node = root[name];
+  if (!node) return;
+  if (!node.IsMap()) throw ConfigError(fmt::format("{}: must be a mapping", name));
+  Loader loader{node, name, {}};
+  visit(s, loader);
+  for (const auto& kv : node) {
+    const std::string key = kv.first.as<std::string>();
+    if (std::find(loader.seen.begin(), loader.seen.end(), key) == loader.seen.end()) {
+      throw ConfigError(fmt::format("{}.{}: unknown key", name, key));
+    }
+  }
+}
+
+}  // namespace
+
+void Config::validate() const {
+  const auto with_prefix = [](const char* section, auto&& fn) {
+    try {
+      fn();
+    } catch (const ConfigError& e) {
+      const std::string msg = e.what();
+      throw ConfigError(msg.rfind(section, 0) == 0 ? msg : std::string(section) + "." + msg);
+    }
+  };
+  with_prefix("map", [&] { map.validate(); });
+  with_prefix("source", [&] { source.validate(); });
+  with_prefix("registration", [&] { registration.validate(); });
+}
+
+void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& origin) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("{}: YAML syntax error: {}", origin, e.what()));
+  }
+  if (root.IsNull()) return;
+  if (!root.IsMap()) throw ConfigError(fmt::format("{}: top level must be a mapping", origin));
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    if (key != "map" && key != "source" && key != "registration") {
+      throw ConfigError(fmt::format("{}: unknown key", key));
+    }
+  }
+  try {
+    load_section(root, "map", cfg.map);
+    load_section(root, "source", cfg.source);
+    load_section(root, "registration", cfg.registration);
+    cfg.validate();
+  } catch (const ConfigError& e) {
+    throw ConfigError(fmt::format("{}: {}", origin, e.what()));
+  }
+}
+
+Config load_config(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError(fmt::format("{}: cannot open config file", path.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  Config cfg;
+  apply_yaml(ss.str(), cfg, path.string());
+  return cfg;
+}
+
+std::string dump_config(const Config& cfg_in) {
+  Config cfg = cfg_in;
+  std::ostringstream out;
+  Dumper d{out};
+  out << "map:\n";
+  visit(cfg.map, d);
+  out << "source:\n";
+  visit(cfg.source, d);
+  out << "registration:\n";
+  visit(cfg.registration, d);
+  return out.str();
+}
+
+}  // namespace ndtkit::config

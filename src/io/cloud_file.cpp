@@ -1,0 +1,262 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/io/cloud_file.hpp"
+
+#include <fmt/format.h>
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+
+#include <charconv>
+#include <cmath>
+#include <sstream>
+#include <cstring>
+#include <fstream>
+#include <unistd.h>
+
+#include "ndtkit/core/error.hpp"
+
+namespace ndtkit::io {
+namespace fs = std::filesystem;
+namespace {
+
+/// Reads field `f` of point `i` as a double, whatever its stored type.
+double field_value(const pcl::PCLPointCloud2& c, const pcl::PCLPointField& f, std::size_t i) {
+  const std::uint8_t* p = c.data.data() + i * c.point_step + f.offset;
+  switch (f.datatype) {
+    case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy(&v, p, 1); return v; }
+    case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+    case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+    case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+    case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
+    case pcl::PCLPointField::FLOAT32: { float v; std::memcpy(&v, p, 4); return v; }
+    case pcl::PCLPointField::FLOAT64: { double v; std::memcpy(&v, p, 8); return v; }
+    default: return std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+const pcl::PCLPointField* find_field(const pcl::PCLPointCloud2& c,
+                                     std::initializer_list<const char*> names) {
+  for (const char* n : names)
+    for (const auto& f : c.fields)
+      if (f.name == n) return &f;
+  return nullptr;
+}
+
+PointCloud from_pcl(const pcl::PCLPointCloud2& c, const fs::path& path, CloudReadReport* report) {
+  const std::size_t n = static_cast<std::size_t>(c.width) * c.height;
+  if (c.data.size() < n * c.point_step) {
+    throw FormatError(fmt::format("{}: data holds {} B for {} points of {} B: truncated file",
+                                  path.string(), c.data.size(), n, c.point_step));
+  }
+  const auto* fx = find_field(c, {"x"});
+  const auto* fy = find_field(c, {"y"});
+  const auto* fz = find_field(c, {"z"});
+  if (!fx || !fy || !fz) throw FormatError(fmt::format("{}: no x, y, z fields", path.string()));
+  const auto* fi = find_field(c, {"intensity", "scalar_intensity", "scalar_Intensity"});
+  const auto* fl = find_field(c, {"label"});
+  const auto* ft = find_field(c, {"time", "t", "timestamp"});
+  const auto* fr = find_field(c, {"ring"});
+  CloudReadReport rep;
+  rep.points_read = n;
+  for (const auto& f : c.fields) {
+    const bool used = &f == fx || &f == fy || &f == fz || &f == fi || &f == fl || &f == ft ||
+                      &f == fr || f.name == "_";
+    if (!used) rep.ignored_fields.push_back(f.name);
+  }
+  PointCloud out;
+  out.reserve(n, fl != nullptr, ft != nullptr, fr != nullptr);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = field_value(c, *fx, i), y = field_value(c, *fy, i), z = field_value(c, *fz, i);
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
+      ++rep.dropped_non_finite;
+      continue;
+    }
+    out.xyz.emplace_back(float(x), float(y), float(z));
+    const double in = fi ? field_value(c, *fi, i) : 0.0;
+    out.intensity.push_back(std::isfinite(in) ? float(in) : 0.0f);
+    if (fl) out.label.push_back(static_cast<std::uint32_t>(field_value(c, *fl, i)));
+    if (ft) out.time.push_back(float(field_value(c, *ft, i)));
+    if (fr) out.ring.push_back(static_cast<std::uint16_t>(field_value(c, *fr, i)));
+  }
+  if (report) *report = rep;
+  return out;
+}
+
+void check_readable(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(fmt::format("{}: cannot open for reading", path.string()));
+}
+
+/// PCL's PCD reader crashes on some malformed headers, so the header is checked here first:
+/// the required keys, consistent field counts and, for binary data, enough bytes for the points.
+void check_pcd_header(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const auto fail = [&](const std::string& why) {
+    throw FormatError(fmt::format("{}: not a valid PCD file: {}", path.string(), why));
+  };
+  std::string line;
+  std::size_t n_fields = 0, point_bytes = 0, points = 0, width = 0, height = 1;
+  std::vector<std::size_t> sizes, counts;
+  bool have_fields = false, have_width = false;
+  std::string data;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    std::vector<std::string> vals;
+    for (std::string v; ls >> v;) vals.push_back(v);
+    const auto num = [&](const std::string& v) {
+      std::size_t x = 0;
+      const auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+      if (ec != std::errc() || p != v.data() + v.size()) fail(key + " value '" + v + "'");
+      return x;
+    };
+    if (key == "VERSION" || key == "VIEWPOINT" || key == "TYPE") continue;
+    if (key == "FIELDS") { n_fields = vals.size(); have_fields = true; }
+    else if (key == "SIZE") { for (auto& v : vals) sizes.push_back(num(v)); }
+    else if (key == "COUNT") { for (auto& v : vals) counts.push_back(num(v)); }
+    else if (key == "WIDTH" && vals.size() == 1) { width = num(vals[0]); have_width = true; }
+    else if (key == "HEIGHT" && vals.size() == 1) { height = num(vals[0]); }
+    else if (key == "POINTS" && vals.size() == 1) { points = num(vals[0]); }
+    else if (key == "DATA" && vals.size() == 1) { data = vals[0]; break; }
+    else fail("unexpected header line '" + line.substr(0, 40) + "'");
+  }
+  if (!have_fields || n_fields == 0) fail("no FIELDS line");
+  if (sizes.size() != n_fields) fail("SIZE does not match FIELDS");
+  if (!counts.empty() && counts.size() != n_fields) fail("COUNT does not match FIELDS");
+  if (!have_width) fail("no WIDTH line");
+  if (data != "ascii" && data != "binary" && data != "binary_compressed") fail("no valid DATA line");
+  if (points != width * height) fail("POINTS differs from WIDTH x HEIGHT");
+  for (std::size_t i = 0; i < n_fields; ++i) point_bytes += sizes[i] * (counts.empty() ? 1 : counts[i]);
+  const std::streamoff body = in.tellg();
+  const std::uintmax_t size = fs::file_size(path);
+  if (data == "binary" && size - body < points * point_bytes) {
+    fail(fmt::format("binary data holds {} B for {} points of {} B: truncated", size - body, points,
+                     point_bytes));
+  }
+  if (data == "binary_compressed") {
+    std::uint32_t sz[2] = {0, 0};
+    if (!in.read(reinterpret_cast<char*>(sz), 8) || size - body - 8 < sz[0]) {
+      fail("compressed data truncated");
+    }
+    if (sz[1] != points * point_bytes) fail("compressed data size does not match the points");
+  }
+}
+
+}  // namespace
+
+PointCloud read_pcd(const fs::path& path, CloudReadReport* report) {
+  check_readable(path);
+  check_pcd_header(path);
+  pcl::PCLPointCloud2 c;
+  pcl::PCDReader reader;
+  if (reader.read(path.string(), c) < 0) {
+    throw FormatError(fmt::format("{}: not a readable PCD file (bad header or truncated data)",
+                                  path.string()));
+  }
+  return from_pcl(c, path, report);
+}
+
+PointCloud read_ply(const fs::path& path, CloudReadReport* report) {
+  check_readable(path);
+  pcl::PCLPointCloud2 c;
+  pcl::PLYReader reader;
+  if (reader.read(path.string(), c) < 0) {
+    throw FormatError(fmt::format("{}: not a readable PLY file (bad header or truncated data)",
+                                  path.string()));
+  }
+  return from_pcl(c, path, report);
+}
+
+PointCloud read_cloud(const fs::path& path, CloudReadReport* report) {
+  const std::string ext = path.extension().string();
+  if (ext == ".pcd") return read_pcd(path, report);
+  if (ext == ".ply") return read_ply(path, report);
+  if (ext == ".bin") return read_kitti_bin(path, report);
+  throw FormatError(fmt::format("{}: unknown point cloud extension '{}' (.pcd, .ply, .bin)",
+                                path.string(), ext));
+}
+
+namespace {
+
+pcl::PCLPointCloud2 to_pcl(const PointCloud& cloud) {
+  cloud.check_consistent();
+  pcl::PCLPointCloud2 c;
+  const auto add = [&](const char* name, std::uint8_t type, std::uint32_t size) {
+    pcl::PCLPointField f;
+    f.name = name;
+    f.offset = c.point_step;
+    f.datatype = type;
+    f.count = 1;
+    c.fields.push_back(f);
+    c.point_step += size;
+  };
+  add("x", pcl::PCLPointField::FLOAT32, 4);
+  add("y", pcl::PCLPointField::FLOAT32, 4);
+  add("z", pcl::PCLPointField::FLOAT32, 4);
+  add("intensity", pcl::PCLPointField::FLOAT32, 4);
+  if (cloud.has_labels()) add("label", pcl::PCLPointField::UINT32, 4);
+  if (cloud.has_time()) add("time", pcl::PCLPointField::FLOAT32, 4);
+  if (cloud.has_ring()) add("ring", pcl::PCLPointField::UINT16, 2);
+  c.width = static_cast<std::uint32_t>(cloud.size());
+  c.height = 1;
+  c.is_dense = true;
+  c.row_step = c.point_step * c.width;
+  c.data.resize(static_cast<std::size_t>(c.row_step));
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    std::uint8_t* p = c.data.data() + i * c.point_step;
+    std::memcpy(p, cloud.xyz[i].data(), 12);
+    std::memcpy(p + 12, &cloud.intensity[i], 4);
+    std::uint32_t at = 16;
+    if (cloud.has_labels()) { std::memcpy(p + at, &cloud.label[i], 4); at += 4; }
+    if (cloud.has_time()) { std::memcpy(p + at, &cloud.time[i], 4); at += 4; }
+    if (cloud.has_ring()) std::memcpy(p + at, &cloud.ring[i], 2);
+  }
+  return c;
+}
+
+/// PCL writes in place; we write beside the target and rename for atomicity.
+template <typename WriteFn>
+void write_via_temp(const fs::path& path, WriteFn&& write) {
+  const fs::path tmp = path.string() + fmt::format(".tmp.{}{}", static_cast<long>(::getpid()),
+                                                   path.extension().string());
+  if (write(tmp.string()) < 0) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw IoError(fmt::format("{}: write failed", path.string()));
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw IoError(fmt::format("{}: cannot rename into place: {}", path.string(), ec.message()));
+  }
+}
+
+}  // namespace
+
+void write_pcd(const fs::path& path, const PointCloud& cloud, PcdEncoding encoding) {
+  const pcl::PCLPointCloud2 c = to_pcl(cloud);
+  write_via_temp(path, [&](const std::string& tmp) {
+    pcl::PCDWriter w;
+    switch (encoding) {
+      case PcdEncoding::ascii: return w.writeASCII(tmp, c, Eigen::Vector4f::Zero(),
+                                                   Eigen::Quaternionf::Identity(), 9);
+      case PcdEncoding::binary: return w.writeBinary(tmp, c);
+      case PcdEncoding::binary_compressed: return w.writeBinaryCompressed(tmp, c);
+    }
+    return -1;
+  });
+}
+
+void write_ply(const fs::path& path, const PointCloud& cloud) {
+  const pcl::PCLPointCloud2 c = to_pcl(cloud);
+  write_via_temp(path, [&](const std::string& tmp) {
+    pcl::PLYWriter w;
+    return w.writeBinary(tmp, c);
+  });
+}
+
+}  // namespace ndtkit::io

@@ -1,0 +1,82 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/io/trajectory.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "text_util.hpp"
+
+namespace ndtkit::io {
+namespace fs = std::filesystem;
+
+Trajectory read_tum(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError(fmt::format("{}: cannot open for reading", path.string()));
+  Trajectory traj;
+  std::string line;
+  std::vector<double> v;
+  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    if (!detail::parse_doubles(line, v) || v.size() != 8) {
+      throw FormatError(fmt::format("{}:{}: expected 8 numbers 't tx ty tz qx qy qz qw'",
+                                    path.string(), ln));
+    }
+    for (double x : v)
+      if (!std::isfinite(x)) throw FormatError(fmt::format("{}:{}: non-finite value", path.string(), ln));
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    const double qn = q.norm();
+    if (std::abs(qn - 1.0) > 1e-3) {
+      throw FormatError(fmt::format("{}:{}: quaternion norm {} is not 1", path.string(), ln, qn));
+    }
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = q.normalized().toRotationMatrix();
+    T.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
+    traj.stamps.push_back(v[0]);
+    traj.poses.push_back(T);
+  }
+  return traj;
+}
+
+void write_tum(const fs::path& path, const Trajectory& traj) {
+  if (traj.stamps.size() != traj.poses.size()) {
+    throw InvalidArgument(fmt::format("{}: TUM needs one stamp per pose ({} vs {})",
+                                      path.string(), traj.stamps.size(), traj.poses.size()));
+  }
+  std::string s = fmt::format("# T_{}_{}: timestamp tx ty tz qx qy qz qw\n", traj.frame,
+                              traj.child_frame);
+  for (std::size_t i = 0; i < traj.size(); ++i) {
+    const Eigen::Quaterniond q(traj.poses[i].linear());
+    const Eigen::Vector3d t = traj.poses[i].translation();
+    const double vals[8] = {traj.stamps[i], t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
+    for (int k = 0; k < 8; ++k) {
+      detail::append_double(s, vals[k]);
+      s += k == 7 ? '\n' : ' ';
+    }
+  }
+  write_file_atomic(path, s);
+}
+
+Trajectory read_kitti_trajectory(const fs::path& path, const fs::path& times) {
+  Trajectory traj;
+  traj.poses = read_kitti_poses(path);
+  if (!times.empty()) {
+    traj.stamps = read_kitti_times(times);
+    if (traj.stamps.size() != traj.poses.size()) {
+      throw FormatError(fmt::format("{}: {} timestamps for {} poses in {}", times.string(),
+                                    traj.stamps.size(), traj.poses.size(), path.string()));
+    }
+  }
+  return traj;
+}
+
+void write_kitti_trajectory(const fs::path& path, const Trajectory& traj) {
+  write_kitti_poses(path, traj.poses);
+}
+
+}  // namespace ndtkit::io

@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/map/cell_stats.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+
+namespace ndtkit::map {
+
+void CellStats::add(const Eigen::Vector3d& z, double intensity) {
+  ++count;
+  const Eigen::Vector3d d = z - mean;
+  mean += d / count;
+  scatter += d * (z - mean).transpose();
+  intensity_mean += (intensity - intensity_mean) / count;
+}
+
+void CellStats::merge(const CellStats& other) {
+  if (other.count == 0) return;
+  if (count == 0) {
+    *this = other;
+    return;
+  }
+  const double m = count, n = other.count, mn = m + n;
+  const Eigen::Vector3d d = mean - other.mean;
+  scatter += other.scatter + (m * n / mn) * d * d.transpose();  // Eq. 2
+  mean = (m * mean + n * other.mean) / mn;                       // Eq. 1
+  intensity_mean = (m * intensity_mean + n * other.intensity_mean) / mn;
+  count += other.count;
+}
+
+Eigen::Matrix3d CellStats::covariance() const {
+  if (count < 2) return Eigen::Matrix3d::Zero();
+  return scatter / static_cast<double>(count - 1);
+}
+
+CellStats CellStats::from_moments(std::uint32_t count, const Eigen::Vector3d& mean,
+                                  const Eigen::Matrix3d& covariance, double intensity_mean) {
+  CellStats s;
+  s.count = count;
+  s.mean = mean;
+  s.scatter = count >= 2 ? Eigen::Matrix3d(covariance * static_cast<double>(count - 1))
+                         : Eigen::Matrix3d::Zero();
+  s.intensity_mean = intensity_mean;
+  return s;
+}
+
+Eigen::Matrix3d regularize_covariance(const Eigen::Matrix3d& cov, double min_eigen_ratio,
+                                      double absolute_floor) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(cov);
+  Eigen::Vector3d ev = es.eigenvalues();
+  const double floor = std::max(ev.maxCoeff() * min_eigen_ratio, absolute_floor);
+  for (int i = 0; i < 3; ++i) ev[i] = std::max(ev[i], floor);
+  return es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+}
+
+}  // namespace ndtkit::map

@@ -1,0 +1,205 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/map/map_file.hpp"
+
+#include <fmt/format.h>
+#include <zlib.h>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+
+namespace ndtkit::map {
+namespace {
+
+static_assert(std::endian::native == std::endian::little, "map files are little endian");
+constexpr char kMagic[8] = {'N', 'D', 'T', 'K', 'I', 'T', 'M', 'P'};
+constexpr std::uint32_t kMaxFrameLength = 256;
+
+template <typename T>
+void put(std::vector<std::uint8_t>& out, std::size_t at, T v) {
+  std::memcpy(out.data() + at, &v, sizeof(T));
+}
+template <typename T>
+T get(const std::vector<std::uint8_t>& in, std::size_t at) {
+  T v;
+  std::memcpy(&v, in.data() + at, sizeof(T));
+  return v;
+}
+
+std::uint32_t crc(const std::uint8_t* data, std::size_t n) {
+  uLong c = crc32(0L, Z_NULL, 0);
+  // zlib's length argument is 32-bit: feed large payloads in chunks.
+  while (n > 0) {
+    const std::size_t chunk = std::min<std::size_t>(n, 1u << 30);
+    c = crc32(c, data, static_cast<uInt>(chunk));
+    data += chunk;
+    n -= chunk;
+  }
+  return static_cast<std::uint32_t>(c);
+}
+
+}  // namespace
+
+const char* to_string(MapType t) { return t == MapType::ndt ? "ndt" : "ea-ndt"; }
+
+void write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
+  const MapFileInfo& info = content.info;
+  if (info.frame.size() > kMaxFrameLength) {
+    throw InvalidArgument(fmt::format("{}: frame name longer than {} bytes", path.string(),
+                                      kMaxFrameLength));
+  }
+  const std::uint32_t cb = cell_bytes(info.type);
+  const std::size_t frame_len = info.frame.size();
+  const std::size_t payload_at = kMapHeaderBytes + frame_len;
+  std::vector<std::uint8_t> out(payload_at + content.cells.size() * cb);
+  std::size_t at = payload_at;
+  for (const StoredCell& c : content.cells) {
+    const Eigen::Vector3f rel = (c.mean - info.origin).cast<float>();
+    put(out, at, rel.x());
+    put(out, at + 4, rel.y());
+    put(out, at + 8, rel.z());
+    put(out, at + 12, c.intensity);
+    for (int k = 0; k < 6; ++k) put(out, at + 16 + 4 * k, c.cov[k]);
+    put(out, at + 40, c.count);
+    if (cb == 48) put(out, at + 44, c.label);
+    at += cb;
+  }
+  std::memcpy(out.data(), kMagic, 8);
+  put(out, 8, kMapFileVersion);
+  put(out, 12, static_cast<std::uint32_t>(info.type));
+  put(out, 16, cb);
+  put(out, 20, static_cast<std::uint32_t>(frame_len));
+  put(out, 24, info.cell_size_m);
+  for (int k = 0; k < 3; ++k) put(out, 32 + 8 * k, info.origin[k]);
+  put(out, 56, static_cast<std::uint64_t>(content.cells.size()));
+  put(out, 64, info.min_points_per_cell);
+  put(out, 68, info.min_eigen_ratio);
+  put(out, 72, crc(out.data() + payload_at, out.size() - payload_at));
+  std::memcpy(out.data() + kMapHeaderBytes, info.frame.data(), frame_len);
+  std::vector<std::uint8_t> head(out.begin(), out.begin() + 76);
+  head.insert(head.end(), info.frame.begin(), info.frame.end());
+  put(out, 76, crc(head.data(), head.size()));
+  io::write_file_atomic(path, out);
+}
+
+MapFileContent read_map_file(const std::filesystem::path& path) {
+  const std::vector<std::uint8_t> in = io::read_file_bytes(path);
+  const std::string name = path.string();
+  const auto fail = [&](const std::string& why) { throw FormatError(name + ": " + why); };
+  if (in.size() < kMapHeaderBytes) fail(fmt::format("truncated header ({} bytes)", in.size()));
+  if (std::memcmp(in.data(), kMagic, 8) != 0) fail("not an ndtkit map file (bad magic)");
+  MapFileContent content;
+  MapFileInfo& info = content.info;
+  info.version = get<std::uint32_t>(in, 8);
+  if (info.version != kMapFileVersion) fail(fmt::format("unsupported version {}", info.version));
+  const auto type = get<std::uint32_t>(in, 12);
+  if (type != 1 && type != 2) fail(fmt::format("unknown map type {}", type));
+  info.type = static_cast<MapType>(type);
+  info.cell_bytes = get<std::uint32_t>(in, 16);
+  if (info.cell_bytes != cell_bytes(info.type)) {
+    fail(fmt::format("cell size {} B does not match map type {}", info.cell_bytes,
+                     to_string(info.type)));
+  }
+  const auto frame_len = get<std::uint32_t>(in, 20);
+  if (frame_len > kMaxFrameLength) fail(fmt::format("frame name length {} too long", frame_len));
+  info.cell_size_m = get<double>(in, 24);
+  for (int k = 0; k < 3; ++k) info.origin[k] = get<double>(in, 32 + 8 * k);
+  info.cells = get<std::uint64_t>(in, 56);
+  info.min_points_per_cell = get<std::uint32_t>(in, 64);
+  info.min_eigen_ratio = get<float>(in, 68);
+  const std::size_t payload_at = kMapHeaderBytes + frame_len;
+  if (in.size() < payload_at) fail("truncated header (frame name)");
+  std::vector<std::uint8_t> head(in.begin(), in.begin() + 76);
+  head.insert(head.end(), in.begin() + kMapHeaderBytes, in.begin() + payload_at);
+  if (crc(head.data(), head.size()) != get<std::uint32_t>(in, 76)) fail("header checksum mismatch");
+  info.frame.assign(reinterpret_cast<const char*>(in.data()) + kMapHeaderBytes, frame_len);
+  if (!(info.cell_size_m > 0.0) || !std::isfinite(info.cell_size_m)) fail("invalid cell size");
+  const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
+  if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {
+    fail(fmt::format("size {} B does not match {} cells of {} B (expected {} B): truncated or "
+                     "trailing data",
+                     in.size(), info.cells, info.cell_bytes, expected));
+  }
+  if (crc(in.data() + payload_at, in.size() - payload_at) != get<std::uint32_t>(in, 72)) {
+    fail("cell data checksum mismatch (corrupted file)");
+  }
+  info.file_bytes = in.size();
+  content.cells.resize(info.cells);
+  std::size_t at = payload_at;
+  for (StoredCell& c : content.cells) {
+    c.mean = info.origin + Eigen::Vector3d(get<float>(in, at), get<float>(in, at + 4),
+                                           get<float>(in, at + 8));
+    c.intensity = get<float>(in, at + 12);
+    for (int k = 0; k < 6; ++k) c.cov[k] = get<float>(in, at + 16 + 4 * k);
+    c.count = get<std::uint32_t>(in, at + 40);
+    if (info.cell_bytes == 48) c.label = get<std::uint32_t>(in, at + 44);
+    at += info.cell_bytes;
+  }
+  return content;
+}
+
+MapFileContent to_map_file_content(const NdtMap& map) {
+  MapFileContent content;
+  MapFileInfo& info = content.info;
+  info.type = MapType::ndt;
+  info.cell_size_m = map.cell_size();
+  info.frame = map.frame();
+  info.min_points_per_cell = map.config().min_points_per_cell;
+  info.min_eigen_ratio = static_cast<float>(map.config().min_eigen_ratio);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const CellStats& c : map.cells()) sum += c.mean;
+  if (!map.cells().empty()) {  // origin on the cell grid near the centroid keeps floats precise
+    info.origin = (sum / map.cells().size() / map.cell_size()).array().floor() * map.cell_size();
+  }
+  for (const CellStats& c : map.cells()) {
+    if (c.count < info.min_points_per_cell) continue;
+    StoredCell s;
+    s.mean = c.mean;
+    s.intensity = static_cast<float>(c.intensity_mean);
+    const Eigen::Matrix3d cov = c.covariance();
+    s.cov = {float(cov(0, 0)), float(cov(0, 1)), float(cov(0, 2)),
+             float(cov(1, 1)), float(cov(1, 2)), float(cov(2, 2))};
+    s.count = c.count;
+    content.cells.push_back(s);
+  }
+  info.cells = content.cells.size();
+  info.cell_bytes = cell_bytes(info.type);
+  return content;
+}
+
+NdtMap from_map_file_content(const MapFileContent& content) {
+  NdtMapConfig cfg;
+  cfg.cell_size_m = content.info.cell_size_m;
+  cfg.min_points_per_cell = content.info.min_points_per_cell;
+  cfg.min_eigen_ratio = content.info.min_eigen_ratio;
+  NdtMap map(cfg, content.info.frame);
+  for (const StoredCell& s : content.cells) {
+    Eigen::Matrix3d cov;
+    cov << s.cov[0], s.cov[1], s.cov[2], s.cov[1], s.cov[3], s.cov[4], s.cov[2], s.cov[4],
+        s.cov[5];
+    map.merge_cell(CellStats::from_moments(s.count, s.mean, cov, s.intensity));
+  }
+  return map;
+}
+
+void save_ndt_map(const std::filesystem::path& path, const NdtMap& map) {
+  write_map_file(path, to_map_file_content(map));
+}
+
+NdtMap load_ndt_map(const std::filesystem::path& path) {
+  MapFileContent content = read_map_file(path);
+  if (content.info.type != MapType::ndt) {
+    throw FormatError(fmt::format("{}: map type is {}, expected ndt", path.string(),
+                                  to_string(content.info.type)));
+  }
+  try {
+    return from_map_file_content(content);
+  } catch (const ConfigError& e) {
+    throw FormatError(fmt::format("{}: invalid map parameters: {}", path.string(), e.what()));
+  }
+}
+
+}  // namespace ndtkit::map

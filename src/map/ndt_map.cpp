@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/map/ndt_map.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "ndtkit/core/error.hpp"
+
+namespace ndtkit::map {
+
+void NdtMapConfig::validate() const {
+  if (!(cell_size_m > 0.0) || !std::isfinite(cell_size_m)) {
+    throw ConfigError(fmt::format("cell_size_m: must be a positive number, got {}", cell_size_m));
+  }
+  if (min_points_per_cell < 3) {
+    throw ConfigError(fmt::format(
+        "min_points_per_cell: must be >= 3 for a full-rank covariance, got {}", min_points_per_cell));
+  }
+  if (!(min_eigen_ratio > 0.0 && min_eigen_ratio <= 1.0)) {
+    throw ConfigError(fmt::format("min_eigen_ratio: must be in (0, 1], got {}", min_eigen_ratio));
+  }
+}
+
+NdtMap::NdtMap(NdtMapConfig config, std::string frame)
+    : config_(config), frame_(std::move(frame)) {
+  config_.validate();
+  inv_cell_ = 1.0 / config_.cell_size_m;
+}
+
+CellStats& NdtMap::cell_at(const Eigen::Vector3d& p_map) {
+  const VoxelCoord c = voxel_coord(p_map, inv_cell_);
+  if (!voxel_in_range(c)) {
+    throw InvalidArgument(fmt::format("NDT map: point ({}, {}, {}) is outside the addressable grid",
+                                      p_map.x(), p_map.y(), p_map.z()));
+  }
+  const std::uint64_t key = pack_voxel(c);
+  auto [it, inserted] = index_.try_emplace(key, static_cast<std::uint32_t>(cells_.size()));
+  if (inserted) {
+    keys_.push_back(key);
+    cells_.emplace_back();
+  }
+  return cells_[it->second];
+}
+
+void NdtMap::insert_point(const Eigen::Vector3d& p_map, double intensity) {
+  cell_at(p_map).add(p_map, intensity);
+}
+
+void NdtMap::insert(const PointCloud& cloud, const Isometry3d& T_map_cloud) {
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3d p = T_map_cloud * cloud.xyz[i].cast<double>();
+    if (!p.allFinite()) continue;
+    insert_point(p, cloud.intensity[i]);
+  }
+}
+
+void NdtMap::merge_cell(const CellStats& stats) {
+  if (stats.count == 0) return;
+  cell_at(stats.mean).merge(stats);
+}
+
+void NdtMap::merge(const NdtMap& other) {
+  if (other.cell_size() != cell_size()) {
+    throw InvalidArgument(fmt::format("NDT map merge: cell sizes differ ({} m vs {} m)",
+                                      cell_size(), other.cell_size()));
+  }
+  for (std::size_t i = 0; i < other.cells_.size(); ++i) {
+    const std::uint64_t key = other.keys_[i];
+    auto [it, inserted] = index_.try_emplace(key, static_cast<std::uint32_t>(cells_.size()));
+    if (inserted) {
+      keys_.push_back(key);
+      cells_.push_back(other.cells_[i]);
+    } else {
+      cells_[it->second].merge(other.cells_[i]);
+    }
+  }
+}
+
+std::size_t NdtMap::usable_size() const {
+  std::size_t n = 0;
+  for (const auto& c : cells_) n += c.count >= config_.min_points_per_cell;
+  return n;
+}
+
+std::int64_t NdtMap::find(const Eigen::Vector3d& p_map) const {
+  const VoxelCoord c = voxel_coord(p_map, inv_cell_);
+  if (!voxel_in_range(c)) return -1;
+  const auto it = index_.find(pack_voxel(c));
+  return it == index_.end() ? -1 : static_cast<std::int64_t>(it->second);
+}
+
+NdtMap build_ndt_map(const PointCloud& cloud, const NdtMapConfig& config) {
+  NdtMap m(config, cloud.frame);
+  m.insert(cloud, Isometry3d::Identity());
+  return m;
+}
+
+}  // namespace ndtkit::map

@@ -1,0 +1,152 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/registration/align.hpp"
+
+#include <tbb/task_arena.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/registration/ndt_cost.hpp"
+
+namespace ndtkit::registration {
+namespace {
+
+/// Newton direction with the Hessian made positive definite: eigenvalues replaced by their
+/// magnitude, floored at 1e-9 of the largest (a modified Newton step that always descends).
+Vector6d newton_direction(const Matrix6d& H, const Vector6d& g) {
+  Eigen::SelfAdjointEigenSolver<Matrix6d> es(H);
+  Vector6d ev = es.eigenvalues().cwiseAbs();
+  const double floor = std::max(ev.maxCoeff() * 1e-9, 1e-12);
+  for (int i = 0; i < 6; ++i) ev[i] = std::max(ev[i], floor);
+  return -(es.eigenvectors() * (es.eigenvectors().transpose() * g).cwiseQuotient(ev));
+}
+
+/// Scales the step so that neither its translation nor its rotation exceeds `radius` times the
+/// configured maximum step.
+Vector6d clamp_step(Vector6d d, const RegistrationSettings& s, double radius) {
+  const double tn = d.head<3>().norm(), rn = d.tail<3>().norm();
+  double scale = 1.0;
+  if (tn > radius * s.max_step_m) scale = std::min(scale, radius * s.max_step_m / tn);
+  if (rn > radius * s.max_step_rad) scale = std::min(scale, radius * s.max_step_rad / rn);
+  return d * scale;
+}
+
+/// Backtracking step by quadratic interpolation of f(t) from f(0), f'(0) and f(t)
+/// (Nocedal & Wright Eq. 3.57), kept in [0.1 t, 0.5 t].
+double backtrack(double t, double f0, double slope, double ft) {
+  const double denom = 2.0 * (ft - f0 - slope * t);
+  const double t_new = denom > 0.0 ? -slope * t * t / denom : 0.5 * t;
+  return std::clamp(t_new, 0.1 * t, 0.5 * t);
+}
+
+bool is_small(const Vector6d& step, const RegistrationSettings& s) {
+  return step.head<3>().norm() < s.translation_tolerance_m &&
+         step.tail<3>().norm() < s.rotation_tolerance_rad;
+}
+
+/// The shared optimiser. `eval(T, derivatives)` returns a CostEvaluation.
+template <typename Eval>
+RegistrationResult optimise(const Eval& eval, const Eigen::Isometry3d& T_init,
+                            const RegistrationSettings& s) {
+  s.validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  RegistrationResult res;
+  tbb::task_arena arena(s.num_threads);
+  arena.execute([&] {
+    Eigen::Isometry3d T = T_init;
+    // Trust radius as a fraction of max_step_*: shrinks to the step that the line search accepted,
+    // grows again after full steps, so indefinite far-from-optimum Hessians do not overshoot.
+    double radius = 1.0;
+    CostEvaluation cur = eval(T, true);
+    res.evaluations = 1;
+    res.reason = StopReason::max_iterations;
+    for (int it = 0; it < s.max_iterations; ++it) {
+      if (cur.correspondences == 0) {
+        res.reason = StopReason::no_correspondences;
+        break;
+      }
+      const Vector6d newton = newton_direction(cur.hessian, cur.gradient);
+      const Vector6d d = clamp_step(newton, s, radius);
+      const bool clamped = d != newton;
+      res.iterations = it + 1;
+      if (is_small(d, s)) {  // the Newton step itself is below tolerance: at the minimum
+        res.reason = StopReason::converged;
+        break;
+      }
+      const double slope = cur.gradient.dot(d);  // < 0: d descends
+      double step = 1.0;
+      bool accepted = false;
+      for (int ls = 0; ls < s.max_line_search_steps; ++ls) {
+        const Eigen::Isometry3d T_try = apply_perturbation(T, step * d);
+        CostEvaluation trial = eval(T_try, true);
+        ++res.evaluations;
+        // Armijo sufficient decrease (Nocedal & Wright Eq. 3.4).
+        if (trial.correspondences > 0 && trial.cost <= cur.cost + s.armijo_c1 * step * slope) {
+          T = T_try;
+          cur = trial;
+          accepted = true;
+          break;
+        }
+        if (is_small(step * d, s)) break;  // further shortening cannot matter
+        step = backtrack(step, cur.cost, slope, trial.cost);
+      }
+      if (!accepted) {
+        // No decrease along a descent direction: a minimum up to the cost's discontinuities
+        // (points changing cells) when the tried steps reached the tolerance.
+        res.reason = is_small(step * d, s) ? StopReason::converged : StopReason::line_search_failed;
+        break;
+      }
+      if (is_small(step * d, s)) {
+        res.reason = StopReason::converged;
+        break;
+      }
+      if (step < 1.0) {
+        radius *= std::max(step, 0.05);
+      } else if (clamped) {
+        radius = std::min(1.0, 2.0 * radius);
+      }
+    }
+    res.T_target_source = T;
+    res.score = -cur.cost;
+    res.num_correspondences = cur.correspondences;
+    res.H = cur.hessian;
+    res.b = cur.gradient;
+  });
+  res.converged = res.reason == StopReason::converged;
+  res.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace
+
+RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vector3d> points,
+                             const Eigen::Isometry3d& T_init, const RegistrationSettings& s) {
+  auto r = optimise(
+      [&](const Eigen::Isometry3d& T, bool d) { return evaluate_p2d(target, points, T, s, d); },
+      T_init, s);
+  r.num_source = points.size();
+  return r;
+}
+
+RegistrationResult align_d2d(const NdtTarget& target, std::span<const Gaussian> source,
+                             const Eigen::Isometry3d& T_init, const RegistrationSettings& s) {
+  auto r = optimise(
+      [&](const Eigen::Isometry3d& T, bool d) { return evaluate_d2d(target, source, T, s, d); },
+      T_init, s);
+  r.num_source = source.size();
+  return r;
+}
+
+std::vector<Eigen::Vector3d> to_points(const PointCloud& cloud) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(cloud.size());
+  for (const auto& p : cloud.xyz) {
+    if (p.allFinite()) out.push_back(p.cast<double>());
+  }
+  return out;
+}
+
+}  // namespace ndtkit::registration

@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/registration/source.hpp"
+
+#include <fmt/format.h>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/registration/align.hpp"
+
+namespace ndtkit::registration {
+
+void SourceConfig::validate() const {
+  if (!(voxel_m >= 0.0)) throw ConfigError(fmt::format("voxel_m: must be >= 0, got {}", voxel_m));
+  if (!(cell_size_m > 0.0)) {
+    throw ConfigError(fmt::format("cell_size_m: must be > 0, got {}", cell_size_m));
+  }
+  if (!(min_range_m >= 0.0)) {
+    throw ConfigError(fmt::format("min_range_m: must be >= 0, got {}", min_range_m));
+  }
+}
+
+PointCloud range_filtered(const PointCloud& scan, double min_range_m) {
+  std::vector<std::uint8_t> keep(scan.size());
+  const float r2 = static_cast<float>(min_range_m * min_range_m);
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    keep[i] = scan.xyz[i].allFinite() && scan.xyz[i].squaredNorm() >= r2;
+  }
+  return select(scan, keep);
+}
+
+std::vector<Eigen::Vector3d> prepare_p2d_source(const PointCloud& scan, const SourceConfig& cfg) {
+  const PointCloud near_removed = range_filtered(scan, cfg.min_range_m);
+  return to_points(cfg.voxel_m > 0.0 ? voxel_downsample(near_removed, cfg.voxel_m) : near_removed);
+}
+
+std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
+                                         const map::NdtMapConfig& cells) {
+  map::NdtMapConfig c = cells;
+  c.cell_size_m = cfg.cell_size_m;
+  return make_source_gaussians(map::build_ndt_map(range_filtered(scan, cfg.min_range_m), c));
+}
+
+}  // namespace ndtkit::registration

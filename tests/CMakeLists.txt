@@ -1,0 +1,23 @@
+# SPDX-License-Identifier: BSD-3-Clause
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# ndtkit_test(<module>): tests/<module>/test_<module>.cpp against ndtkit::<module>.
+function(ndtkit_test module)
+  add_executable(test_${module} ${module}/test_${module}.cpp)
+  target_link_libraries(test_${module} PRIVATE ndtkit::${module} ${ARGN} GTest::gtest_main)
+  target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  ndtkit_target_options(test_${module})
+  # Real-data tests read ../shared/data or $NDTKIT_DATA and skip without it (label: realdata).
+  target_compile_definitions(test_${module} PRIVATE
+    NDTKIT_DATA_DEFAULT="${PROJECT_SOURCE_DIR}/../shared/data"
+    NDTKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+ndtkit_test(core)
+ndtkit_test(io ndtkit::map)
+ndtkit_test(map)
+ndtkit_test(registration ndtkit::io ndtkit::sim)
+ndtkit_test(config)
+ndtkit_test(sim)

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include "ndtkit/config/config.hpp"
+#include "ndtkit/core/error.hpp"
+
+using namespace ndtkit;
+
+namespace {
+std::string error_of(const std::string& yaml) {
+  config::Config c;
+  try {
+    config::apply_yaml(yaml, c, "test.yaml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Config, DumpReloadsToTheSameValues) {
+  config::Config c;
+  c.map.cell_size_m = 0.75;
+  c.registration.neighbourhood = registration::Neighbourhood::k27;
+  c.registration.translation_tolerance_m = 1.0 / 3.0;
+  config::Config back;
+  config::apply_yaml(config::dump_config(c), back);
+  EXPECT_EQ(back.map.cell_size_m, 0.75);
+  EXPECT_EQ(back.registration.neighbourhood, registration::Neighbourhood::k27);
+  EXPECT_EQ(back.registration.translation_tolerance_m, 1.0 / 3.0);
+  EXPECT_EQ(config::dump_config(back), config::dump_config(c));
+}
+
+TEST(Config, PartialOverrideKeepsDefaults) {
+  config::Config c;
+  config::apply_yaml("registration:\n  max_iterations: 7\n", c);
+  EXPECT_EQ(c.registration.max_iterations, 7);
+  EXPECT_EQ(c.map.cell_size_m, config::Config{}.map.cell_size_m);
+}
+
+TEST(Config, ErrorsNameTheKey) {
+  EXPECT_NE(error_of("map:\n  cell_size: 1\n").find("map.cell_size: unknown key"), std::string::npos);
+  EXPECT_NE(error_of("mapp: {}\n").find("mapp: unknown key"), std::string::npos);
+  EXPECT_NE(error_of("registration:\n  max_iterations: many\n").find("registration.max_iterations"),
+            std::string::npos);
+  EXPECT_NE(error_of("registration:\n  neighbourhood: 5\n").find("registration.neighbourhood"),
+            std::string::npos);
+  EXPECT_NE(error_of("map:\n  cell_size_m: -2\n").find("map.cell_size_m"), std::string::npos);
+  EXPECT_NE(error_of("source:\n  cell_size_m: 0\n").find("source.cell_size_m"), std::string::npos);
+  EXPECT_NE(error_of("map:\n  min_points_per_cell: -3\n").find("map.min_points_per_cell"),
+            std::string::npos);
+  EXPECT_NE(error_of("map: [1, 2").find("test.yaml"), std::string::npos);
+  EXPECT_THROW(config::load_config("/nonexistent/x.yaml"), IoError);
+}
+
+TEST(Config, ShippedDefaultFileMatchesTheDefaults) {
+  const config::Config c = config::load_config(NDTKIT_SOURCE_DIR "/config/default.yaml");
+  EXPECT_EQ(config::dump_config(c), config::dump_config(config::Config{}));
+}

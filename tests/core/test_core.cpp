@@ -1,0 +1,125 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/core/voxel_key.hpp"
+
+using namespace ndtkit;
+using lie::Mat3;
+using lie::Vec3;
+using lie::Vec6;
+
+namespace {
+
+std::vector<Vec3> test_angles() {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  std::vector<Vec3> out = {Vec3::Zero(), Vec3(1e-9, 0, 0), Vec3(0, 1e-7, 2e-7),
+                           Vec3(0, 0, std::numbers::pi - 1e-6), Vec3(1, 2, 3).normalized() * 3.0};
+  for (int i = 0; i < 50; ++i) out.push_back(Vec3(g(rng), g(rng), g(rng)));
+  return out;
+}
+
+}  // namespace
+
+TEST(Lie, So3ExpLogRoundTrip) {
+  for (const Vec3& phi : test_angles()) {
+    const Mat3 R = lie::so3_exp(phi);
+    EXPECT_NEAR((R.transpose() * R - Mat3::Identity()).norm(), 0.0, 1e-12);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+    if (phi.norm() < std::numbers::pi) {
+      EXPECT_NEAR((lie::so3_log(R) - phi).norm(), 0.0, 1e-9) << phi.transpose();
+    }
+  }
+}
+
+TEST(Lie, LeftJacobianMatchesFiniteDifferences) {
+  // Exp(phi + d) = Exp(Jl(phi) d) Exp(phi) to first order.
+  const double h = 1e-6;
+  for (const Vec3& phi : test_angles()) {
+    if (phi.norm() > 3.0) continue;
+    const Mat3 Jl = lie::so3_left_jacobian(phi);
+    Mat3 num;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 d = Vec3::Unit(k) * h;
+      const Vec3 plus = lie::so3_log(lie::so3_exp(phi + d) * lie::so3_exp(phi).transpose());
+      const Vec3 minus = lie::so3_log(lie::so3_exp(phi - d) * lie::so3_exp(phi).transpose());
+      num.col(k) = (plus - minus) / (2 * h);
+    }
+    EXPECT_NEAR((num - Jl).norm(), 0.0, 1e-6) << phi.transpose();
+    EXPECT_NEAR((lie::so3_left_jacobian_inverse(phi) * Jl - Mat3::Identity()).norm(), 0.0, 1e-9);
+    EXPECT_NEAR((lie::so3_right_jacobian(phi) - lie::so3_left_jacobian(-phi)).norm(), 0.0, 1e-15);
+  }
+}
+
+TEST(Lie, Se3ExpLogAndAdjoint) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  for (int i = 0; i < 50; ++i) {
+    Vec6 xi;
+    for (int k = 0; k < 6; ++k) xi[k] = g(rng);
+    if (xi.tail<3>().norm() > 3.0) xi.tail<3>() *= 3.0 / xi.tail<3>().norm();  // log's domain
+    const Eigen::Isometry3d T = lie::se3_exp(xi);
+    EXPECT_NEAR((lie::se3_log(T) - xi).norm(), 0.0, 1e-9);
+    Vec6 eta;
+    for (int k = 0; k < 6; ++k) eta[k] = 0.1 * g(rng);
+    const Eigen::Isometry3d lhs = T * lie::se3_exp(eta) * T.inverse();
+    const Eigen::Isometry3d rhs = lie::se3_exp(lie::se3_adjoint(T) * eta);
+    EXPECT_NEAR((lhs.matrix() - rhs.matrix()).norm(), 0.0, 1e-9);
+  }
+}
+
+TEST(Lie, RotationAngleAndRpy) {
+  EXPECT_NEAR(lie::rotation_angle(lie::so3_exp(Vec3(0, 0, 1e-8))), 1e-8, 1e-20);
+  EXPECT_NEAR(lie::rotation_angle(lie::so3_exp(Vec3(0.3, -0.2, 0.1))), Vec3(0.3, -0.2, 0.1).norm(),
+              1e-12);
+  EXPECT_NEAR(lie::rotation_angle(lie::so3_exp(Vec3(0, std::numbers::pi, 0))), std::numbers::pi,
+              1e-9);
+  const Mat3 R = lie::rotation_from_rpy(0.1, 0.2, 0.3);
+  const Mat3 expected = lie::so3_exp(Vec3::UnitZ() * 0.3) * lie::so3_exp(Vec3::UnitY() * 0.2) *
+                        lie::so3_exp(Vec3::UnitX() * 0.1);
+  EXPECT_NEAR((R - expected).norm(), 0.0, 1e-14);
+}
+
+TEST(VoxelKey, PackUnpackRoundTripAndFloor) {
+  for (const VoxelCoord c : {VoxelCoord(0, 0, 0), VoxelCoord(-1, 2, -3),
+                             VoxelCoord(-(1 << 20), (1 << 20) - 1, 12345)}) {
+    EXPECT_EQ(unpack_voxel(pack_voxel(c)), c);
+  }
+  EXPECT_EQ(voxel_coord(Vec3(-0.01, 0.99, 1.0), 1.0), VoxelCoord(-1, 0, 1));
+  EXPECT_FALSE(voxel_in_range(VoxelCoord(1 << 20, 0, 0)));
+}
+
+TEST(PointCloud, VoxelDownsampleAveragesAndKeepsChannels) {
+  PointCloud c;
+  c.xyz = {Vec3f(0.1f, 0.1f, 0.1f), Vec3f(0.3f, 0.3f, 0.3f), Vec3f(1.5f, 0, 0)};
+  c.intensity = {1, 3, 5};
+  c.label = {7, 8, 9};
+  const PointCloud d = voxel_downsample(c, 1.0);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_NEAR(d.xyz[0].x(), 0.2f, 1e-6);
+  EXPECT_FLOAT_EQ(d.intensity[0], 2.0f);
+  EXPECT_EQ(d.label[0], 7u);
+  EXPECT_THROW(voxel_downsample(c, 0.0), InvalidArgument);
+}
+
+TEST(PointCloud, TransformSelectAndConsistency) {
+  PointCloud c;
+  c.xyz = {Vec3f(1, 0, 0), Vec3f(0, 1, 0)};
+  c.intensity = {1, 2};
+  const Eigen::Isometry3d T = lie::pose_from_xyzrpy(1, 2, 3, 0, 0, std::numbers::pi / 2);
+  const PointCloud t = transformed(c, T, "map");
+  EXPECT_EQ(t.frame, "map");
+  EXPECT_NEAR((t.xyz[0] - Vec3f(1, 3, 3)).norm(), 0.0f, 1e-6f);
+  const PointCloud s = select(c, {0, 1});
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_FLOAT_EQ(s.intensity[0], 2.0f);
+  c.label = {1};
+  EXPECT_THROW(c.check_consistent(), InvalidArgument);
+  EXPECT_EQ(Label::semantic(Label::pack(40, 7)), 40);
+  EXPECT_EQ(Label::instance(Label::pack(40, 7)), 7);
+}

@@ -1,0 +1,197 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/cloud_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/trajectory.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::io;
+namespace fs = std::filesystem;
+
+namespace {
+
+PointCloud sample_cloud(bool labels) {
+  PointCloud c;
+  for (int i = 0; i < 100; ++i) {
+    c.xyz.emplace_back(0.1f * i, -0.2f * i, 0.01f * i * i);
+    c.intensity.push_back(0.5f * i);
+    if (labels) c.label.push_back(Label::pack(40 + i % 3, i));
+  }
+  return c;
+}
+
+void write_raw(const fs::path& p, const void* data, std::size_t n) {
+  std::ofstream(p, std::ios::binary).write(static_cast<const char*>(data), n);
+}
+
+template <typename Fn>
+std::string error_of(Fn&& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Kitti, BinRoundTripAndNonFiniteDrop) {
+  const fs::path d = ndtkit::test::temp_dir("kitti_bin");
+  PointCloud c = sample_cloud(false);
+  c.xyz[5].x() = std::numeric_limits<float>::quiet_NaN();
+  c.xyz[7].z() = std::numeric_limits<float>::infinity();
+  write_kitti_bin(d / "a.bin", c);
+  ReadReport rep;
+  const PointCloud r = read_kitti_bin(d / "a.bin", &rep);
+  EXPECT_EQ(rep.points_read, 100u);
+  EXPECT_EQ(rep.dropped_non_finite, 2u);
+  ASSERT_EQ(r.size(), 98u);
+  EXPECT_EQ(r.xyz[5], c.xyz[6]);
+}
+
+TEST(Kitti, TruncatedBinAndLabelMismatchAreErrors) {
+  const fs::path d = ndtkit::test::temp_dir("kitti_bad");
+  const float v[5] = {1, 2, 3, 4, 5};
+  write_raw(d / "t.bin", v, sizeof(v));
+  const std::string msg = error_of([&] { read_kitti_bin(d / "t.bin"); });
+  EXPECT_NE(msg.find("t.bin"), std::string::npos);
+  EXPECT_NE(msg.find("truncated"), std::string::npos);
+  write_kitti_bin(d / "a.bin", sample_cloud(false));
+  write_labels(d / "a.label", std::vector<std::uint32_t>(99, 40));
+  EXPECT_NE(error_of([&] { read_labelled_scan(d / "a.bin", d / "a.label"); }).find("99 labels"),
+            std::string::npos);
+  write_raw(d / "b.label", v, 6);
+  EXPECT_THROW(read_labels(d / "b.label"), FormatError);
+  EXPECT_THROW(read_kitti_bin(d / "missing.bin"), IoError);
+  write_raw(d / "empty.bin", v, 0);
+  EXPECT_TRUE(read_kitti_bin(d / "empty.bin").empty());
+}
+
+TEST(Kitti, PosesCalibAndFrameRange) {
+  const fs::path d = ndtkit::test::temp_dir("kitti_poses");
+  std::vector<Eigen::Isometry3d> P = {Eigen::Isometry3d::Identity(),
+                                      lie::pose_from_xyzrpy(1.0 / 3.0, 2, 3, 0.1, 0.2, 0.3)};
+  write_kitti_poses(d / "poses.txt", P);
+  const auto back = read_kitti_poses(d / "poses.txt");
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].matrix(), P[1].matrix());  // full precision: bit-exact
+  std::ofstream(d / "bad.txt") << "1 2 3\n";
+  EXPECT_NE(error_of([&] { read_kitti_poses(d / "bad.txt"); }).find("bad.txt:1"), std::string::npos);
+  std::ofstream(d / "calib.txt") << "P0: 1 0 0 0 0 1 0 0 0 0 1 0\n";
+  EXPECT_NE(error_of([&] { read_kitti_calib_tr(d / "calib.txt"); }).find("Tr"), std::string::npos);
+  EXPECT_EQ(parse_frame_range("0:", 5), (std::vector<std::size_t>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(parse_frame_range("1:5:2", 10), (std::vector<std::size_t>{1, 3}));
+  EXPECT_THROW(parse_frame_range("a:b", 5), InvalidArgument);
+  EXPECT_THROW(parse_frame_range("7:9", 5), InvalidArgument);
+  EXPECT_THROW(parse_frame_range("0:4:0", 5), InvalidArgument);
+}
+
+TEST(Kitti, RealSequenceLidarPoses) {
+  NDTKIT_REQUIRE_DATA(dir, "kitti00_first16");
+  const KittiSequence seq(dir);
+  ASSERT_EQ(seq.size(), 16u);
+  EXPECT_TRUE(seq.has_labels());
+  ReadReport rep;
+  const PointCloud s0 = seq.scan(0, &rep);
+  EXPECT_GT(s0.size(), 100000u);
+  EXPECT_EQ(s0.label.size(), s0.size());
+  EXPECT_EQ(rep.points_read, s0.size() + rep.dropped_non_finite);
+  // Lidar poses: identity first; the car drives forward along lidar x (KITTI camera z).
+  EXPECT_NEAR((seq.T_lidar0_lidar(0).matrix() - Eigen::Matrix4d::Identity()).norm(), 0.0, 1e-6);
+  const Eigen::Vector3d t15 = seq.T_lidar0_lidar(15).translation();
+  EXPECT_GT(t15.x(), 12.0);
+  EXPECT_LT(std::abs(t15.z()), 0.5);
+  EXPECT_NEAR(*seq.time(1) - *seq.time(0), 0.1, 0.01);
+}
+
+TEST(CloudFile, PcdAllEncodingsRoundTrip) {
+  const fs::path d = ndtkit::test::temp_dir("pcd");
+  const PointCloud c = sample_cloud(true);
+  for (const auto enc : {PcdEncoding::ascii, PcdEncoding::binary, PcdEncoding::binary_compressed}) {
+    const fs::path p = d / ("c" + std::to_string(static_cast<int>(enc)) + ".pcd");
+    write_pcd(p, c, enc);
+    const PointCloud r = read_pcd(p);
+    ASSERT_EQ(r.size(), c.size());
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      EXPECT_NEAR((r.xyz[i] - c.xyz[i]).norm(), 0.0f, 1e-5f);
+      EXPECT_EQ(r.label[i], c.label[i]);
+    }
+  }
+  write_ply(d / "c.ply", c);
+  EXPECT_EQ(read_ply(d / "c.ply").size(), c.size());
+}
+
+TEST(CloudFile, UnknownFieldsAreReportedAndBadFilesRefused) {
+  const fs::path d = ndtkit::test::temp_dir("pcd_bad");
+  std::ofstream(d / "u.pcd") << "VERSION 0.7\nFIELDS x y z curvature\nSIZE 4 4 4 4\nTYPE F F F F\n"
+                                "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
+                                "POINTS 2\nDATA ascii\n1 2 3 0.5\nnan 0 0 1\n";
+  CloudReadReport rep;
+  const PointCloud c = read_pcd(d / "u.pcd", &rep);
+  EXPECT_EQ(c.size(), 1u);
+  EXPECT_EQ(rep.dropped_non_finite, 1u);
+  ASSERT_EQ(rep.ignored_fields.size(), 1u);
+  EXPECT_EQ(rep.ignored_fields[0], "curvature");
+  std::ofstream(d / "g.pcd") << "this is not a pcd\n";
+  EXPECT_NE(error_of([&] { read_pcd(d / "g.pcd"); }).find("g.pcd"), std::string::npos);
+  std::ofstream(d / "n.pcd") << "VERSION 0.7\nFIELDS a b\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\n"
+                                "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1\nDATA ascii\n1 2\n";
+  EXPECT_NE(error_of([&] { read_pcd(d / "n.pcd"); }).find("x, y, z"), std::string::npos);
+  EXPECT_THROW(read_cloud(d / "x.xyz"), FormatError);
+  EXPECT_THROW(read_pcd(d / "missing.pcd"), IoError);
+  // A binary PCD cut short.
+  write_pcd(d / "full.pcd", sample_cloud(false), PcdEncoding::binary);
+  const auto size = fs::file_size(d / "full.pcd");
+  fs::resize_file(d / "full.pcd", std::min<std::uintmax_t>(size, 1000));
+  EXPECT_THROW(read_pcd(d / "full.pcd"), FormatError);
+}
+
+TEST(CloudFile, RealScanPairPcdAndPlyAgree) {
+  NDTKIT_REQUIRE_DATA(pcd, "scanpair_velodyne_pcd/251370668.pcd");
+  NDTKIT_REQUIRE_DATA(ply, "scanpair_velodyne_ply/target.ply");
+  const PointCloud a = read_pcd(pcd), b = read_ply(ply);
+  EXPECT_EQ(a.size(), 69088u);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.xyz[1000], b.xyz[1000]);
+  EXPECT_EQ(a.intensity[1000], b.intensity[1000]);
+}
+
+TEST(Trajectory, TumRoundTripFullPrecisionAndErrors) {
+  const fs::path d = ndtkit::test::temp_dir("tum");
+  Trajectory t;
+  for (int i = 0; i < 10; ++i) {
+    t.stamps.push_back(1.6e9 + i / 3.0);
+    t.poses.push_back(lie::pose_from_xyzrpy(i / 7.0, 1e-9 * i, 100.0 / 3, 0.1 * i, 0.01, -0.3));
+  }
+  write_tum(d / "t.tum", t);
+  const Trajectory r = read_tum(d / "t.tum");
+  ASSERT_EQ(r.size(), t.size());
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    EXPECT_EQ(r.stamps[i], t.stamps[i]);
+    EXPECT_EQ(r.poses[i].translation(), t.poses[i].translation());
+    EXPECT_NEAR((r.poses[i].linear() - t.poses[i].linear()).norm(), 0.0, 1e-15);
+  }
+  std::ofstream(d / "bad.tum") << "# c\n1 2 3 4 5 6 7\n";
+  EXPECT_NE(error_of([&] { read_tum(d / "bad.tum"); }).find("bad.tum:2"), std::string::npos);
+  std::ofstream(d / "q.tum") << "1 0 0 0 0 0 0 2\n";
+  EXPECT_NE(error_of([&] { read_tum(d / "q.tum"); }).find("quaternion"), std::string::npos);
+}
+
+TEST(Trajectory, RealTumAndKittiFiles) {
+  NDTKIT_REQUIRE_DATA(tum, "trajectories/fr2_desk_groundtruth.txt");
+  NDTKIT_REQUIRE_DATA(kitti, "trajectories/KITTI_00_gt.txt");
+  NDTKIT_REQUIRE_DATA(times, "trajectories/KITTI_00_gt_times.txt");
+  EXPECT_GT(read_tum(tum).size(), 1000u);
+  const Trajectory k = read_kitti_trajectory(kitti, times);
+  EXPECT_EQ(k.size(), 4541u);
+  EXPECT_EQ(k.stamps.size(), 4541u);
+}

@@ -1,0 +1,173 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <fstream>
+#include <random>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/map/map_file.hpp"
+#include "ndtkit/map/ndt_map.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::map;
+
+namespace {
+
+std::vector<Eigen::Vector3d> random_points(int n, unsigned seed, double extent) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-extent, extent);
+  std::vector<Eigen::Vector3d> p(n);
+  for (auto& x : p) {  // float-representable, as a PointCloud stores them
+    const Eigen::Vector3f f(u(rng), u(rng), 0.1 * u(rng));
+    x = f.cast<double>();
+  }
+  return p;
+}
+
+PointCloud cloud_of(const std::vector<Eigen::Vector3d>& pts) {
+  PointCloud c;
+  for (const auto& p : pts) {
+    c.xyz.push_back(p.cast<float>());
+    c.intensity.push_back(1.0f);
+  }
+  return c;
+}
+
+std::vector<char> io_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::vector<char>(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+TEST(CellStats, MergeIsExact) {  // seed 003 Eq. 1-2
+  const auto pts = random_points(200, 1, 0.5);
+  CellStats all, a, b;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    all.add(pts[i], 1.0);
+    (i < 73 ? a : b).add(pts[i], 1.0);
+  }
+  a.merge(b);
+  EXPECT_EQ(a.count, all.count);
+  EXPECT_NEAR((a.mean - all.mean).norm(), 0.0, 1e-14);
+  EXPECT_NEAR((a.covariance() - all.covariance()).norm(), 0.0, 1e-14);
+  // Against the textbook two-pass covariance.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= pts.size();
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
+  cov /= (pts.size() - 1);
+  EXPECT_NEAR((all.covariance() - cov).norm(), 0.0, 1e-14);
+}
+
+TEST(CellStats, RegularisationFloorsSmallEigenvalues) {
+  Eigen::Matrix3d cov = Eigen::Vector3d(1.0, 0.5, 1e-9).asDiagonal();
+  const Eigen::Matrix3d r = regularize_covariance(cov, 0.01);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(r);
+  EXPECT_NEAR(es.eigenvalues()[0], 0.01, 1e-12);
+  EXPECT_NEAR(es.eigenvalues()[2], 1.0, 1e-12);
+  EXPECT_GT(regularize_covariance(Eigen::Matrix3d::Zero(), 0.01).determinant(), 0.0);
+}
+
+TEST(NdtMap, IncrementalEqualsBatchAndMergeEqualsInsert) {
+  const auto pts = random_points(5000, 2, 10.0);
+  NdtMapConfig cfg;
+  const NdtMap batch = build_ndt_map(cloud_of(pts), cfg);
+  NdtMap left(cfg), right(cfg);
+  for (std::size_t i = 0; i < pts.size(); ++i) (i % 3 ? left : right).insert_point(pts[i], 1.0);
+  left.merge(right);
+  ASSERT_EQ(left.size(), batch.size());
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    const std::int64_t j = left.find(batch.cells()[i].mean);
+    ASSERT_GE(j, 0);
+    const CellStats& a = batch.cells()[i];
+    const CellStats& b = left.cells()[j];
+    EXPECT_EQ(a.count, b.count);
+    EXPECT_NEAR((a.mean - b.mean).norm(), 0.0, 1e-12);
+    EXPECT_NEAR((a.covariance() - b.covariance()).norm(), 0.0, 1e-12);
+  }
+  NdtMapConfig other = cfg;
+  other.cell_size_m = 2.0;
+  EXPECT_THROW(left.merge(NdtMap(other)), InvalidArgument);
+}
+
+TEST(NdtMap, ConfigValidationNamesField) {
+  NdtMapConfig c;
+  c.cell_size_m = -1;
+  try {
+    c.validate();
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("cell_size_m"), std::string::npos);
+  }
+}
+
+class MapFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = ndtkit::test::temp_dir("mapfile");
+    NdtMapConfig cfg;
+    map = std::make_unique<NdtMap>(build_ndt_map(cloud_of(random_points(20000, 3, 20.0)), cfg));
+    path = dir / "m.ndtmap";
+    save_ndt_map(path, *map);
+  }
+  std::filesystem::path dir, path;
+  std::unique_ptr<NdtMap> map;
+};
+
+TEST_F(MapFileTest, RoundTripIs44BytesPerCell) {
+  const MapFileContent c = read_map_file(path);
+  EXPECT_EQ(c.info.type, MapType::ndt);
+  EXPECT_EQ(c.info.cell_bytes, 44u);
+  EXPECT_EQ(c.info.cells, map->usable_size());
+  EXPECT_EQ(c.info.file_bytes, kMapHeaderBytes + c.info.frame.size() + 44 * c.info.cells);
+  EXPECT_EQ(std::filesystem::file_size(path), c.info.file_bytes);
+  const NdtMap back = load_ndt_map(path);
+  ASSERT_EQ(back.size(), map->usable_size());
+  for (const CellStats& a : back.cells()) {
+    const std::int64_t j = map->find(a.mean);
+    ASSERT_GE(j, 0);
+    const CellStats& b = map->cells()[j];
+    EXPECT_EQ(a.count, b.count);
+    EXPECT_NEAR((a.mean - b.mean).norm(), 0.0, 1e-5);  // float32 storage
+    EXPECT_NEAR((a.covariance() - b.covariance()).norm(), 0.0, 1e-6);
+  }
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename(), "m.ndtmap") << "temporary file left behind";
+  }
+}
+
+TEST_F(MapFileTest, CorruptionTruncationAndGarbageAreRefused) {
+  auto bytes = io_bytes(path);
+  const auto write = [&](const std::vector<char>& b) {
+    std::ofstream(path, std::ios::binary | std::ios::trunc).write(b.data(), b.size());
+  };
+  const auto expect_error = [&](const char* what) {
+    try {
+      read_map_file(path);
+      FAIL() << "accepted a file with " << what;
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+    }
+  };
+  auto flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x40;
+  write(flipped);
+  expect_error("a flipped payload bit");
+  write(std::vector<char>(bytes.begin(), bytes.end() - 10));
+  expect_error("a truncated payload");
+  write(std::vector<char>(bytes.begin(), bytes.begin() + 40));
+  expect_error("a truncated header");
+  auto magic = bytes;
+  magic[0] = 'X';
+  write(magic);
+  expect_error("a bad magic");
+  auto header = bytes;
+  header[24] ^= 0x01;  // cell size
+  write(header);
+  expect_error("a changed header");
+  EXPECT_THROW(read_map_file(dir / "missing.ndtmap"), IoError);
+}

@@ -1,0 +1,190 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/cloud_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/registration/align.hpp"
+#include "ndtkit/registration/ndt_cost.hpp"
+#include "ndtkit/registration/source.hpp"
+#include "ndtkit/sim/analytic_scene.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::registration;
+
+namespace {
+
+/// Random Gaussians on a 1 m grid around the origin and source elements near them, placed away
+/// from leaf boundaries so that finite differences do not change correspondences.
+struct FdProblem {
+  std::unique_ptr<NdtTarget> target;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Gaussian> cells;
+  Eigen::Isometry3d T = lie::pose_from_xyzrpy(0.05, -0.03, 0.02, 0.02, -0.01, 0.03);
+};
+
+FdProblem make_fd_problem() {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  FdProblem p;
+  std::vector<Gaussian> target;
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3d m(std::floor(6 * u(rng)) + 0.5 + 0.1 * u(rng),
+                            std::floor(6 * u(rng)) + 0.5 + 0.1 * u(rng), 0.5 + 0.1 * u(rng));
+    Eigen::Matrix3d A;
+    for (int k = 0; k < 9; ++k) A(k / 3, k % 3) = 0.3 * u(rng);
+    Gaussian g;
+    if (!make_gaussian(m, A * A.transpose() + 0.002 * Eigen::Matrix3d::Identity(), 0.01, 10, 0, g)) {
+      continue;
+    }
+    target.push_back(g);
+    for (int k = 0; k < 5; ++k) {
+      p.points.push_back(p.T.inverse() * (m + Eigen::Vector3d(0.2 * u(rng), 0.2 * u(rng), 0.1 * u(rng))));
+    }
+    Gaussian s = g;
+    s.mean = p.T.inverse() * (m + Eigen::Vector3d(0.1 * u(rng), 0.1 * u(rng), 0.05 * u(rng)));
+    s.cov = p.T.linear().transpose() * (0.5 * g.cov + 0.01 * Eigen::Matrix3d::Identity()) *
+            p.T.linear();
+    p.cells.push_back(s);
+  }
+  p.target = std::make_unique<NdtTarget>(target, 1.0);
+  return p;
+}
+
+void check_derivatives(const std::function<CostEvaluation(const Eigen::Isometry3d&, bool)>& eval,
+                       const Eigen::Isometry3d& T) {
+  const CostEvaluation c = eval(T, true);
+  ASSERT_GT(c.correspondences, 50u);
+  const double h = 1e-5;
+  const auto f = [&](const Vector6d& d) { return eval(apply_perturbation(T, d), false).cost; };
+  Vector6d g_num;
+  Matrix6d H_num;
+  for (int i = 0; i < 6; ++i) {
+    const Vector6d ei = Vector6d::Unit(i) * h;
+    g_num[i] = (f(ei) - f(-ei)) / (2 * h);
+    for (int j = 0; j < 6; ++j) {
+      const Vector6d ej = Vector6d::Unit(j) * h;
+      H_num(i, j) = (f(ei + ej) - f(ei - ej) - f(-ei + ej) + f(-ei - ej)) / (4 * h * h);
+    }
+  }
+  const double gs = c.gradient.norm(), hs = c.hessian.norm();
+  EXPECT_LT((g_num - c.gradient).norm(), 1e-6 * gs + 1e-7) << g_num.transpose() << "\n"
+                                                           << c.gradient.transpose();
+  EXPECT_LT((H_num - c.hessian).norm(), 1e-4 * hs) << H_num << "\n\n" << c.hessian;
+  EXPECT_LT((c.hessian - c.hessian.transpose()).norm(), 1e-12 * hs);
+}
+
+}  // namespace
+
+TEST(NdtCost, P2dDerivativesMatchCentralDifferences) {
+  const FdProblem p = make_fd_problem();
+  RegistrationSettings s;
+  s.neighbourhood = Neighbourhood::k27;
+  check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
+    return evaluate_p2d(*p.target, p.points, T, s, d);
+  }, p.T);
+}
+
+TEST(NdtCost, D2dDerivativesMatchCentralDifferences) {
+  const FdProblem p = make_fd_problem();
+  RegistrationSettings s;
+  s.neighbourhood = Neighbourhood::k27;
+  check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
+    return evaluate_d2d(*p.target, p.cells, T, s, d);
+  }, p.T);
+}
+
+namespace {
+
+Eigen::Isometry3d perturbed(const Eigen::Isometry3d& T, std::mt19937& rng, double max_m,
+                            double max_deg) {
+  std::uniform_real_distribution<double> u(-1, 1), mag(0.3, 1.0);
+  const Eigen::Vector3d dt = Eigen::Vector3d(u(rng), u(rng), 0.3 * u(rng)).normalized();
+  const Eigen::Vector3d dr = Eigen::Vector3d(0.2 * u(rng), 0.2 * u(rng), u(rng)).normalized();
+  Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();  // error in the source frame
+  delta.linear() = lie::so3_exp(dr * lie::rad(max_deg) * mag(rng));
+  delta.translation() = dt * max_m * mag(rng);
+  return T * delta;
+}
+
+struct Errors {
+  double t_m, r_deg;
+};
+Errors errors(const Eigen::Isometry3d& ref, const Eigen::Isometry3d& est) {
+  const Eigen::Isometry3d E = ref.inverse() * est;
+  return {E.translation().norm(), lie::deg(lie::rotation_angle(E.linear()))};
+}
+
+Eigen::Isometry3d read_matrix4(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 16; ++i) in >> M(i / 4, i % 4);
+  return Eigen::Isometry3d(M);
+}
+
+}  // namespace
+
+TEST(Registration, DeterministicAcrossThreadCounts) {
+  const sim::Scene scene = sim::make_street_scene(4);
+  const sim::LidarModel lidar;
+  const Eigen::Isometry3d T_w_a = lie::pose_from_xyzrpy(0, 0, 1.8, 0, 0, 0);
+  const Eigen::Isometry3d T_w_b = lie::pose_from_xyzrpy(1.2, 0.3, 1.8, 0, 0, 0.05);
+  map::NdtMap m{map::NdtMapConfig{}};
+  m.insert(sim::simulate_scan(scene, T_w_a, lidar), T_w_a);
+  const NdtTarget target = make_target(m);
+  const auto pts = prepare_p2d_source(sim::simulate_scan(scene, T_w_b, lidar), SourceConfig{});
+  RegistrationSettings s1, s2;
+  s2.num_threads = 2;
+  const Eigen::Isometry3d init = lie::pose_from_xyzrpy(1.0, 0.0, 1.8, 0, 0, 0);
+  const auto a = align_p2d(target, pts, init, s1), b = align_p2d(target, pts, init, s2);
+  EXPECT_EQ(a.T_target_source.matrix(), b.T_target_source.matrix());
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_TRUE(a.converged) << to_string(a.reason);
+  // Known geometry: the true pose is recovered.
+  const Errors e = errors(T_w_b, a.T_target_source);
+  EXPECT_LT(e.t_m, 0.02);
+  EXPECT_LT(e.r_deg, 0.1);
+}
+
+TEST(Registration, EmptyTargetReportsNoCorrespondences) {
+  const NdtTarget empty({}, 1.0);
+  const std::vector<Eigen::Vector3d> pts = {Eigen::Vector3d(1, 2, 3)};
+  const auto r = align_p2d(empty, pts, Eigen::Isometry3d::Identity());
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.reason, StopReason::no_correspondences);
+  RegistrationSettings bad;
+  bad.max_iterations = 0;
+  EXPECT_THROW(align_p2d(empty, pts, Eigen::Isometry3d::Identity(), bad), ConfigError);
+}
+
+// Real outdoor pair (fast_gicp / ndt_omp data): reference tolerance 5 cm / 1 deg.
+TEST(RegistrationRealData, ScanPairConvergesFromManyStarts) {
+  NDTKIT_REQUIRE_DATA(dir, "scanpair_velodyne_pcd");
+  const PointCloud tgt = io::read_pcd(dir / "251370668.pcd");
+  const PointCloud src = io::read_pcd(dir / "251371071.pcd");
+  const Eigen::Isometry3d T_ref = read_matrix4(dir / "relative.txt");
+  const SourceConfig sc;
+  const map::NdtMapConfig mc;
+  const NdtTarget target = make_target(map::build_ndt_map(range_filtered(tgt, sc.min_range_m), mc));
+  const auto pts = prepare_p2d_source(src, sc);
+  const auto cells = prepare_d2d_source(src, sc, mc);
+  std::mt19937 rng(2026);
+  const RegistrationSettings s;
+  for (int draw = 0; draw < 10; ++draw) {
+    const Eigen::Isometry3d init = perturbed(T_ref, rng, 1.0, 10.0);
+    const auto p2d = align_p2d(target, pts, init, s);
+    RegistrationSettings s27 = s;
+    s27.neighbourhood = Neighbourhood::k27;  // D2D: wider basin (documented in docs/registration.md)
+    const auto d2d = align_d2d(target, cells, init, s27);
+    const Errors ep = errors(T_ref, p2d.T_target_source), ed = errors(T_ref, d2d.T_target_source);
+    EXPECT_LT(ep.t_m, 0.05) << "p2d draw " << draw;
+    EXPECT_LT(ep.r_deg, 1.0) << "p2d draw " << draw;
+    EXPECT_LT(ed.t_m, 0.05) << "d2d draw " << draw;
+    EXPECT_LT(ed.r_deg, 1.0) << "d2d draw " << draw;
+  }
+}

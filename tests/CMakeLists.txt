@@ -8,7 +8,7 @@ function(ndtkit_test module)
   target_link_libraries(test_${module} PRIVATE ndtkit::${module} ${ARGN} GTest::gtest_main)
   target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   ndtkit_target_options(test_${module})
-  # Real-data tests read ../shared/data or $NDTKIT_DATA and skip without it (label: realdata).
+  # Real-data tests read ../shared/data or $NDTKIT_DATA and GTEST_SKIP with a message without it.
   target_compile_definitions(test_${module} PRIVATE
     NDTKIT_DATA_DEFAULT="${PROJECT_SOURCE_DIR}/../shared/data"
     NDTKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

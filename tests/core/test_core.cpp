@@ -86,7 +86,7 @@ TEST(Lie, RotationAngleAndRpy) {
 }
 
 TEST(VoxelKey, PackUnpackRoundTripAndFloor) {
-  for (const VoxelCoord c : {VoxelCoord(0, 0, 0), VoxelCoord(-1, 2, -3),
+  for (const VoxelCoord& c : {VoxelCoord(0, 0, 0), VoxelCoord(-1, 2, -3),
                              VoxelCoord(-(1 << 20), (1 << 20) - 1, 12345)}) {
     EXPECT_EQ(unpack_voxel(pack_voxel(c)), c);
   }

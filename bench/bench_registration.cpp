@@ -27,7 +27,7 @@ namespace {
 struct Row {
   std::string method, start;
   int threads = 1;
-  std::vector<double> ms, t_err, r_err;
+  std::vector<double> ms, t_err, r_err, t_err2, r_err2;
 };
 
 pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts) {
@@ -68,6 +68,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   const Eigen::Isometry3d T_ref(M);
+  // small_gicp's reference for the same pair (differs from fast_gicp's by 1.9 cm / 0.22 deg).
+  Eigen::Matrix4d M2 = M;
+  {
+    std::ifstream in2(data + "/scanpair_velodyne_ply/T_target_source.txt");
+    for (int i = 0; i < 16; ++i) in2 >> M2(i / 4, i % 4);
+    if (!in2) M2 = M;
+  }
+  const Eigen::Isometry3d T_ref2(M2);
   const SourceConfig sc;
   const map::NdtMapConfig mc;  // 1 m target cells
   const PointCloud tgt_f = range_filtered(tgt, sc.min_range_m);
@@ -94,7 +102,7 @@ int main(int argc, char** argv) {
   const auto row = [&](const std::string& m, const std::string& s, int th) -> Row& {
     for (Row& r : rows)
       if (r.method == m && r.start == s && r.threads == th) return r;
-    rows.push_back({m, s, th, {}, {}, {}});
+    rows.push_back({m, s, th, {}, {}, {}, {}, {}});
     return rows.back();
   };
   const auto record = [&](Row& r, const Eigen::Isometry3d& T, double ms) {
@@ -102,17 +110,24 @@ int main(int argc, char** argv) {
     r.ms.push_back(ms);
     r.t_err.push_back(E.translation().norm());
     r.r_err.push_back(lie::deg(lie::rotation_angle(E.linear())));
+    const Eigen::Isometry3d E2 = T_ref2.inverse() * T;
+    r.t_err2.push_back(E2.translation().norm());
+    r.r_err2.push_back(lie::deg(lie::rotation_angle(E2.linear())));
   };
   for (const auto& [name, init] : starts) {
     for (int th : {1, 2}) {
       RegistrationSettings s;
       s.num_threads = th;
       const auto p = align_p2d(target, pts, init, s);
-      record(row("ndtkit_p2d_k7", name, th), p.T_target_source, p.time_ms);
+      record(row("ndtkit_p2d_k7_coarse8", name, th), p.T_target_source, p.time_ms);
       RegistrationSettings s27 = s;
       s27.neighbourhood = Neighbourhood::k27;
       const auto d = align_d2d(target, cells, init, s27);
       record(row("ndtkit_d2d_2m_k27", name, th), d.T_target_source, d.time_ms);
+      RegistrationSettings single = s;
+      single.coarse_stride = 1;
+      const auto p1 = align_p2d(target, pts, init, single);
+      record(row("ndtkit_p2d_k7_single_stage", name, th), p1.T_target_source, p1.time_ms);
       RegistrationSettings s7 = s;
       const auto d7 = align_d2d(target, cells, init, s7);
       record(row("ndtkit_d2d_2m_k7", name, th), d7.T_target_source, d7.time_ms);
@@ -136,16 +151,19 @@ int main(int argc, char** argv) {
   nlohmann::json out = nlohmann::json::array();
   std::printf("source %zu points / %zu cells, target %zu cells; %d draws per start\n", pts.size(),
               cells.size(), target.size(), draws);
-  std::printf("%-20s %-10s %3s %10s %12s %12s %14s\n", "method", "start", "thr", "median_ms",
-              "max_err_cm", "max_err_deg", "pcl_ms/ours");
+  std::printf("%-27s %-10s %3s %10s %11s %12s %12s %12s %12s\n", "method", "start", "thr",
+              "median_ms", "max_err_cm", "max_err_deg", "ref2_err_cm", "ref2_err_deg",
+              "pcl_ms/ours");
   for (const Row& r : rows) {
     const double pcl = median(row("pcl_ndt_1m", r.start, 1).ms);
     const double ratio = pcl / median(r.ms);
-    std::printf("%-20s %-10s %3d %10.2f %12.2f %12.3f %14.1f\n", r.method.c_str(), r.start.c_str(),
-                r.threads, median(r.ms), 100 * maxv(r.t_err), maxv(r.r_err), ratio);
+    std::printf("%-27s %-10s %3d %10.2f %11.2f %12.3f %12.2f %12.3f %12.1f\n", r.method.c_str(),
+                r.start.c_str(), r.threads, median(r.ms), 100 * maxv(r.t_err), maxv(r.r_err),
+                100 * maxv(r.t_err2), maxv(r.r_err2), ratio);
     out.push_back({{"method", r.method}, {"start", r.start}, {"threads", r.threads},
                    {"median_ms", median(r.ms)}, {"max_err_m", maxv(r.t_err)},
                    {"max_err_deg", maxv(r.r_err)}, {"median_err_m", median(r.t_err)},
+                   {"ref2_max_err_m", maxv(r.t_err2)}, {"ref2_max_err_deg", maxv(r.r_err2)},
                    {"speedup_vs_pcl", ratio}, {"draws", r.ms.size()}});
   }
   if (json) std::cout << out.dump(2) << "\n";

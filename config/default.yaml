@@ -16,4 +16,5 @@ registration:
   max_step_rad: 0.1  # longest rotation of one step, radians
   armijo_c1: 0.0001  # line-search sufficient-decrease constant, (0, 0.5)
   max_line_search_steps: 10  # line-search trials per iteration
+  coarse_stride: 8  # P2D: first converge on every n-th point (1 = off)
   num_threads: 1  # threads per registration call

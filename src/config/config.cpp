@@ -42,6 +42,7 @@ void visit(registration::RegistrationSettings& c, V& v) {
   v("max_step_rad", c.max_step_rad, "longest rotation of one step, radians");
   v("armijo_c1", c.armijo_c1, "line-search sufficient-decrease constant, (0, 0.5)");
   v("max_line_search_steps", c.max_line_search_steps, "line-search trials per iteration");
+  v("coarse_stride", c.coarse_stride, "P2D: first converge on every n-th point (1 = off)");
   v("num_threads", c.num_threads, "threads per registration call");
 }
 

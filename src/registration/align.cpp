@@ -122,11 +122,38 @@ RegistrationResult optimise(const Eval& eval, const Eigen::Isometry3d& T_init,
 
 }  // namespace
 
-RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vector3d> points,
-                             const Eigen::Isometry3d& T_init, const RegistrationSettings& s) {
-  auto r = optimise(
+namespace {
+
+RegistrationResult align_p2d_once(const NdtTarget& target, std::span<const Eigen::Vector3d> points,
+                                  const Eigen::Isometry3d& T_init, const RegistrationSettings& s) {
+  return optimise(
       [&](const Eigen::Isometry3d& T, bool d) { return evaluate_p2d(target, points, T, s, d); },
       T_init, s);
+}
+
+}  // namespace
+
+RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vector3d> points,
+                             const Eigen::Isometry3d& T_init, const RegistrationSettings& s) {
+  s.validate();
+  const auto stride = static_cast<std::size_t>(s.coarse_stride);
+  Eigen::Isometry3d start = T_init;
+  RegistrationResult coarse;
+  if (stride > 1 && points.size() >= 64 * stride) {
+    // Coarse stage: every stride-th point gets the pose into the basin at a fraction of the cost.
+    std::vector<Eigen::Vector3d> sub;
+    sub.reserve(points.size() / stride + 1);
+    for (std::size_t i = 0; i < points.size(); i += stride) sub.push_back(points[i]);
+    RegistrationSettings sc = s;
+    sc.translation_tolerance_m *= 10.0;
+    sc.rotation_tolerance_rad *= 10.0;
+    coarse = align_p2d_once(target, sub, T_init, sc);
+    if (coarse.reason != StopReason::no_correspondences) start = coarse.T_target_source;
+  }
+  RegistrationResult r = align_p2d_once(target, points, start, s);
+  r.iterations += coarse.iterations;
+  r.evaluations += coarse.evaluations;
+  r.time_ms += coarse.time_ms;
   r.num_source = points.size();
   return r;
 }

@@ -19,10 +19,9 @@ constexpr double kMaxExponent = 40.0;
 /// Adds one Gaussian-pair term (the header's formulas) to `acc`.
 /// q: transformed source mean/point, C: rotated source covariance (zero for P2D),
 /// e: q - mu_target, B: inverse of the combined covariance.
-inline void accumulate_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
-                            const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
-                            const GaussConstants& k, bool derivatives, bool p2d,
-                            CostEvaluation& acc) {
+inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
+                               const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
+                               const GaussConstants& k, bool derivatives, CostEvaluation& acc) {
   const Eigen::Vector3d b = B * e;
   const double s = e.dot(b);
   const double x = 0.5 * k.d2 * s;
@@ -31,18 +30,18 @@ inline void accumulate_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
   acc.cost += f;
   ++acc.correspondences;
   if (!derivatives) return;
-  const Eigen::Vector3d r = p2d ? q : Eigen::Vector3d(q - C * b);
+  const Eigen::Vector3d r = q - C * b;
   Vector6d gs;
   gs.head<3>() = 2.0 * b;
   gs.tail<3>() = 2.0 * r.cross(b);
   // W = [I | Wr] with Wr = -hat(r) - C hat(b); 2 W^T B W in blocks.
   const Eigen::Matrix3d hb = lie::hat(b);
   Eigen::Matrix3d Wr = -lie::hat(r);
-  if (!p2d) Wr.noalias() -= C * hb;
+  Wr.noalias() -= C * hb;
   const Eigen::Matrix3d BWr = B * Wr;
   Eigen::Matrix3d E = b * r.transpose() + r * b.transpose();
   E.diagonal().array() -= 2.0 * b.dot(r);
-  if (!p2d) E.noalias() += 2.0 * hb * C * hb;
+  E.noalias() += 2.0 * hb * C * hb;
   Eigen::Matrix3d Hrr = 2.0 * Wr.transpose() * BWr + E;
   const double a = -0.5 * k.d2 * f;  // df/ds
   const double c = -0.5 * k.d2;
@@ -52,6 +51,43 @@ inline void accumulate_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
   H.topLeftCorner<3, 3>().noalias() += a * (2.0 * B + c * gs.head<3>() * gs.head<3>().transpose());
   H.topRightCorner<3, 3>().noalias() += a * (2.0 * BWr + c * gs.head<3>() * gs.tail<3>().transpose());
   H.bottomRightCorner<3, 3>().noalias() += a * (Hrr + c * gs.tail<3>() * gs.tail<3>().transpose());
+}
+
+/// The P2D case of accumulate_term (C = 0, r = q) written out entry by entry: the hot loop of
+/// P2D registration. Same formulas as the header; M = P hat(q), QM = hat(q) M.
+inline void accumulate_p2d_term(const Eigen::Vector3d& q, const Gaussian& g,
+                                const GaussConstants& k, bool derivatives, CostEvaluation& acc) {
+  const Eigen::Vector3d e = q - g.mean;
+  const Eigen::Matrix3d& P = g.icov;
+  const Eigen::Vector3d b = P * e;
+  const double x = 0.5 * k.d2 * e.dot(b);
+  if (!(x < kMaxExponent)) return;
+  const double f = k.d1 * std::exp(-x);
+  acc.cost += f;
+  ++acc.correspondences;
+  if (!derivatives) return;
+  const double a = -0.5 * k.d2 * f;  // df/ds
+  const double ac = a * (-0.5 * k.d2);
+  Vector6d gs;
+  gs.head<3>() = 2.0 * b;
+  gs.tail<3>() = 2.0 * q.cross(b);
+  acc.gradient += a * gs;
+  Eigen::Matrix3d M;
+  M.col(0) = q.z() * P.col(1) - q.y() * P.col(2);
+  M.col(1) = q.x() * P.col(2) - q.z() * P.col(0);
+  M.col(2) = q.y() * P.col(0) - q.x() * P.col(1);
+  Eigen::Matrix3d QM;
+  for (int j = 0; j < 3; ++j) QM.col(j) = q.cross(M.col(j));
+  const double bq = b.dot(q);
+  Matrix6d& H = acc.hessian;  // upper triangle; reduce() mirrors it
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i; j < 3; ++j) {
+      H(i, j) += 2.0 * a * P(i, j) + ac * gs[i] * gs[j];
+      const double E = b[i] * q[j] + q[i] * b[j] - (i == j ? 2.0 * bq : 0.0);
+      H(3 + i, 3 + j) += a * (E - 2.0 * QM(i, j)) + ac * gs[3 + i] * gs[3 + j];
+    }
+    for (int j = 0; j < 3; ++j) H(i, 3 + j) += -2.0 * a * M(i, j) + ac * gs[i] * gs[3 + j];
+  }
 }
 
 inline void add(CostEvaluation& a, const CostEvaluation& b) {
@@ -75,8 +111,8 @@ CostEvaluation reduce(std::size_t n, const Body& body) {
         add(a, b);
         return a;
       });
-  // Mirror the accumulated upper blocks into the lower-left block.
-  out.hessian.bottomLeftCorner<3, 3>() = out.hessian.topRightCorner<3, 3>().transpose();
+  // Only the upper triangle was accumulated: mirror it.
+  out.hessian.triangularView<Eigen::StrictlyLower>() = out.hessian.transpose();
   return out;
 }
 
@@ -88,12 +124,10 @@ CostEvaluation evaluate_p2d(const NdtTarget& target, std::span<const Eigen::Vect
   const GaussConstants k = gauss_constants(target.leaf_size(), settings.outlier_ratio);
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d t = T.translation();
-  const Eigen::Matrix3d zero = Eigen::Matrix3d::Zero();
+  const NeighbourView near = target.neighbours(settings.neighbourhood);
   return reduce(points.size(), [&](std::size_t i, CostEvaluation& acc) {
     const Eigen::Vector3d q = R * points[i] + t;
-    target.for_each_near(q, settings.neighbourhood, [&](const Gaussian& g) {
-      accumulate_term(q, zero, q - g.mean, g.icov, k, derivatives, true, acc);
-    });
+    near.for_each(q, [&](const Gaussian& g) { accumulate_p2d_term(q, g, k, derivatives, acc); });
   });
 }
 
@@ -103,12 +137,13 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
   const GaussConstants k = gauss_constants(target.leaf_size(), settings.outlier_ratio);
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d t = T.translation();
+  const NeighbourView near = target.neighbours(settings.neighbourhood);
   return reduce(source.size(), [&](std::size_t i, CostEvaluation& acc) {
     const Eigen::Vector3d q = R * source[i].mean + t;
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
-    target.for_each_near(q, settings.neighbourhood, [&](const Gaussian& g) {
+    near.for_each(q, [&](const Gaussian& g) {
       const Eigen::Matrix3d B = (C + g.cov).inverse();
-      accumulate_term(q, C, q - g.mean, B, k, derivatives, false, acc);
+      accumulate_d2d_term(q, C, q - g.mean, B, k, derivatives, acc);
     });
   });
 }

@@ -33,6 +33,9 @@ void RegistrationSettings::validate() const {
     throw ConfigError(
         fmt::format("max_line_search_steps: must be >= 1, got {}", max_line_search_steps));
   }
+  if (coarse_stride < 1) {
+    throw ConfigError(fmt::format("coarse_stride: must be >= 1, got {}", coarse_stride));
+  }
   if (num_threads < 1) {
     throw ConfigError(fmt::format("num_threads: must be >= 1, got {}", num_threads));
   }

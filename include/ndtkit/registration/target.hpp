@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "ndtkit/core/voxel_key.hpp"
@@ -28,53 +29,67 @@ struct Gaussian {
 bool make_gaussian(const Eigen::Vector3d& mean, const Eigen::Matrix3d& cov, double min_eigen_ratio,
                    std::uint32_t count, std::uint32_t label, Gaussian& out);
 
+/// The cells near each leaf for one neighbourhood, flattened: one hash lookup per query.
+struct NeighbourIndex {
+  tsl::robin_map<std::uint64_t, std::uint64_t, VoxelKeyHash> ranges;  ///< key -> begin<<32 | end
+  std::vector<std::uint32_t> cells;                                   ///< indices into cells()
+};
+
+class NdtTarget;
+
+/// A view for queries with one neighbourhood; cheap to copy, valid while the target lives.
+class NeighbourView {
+ public:
+  /// Calls fn(const Gaussian&) for every cell in the 1, 7 or 27 leaves around p, in a fixed order.
+  template <typename Fn>
+  void for_each(const Eigen::Vector3d& p, Fn&& fn) const;
+
+ private:
+  friend class NdtTarget;
+  NeighbourView(const NdtTarget& t, const NeighbourIndex& i) : target_(&t), index_(&i) {}
+  const NdtTarget* target_;
+  const NeighbourIndex* index_;
+};
+
 class NdtTarget {
  public:
   NdtTarget(std::vector<Gaussian> cells, double leaf_size_m);
+  ~NdtTarget();
+  NdtTarget(NdtTarget&&) noexcept;
+  NdtTarget& operator=(NdtTarget&&) noexcept;
 
   double leaf_size() const { return leaf_size_; }
+  double inv_leaf_size() const { return inv_leaf_; }
   const std::vector<Gaussian>& cells() const { return cells_; }
   std::size_t size() const { return cells_.size(); }
 
-  /// Calls fn(const Gaussian&) for every cell in the leaves around p (1, 7 or 27 leaves).
-  template <typename Fn>
-  void for_each_near(const Eigen::Vector3d& p, Neighbourhood nb, Fn&& fn) const;
+  /// Query view for a neighbourhood. Its index is built on first use (thread-safe) and kept.
+  NeighbourView neighbours(Neighbourhood nb) const;
 
- private:
-  void visit_leaf(const VoxelCoord& c, auto& fn) const {
-    if (!voxel_in_range(c)) return;
-    const auto it = leaves_.find(pack_voxel(c));
-    if (it == leaves_.end()) return;
-    const std::uint32_t begin = static_cast<std::uint32_t>(it->second >> 32);
-    const std::uint32_t end = static_cast<std::uint32_t>(it->second);
-    for (std::uint32_t i = begin; i < end; ++i) fn(cells_[i]);
+  /// Convenience: neighbours(nb).for_each(p, fn).
+  template <typename Fn>
+  void for_each_near(const Eigen::Vector3d& p, Neighbourhood nb, Fn&& fn) const {
+    neighbours(nb).for_each(p, fn);
   }
 
+ private:
+  struct Lazy;
   double leaf_size_;
   double inv_leaf_;
   std::vector<Gaussian> cells_;  // sorted by leaf
-  tsl::robin_map<std::uint64_t, std::uint64_t, VoxelKeyHash> leaves_;  // key -> begin<<32 | end
+  std::unique_ptr<Lazy> lazy_;
 };
 
 template <typename Fn>
-void NdtTarget::for_each_near(const Eigen::Vector3d& p, Neighbourhood nb, Fn&& fn) const {
-  const VoxelCoord c = voxel_coord(p, inv_leaf_);
-  visit_leaf(c, fn);
-  if (nb == Neighbourhood::k1) return;
-  if (nb == Neighbourhood::k7) {
-    for (int a = 0; a < 3; ++a) {
-      VoxelCoord m = c, q = c;
-      --m[a];
-      ++q[a];
-      visit_leaf(m, fn);
-      visit_leaf(q, fn);
-    }
-    return;
-  }
-  for (int dx = -1; dx <= 1; ++dx)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dz = -1; dz <= 1; ++dz)
-        if (dx || dy || dz) visit_leaf(VoxelCoord(c.x() + dx, c.y() + dy, c.z() + dz), fn);
+void NeighbourView::for_each(const Eigen::Vector3d& p, Fn&& fn) const {
+  const VoxelCoord c = voxel_coord(p, target_->inv_leaf_size());
+  if (!voxel_in_range(c)) return;
+  const auto it = index_->ranges.find(pack_voxel(c));
+  if (it == index_->ranges.end()) return;
+  const auto begin = static_cast<std::uint32_t>(it->second >> 32);
+  const auto end = static_cast<std::uint32_t>(it->second);
+  const Gaussian* cells = target_->cells().data();
+  for (std::uint32_t i = begin; i < end; ++i) fn(cells[index_->cells[i]]);
 }
 
 /// Target from an NDT map: every cell with >= min_points_per_cell points, regularised by the

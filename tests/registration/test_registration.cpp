@@ -188,3 +188,39 @@ TEST(RegistrationRealData, ScanPairConvergesFromManyStarts) {
     EXPECT_LT(ed.r_deg, 1.0) << "d2d draw " << draw;
   }
 }
+
+// KITTI 00 scans k -> k+g with ground-truth poses. The ground truth does not fit these scans
+// exactly (registrations find ~11.7 m of travel over 0-15 where it says 12.87 m; see
+// kitti00_first16/SOURCE.txt), so P2D and D2D are checked against each other tightly (a
+// lidar-consistent answer) and against the ground truth with a tolerance growing with the gap.
+TEST(RegistrationRealData, KittiScanToScanAgainstGroundTruth) {
+  NDTKIT_REQUIRE_DATA(dir, "kitti00_first16");
+  const io::KittiSequence seq(dir);
+  const SourceConfig sc;
+  const map::NdtMapConfig mc;
+  RegistrationSettings s, s27;
+  s27.neighbourhood = Neighbourhood::k27;
+  Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();  // start error: 0.42 m, 3 deg
+  delta.translation() = Eigen::Vector3d(0.3, -0.3, 0.05);
+  delta.linear() = lie::so3_exp(Eigen::Vector3d(0, 0, lie::rad(3.0)));
+  for (int k : {0, 10}) {
+    const NdtTarget target =
+        make_target(map::build_ndt_map(range_filtered(seq.scan(k), sc.min_range_m), mc));
+    for (int g : {1, 3, 5}) {
+      const PointCloud scan = seq.scan(k + g);
+      const Eigen::Isometry3d T_gt = seq.T_lidar0_lidar(k).inverse() * seq.T_lidar0_lidar(k + g);
+      const auto p = align_p2d(target, prepare_p2d_source(scan, sc), T_gt * delta, s);
+      const auto d = align_d2d(target, prepare_d2d_source(scan, sc, mc), T_gt * delta, s27);
+      EXPECT_TRUE(p.converged) << k << "->" << k + g << " " << to_string(p.reason);
+      EXPECT_TRUE(d.converged) << k << "->" << k + g << " " << to_string(d.reason);
+      const Errors pd = errors(p.T_target_source, d.T_target_source);
+      EXPECT_LT(pd.t_m, 0.03) << k << "->" << k + g;
+      EXPECT_LT(pd.r_deg, 0.1) << k << "->" << k + g;
+      const Errors gt = errors(T_gt, p.T_target_source);
+      EXPECT_LT(gt.t_m, 0.05 + 0.2 * g) << k << "->" << k + g;
+      EXPECT_LT(gt.r_deg, 0.15 + 0.2 * g) << k << "->" << k + g;
+      // The documented bias: lidar finds less travel than the ground truth says.
+      EXPECT_LT(p.T_target_source.translation().norm(), T_gt.translation().norm());
+    }
+  }
+}

@@ -120,15 +120,14 @@ int main(int argc, char** argv) {
       s.num_threads = th;
       const auto p = align_p2d(target, pts, init, s);
       record(row("ndtkit_p2d_k7_coarse8", name, th), p.T_target_source, p.time_ms);
-      RegistrationSettings s27 = s;
-      s27.neighbourhood = Neighbourhood::k27;
-      const auto d = align_d2d(target, cells, init, s27);
+      const auto d = align_d2d(target, cells, init, s);  // 27 leaves by default
       record(row("ndtkit_d2d_2m_k27", name, th), d.T_target_source, d.time_ms);
       RegistrationSettings single = s;
       single.coarse_stride = 1;
       const auto p1 = align_p2d(target, pts, init, single);
       record(row("ndtkit_p2d_k7_single_stage", name, th), p1.T_target_source, p1.time_ms);
       RegistrationSettings s7 = s;
+      s7.d2d_neighbourhood = Neighbourhood::k7;
       const auto d7 = align_d2d(target, cells, init, s7);
       record(row("ndtkit_d2d_2m_k7", name, th), d7.T_target_source, d7.time_ms);
     }

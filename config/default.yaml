@@ -11,7 +11,8 @@ registration:
   translation_tolerance_m: 0.0005  # converged when a step moves less than this (metres) and...
   rotation_tolerance_rad: 0.0001  # ...turns less than this (radians)
   outlier_ratio: 0.55  # expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)
-  neighbourhood: 7  # target leaves visited per query: 1, 7 or 27
+  neighbourhood: 7  # P2D: target leaves visited per point: 1, 7 or 27
+  d2d_neighbourhood: 27  # D2D: target leaves visited per cell: 1, 7 or 27
   max_step_m: 1  # longest translation of one step, metres
   max_step_rad: 0.1  # longest rotation of one step, radians
   armijo_c1: 0.0001  # line-search sufficient-decrease constant, (0, 0.5)

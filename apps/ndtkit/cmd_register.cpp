@@ -40,8 +40,9 @@ void run(const RegisterOptions& o) {
   config::Config cfg = load(o.common);
   if (o.target_cell > 0.0) cfg.map.cell_size_m = o.target_cell;
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
-  if (o.neighbourhood) {
-    cfg.registration.neighbourhood = static_cast<registration::Neighbourhood>(o.neighbourhood);
+  if (o.neighbourhood) {  // applies to the method being run
+    const auto nb = static_cast<registration::Neighbourhood>(o.neighbourhood);
+    (o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood) = nb;
   }
   cfg.validate();
   const Eigen::Isometry3d T_init = parse_pose(o.init, "--init");
@@ -81,7 +82,7 @@ void register_register(CLI::App& app) {
   cmd->add_option("--method", o->method, "p2d or d2d")->check(CLI::IsMember({"p2d", "d2d"}));
   cmd->add_option("--target-cell", o->target_cell, "target NDT cell size, m (default: config)");
   cmd->add_option("--source-cell", o->source_cell, "D2D source cell size, m (default: config)");
-  cmd->add_option("--neighbourhood", o->neighbourhood, "target leaves per query: 1, 7 or 27")
+  cmd->add_option("--neighbourhood", o->neighbourhood, "target leaves per query for this method: 1, 7 or 27")
       ->check(CLI::IsMember({1, 7, 27}));
   cmd->add_option("--init", o->init,
                   "initial T_target_source \"x y z roll pitch yaw\" (m, deg; R = Rz Ry Rx)");

@@ -37,7 +37,8 @@ void visit(registration::RegistrationSettings& c, V& v) {
     "converged when a step moves less than this (metres) and...");
   v("rotation_tolerance_rad", c.rotation_tolerance_rad, "...turns less than this (radians)");
   v("outlier_ratio", c.outlier_ratio, "expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)");
-  v("neighbourhood", c.neighbourhood, "target leaves visited per query: 1, 7 or 27");
+  v("neighbourhood", c.neighbourhood, "P2D: target leaves visited per point: 1, 7 or 27");
+  v("d2d_neighbourhood", c.d2d_neighbourhood, "D2D: target leaves visited per cell: 1, 7 or 27");
   v("max_step_m", c.max_step_m, "longest translation of one step, metres");
   v("max_step_rad", c.max_step_rad, "longest rotation of one step, radians");
   v("armijo_c1", c.armijo_c1, "line-search sufficient-decrease constant, (0, 0.5)");

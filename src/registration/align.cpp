@@ -147,6 +147,11 @@ RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vec
     RegistrationSettings sc = s;
     sc.translation_tolerance_m *= 10.0;
     sc.rotation_tolerance_rad *= 10.0;
+    // One leaf per point and half the rotation step: measured as the most robust cheap coarse
+    // stage (0 failures in 30 real 1 m / 10 deg starts and 60 simulated 0.5 m / 3 deg starts,
+    // where a 7-leaf coarse stage with full steps failed 2 of 60).
+    sc.neighbourhood = Neighbourhood::k1;
+    sc.max_step_rad *= 0.5;
     coarse = align_p2d_once(target, sub, T_init, sc);
     if (coarse.reason != StopReason::no_correspondences) start = coarse.T_target_source;
   }

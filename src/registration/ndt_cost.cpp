@@ -137,7 +137,7 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
   const GaussConstants k = gauss_constants(target.leaf_size(), settings.outlier_ratio);
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d t = T.translation();
-  const NeighbourView near = target.neighbours(settings.neighbourhood);
+  const NeighbourView near = target.neighbours(settings.d2d_neighbourhood);
   return reduce(source.size(), [&](std::size_t i, CostEvaluation& acc) {
     const Eigen::Vector3d q = R * source[i].mean + t;
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();

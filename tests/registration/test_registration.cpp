@@ -93,7 +93,7 @@ TEST(NdtCost, P2dDerivativesMatchCentralDifferences) {
 TEST(NdtCost, D2dDerivativesMatchCentralDifferences) {
   const FdProblem p = make_fd_problem();
   RegistrationSettings s;
-  s.neighbourhood = Neighbourhood::k27;
+  s.d2d_neighbourhood = Neighbourhood::k27;
   check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
     return evaluate_d2d(*p.target, p.cells, T, s, d);
   }, p.T);
@@ -178,9 +178,7 @@ TEST(RegistrationRealData, ScanPairConvergesFromManyStarts) {
   for (int draw = 0; draw < 10; ++draw) {
     const Eigen::Isometry3d init = perturbed(T_ref, rng, 1.0, 10.0);
     const auto p2d = align_p2d(target, pts, init, s);
-    RegistrationSettings s27 = s;
-    s27.neighbourhood = Neighbourhood::k27;  // D2D: wider basin (documented in docs/registration.md)
-    const auto d2d = align_d2d(target, cells, init, s27);
+    const auto d2d = align_d2d(target, cells, init, s);  // 27 leaves by default
     const Errors ep = errors(T_ref, p2d.T_target_source), ed = errors(T_ref, d2d.T_target_source);
     EXPECT_LT(ep.t_m, 0.05) << "p2d draw " << draw;
     EXPECT_LT(ep.r_deg, 1.0) << "p2d draw " << draw;
@@ -198,8 +196,7 @@ TEST(RegistrationRealData, KittiScanToScanAgainstGroundTruth) {
   const io::KittiSequence seq(dir);
   const SourceConfig sc;
   const map::NdtMapConfig mc;
-  RegistrationSettings s, s27;
-  s27.neighbourhood = Neighbourhood::k27;
+  const RegistrationSettings s;
   Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();  // start error: 0.42 m, 3 deg
   delta.translation() = Eigen::Vector3d(0.3, -0.3, 0.05);
   delta.linear() = lie::so3_exp(Eigen::Vector3d(0, 0, lie::rad(3.0)));
@@ -210,7 +207,7 @@ TEST(RegistrationRealData, KittiScanToScanAgainstGroundTruth) {
       const PointCloud scan = seq.scan(k + g);
       const Eigen::Isometry3d T_gt = seq.T_lidar0_lidar(k).inverse() * seq.T_lidar0_lidar(k + g);
       const auto p = align_p2d(target, prepare_p2d_source(scan, sc), T_gt * delta, s);
-      const auto d = align_d2d(target, prepare_d2d_source(scan, sc, mc), T_gt * delta, s27);
+      const auto d = align_d2d(target, prepare_d2d_source(scan, sc, mc), T_gt * delta, s);
       EXPECT_TRUE(p.converged) << k << "->" << k + g << " " << to_string(p.reason);
       EXPECT_TRUE(d.converged) << k << "->" << k + g << " " << to_string(d.reason);
       const Errors pd = errors(p.T_target_source, d.T_target_source);

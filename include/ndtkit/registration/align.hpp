@@ -14,7 +14,8 @@
 namespace ndtkit::registration {
 
 /// Newton's method with an Armijo line search on evaluate_p2d. With settings.coarse_stride > 1 it
-/// first converges on every coarse_stride-th point with ten times looser tolerances, then refines
+/// first converges on every coarse_stride-th point (one leaf per point, half the rotation step,
+/// ten times looser tolerances), then refines
 /// on all points (iterations, evaluations and time are summed over both stages).
 RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vector3d> points,
                              const Eigen::Isometry3d& T_target_source_init,

@@ -20,7 +20,12 @@ struct RegistrationSettings {
   double rotation_tolerance_rad = 1e-4;
   /// Expected fraction of outlier points (Magnusson 2009 Eq. 6.8; PCL's default 0.55).
   double outlier_ratio = 0.55;
+  /// Target leaves visited per source point (P2D).
   Neighbourhood neighbourhood = Neighbourhood::k7;
+  /// Target leaves visited per source cell (D2D): its source cells are larger than the target
+  /// leaves, and 27 leaves widen its basin (1 m / 10 deg starts on the real pair; 7 leaves fail
+  /// one in ten).
+  Neighbourhood d2d_neighbourhood = Neighbourhood::k27;
   /// Longest translation of one Newton step, metres; longer steps are scaled down.
   double max_step_m = 1.0;
   /// Longest rotation of one Newton step, radians.

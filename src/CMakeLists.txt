@@ -25,6 +25,10 @@ ndtkit_module(config
   DEPS ndtkit::map ndtkit::registration
   PRIVATE_DEPS yaml-cpp)
 
+find_package(embree 3 REQUIRED)
+find_package(PNG REQUIRED)
 ndtkit_module(sim
-  SOURCES sim/analytic_scene.cpp
-  DEPS ndtkit::core)
+  SOURCES sim/world.cpp sim/raycaster.cpp sim/route.cpp sim/lidar.cpp
+          sim/scenario.cpp sim/world_gen.cpp sim/gnss.cpp sim/drive.cpp
+  DEPS ndtkit::core ndtkit::io TBB::tbb
+  PRIVATE_DEPS embree yaml-cpp PNG::PNG)

@@ -1,31 +1,35 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The built-in demonstration: a simulated street, an NDT map from one pass, and scan-to-map
-// positioning of the other scans with P2D and D2D from perturbed starts.
+// The built-in demonstration: a simulated road scene, an NDT map from every other scan of one
+// drive, and scan-to-map positioning of the scans in between with P2D and D2D from perturbed
+// starts. Scans are motion-compensated (simulated at a fixed pose) so the figures show the
+// registration alone.
 #include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <random>
 
 #include "common.hpp"
+#include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
-#include "ndtkit/sim/analytic_scene.hpp"
+#include "ndtkit/sim/lidar.hpp"
+#include "ndtkit/sim/raycaster.hpp"
+#include "ndtkit/sim/world_gen.hpp"
 
 namespace ndtkit::app {
 namespace {
 
 struct DemoOptions {
   CommonOptions common;
-  std::string out = "out/demo";
+  std::string out = "out/demo", scenario = NDTKIT_SCENARIO_DIR "/suburban.yaml";
   std::uint32_t seed = 1;
   int scans = 41;
-  double perturb_m = 0.5, perturb_deg = 3.0;
+  double spacing_s = 0.2, perturb_m = 0.5, perturb_deg = 3.0;
 };
 
 struct MethodStats {
@@ -49,7 +53,7 @@ nlohmann::json summarise(const MethodStats& m) {
           {"source_cell_m", m.source_cell_m},
           {"scans", m.pos_err.size()},
           {"success_pct", 100.0 * ok / n},
-          {"ate_pos_m", std::sqrt(sp / n)},  // seed 001 Eq. 6
+          {"ate_pos_m", std::sqrt(sp / n)},    // seed 001 Eq. 6
           {"ate_rot_deg", std::sqrt(sr / n)},  // seed 001 Eq. 7
           {"median_time_ms", t.empty() ? 0.0 : t[t.size() / 2]}};
 }
@@ -57,24 +61,25 @@ nlohmann::json summarise(const MethodStats& m) {
 void run(const DemoOptions& o) {
   config::Config cfg = load(o.common);
   std::filesystem::create_directories(o.out);
-  const sim::Scene scene = sim::make_street_scene(o.seed, 160.0);
-  sim::LidarModel lidar;
-  lidar.range_noise_m = 0.02;
+  sim::Scenario sc = sim::load_scenario(o.scenario);
+  sc.seed = o.seed;
+  const sim::World world = sim::generate_static_world(sc, 0);
+  const sim::Raycaster rc(world);
+  const sim::Route route = sc.route();
+  spdlog::info("simulating {} scans of a {}-channel lidar in '{}' (seed {})", o.scans,
+               sc.lidar.elevations_deg.size(), sc.name, o.seed);
   std::vector<Eigen::Isometry3d> T_world_lidar;
-  for (int i = 0; i < o.scans; ++i) {
-    const double x = -40.0 + 80.0 * i / std::max(1, o.scans - 1);
-    T_world_lidar.push_back(lie::pose_from_xyzrpy(x, 0.4 * std::sin(0.05 * x), 1.8, 0.0, 0.0,
-                                                  0.05 * std::cos(0.05 * x)));
-  }
-  spdlog::info("simulating {} scans of a {}-beam lidar in a street scene (seed {})", o.scans,
-               lidar.beams, o.seed);
   map::NdtMap world_map(cfg.map, "world");
   std::vector<PointCloud> scans(o.scans);
   for (int i = 0; i < o.scans; ++i) {
-    scans[i] = sim::simulate_scan(scene, T_world_lidar[i], lidar, o.seed * 1000u + i);
-    if (i % 2 == 0) world_map.insert(scans[i], T_world_lidar[i]);
+    T_world_lidar.push_back(sim::vehicle_pose(route, sc.drives[0].profile, i * o.spacing_s));
+    std::mt19937_64 rng(sim::stream_seed(o.seed, 900 + i));
+    const Eigen::Isometry3d T = T_world_lidar.back();
+    scans[i] = sim::simulate_sweep(rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0,
+                                   sc.lidar, sim::Weather{}, rng);
+    if (i % 2 == 0) world_map.insert(scans[i], T);
   }
-  const std::string map_path = o.out + "/street.ndtmap";
+  const std::string map_path = o.out + "/map.ndtmap";
   map::save_ndt_map(map_path, world_map);
   const map::MapFileInfo info = map::read_map_file(map_path).info;
   spdlog::info("map from the even scans: {} cells, {} B -> {}", info.cells, info.file_bytes,
@@ -85,7 +90,7 @@ void run(const DemoOptions& o) {
   std::mt19937 rng(o.seed);
   std::normal_distribution<double> g(0.0, 1.0);
   for (int i = 1; i < o.scans; i += 2) {
-    Eigen::Vector3d dt(g(rng), g(rng), 0.2 * g(rng)), dr(0.1 * g(rng), 0.1 * g(rng), g(rng));
+    const Eigen::Vector3d dt(g(rng), g(rng), 0.2 * g(rng)), dr(0.1 * g(rng), 0.1 * g(rng), g(rng));
     Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();  // error in the lidar frame
     delta.linear() = lie::so3_exp(dr.normalized() * lie::rad(o.perturb_deg));
     delta.translation() = dt.normalized() * o.perturb_m;
@@ -119,7 +124,8 @@ void run(const DemoOptions& o) {
                              row["median_time_ms"].get<double>());
     rows.push_back(row);
   }
-  const nlohmann::json out{{"map", map_path}, {"map_cells", info.cells}, {"rows", rows}};
+  const nlohmann::json out{{"scenario", sc.name}, {"map", map_path}, {"map_cells", info.cells},
+                           {"rows", rows}};
   io::write_file_atomic(o.out + "/results.json", out.dump(2) + "\n");
   spdlog::info("results: {}/results.json", o.out);
   if (o.common.json) std::cout << out.dump(2) << "\n";
@@ -129,11 +135,13 @@ void run(const DemoOptions& o) {
 
 void register_demo(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
-  auto* cmd = app.add_subcommand("demo", "simulated street: build a map, position scans on it");
+  auto* cmd = app.add_subcommand("demo", "simulated road: build a map, position scans on it");
   cmd->add_option("--out", o->out, "output directory");
+  cmd->add_option("--scenario", o->scenario, "scenario YAML");
   cmd->add_option("--seed", o->seed, "scene seed");
   cmd->add_option("--scans", o->scans, "number of simulated scans (>= 2)")
       ->check(CLI::Range(2, 100000));
+  cmd->add_option("--spacing", o->spacing_s, "seconds of driving between scans");
   cmd->add_option("--perturb-m", o->perturb_m, "initial position error, m");
   cmd->add_option("--perturb-deg", o->perturb_deg, "initial rotation error, deg");
   add_common(*cmd, o->common);

@@ -30,5 +30,6 @@ void register_config(CLI::App& app);
 void register_map(CLI::App& app);
 void register_register(CLI::App& app);
 void register_demo(CLI::App& app);
+void register_sim(CLI::App& app);
 
 }  // namespace ndtkit::app

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   ndtkit::app::register_map(app);
   ndtkit::app::register_register(app);
   ndtkit::app::register_demo(app);
+  ndtkit::app::register_sim(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

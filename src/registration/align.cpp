@@ -71,7 +71,7 @@ RegistrationResult optimise(const Eval& eval, const Eigen::Isometry3d& T_init,
       const Vector6d d = clamp_step(newton, s, radius);
       const bool clamped = d != newton;
       res.iterations = it + 1;
-      if (is_small(d, s)) {  // the Newton step itself is below tolerance: at the minimum
+      if (is_small(newton, s)) {  // the Newton step itself is below tolerance: at the minimum
         res.reason = StopReason::converged;
         break;
       }
@@ -93,17 +93,17 @@ RegistrationResult optimise(const Eval& eval, const Eigen::Isometry3d& T_init,
         step = backtrack(step, cur.cost, slope, trial.cost);
       }
       if (!accepted) {
-        // No decrease along a descent direction: a minimum up to the cost's discontinuities
-        // (points changing cells) when the tried steps reached the tolerance.
-        res.reason = is_small(step * d, s) ? StopReason::converged : StopReason::line_search_failed;
+        // No decrease along a descent direction. Near the minimum the cost's discontinuities
+        // (points changing cells) cause this: converged if the Newton step is within 10x the
+        // tolerance, otherwise a real failure.
+        res.reason = is_small(0.1 * newton, s) ? StopReason::converged
+                                               : StopReason::line_search_failed;
         break;
       }
-      if (is_small(step * d, s)) {
-        res.reason = StopReason::converged;
-        break;
-      }
+      // A short accepted step only means convergence if it was the full Newton step (checked at
+      // the top of the next iteration); a step shortened by the radius or the line search is not.
       if (step < 1.0) {
-        radius *= std::max(step, 0.05);
+        radius = std::max(radius * std::max(step, 0.05), 0.01);
       } else if (clamped) {
         radius = std::min(1.0, 2.0 * radius);
       }

@@ -17,8 +17,8 @@ constexpr std::size_t kGrain = 128;
 constexpr double kMaxExponent = 40.0;
 
 /// Adds one Gaussian-pair term (the header's formulas) to `acc`.
-/// q: transformed source mean/point, C: rotated source covariance (zero for P2D),
-/// e: q - mu_target, B: inverse of the combined covariance.
+/// q: rotated source mean relative to the sensor position, C: rotated source covariance,
+/// e: transformed mean - mu_target, B: inverse of the combined covariance.
 inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
                                const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
                                const GaussConstants& k, bool derivatives, CostEvaluation& acc) {
@@ -55,9 +55,9 @@ inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d&
 
 /// The P2D case of accumulate_term (C = 0, r = q) written out entry by entry: the hot loop of
 /// P2D registration. Same formulas as the header; M = P hat(q), QM = hat(q) M.
-inline void accumulate_p2d_term(const Eigen::Vector3d& q, const Gaussian& g,
-                                const GaussConstants& k, bool derivatives, CostEvaluation& acc) {
-  const Eigen::Vector3d e = q - g.mean;
+inline void accumulate_p2d_term(const Eigen::Vector3d& q, const Eigen::Vector3d& e,
+                                const Gaussian& g, const GaussConstants& k, bool derivatives,
+                                CostEvaluation& acc) {
   const Eigen::Matrix3d& P = g.icov;
   const Eigen::Vector3d b = P * e;
   const double x = 0.5 * k.d2 * e.dot(b);
@@ -126,8 +126,9 @@ CostEvaluation evaluate_p2d(const NdtTarget& target, std::span<const Eigen::Vect
   const Eigen::Vector3d t = T.translation();
   const NeighbourView near = target.neighbours(settings.neighbourhood);
   return reduce(points.size(), [&](std::size_t i, CostEvaluation& acc) {
-    const Eigen::Vector3d q = R * points[i] + t;
-    near.for_each(q, [&](const Gaussian& g) { accumulate_p2d_term(q, g, k, derivatives, acc); });
+    const Eigen::Vector3d q = R * points[i];  // relative to the sensor position t
+    const Eigen::Vector3d x = q + t;
+    near.for_each(x, [&](const Gaussian& g) { accumulate_p2d_term(q, x - g.mean, g, k, derivatives, acc); });
   });
 }
 
@@ -139,11 +140,12 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
   const Eigen::Vector3d t = T.translation();
   const NeighbourView near = target.neighbours(settings.d2d_neighbourhood);
   return reduce(source.size(), [&](std::size_t i, CostEvaluation& acc) {
-    const Eigen::Vector3d q = R * source[i].mean + t;
+    const Eigen::Vector3d q = R * source[i].mean;  // relative to the sensor position t
+    const Eigen::Vector3d x = q + t;
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
-    near.for_each(q, [&](const Gaussian& g) {
+    near.for_each(x, [&](const Gaussian& g) {
       const Eigen::Matrix3d B = (C + g.cov).inverse();
-      accumulate_d2d_term(q, C, q - g.mean, B, k, derivatives, acc);
+      accumulate_d2d_term(q, C, x - g.mean, B, k, derivatives, acc);
     });
   });
 }

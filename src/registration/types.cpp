@@ -63,10 +63,9 @@ GaussConstants gauss_constants(double cell_size_m, double outlier_ratio) {
 }
 
 Eigen::Isometry3d apply_perturbation(const Eigen::Isometry3d& T, const Vector6d& delta) {
-  const Eigen::Matrix3d dR = lie::so3_exp(delta.tail<3>());
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
-  out.linear() = dR * T.linear();
-  out.translation() = dR * T.translation() + delta.head<3>();
+  out.linear() = lie::so3_exp(delta.tail<3>()) * T.linear();
+  out.translation() = T.translation() + delta.head<3>();
   return out;
 }
 

@@ -11,7 +11,9 @@
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/ndt_cost.hpp"
 #include "ndtkit/registration/source.hpp"
-#include "ndtkit/sim/analytic_scene.hpp"
+#include "ndtkit/sim/lidar.hpp"
+#include "ndtkit/sim/raycaster.hpp"
+#include "ndtkit/sim/world_gen.hpp"
 #include "test_data.hpp"
 
 using namespace ndtkit;
@@ -130,17 +132,25 @@ Eigen::Isometry3d read_matrix4(const std::filesystem::path& p) {
 }  // namespace
 
 TEST(Registration, DeterministicAcrossThreadCounts) {
-  const sim::Scene scene = sim::make_street_scene(4);
-  const sim::LidarModel lidar;
-  const Eigen::Isometry3d T_w_a = lie::pose_from_xyzrpy(0, 0, 1.8, 0, 0, 0);
-  const Eigen::Isometry3d T_w_b = lie::pose_from_xyzrpy(1.2, 0.3, 1.8, 0, 0, 0.05);
+  const sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
+  const sim::World world = sim::generate_static_world(sc, 0);
+  const sim::Raycaster rc(world);
+  const sim::LidarModel lidar = sim::LidarModel::hdl64();
+  const auto scan = [&](const Eigen::Isometry3d& T) {
+    std::mt19937_64 rng(1);
+    return sim::simulate_sweep(rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar,
+                               sim::Weather{}, rng);
+  };
+  const Eigen::Isometry3d T_w_a = sim::vehicle_pose(sc.route(), sc.drives[0].profile, 3.0);
+  const Eigen::Isometry3d T_w_b = sim::vehicle_pose(sc.route(), sc.drives[0].profile, 3.15);
   map::NdtMap m{map::NdtMapConfig{}};
-  m.insert(sim::simulate_scan(scene, T_w_a, lidar), T_w_a);
+  m.insert(scan(T_w_a), T_w_a);
   const NdtTarget target = make_target(m);
-  const auto pts = prepare_p2d_source(sim::simulate_scan(scene, T_w_b, lidar), SourceConfig{});
+  const auto pts = prepare_p2d_source(scan(T_w_b), SourceConfig{});
   RegistrationSettings s1, s2;
   s2.num_threads = 2;
-  const Eigen::Isometry3d init = lie::pose_from_xyzrpy(1.0, 0.0, 1.8, 0, 0, 0);
+  Eigen::Isometry3d init = T_w_b;
+  init.translation() += Eigen::Vector3d(0.4, -0.3, 0.0);
   const auto a = align_p2d(target, pts, init, s1), b = align_p2d(target, pts, init, s2);
   EXPECT_EQ(a.T_target_source.matrix(), b.T_target_source.matrix());
   EXPECT_EQ(a.iterations, b.iterations);

@@ -1,13 +1,15 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The NDT costs with analytic gradient and Hessian w.r.t. the left perturbation
-// delta = (rho, phi), p' = Exp(phi) (T p) + rho, evaluated at delta = 0.
+// The NDT costs with analytic gradient and Hessian w.r.t. the perturbation delta = (rho, phi) of
+// apply_perturbation: p' = Exp(phi) (T p - t) + t + rho (rotation about the sensor position t),
+// evaluated at delta = 0.
 //
 //  P2D (Magnusson 2009 Eq. 6.9-6.13): per point p and target cell (mu, Sigma):
 //      e = T p - mu,   s = e^T Sigma^-1 e,   f = d1 exp(-d2 s / 2)
 //  D2D (Stoyanov et al. 2012, Eq. 4-6): per source cell (mu_i, C_i) and target cell (mu_j, C_j):
 //      e = R mu_i + t - mu_j,   B = (R C_i R^T + C_j)^-1,   s = e^T B e,   f = d1 exp(-d2 s / 2)
 //  The cost is sum f (d1 < 0): minimising it maximises the NDT score. P2D is D2D with C_i = 0.
-//  Derivatives of s (q = R mu_i + t, C = R C_i R^T, b = B e, r = q - C b; A_k = hat(e_k)):
+//  Derivatives of s (q = R mu_i, the transformed point relative to the sensor position; C =
+//  R C_i R^T, b = B e, r = q - C b):
 //      ds/drho = 2 b,  ds/dphi = 2 r x b
 //      d2s = 2 W^T B W + [0 0; 0 E],  W = [I | -hat(r) - C hat(b)],
 //      E = b r^T + r b^T - 2 (b.r) I + 2 hat(b) C hat(b)

@@ -62,8 +62,10 @@ struct RegistrationResult {
   double score = 0.0;
   std::size_t num_correspondences = 0;
   std::size_t num_source = 0;  ///< source points (P2D) or source cells (D2D) used
-  /// Hessian and gradient of the cost (= -score) at the result w.r.t. the left perturbation
-  /// (rho, phi): p' = Exp(phi) (T p) + rho. Its inverse, scaled, approximates the pose covariance.
+  /// Hessian and gradient of the cost (= -score) at the result w.r.t. the perturbation
+  /// (rho, phi) of apply_perturbation: rotation phi about the sensor position (the source origin
+  /// in the target frame), then translation rho. Its inverse, scaled, approximates the pose
+  /// covariance.
   Matrix6d H = Matrix6d::Zero();
   Vector6d b = Vector6d::Zero();
   double time_ms = 0.0;
@@ -76,7 +78,9 @@ struct GaussConstants {
 };
 GaussConstants gauss_constants(double cell_size_m, double outlier_ratio);
 
-/// Applies the left perturbation (rho, phi): T' = [Exp(phi) R, Exp(phi) t + rho].
+/// Applies the perturbation (rho, phi) used by the optimiser: T' = [Exp(phi) R, t + rho], i.e. a
+/// rotation about the sensor position t, so rotation and translation stay decoupled however far
+/// the scan lies from the target frame's origin.
 Eigen::Isometry3d apply_perturbation(const Eigen::Isometry3d& T, const Vector6d& delta);
 
 }  // namespace ndtkit::registration

@@ -1,0 +1,193 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/sim/drive.hpp"
+
+#include <fmt/format.h>
+#include <png.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/sim/gnss.hpp"
+#include "ndtkit/sim/labels.hpp"
+#include "ndtkit/sim/raycaster.hpp"
+#include "ndtkit/sim/world_gen.hpp"
+
+namespace ndtkit::sim {
+namespace fs = std::filesystem;
+namespace {
+
+std::string number(double v) { return fmt::format("{}", v); }
+
+void write_gnss(const fs::path& path, const std::vector<GnssFix>& fixes, const char* what) {
+  std::string s = fmt::format("# {} GNSS solution, world frame: t_s x_m y_m z_m sigma_m\n", what);
+  for (const GnssFix& f : fixes) {
+    s += fmt::format("{} {} {} {} {}\n", number(f.t), number(f.position.x()), number(f.position.y()),
+                     number(f.position.z()), number(f.sigma_m));
+  }
+  io::write_file_atomic(path, s);
+}
+
+constexpr const char* kCalib =
+    "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nP1: 1 0 0 0 0 1 0 0 0 0 1 0\nP2: 1 0 0 0 0 1 0 0 0 0 1 0\n"
+    "P3: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 1 0 0 0 0 1 0 0 0 0 1 0\n";
+
+}  // namespace
+
+DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir, int num_threads,
+                        const std::function<void(std::size_t, std::size_t)>& progress) {
+  if (di >= sc.drives.size()) throw InvalidArgument("write_drive: no such drive");
+  const auto t_start = std::chrono::steady_clock::now();
+  const DriveSpec& drive = sc.drives[di];
+  DriveReport rep;
+  rep.name = drive.name;
+  for (const char* sub : {"velodyne", "labels", "point_times"}) fs::create_directories(dir / sub);
+  const Route route = sc.route();
+  const World world = generate_static_world(sc, di);
+  const Raycaster rc(world);
+  const std::vector<Actor> actors = generate_actors(sc, di);
+  const PoseFn pose = [&](double t) { return vehicle_pose(route, drive.profile, t); };
+  const double period = sc.lidar.period_s();
+  const auto n_scans = static_cast<std::size_t>(std::floor(drive.duration_s / period + 1e-9));
+  std::vector<std::size_t> points(n_scans), rays(n_scans), particles(n_scans);
+  tbb::task_arena arena(std::max(1, num_threads));
+  const std::size_t batch = 4 * static_cast<std::size_t>(std::max(1, num_threads));
+  for (std::size_t b0 = 0; b0 < n_scans; b0 += batch) {
+    const std::size_t b1 = std::min(n_scans, b0 + batch);
+    arena.execute([&] {
+      tbb::parallel_for(b0, b1, [&](std::size_t k) {
+        const double t0 = k * period;
+        // Moving actors are posed at mid-sweep; the ego motion is exact per column.
+        const World movers = pose_actors(route, actors, t0 + 0.5 * period);
+        std::unique_ptr<Raycaster> mrc;
+        if (!movers.triangles.empty()) mrc = std::make_unique<Raycaster>(movers);
+        std::mt19937_64 rng(stream_seed(sc.seed, 1'000'000ull * (di + 1) + k));
+        SweepStats st;
+        const PointCloud cloud = simulate_sweep(rc, world, mrc.get(), mrc ? &movers : nullptr, pose,
+                                                t0, sc.lidar, drive.weather, rng, &st);
+        const std::string stem = fmt::format("{:06d}", k);
+        io::write_kitti_bin(dir / "velodyne" / (stem + ".bin"), cloud);
+        io::write_labels(dir / "labels" / (stem + ".label"), cloud.label);
+        io::write_file_atomic(dir / "point_times" / (stem + ".bin"),
+                              std::span<const std::uint8_t>(
+                                  reinterpret_cast<const std::uint8_t*>(cloud.time.data()),
+                                  cloud.time.size() * sizeof(float)));
+        points[k] = cloud.size();
+        rays[k] = st.rays;
+        particles[k] = st.particle_returns;
+      });
+    });
+    if (progress) progress(b1, n_scans);
+  }
+  std::vector<Eigen::Isometry3d> poses;
+  std::string times;
+  for (std::size_t k = 0; k < n_scans; ++k) {
+    poses.push_back(pose(k * period));
+    times += number(k * period) + "\n";
+    rep.points += points[k];
+    rep.rays += rays[k];
+    rep.particle_returns += particles[k];
+  }
+  io::write_kitti_poses(dir / "poses.txt", poses);
+  io::write_file_atomic(dir / "times.txt", times);
+  io::write_file_atomic(dir / "calib.txt", std::string_view(kCalib));
+  const auto truth = [&](double t) { return Eigen::Vector3d(pose(t).translation()); };
+  const auto denied = [&](double t) {
+    return in_tunnel(sc, drive.profile.start_s_m + drive.profile.speed_mps * t);
+  };
+  const auto ppk = simulate_gnss(GnssKind::ppk, sc.gnss, drive.duration_s, truth, denied,
+                                 stream_seed(sc.seed, 7000 + di));
+  const auto online = simulate_gnss(GnssKind::online, sc.gnss, drive.duration_s, truth, denied,
+                                    stream_seed(sc.seed, 8000 + di));
+  write_gnss(dir / "gnss_ppk.txt", ppk, "post-processed (PPK-like)");
+  write_gnss(dir / "gnss_online.txt", online, "online");
+  rep.gnss_ppk = ppk.size();
+  rep.gnss_online = online.size();
+  rep.scans = n_scans;
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return rep;
+}
+
+namespace {
+
+std::array<std::uint8_t, 3> class_colour(std::uint16_t c) {
+  switch (c) {
+    case cls::road: return {80, 80, 80};
+    case cls::parking: return {120, 100, 120};
+    case cls::sidewalk: return {170, 150, 170};
+    case cls::terrain: return {150, 190, 100};
+    case cls::building: return {200, 120, 60};
+    case cls::fence: return {230, 200, 60};
+    case cls::other_structure: return {160, 60, 200};
+    case cls::vegetation: return {30, 130, 30};
+    case cls::trunk: return {110, 70, 20};
+    case cls::pole: return {250, 250, 250};
+    case cls::traffic_sign: return {255, 0, 0};
+    case cls::car: return {60, 120, 250};
+    default: return {0, 0, 0};
+  }
+}
+
+}  // namespace
+
+void write_topdown_png(const Scenario& sc, std::size_t di, const fs::path& png, double px) {
+  const World world = generate_static_world(sc, di);
+  const Raycaster rc(world);
+  const Route route = sc.route();
+  Eigen::AlignedBox2d box;
+  for (double s = 0; s < route.length(); s += 5.0) {
+    const double e = sc.road.half_width_m() + 30.0;
+    box.extend(route.at(s, e));
+    box.extend(route.at(s, -e));
+  }
+  const int W = static_cast<int>(box.sizes().x() / px) + 1, H = static_cast<int>(box.sizes().y() / px) + 1;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(W) * H * 3, 255);
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c) {
+      const Eigen::Vector3d o(box.min().x() + (c + 0.5) * px, box.max().y() - (r + 0.5) * px, 60.0);
+      if (auto hit = rc.cast(o, -Eigen::Vector3d::UnitZ(), 100.0)) {
+        const auto col = class_colour(world.surfaces[hit->surface].semantic);
+        std::copy(col.begin(), col.end(), img.begin() + 3 * (static_cast<std::size_t>(r) * W + c));
+      }
+    }
+  const std::array<std::array<std::uint8_t, 3>, 4> traj_col = {{{255, 0, 255}, {0, 220, 255}, {255, 140, 0}, {0, 0, 0}}};
+  for (std::size_t d = 0; d < sc.drives.size(); ++d) {
+    for (double t = 0; t < sc.drives[d].duration_s; t += 0.02) {
+      const Eigen::Vector3d p = vehicle_pose(route, sc.drives[d].profile, t).translation();
+      const int c = static_cast<int>((p.x() - box.min().x()) / px), r = static_cast<int>((box.max().y() - p.y()) / px);
+      for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+          if (r + dr < 0 || r + dr >= H || c + dc < 0 || c + dc >= W) continue;
+          const auto& col = traj_col[std::min<std::size_t>(d, 3)];
+          std::copy(col.begin(), col.end(), img.begin() + 3 * (static_cast<std::size_t>(r + dr) * W + c + dc));
+        }
+    }
+  }
+  const fs::path tmp = png.string() + ".tmp";
+  FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw IoError(png.string() + ": cannot create");
+  png_structp ps = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(ps);
+  if (setjmp(png_jmpbuf(ps))) {
+    png_destroy_write_struct(&ps, &info);
+    std::fclose(f);
+    fs::remove(tmp);
+    throw IoError(png.string() + ": PNG encoding failed");
+  }
+  png_init_io(ps, f);
+  png_set_IHDR(ps, info, W, H, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(ps, info);
+  for (int r = 0; r < H; ++r) png_write_row(ps, img.data() + 3 * static_cast<std::size_t>(r) * W);
+  png_write_end(ps, nullptr);
+  png_destroy_write_struct(&ps, &info);
+  if (std::fclose(f) != 0) throw IoError(png.string() + ": write failed");
+  fs::rename(tmp, png);
+}
+
+}  // namespace ndtkit::sim

@@ -7,3 +7,9 @@ target_link_libraries(ndtkit_bench_registration PRIVATE ndtkit::registration ndt
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_registration)
+
+add_executable(ndtkit_bench_sim bench_sim.cpp)
+target_link_libraries(ndtkit_bench_sim PRIVATE ndtkit::sim nlohmann_json::nlohmann_json)
+target_compile_definitions(ndtkit_bench_sim PRIVATE
+  NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
+ndtkit_target_options(ndtkit_bench_sim)

@@ -8,5 +8,5 @@ bash scripts/install_deps.sh
 bash scripts/build.sh build -DNDTKIT_BUILD_TESTS=OFF
 out=${1:-out/demo}
 ./build/apps/ndtkit demo --out "$out"
-echo "results: $out/results.json, map: $out/street.ndtmap"
-./build/apps/ndtkit map info "$out/street.ndtmap" --json
+echo "results: $out/results.json, map: $out/map.ndtmap"
+./build/apps/ndtkit map info "$out/map.ndtmap" --json

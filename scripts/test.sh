@@ -17,5 +17,7 @@ else
   # The CLI end to end: the demo and a map round trip.
   ./build/apps/ndtkit config dump > /dev/null
   ./build/apps/ndtkit demo --out build/ci-demo --scans 9 > /dev/null
-  ./build/apps/ndtkit map info build/ci-demo/street.ndtmap --json > /dev/null
+  ./build/apps/ndtkit map info build/ci-demo/map.ndtmap --json > /dev/null
+  ./build/apps/ndtkit sim --scenario suburban --duration 0.3 --lidar hdl64 -o build/ci-sim > /dev/null
+  ./build/apps/ndtkit map build --sequence build/ci-sim/february --cell-size 1 -o build/ci-sim/f.ndtmap > /dev/null
 fi

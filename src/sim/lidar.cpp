@@ -61,7 +61,10 @@ PointCloud simulate_sweep(const Raycaster& static_rc, const World& static_world,
   SweepStats st;
   PointCloud cloud;
   cloud.frame = "lidar";
-  cloud.reserve(static_cast<std::size_t>(lidar.columns) * n_beams / 2, true, true, true);
+  cloud.reserve(static_cast<std::size_t>(lidar.columns) * n_beams, true, true, true);
+  // Probability that a particle lies within the range where it can return light.
+  const double p_particle =
+      lambda > 0.0 ? 1.0 - std::exp(-lambda * weather.precipitation_max_range_m) : 0.0;
   const double dt = lidar.period_s() / lidar.columns;
   for (int j = 0; j < lidar.columns; ++j) {
     const double tau = j * dt;
@@ -83,7 +86,12 @@ PointCloud simulate_sweep(const Raycaster& static_rc, const World& static_world,
         }
       }
       // Precipitation: the first particle along the ray (exponential free path) returns first.
-      const double particle = lambda > 0.0 ? -std::log(1.0 - uni(rng)) / lambda : 1e300;
+      // Sampled by inversion, only for the rays whose particle falls inside the return range.
+      double particle = 1e300;
+      if (p_particle > 0.0) {
+        const double u = uni(rng);
+        if (u < p_particle) particle = -std::log(1.0 - u) / lambda;
+      }
       const double surface_range = hit ? hit->range : 1e300;
       double range = 0.0, intensity = 0.0;
       std::uint32_t label = 0;
@@ -106,7 +114,7 @@ PointCloud simulate_sweep(const Raycaster& static_rc, const World& static_world,
           ++st.fog_drops;
           continue;
         }
-        intensity = std::clamp(s.reflectivity * cos_inc * atten * (1.0 + 0.05 * noise(rng)), 0.0, 1.0);
+        intensity = std::clamp(s.reflectivity * cos_inc * atten * (0.95 + 0.1 * uni(rng)), 0.0, 1.0);
         label = s.packed_label();
         ++st.surface_hits;
       } else {

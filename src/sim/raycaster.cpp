@@ -91,8 +91,9 @@ struct Raycaster::Impl {
 
 Raycaster::Raycaster(const World& world) : impl_(std::make_unique<Impl>()) {
   impl_->world = &world;
-  // Embree's own worker threads are not used: builds and queries run on the caller's threads.
-  impl_->device = rtcNewDevice("threads=1");
+  // No "threads=" setting: with one, Debian's TBB-based Embree installs a process-wide
+  // tbb::global_control that would cap every TBB arena (ours included) while the device lives.
+  impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw Error("Embree: cannot create a device");
   impl_->scene = rtcNewScene(impl_->device);
   if (!world.triangles.empty()) {

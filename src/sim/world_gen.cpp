@@ -161,7 +161,7 @@ void add_point_objects(Builder& b, Rng& rng, double vegetation_scale) {
                  static_cast<std::uint32_t>(rng()), b.surface(cls::vegetation, 0.45f));
   });
   scatter(rng, L, o.bushes, [&](double s, int side) {
-    if (b.tunnel(s)) return;
+    if (!allowed(s)) return;
     const double d = side * (O + uniform(rng, 1, 12)), r = uniform(rng, 0.5, 1.2) * vegetation_scale;
     const Eigen::Vector2d p = b.route.at(s, d);
     b.w.add_blob(Eigen::Vector3d(p.x(), p.y(), 0.6 * r), Eigen::Vector3d(r, r, 0.7 * r), 0.25,

@@ -19,7 +19,7 @@ namespace {
 struct SimOptions {
   std::string scenario = "highway", output;
   std::uint32_t seed = 0;
-  bool seed_given = false, json = false, no_png = false;
+  bool seed_given = false, json = false, no_png = false, png_only = false;
   int threads = 2;
   double duration = 0.0;
   std::string lidar;
@@ -52,7 +52,7 @@ void run(const SimOptions& o) {
        << in.rdbuf();
   io::write_file_atomic(fs::path(o.output) / "scenario.yaml", text.str());
   nlohmann::json drives = nlohmann::json::array();
-  for (std::size_t i = 0; i < sc.drives.size(); ++i) {
+  for (std::size_t i = 0; i < sc.drives.size() && !o.png_only; ++i) {
     spdlog::info("drive {} '{}': {:.0f} s at {} m/s, {} lidar", i + 1, sc.drives[i].name,
                  sc.drives[i].duration_s, sc.drives[i].profile.speed_mps, sc.lidar.name);
     const auto rep = sim::write_drive(sc, i, fs::path(o.output) / sc.drives[i].name, o.threads,
@@ -94,6 +94,7 @@ void register_sim(CLI::App& app) {
   cmd->add_option("--lidar", o->lidar, "override the lidar model")
       ->check(CLI::IsMember({"vls128", "hdl64"}));
   cmd->add_flag("--no-png", o->no_png, "skip the top-down picture");
+  cmd->add_flag("--png-only", o->png_only, "only write scenario.yaml and the top-down picture");
   cmd->add_flag("--json", o->json, "print a JSON summary");
   cmd->callback([o] { run(*o); });
 }

@@ -176,15 +176,24 @@ struct Building {
 
 std::vector<Building> buildings(const Scenario& sc, const Route& route, Rng& rng) {
   std::vector<Building> out;
-  const double O = outer_edge(sc.road);
-  HardStretches hs = sc.stretches;
-  scatter(rng, route.length(), sc.objects.buildings, [&](double s, int side) {
-    const double f = s / route.length();
-    if (in_range(hs.open, f) || in_range(hs.tunnel, f)) return;
-    const double depth = uniform(rng, 4, 7);
-    out.push_back({s, side * (O + uniform(rng, 3, 8) + depth), uniform(rng, 5, 12), depth,
-                   uniform(rng, 4, 14)});
-  });
+  if (sc.objects.buildings <= 0) return out;
+  const double O = outer_edge(sc.road), L = route.length();
+  // Rows of houses: each one starts where the previous ends plus a random gap, so they never
+  // overlap along the road; the mean spacing gives the configured density.
+  const double mean_gap = std::max(2.0, 100.0 / sc.objects.buildings - 17.0);
+  for (int side : {-1, 1}) {
+    for (double s = uniform(rng, 0, 2 * mean_gap); s < L;) {
+      const double half_len = uniform(rng, 5, 12), depth = uniform(rng, 4, 7);
+      const double off = uniform(rng, 3, 8), height = uniform(rng, 4, 14);
+      const double mid = s + half_len, f = mid / L;
+      // Keep clear of the hard stretches and of sharp curves (boxes would cut the road).
+      const bool curved = std::abs(route.curvature(mid)) * (half_len + depth) > 0.15;
+      if (!in_range(sc.stretches.open, f) && !in_range(sc.stretches.tunnel, f) && !curved) {
+        out.push_back({mid, side * (O + off + depth), half_len, depth, height});
+      }
+      s += 2 * half_len + uniform(rng, 0.5, 1.5) * mean_gap;
+    }
+  }
   return out;
 }
 

@@ -64,7 +64,7 @@ void run(const SimOptions& o) {
                  rep.seconds, rep.rays / rep.seconds / 1e6);
     drives.push_back({{"name", rep.name}, {"scans", rep.scans}, {"points", rep.points},
                       {"rays", rep.rays}, {"particle_returns", rep.particle_returns},
-                      {"gnss_ppk_fixes", rep.gnss_ppk}, {"gnss_online_fixes", rep.gnss_online},
+                      {"gnss_ppk_fixes", rep.gnss_ppk}, {"gnss_online_fixes", rep.gnss_online}, {"imu_samples", rep.imu},
                       {"seconds", rep.seconds}, {"mrays_per_s", rep.rays / rep.seconds / 1e6}});
   }
   if (!o.no_png) {

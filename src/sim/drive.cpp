@@ -106,6 +106,15 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
                                     stream_seed(sc.seed, 8000 + di));
   write_gnss(dir / "gnss_ppk.txt", ppk, "post-processed (PPK-like)");
   write_gnss(dir / "gnss_online.txt", online, "online");
+  const auto imu = simulate_imu(sc.imu, drive.duration_s, pose, stream_seed(sc.seed, 9000 + di));
+  std::string imu_text = "# IMU in the lidar frame: t_s ax ay az (m/s^2, gravity included) gx gy gz (rad/s)\n";
+  for (const ImuSample& m : imu) {
+    imu_text += fmt::format("{} {} {} {} {} {} {}\n", number(m.t), number(m.accel.x()),
+                            number(m.accel.y()), number(m.accel.z()), number(m.gyro.x()),
+                            number(m.gyro.y()), number(m.gyro.z()));
+  }
+  io::write_file_atomic(dir / "imu.txt", imu_text);
+  rep.imu = imu.size();
   rep.gnss_ppk = ppk.size();
   rep.gnss_online = online.size();
   rep.scans = n_scans;

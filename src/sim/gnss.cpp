@@ -41,4 +41,37 @@ std::vector<GnssFix> simulate_gnss(GnssKind kind, const GnssSpec& g, double dura
   return out;
 }
 
+std::vector<ImuSample> simulate_imu(const ImuSpec& spec, double duration_s,
+                                    const std::function<Eigen::Isometry3d(double)>& T_world_imu,
+                                    std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const double dt = 1.0 / spec.rate_hz, h = 1e-3;
+  const Eigen::Vector3d g_world(0.0, 0.0, -9.80665);
+  Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
+  std::vector<ImuSample> out;
+  for (int k = 0; k * dt < duration_s; ++k) {
+    const double t = k * dt;
+    const Eigen::Isometry3d Tm = T_world_imu(t - h), T0 = T_world_imu(t), Tp = T_world_imu(t + h);
+    // Central differences of the analytic trajectory: a = (p+ - 2 p0 + p-) / h^2 and
+    // omega = vee(R0^T (R+ - R-) / 2h), both expressed in the sensor frame.
+    const Eigen::Vector3d a_world =
+        (Tp.translation() - 2.0 * T0.translation() + Tm.translation()) / (h * h);
+    const Eigen::Matrix3d dR = T0.linear().transpose() * (Tp.linear() - Tm.linear()) / (2.0 * h);
+    const Eigen::Vector3d omega(0.5 * (dR(2, 1) - dR(1, 2)), 0.5 * (dR(0, 2) - dR(2, 0)),
+                                0.5 * (dR(1, 0) - dR(0, 1)));
+    for (int a = 0; a < 3; ++a) {
+      ba[a] += spec.accel_bias_walk * std::sqrt(dt) * n01(rng);
+      bg[a] += spec.gyro_bias_walk * std::sqrt(dt) * n01(rng);
+    }
+    ImuSample s;
+    s.t = t;
+    s.accel = T0.linear().transpose() * (a_world - g_world) + ba +
+              spec.accel_sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    s.gyro = omega + bg + spec.gyro_sigma * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    out.push_back(s);
+  }
+  return out;
+}
+
 }  // namespace ndtkit::sim

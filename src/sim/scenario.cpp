@@ -114,6 +114,9 @@ void Scenario::validate() const {
   if (road.lanes_per_direction < 1) throw ConfigError("road.lanes_per_direction: must be >= 1");
   positive(road.lane_width_m, "road.lane_width_m");
   positive(lidar.rate_hz, "lidar.rate_hz");
+  positive(imu.rate_hz, "imu.rate_hz");
+  positive(gnss.ppk_rate_hz, "gnss.ppk_rate_hz");
+  positive(gnss.online_rate_hz, "gnss.online_rate_hz");
   if (lidar.columns < 16) throw ConfigError("lidar.columns: must be >= 16");
   if (drives.empty()) throw ConfigError("drives: at least one drive is needed");
   std::set<std::string> names;
@@ -193,6 +196,13 @@ Scenario load_scenario(const std::filesystem::path& path) {
     g.get("online_outage_rate_per_s", sc.gnss.online_outage_rate_per_s);
     g.get("online_outage_duration_s", sc.gnss.online_outage_duration_s);
     g.finish();
+    Section imu = top.child("imu");
+    imu.get("rate_hz", sc.imu.rate_hz);
+    imu.get("accel_sigma", sc.imu.accel_sigma);
+    imu.get("gyro_sigma", sc.imu.gyro_sigma);
+    imu.get("accel_bias_walk", sc.imu.accel_bias_walk);
+    imu.get("gyro_bias_walk", sc.imu.gyro_bias_walk);
+    imu.finish();
     const YAML::Node drives = top.raw("drives");
     if (drives && !drives.IsSequence()) throw ConfigError("scenario.drives: must be a list");
     for (std::size_t i = 0; drives && i < drives.size(); ++i) {

@@ -230,6 +230,27 @@ TEST(Gnss, ErrorStatisticsMatchTheConfiguration) {
   for (const auto& f : fixes) EXPECT_FALSE(f.t > 10 && f.t < 20);
 }
 
+TEST(Imu, MeasuresGravityAndTheTurnRate) {
+  ImuSpec quiet;
+  quiet.accel_sigma = quiet.gyro_sigma = quiet.accel_bias_walk = quiet.gyro_bias_walk = 0.0;
+  const Route r = make_stadium_route(100, 50);
+  DriveProfile d;
+  d.yaw_wobble_rad = 0.0;
+  d.speed_mps = 10.0;
+  const auto pose = [&](double t) { return vehicle_pose(r, d, t); };
+  const auto imu = simulate_imu(quiet, 30.0, pose, 1);
+  ASSERT_EQ(imu.size(), 3000u);
+  for (const ImuSample& m : imu) {
+    const double s = d.speed_mps * m.t;
+    const double k = r.curvature(s);
+    const double v = d.speed_mps * (1.0 - k * d.lateral_offset_m);  // speed on the lane
+    if (std::fmod(s, r.length()) < 1.0 || std::abs(std::fmod(s, r.length()) - 100.0) < 1.0) continue;
+    EXPECT_NEAR(m.accel.z(), 9.80665, 1e-3);
+    EXPECT_NEAR(m.gyro.z(), v * k / (1.0 - k * d.lateral_offset_m), 1e-4);  // = speed * curvature
+    EXPECT_NEAR(m.accel.y(), k * v * v / (1.0 - k * d.lateral_offset_m), 2e-2);  // centripetal
+  }
+}
+
 TEST(Drive, OutputIsByteIdenticalForAnyThreadCountAndReadable) {
   const Scenario sc = small_scenario();
   const auto d1 = ndtkit::test::temp_dir("drive1"), d2 = ndtkit::test::temp_dir("drive2");
@@ -237,7 +258,7 @@ TEST(Drive, OutputIsByteIdenticalForAnyThreadCountAndReadable) {
   write_drive(sc, 1, d2, 2);
   ASSERT_EQ(r1.scans, 3u);
   for (const char* f : {"velodyne/000002.bin", "labels/000002.label", "point_times/000002.bin",
-                        "poses.txt", "times.txt", "gnss_ppk.txt", "gnss_online.txt"}) {
+                        "poses.txt", "times.txt", "gnss_ppk.txt", "gnss_online.txt", "imu.txt"}) {
     EXPECT_EQ(bytes(d1 / f), bytes(d2 / f)) << f;
   }
   const io::KittiSequence seq(d1);  // SemanticKITTI layout, identity calib: world poses

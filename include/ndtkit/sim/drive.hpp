@@ -13,7 +13,7 @@ namespace ndtkit::sim {
 struct DriveReport {
   std::string name;
   std::size_t scans = 0, points = 0, rays = 0, particle_returns = 0;
-  std::size_t gnss_ppk = 0, gnss_online = 0;
+  std::size_t gnss_ppk = 0, gnss_online = 0, imu = 0;
   double seconds = 0.0;  ///< wall time to simulate and write
 };
 

@@ -4,7 +4,7 @@
 // also jumps and drops out. Both are lost in the tunnel stretch.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <functional>
 #include <vector>
 
@@ -24,5 +24,19 @@ enum class GnssKind { ppk, online };
 std::vector<GnssFix> simulate_gnss(GnssKind kind, const GnssSpec& spec, double duration_s,
                                    const std::function<Eigen::Vector3d(double)>& truth,
                                    const std::function<bool(double)>& denied, std::uint64_t seed);
+
+/// One IMU sample in the sensor (lidar) frame: specific force (m/s^2, gravity included) and
+/// angular rate (rad/s).
+struct ImuSample {
+  double t = 0.0;
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro = Eigen::Vector3d::Zero();
+};
+
+/// IMU co-located with the lidar, from the analytic trajectory by central differences, with white
+/// noise and random-walk biases (ImuSpec).
+std::vector<ImuSample> simulate_imu(const ImuSpec& spec, double duration_s,
+                                    const std::function<Eigen::Isometry3d(double)>& T_world_imu,
+                                    std::uint64_t seed);
 
 }  // namespace ndtkit::sim

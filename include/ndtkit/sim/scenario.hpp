@@ -65,6 +65,14 @@ struct GnssSpec {
   double online_outage_rate_per_s = 0.01, online_outage_duration_s = 2.0;
 };
 
+struct ImuSpec {
+  double rate_hz = 100.0;
+  double accel_sigma = 0.02;        ///< m/s^2 per sample
+  double gyro_sigma = 0.001;        ///< rad/s per sample
+  double accel_bias_walk = 0.001;   ///< m/s^2 per sqrt(s)
+  double gyro_bias_walk = 0.00005;  ///< rad/s per sqrt(s)
+};
+
 struct Scenario {
   std::string name = "highway";
   std::uint32_t seed = 1;
@@ -75,6 +83,7 @@ struct Scenario {
   HardStretches stretches;
   LidarModel lidar = LidarModel::vls128();
   GnssSpec gnss;
+  ImuSpec imu;
   std::vector<DriveSpec> drives;
 
   Route route() const;

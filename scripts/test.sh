@@ -20,4 +20,9 @@ else
   ./build/apps/ndtkit map info build/ci-demo/map.ndtmap --json > /dev/null
   ./build/apps/ndtkit sim --scenario suburban --duration 0.3 --lidar hdl64 -o build/ci-sim > /dev/null
   ./build/apps/ndtkit map build --sequence build/ci-sim/february --cell-size 1 -o build/ci-sim/f.ndtmap > /dev/null
+  data=${NDTKIT_DATA:-../shared/data}
+  if [[ -d $data/trajectories ]]; then
+    ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \
+      --est "$data/trajectories/KITTI_00_ORB.txt" --format kitti --align se3 --json > /dev/null
+  fi
 fi

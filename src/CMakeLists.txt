@@ -32,3 +32,7 @@ ndtkit_module(sim
           sim/scenario.cpp sim/world_gen.cpp sim/gnss.cpp sim/drive.cpp
   DEPS ndtkit::core ndtkit::io TBB::tbb
   PRIVATE_DEPS embree yaml-cpp PNG::PNG)
+
+ndtkit_module(eval
+  SOURCES eval/metrics.cpp
+  DEPS ndtkit::core ndtkit::io)

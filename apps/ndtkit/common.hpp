@@ -31,5 +31,6 @@ void register_map(CLI::App& app);
 void register_register(CLI::App& app);
 void register_demo(CLI::App& app);
 void register_sim(CLI::App& app);
+void register_eval(CLI::App& app);
 
 }  // namespace ndtkit::app

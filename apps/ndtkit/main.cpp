@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   ndtkit::app::register_register(app);
   ndtkit::app::register_demo(app);
   ndtkit::app::register_sim(app);
+  ndtkit::app::register_eval(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

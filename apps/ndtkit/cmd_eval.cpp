@@ -1,0 +1,82 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+
+#include "common.hpp"
+#include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/io/trajectory.hpp"
+
+namespace ndtkit::app {
+namespace {
+
+struct EvalOptions {
+  std::string gt, est, format = "tum", align = "none", gt_times, est_times;
+  std::string map_offset = "0 0 0 0 0 0";
+  double rpe_delta_m = 10.0, max_diff_s = 0.01, success_m = 1.0;
+  bool json = false;
+};
+
+nlohmann::json to_json(const eval::ErrorStats& s) {
+  return {{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
+          {"std", s.std},     {"min", s.min},   {"max", s.max},   {"sse", s.sse}};
+}
+
+io::Trajectory read(const std::string& path, const std::string& format, const std::string& times) {
+  return format == "tum" ? io::read_tum(path) : io::read_kitti_trajectory(path, times);
+}
+
+void run(const EvalOptions& o) {
+  const io::Trajectory gt = read(o.gt, o.format, o.gt_times);
+  const io::Trajectory est = read(o.est, o.format, o.est_times);
+  eval::PosePairs pairs = eval::matched(gt, est, o.max_diff_s);
+  if (o.align == "se3") eval::align_se3(pairs);
+  const Eigen::Isometry3d T_ref_map = parse_pose(o.map_offset, "--map-offset");
+  const eval::PositioningReport pos = eval::evaluate_positioning(pairs, T_ref_map, o.success_m);
+  const eval::ErrorStats ape = eval::statistics(eval::ape_translation(pairs));
+  const auto rpe_errors = eval::rpe_translation(pairs, o.rpe_delta_m);
+  const eval::ErrorStats rpe = eval::statistics(rpe_errors);
+  nlohmann::json j{{"scans", pos.scans},
+                   {"success_pct", pos.success_pct},
+                   {"ate_pos_m", pos.ate_pos_m},
+                   {"ate_rot_deg", pos.ate_rot_deg},
+                   {"ate_pos_success_m", pos.ate_pos_success_m},
+                   {"ate_rot_success_deg", pos.ate_rot_success_deg},
+                   {"align", o.align},
+                   {"ape_translation_m", to_json(ape)},
+                   {"rpe_translation_m", to_json(rpe)},
+                   {"rpe_delta_m", o.rpe_delta_m}};
+  if (o.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << fmt::format(
+      "scans {}  success {:.1f} %  ATE {:.4f} m / {:.4f} deg  (successful: {:.4f} m / {:.4f} deg)\n"
+      "APE translation: rmse {:.6f} mean {:.6f} median {:.6f} max {:.6f} m\n"
+      "RPE translation ({} m): rmse {:.6f} mean {:.6f} median {:.6f} max {:.6f} m ({} pairs)\n",
+      pos.scans, pos.success_pct, pos.ate_pos_m, pos.ate_rot_deg, pos.ate_pos_success_m,
+      pos.ate_rot_success_deg, ape.rmse, ape.mean, ape.median, ape.max, o.rpe_delta_m, rpe.rmse,
+      rpe.mean, rpe.median, rpe.max, rpe.count);
+}
+
+}  // namespace
+
+void register_eval(CLI::App& app) {
+  auto o = std::make_shared<EvalOptions>();
+  auto* cmd = app.add_subcommand("eval", "positioning errors (seed 001 Eq. 2-7) and evo APE/RPE");
+  cmd->add_option("--gt", o->gt, "reference trajectory (T_R^L)")->required();
+  cmd->add_option("--est", o->est, "estimated trajectory (T_M^L)")->required();
+  cmd->add_option("--format", o->format, "tum or kitti")->check(CLI::IsMember({"tum", "kitti"}));
+  cmd->add_option("--align", o->align, "none or se3 (Umeyama, no scale)")
+      ->check(CLI::IsMember({"none", "se3"}));
+  cmd->add_option("--gt-times", o->gt_times, "KITTI: timestamps of the reference");
+  cmd->add_option("--est-times", o->est_times, "KITTI: timestamps of the estimate");
+  cmd->add_option("--map-offset", o->map_offset, "T_R^M \"x y z roll pitch yaw\" (m, deg)");
+  cmd->add_option("--rpe-delta-m", o->rpe_delta_m, "RPE pair distance along the path, m");
+  cmd->add_option("--max-diff", o->max_diff_s, "TUM: largest timestamp difference to associate, s");
+  cmd->add_option("--success-m", o->success_m, "success threshold on the position error, m");
+  cmd->add_flag("--json", o->json, "print JSON");
+  cmd->callback([o] { run(*o); });
+}
+
+}  // namespace ndtkit::app

@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Trajectory and positioning metrics: seed 001 Eq. 2-7 (registration error, ATE, success) and
+// evo-compatible APE/RPE (translation part) with optional SE(3) Umeyama alignment.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstddef>
+#include <vector>
+
+#include "ndtkit/io/trajectory.hpp"
+
+namespace ndtkit::eval {
+
+/// Summary statistics of a list of errors, as evo reports them.
+struct ErrorStats {
+  std::size_t count = 0;
+  double rmse = 0, mean = 0, median = 0, std = 0, min = 0, max = 0, sse = 0;
+};
+ErrorStats statistics(const std::vector<double>& errors);
+
+/// Least-squares rigid (optionally similarity) transform mapping `from` onto `to`
+/// (Umeyama 1991, as in evo's umeyama_alignment): to ~= s R from + t. Returns T with scale folded
+/// into the rotation block when with_scale.
+Eigen::Affine3d umeyama(const std::vector<Eigen::Vector3d>& from,
+                        const std::vector<Eigen::Vector3d>& to, bool with_scale = false);
+
+/// Index pairs (i_ref, i_est) of poses matched by timestamp as evo does: each stamp of the shorter
+/// trajectory with the nearest stamp of the longer one, within max_diff_s (stamps sorted).
+/// Without stamps, pairs by index (equal lengths required).
+std::vector<std::pair<std::size_t, std::size_t>> associate(const io::Trajectory& ref,
+                                                           const io::Trajectory& est,
+                                                           double max_diff_s = 0.01);
+
+/// Associated pose lists (same length).
+struct PosePairs {
+  std::vector<Eigen::Isometry3d> ref, est;
+};
+PosePairs matched(const io::Trajectory& ref, const io::Trajectory& est, double max_diff_s = 0.01);
+
+/// The SE(3) Umeyama alignment of est onto ref positions, applied to est (left-multiplied).
+void align_se3(PosePairs& p);
+
+/// APE, translation part: |t(ref_i^-1 est_i)| per pose.
+std::vector<double> ape_translation(const PosePairs& p);
+
+/// RPE, translation part, with consecutive pairs whose path length on the estimate reaches
+/// delta_m (evo's filter_pairs_by_path on the estimate): |t((ref_i^-1 ref_j)^-1 (est_i^-1 est_j))|.
+std::vector<double> rpe_translation(const PosePairs& p, double delta_m);
+
+/// Positioning evaluation of seed 001 §3.3.3.
+struct PositioningReport {
+  std::size_t scans = 0, successful = 0;
+  double success_pct = 0.0;
+  double ate_pos_m = 0.0, ate_rot_deg = 0.0;                  ///< Eq. 6-7 over all scans
+  double ate_pos_success_m = 0.0, ate_rot_success_deg = 0.0;  ///< over successful scans
+  std::vector<double> pos_err_m, rot_err_deg;                 ///< Eq. 3-4 per scan
+  std::vector<Eigen::Vector3d> err_t;                         ///< t_err per scan, reference frame
+};
+
+/// T_err = (T_R^L)^-1 T_R^M T_M^L (Eq. 2) for each matched pose; success when p_err < threshold.
+PositioningReport evaluate_positioning(const PosePairs& p,
+                                       const Eigen::Isometry3d& T_ref_map = Eigen::Isometry3d::Identity(),
+                                       double success_threshold_m = 1.0);
+
+}  // namespace ndtkit::eval

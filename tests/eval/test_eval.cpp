@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/io/trajectory.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::eval;
+
+// evo's published figures for ORB-SLAM on KITTI 00 (shared/data/trajectories/res/*/stats.json).
+TEST(EvalRealData, ReproducesEvoApeAndRpeForOrbOnKitti00) {
+  NDTKIT_REQUIRE_DATA(gt, "trajectories/KITTI_00_gt.txt");
+  NDTKIT_REQUIRE_DATA(orb, "trajectories/KITTI_00_ORB.txt");
+  const io::Trajectory ref = io::read_kitti_trajectory(gt), est = io::read_kitti_trajectory(orb);
+  PosePairs aligned = matched(ref, est);
+  align_se3(aligned);
+  const ErrorStats ape = statistics(ape_translation(aligned));
+  EXPECT_NEAR(ape.rmse, 1.3034497145650266, 1e-6);
+  EXPECT_NEAR(ape.mean, 1.1569971285389768, 1e-6);
+  EXPECT_NEAR(ape.median, 1.065624769555848, 1e-6);
+  EXPECT_NEAR(ape.std, 0.6002822693968323, 1e-6);
+  EXPECT_NEAR(ape.max, 3.587949120678954, 1e-6);
+  EXPECT_NEAR(ape.min, 0.06931322021483087, 1e-6);
+  EXPECT_NEAR(ape.sse, 7715.073440292808, 1e-6 * 7715.07);  // a sum of 4541 squares
+  const ErrorStats rpe = statistics(rpe_translation(matched(ref, est), 10.0));  // not aligned
+  EXPECT_NEAR(rpe.rmse, 0.22626134329310163, 1e-6);
+  EXPECT_NEAR(rpe.mean, 0.16901737200653275, 1e-6);
+  EXPECT_NEAR(rpe.median, 0.13848432516645606, 1e-6);
+  EXPECT_NEAR(rpe.max, 1.2722090778658726, 1e-6);
+  EXPECT_NEAR(rpe.sse, 18.07155100048597, 1e-6 * 18.07);
+  EXPECT_EQ(rpe.count, 353u);
+}
+
+TEST(Eval, UmeyamaRecoversAKnownTransform) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  const Eigen::Isometry3d T = lie::pose_from_xyzrpy(3, -2, 1, 0.1, -0.2, 2.0);
+  std::vector<Eigen::Vector3d> a, b;
+  for (int i = 0; i < 50; ++i) {
+    a.emplace_back(10 * g(rng), 10 * g(rng), g(rng));
+    b.push_back(T * a.back());
+  }
+  EXPECT_NEAR((umeyama(a, b).matrix() - T.matrix()).norm(), 0.0, 1e-9);
+  for (auto& p : b) p = 2.5 * p;
+  Eigen::Affine3d S = umeyama(a, b, true);
+  EXPECT_NEAR(S.linear().determinant(), 2.5 * 2.5 * 2.5, 1e-6);
+}
+
+TEST(Eval, PositioningEquationsAndSuccess) {
+  PosePairs p;
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Isometry3d T = lie::pose_from_xyzrpy(i, 0, 0, 0, 0, 0.1 * i);
+    p.ref.push_back(T);
+    Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
+    E.translation() = Eigen::Vector3d(i == 9 ? 2.0 : 0.1, 0, 0);  // one failure (> 1 m)
+    E.linear() = lie::so3_exp(Eigen::Vector3d(0, 0, lie::rad(0.5)));
+    p.est.push_back(T * E);
+  }
+  const PositioningReport r = evaluate_positioning(p);
+  EXPECT_EQ(r.scans, 10u);
+  EXPECT_EQ(r.successful, 9u);
+  EXPECT_NEAR(r.success_pct, 90.0, 1e-12);
+  EXPECT_NEAR(r.ate_pos_success_m, 0.1, 1e-12);
+  EXPECT_NEAR(r.ate_pos_m, std::sqrt((9 * 0.01 + 4.0) / 10), 1e-12);
+  EXPECT_NEAR(r.ate_rot_deg, 0.5, 1e-9);
+  // A known map-to-reference offset is removed by Eq. 2.
+  const Eigen::Isometry3d T_ref_map = lie::pose_from_xyzrpy(5, 5, 0, 0, 0, 0.3);
+  PosePairs q = p;
+  for (auto& e : q.est) e = T_ref_map.inverse() * e;
+  EXPECT_NEAR(evaluate_positioning(q, T_ref_map).ate_pos_m, r.ate_pos_m, 1e-9);
+}

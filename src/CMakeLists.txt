@@ -36,3 +36,7 @@ ndtkit_module(sim
 ndtkit_module(eval
   SOURCES eval/metrics.cpp
   DEPS ndtkit::core ndtkit::io)
+
+ndtkit_module(localization
+  SOURCES localization/localizer.cpp
+  DEPS ndtkit::registration)

@@ -11,7 +11,7 @@ namespace ndtkit::app {
 namespace {
 
 struct EvalOptions {
-  std::string gt, est, format = "tum", align = "none", gt_times, est_times;
+  std::string gt, est, format = "tum", gt_format, est_format, align = "none", gt_times, est_times;
   std::string map_offset = "0 0 0 0 0 0";
   double rpe_delta_m = 10.0, max_diff_s = 0.01, success_m = 1.0;
   bool json = false;
@@ -27,8 +27,8 @@ io::Trajectory read(const std::string& path, const std::string& format, const st
 }
 
 void run(const EvalOptions& o) {
-  const io::Trajectory gt = read(o.gt, o.format, o.gt_times);
-  const io::Trajectory est = read(o.est, o.format, o.est_times);
+  const io::Trajectory gt = read(o.gt, o.gt_format.empty() ? o.format : o.gt_format, o.gt_times);
+  const io::Trajectory est = read(o.est, o.est_format.empty() ? o.format : o.est_format, o.est_times);
   eval::PosePairs pairs = eval::matched(gt, est, o.max_diff_s);
   if (o.align == "se3") eval::align_se3(pairs);
   const Eigen::Isometry3d T_ref_map = parse_pose(o.map_offset, "--map-offset");
@@ -67,6 +67,10 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--gt", o->gt, "reference trajectory (T_R^L)")->required();
   cmd->add_option("--est", o->est, "estimated trajectory (T_M^L)")->required();
   cmd->add_option("--format", o->format, "tum or kitti")->check(CLI::IsMember({"tum", "kitti"}));
+  cmd->add_option("--gt-format", o->gt_format, "format of --gt only (default: --format)")
+      ->check(CLI::IsMember({"tum", "kitti"}));
+  cmd->add_option("--est-format", o->est_format, "format of --est only (default: --format)")
+      ->check(CLI::IsMember({"tum", "kitti"}));
   cmd->add_option("--align", o->align, "none or se3 (Umeyama, no scale)")
       ->check(CLI::IsMember({"none", "se3"}));
   cmd->add_option("--gt-times", o->gt_times, "KITTI: timestamps of the reference");

@@ -32,5 +32,6 @@ void register_register(CLI::App& app);
 void register_demo(CLI::App& app);
 void register_sim(CLI::App& app);
 void register_eval(CLI::App& app);
+void register_localize(CLI::App& app);
 
 }  // namespace ndtkit::app

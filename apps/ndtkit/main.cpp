@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   ndtkit::app::register_demo(app);
   ndtkit::app::register_sim(app);
   ndtkit::app::register_eval(app);
+  ndtkit::app::register_localize(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -5,6 +5,7 @@
 #include <tsl/robin_map.h>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
 #include "ndtkit/core/voxel_key.hpp"
 
 namespace ndtkit {
@@ -57,6 +58,19 @@ PointCloud select(const PointCloud& cloud, const std::vector<std::uint8_t>& keep
   out.reserve(cloud.size(), cloud.has_labels(), cloud.has_time(), cloud.has_ring());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (keep[i]) out.push_back_from(cloud, i);
+  }
+  return out;
+}
+
+PointCloud deskewed(const PointCloud& cloud, const Isometry3d& T_start_end, double period_s) {
+  if (!cloud.has_time()) return cloud;
+  if (!(period_s > 0.0)) throw InvalidArgument("deskewed: period must be > 0");
+  const lie::Vec6 xi = lie::se3_log(T_start_end);
+  PointCloud out = cloud;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Isometry3d T = lie::se3_exp(xi * (cloud.time[i] / period_s));  // T_start_point
+    out.xyz[i] = (T * cloud.xyz[i].cast<double>()).cast<float>();
+    out.time[i] = 0.0f;
   }
   return out;
 }

@@ -195,6 +195,7 @@ KittiSequence::KittiSequence(fs::path dir) : dir_(std::move(dir)) {
       if (!fs::exists(l)) throw FormatError(fmt::format("{}: missing label file", l.string()));
     }
   }
+  has_point_times_ = fs::is_directory(dir_ / "point_times");
   if (fs::exists(dir_ / "poses.txt")) {
     const auto P = read_kitti_poses(dir_ / "poses.txt");
     if (P.size() != scans_.size()) {
@@ -227,11 +228,25 @@ std::optional<double> KittiSequence::time(std::size_t i) const {
 
 PointCloud KittiSequence::scan(std::size_t i, ReadReport* report) const {
   const fs::path& bin = scans_.at(i);
+  ReadReport rep;
   PointCloud c = has_labels_ ? read_labelled_scan(
                                    bin, dir_ / "labels" / bin.filename().replace_extension(".label"),
-                                   report)
-                             : read_kitti_bin(bin, report);
+                                   &rep)
+                             : read_kitti_bin(bin, &rep);
+  if (report) *report = rep;
   c.frame = "lidar";
+  if (has_point_times_) {
+    const fs::path tp = dir_ / "point_times" / bin.filename();
+    const std::vector<std::uint8_t> bytes = read_file_bytes(tp);
+    const std::size_t raw = rep.points_read;
+    // Times cannot be matched to points once non-finite points were dropped: refuse that case.
+    if (bytes.size() != 4 * raw || rep.dropped_non_finite > 0) {
+      throw FormatError(fmt::format("{}: {} B of point times for {} points in {}", tp.string(),
+                                    bytes.size(), raw, bin.string()));
+    }
+    c.time.resize(c.size());
+    std::memcpy(c.time.data(), bytes.data(), bytes.size());
+  }
   return c;
 }
 

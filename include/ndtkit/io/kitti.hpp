@@ -47,13 +47,15 @@ Eigen::Isometry3d read_kitti_calib_tr(const std::filesystem::path& path);
 std::vector<double> read_kitti_times(const std::filesystem::path& path);
 
 /// A sequence directory in SemanticKITTI layout: velodyne/NNNNNN.bin, optional labels/*.label,
-/// poses.txt (optional), calib.txt (required with poses), times.txt (optional).
+/// poses.txt (optional), calib.txt (required with poses), times.txt (optional), and the
+/// simulator's optional point_times/NNNNNN.bin (float32 seconds since the sweep start per point).
 class KittiSequence {
  public:
   explicit KittiSequence(std::filesystem::path dir);
 
   std::size_t size() const { return scans_.size(); }
   bool has_labels() const { return has_labels_; }
+  bool has_point_times() const { return has_point_times_; }
   bool has_poses() const { return !T_lidar0_lidar_.empty(); }
   const std::filesystem::path& dir() const { return dir_; }
   /// Lidar pose of scan i in the first lidar frame ("lidar0"): Tr^-1 P_i Tr.
@@ -68,6 +70,7 @@ class KittiSequence {
   std::filesystem::path dir_;
   std::vector<std::filesystem::path> scans_;
   bool has_labels_ = false;
+  bool has_point_times_ = false;
   std::vector<Eigen::Isometry3d> T_lidar0_lidar_;
   std::vector<double> times_;
 };

@@ -1,0 +1,172 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "common.hpp"
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/trajectory.hpp"
+#include "ndtkit/localization/localizer.hpp"
+#include "ndtkit/map/map_file.hpp"
+
+namespace ndtkit::app {
+namespace fs = std::filesystem;
+namespace {
+
+struct LocalizeOptions {
+  CommonOptions common;
+  std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
+  std::string init_perturb = "0 0 0 0 0 0", gnss = "online";
+  double source_cell = 0.0;
+};
+
+struct Fix {
+  double t;
+  localization::GnssObservation obs;
+};
+
+/// Reads a GNSS side file ("t x y z sigma", '#' comments); empty if absent.
+std::vector<Fix> read_gnss(const fs::path& path) {
+  std::vector<Fix> fixes;
+  if (!fs::exists(path)) return fixes;
+  std::ifstream in(path);
+  std::string line;
+  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    Fix f;
+    if (!(ls >> f.t >> f.obs.position.x() >> f.obs.position.y() >> f.obs.position.z() >> f.obs.sigma_m)) {
+      throw FormatError(fmt::format("{}:{}: expected 't x y z sigma'", path.string(), ln));
+    }
+    fixes.push_back(f);
+  }
+  return fixes;
+}
+
+std::optional<localization::GnssObservation> fix_at(const std::vector<Fix>& fixes, double t) {
+  const Fix* best = nullptr;
+  for (const Fix& f : fixes)
+    if (!best || std::abs(f.t - t) < std::abs(best->t - t)) best = &f;
+  if (best && std::abs(best->t - t) < 0.2) return best->obs;
+  return std::nullopt;
+}
+
+void run(const LocalizeOptions& o) {
+  config::Config cfg = load(o.common);
+  if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
+  cfg.validate();
+  const map::NdtMap m = map::load_ndt_map(o.map);
+  const registration::NdtTarget target = registration::make_target(m);
+  const io::KittiSequence seq(o.sequence);
+  const auto frames = io::parse_frame_range(o.frames, seq.size());
+  const std::vector<Fix> fixes =
+      o.gnss == "none" ? std::vector<Fix>{} : read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
+  Eigen::Isometry3d T0;
+  if (o.init == "gt") {
+    T0 = seq.T_lidar0_lidar(frames.front());
+  } else if (o.init == "gnss") {
+    const auto f = fix_at(fixes, seq.time(frames.front()).value_or(0.0));
+    if (!f) throw InvalidArgument("--init gnss: no GNSS fix at the first scan");
+    T0 = Eigen::Isometry3d::Identity();
+    T0.translation() = f->position;
+    if (seq.has_poses()) T0.linear() = seq.T_lidar0_lidar(frames.front()).linear();  // heading
+  } else {
+    T0 = parse_pose(o.init, "--init");
+  }
+  T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
+  localization::LocalizerConfig lc;
+  lc.method = o.method;
+  localization::Localizer loc(target, lc, cfg.registration, cfg.source, cfg.map);
+  const auto stamp_of = [&](std::size_t f) { return seq.time(f).value_or(0.1 * f); };
+  // Experiments that start from the ground truth also take its first motion as the initial
+  // velocity (the vehicle is moving when positioning starts); a GNSS start estimates it from
+  // the first two fixes.
+  std::optional<Eigen::Isometry3d> motion;
+  double scan_dt = 0.1;
+  if (frames.size() > 1) scan_dt = stamp_of(frames[1]) - stamp_of(frames[0]);
+  if (o.init == "gt" && frames.size() > 1) {
+    motion = seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
+  } else if (o.init == "gnss" && frames.size() > 1) {
+    const auto a = fix_at(fixes, stamp_of(frames[0])), b = fix_at(fixes, stamp_of(frames[1]));
+    if (a && b) {
+      Eigen::Isometry3d v = Eigen::Isometry3d::Identity();
+      v.translation() = T0.linear().transpose() * (b->position - a->position);
+      motion = v;
+    }
+  }
+  loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
+  io::Trajectory traj;
+  traj.frame = m.frame();
+  nlohmann::json scans = nlohmann::json::array();
+  std::size_t ok = 0, recovered = 0, degenerate = 0;
+  std::vector<double> times;
+  auto last = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const std::size_t f = frames[k];
+    const double t = stamp_of(f);
+    const auto est = loc.step(seq.scan(f), t, fix_at(fixes, t));
+    traj.stamps.push_back(t);
+    traj.poses.push_back(est.T_map_lidar);
+    ok += est.ok;
+    recovered += est.recovered;
+    degenerate += est.degenerate;
+    times.push_back(est.time_ms);
+    const Eigen::Vector3d p = est.T_map_lidar.translation();
+    scans.push_back({{"frame", f}, {"stamp", t}, {"status", est.status}, {"x", p.x()}, {"y", p.y()},
+                     {"z", p.z()}, {"iterations", est.iterations}, {"score", est.score},
+                     {"correspondence_ratio", est.correspondence_ratio},
+                     {"degenerate", est.degenerate}, {"time_ms", est.time_ms},
+                     {"sigma_xyz_m", {std::sqrt(std::max(0.0, est.covariance(0, 0))),
+                                      std::sqrt(std::max(0.0, est.covariance(1, 1))),
+                                      std::sqrt(std::max(0.0, est.covariance(2, 2)))}}});
+    const auto now = std::chrono::steady_clock::now();
+    if (k + 1 == frames.size() || now - last > std::chrono::seconds(2)) {
+      spdlog::info("  scan {}/{}: {}", k + 1, frames.size(), est.status);
+      last = now;
+    }
+  }
+  io::write_tum(o.output, traj);
+  std::sort(times.begin(), times.end());
+  const auto pct = [&](double q) { return times.empty() ? 0.0 : times[std::min(times.size() - 1, std::size_t(q * times.size()))]; };
+  const nlohmann::json report{{"map", o.map}, {"sequence", o.sequence}, {"method", o.method},
+                              {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},
+                              {"scans", frames.size()}, {"ok", ok}, {"recovered", recovered},
+                              {"degenerate", degenerate}, {"median_ms", pct(0.5)},
+                              {"p95_ms", pct(0.95)}, {"per_scan", scans}};
+  if (!o.report.empty()) io::write_file_atomic(o.report, report.dump(2) + "\n");
+  spdlog::info("{} of {} scans registered ({} after recovery), median {:.1f} ms, p95 {:.1f} ms -> {}",
+               ok, frames.size(), recovered, pct(0.5), pct(0.95), o.output);
+  if (o.common.json) {
+    nlohmann::json summary = report;
+    summary.erase("per_scan");
+    std::cout << summary.dump(2) << "\n";
+  }
+}
+
+}  // namespace
+
+void register_localize(CLI::App& app) {
+  auto o = std::make_shared<LocalizeOptions>();
+  auto* cmd = app.add_subcommand("localize", "position every scan of a sequence on an NDT map");
+  cmd->add_option("--map", o->map, "NDT map file (.ndtmap)")->required();
+  cmd->add_option("--sequence", o->sequence, "sequence directory (SemanticKITTI layout)")->required();
+  cmd->add_option("-o,--output", o->output, "estimated trajectory (TUM, T_map_lidar)")->required();
+  cmd->add_option("--report", o->report, "per-scan report (JSON)");
+  cmd->add_option("--frames", o->frames, "A:B[:STEP]");
+  cmd->add_option("--method", o->method, "d2d or p2d")->check(CLI::IsMember({"d2d", "p2d"}));
+  cmd->add_option("--source-cell", o->source_cell, "D2D source cell size, m");
+  cmd->add_option("--init", o->init, "gt, gnss or \"x y z roll pitch yaw\" (m, deg)");
+  cmd->add_option("--init-perturb", o->init_perturb, "error added to the start (lidar frame)");
+  cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
+      ->check(CLI::IsMember({"online", "ppk", "none"}));
+  add_common(*cmd, o->common);
+  cmd->callback([o] { run(*o); });
+}
+
+}  // namespace ndtkit::app

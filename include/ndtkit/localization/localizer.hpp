@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Scan-after-scan positioning on a prebuilt NDT map: constant-velocity prediction (deskewing the
+// scan with it), dynamic classes dropped, D2D or P2D scan-to-map registration, a judgement of the
+// result and recovery from a GNSS fix or a wider search instead of drifting away.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+
+#include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/registration/source.hpp"
+#include "ndtkit/registration/target.hpp"
+#include "ndtkit/registration/types.hpp"
+
+namespace ndtkit::localization {
+
+struct LocalizerConfig {
+  std::string method = "d2d";             ///< "d2d" or "p2d"
+  bool drop_dynamic = true;               ///< drop map::is_transient_class labels (labelled scans)
+  bool deskew = true;                     ///< undo motion distortion with the predicted motion
+  double min_correspondence_ratio = 0.3;  ///< below: failed (fraction of source elements matched)
+  double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed
+  double gnss_gate_m = 5.0;               ///< a prediction this far from a GNSS fix is re-seeded
+  double degenerate_ratio = 1e-3;         ///< translation Hessian eigenvalue ratio: degenerate
+  double sweep_period_s = 0.1;            ///< lidar revolution time (for deskewing)
+  void validate() const;                  ///< throws ConfigError naming the field
+};
+
+struct GnssObservation {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< map frame, m
+  double sigma_m = 1.0;
+};
+
+/// What happened to one scan.
+struct ScanEstimate {
+  Eigen::Isometry3d T_map_lidar = Eigen::Isometry3d::Identity();
+  double stamp = 0.0;
+  bool ok = false;          ///< registration accepted
+  bool recovered = false;   ///< accepted only after a recovery attempt
+  bool degenerate = false;  ///< weakly constrained direction (tunnel, open road)
+  std::string status;       ///< "ok", "recovered", "failed: ..." (then the prediction is kept)
+  int iterations = 0;
+  double score = 0.0, correspondence_ratio = 0.0, time_ms = 0.0;
+  registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
+};
+
+class Localizer {
+ public:
+  Localizer(const registration::NdtTarget& map, LocalizerConfig config,
+            registration::RegistrationSettings settings, registration::SourceConfig source,
+            map::NdtMapConfig source_cells);
+
+  /// Sets the pose before the first scan. Without `motion_per_scan` (T_prev^-1 T_cur over
+  /// `scan_period_s`) the velocity is unknown until two scans are positioned, and the second scan
+  /// is registered from the first scan's pose.
+  void reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
+             const std::optional<Eigen::Isometry3d>& motion_per_scan = std::nullopt,
+             double scan_period_s = 0.1);
+  /// Positions one scan taken at `stamp` (sweep start; per-point `time` if the scan has it).
+  ScanEstimate step(const PointCloud& scan, double stamp,
+                    const std::optional<GnssObservation>& gnss = std::nullopt);
+
+ private:
+  registration::RegistrationResult align(const PointCloud& scan, const Eigen::Isometry3d& init,
+                                         bool wide) const;
+  const registration::NdtTarget& map_;
+  LocalizerConfig cfg_;
+  registration::RegistrationSettings settings_;
+  registration::SourceConfig source_;
+  map::NdtMapConfig source_cells_;
+  Eigen::Isometry3d T_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  ///< T_prev^-1 T_cur per scan
+  double stamp_ = 0.0, period_ = 0.1;
+  int steps_ = 0;               ///< scans positioned since reset()
+  bool velocity_known_ = false;
+};
+
+
+
+}  // namespace ndtkit::localization

@@ -1,0 +1,144 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/localization/localizer.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/map/build.hpp"
+#include "ndtkit/registration/align.hpp"
+
+namespace ndtkit::localization {
+
+using registration::RegistrationResult;
+
+void LocalizerConfig::validate() const {
+  if (method != "d2d" && method != "p2d") {
+    throw ConfigError("localization.method: must be 'd2d' or 'p2d', got '" + method + "'");
+  }
+  if (!(min_correspondence_ratio >= 0.0 && min_correspondence_ratio < 1.0)) {
+    throw ConfigError("localization.min_correspondence_ratio: must be in [0, 1)");
+  }
+  if (!(max_correction_m > 0.0)) throw ConfigError("localization.max_correction_m: must be > 0");
+  if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
+  if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
+}
+
+
+Localizer::Localizer(const registration::NdtTarget& map, LocalizerConfig config,
+                     registration::RegistrationSettings settings, registration::SourceConfig source,
+                     map::NdtMapConfig source_cells)
+    : map_(map), cfg_(std::move(config)), settings_(settings), source_(source),
+      source_cells_(source_cells) {
+  cfg_.validate();
+  settings_.validate();
+  source_.validate();
+}
+
+void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
+                      const std::optional<Eigen::Isometry3d>& motion_per_scan, double scan_period_s) {
+  // The first step() positions the scan at `stamp` itself: start one period earlier so that the
+  // prediction lands there.
+  velocity_ = motion_per_scan.value_or(Eigen::Isometry3d::Identity());
+  period_ = scan_period_s;
+  T_ = motion_per_scan ? T_map_lidar * velocity_.inverse() : T_map_lidar;
+  stamp_ = motion_per_scan ? stamp - scan_period_s : stamp;
+  steps_ = 0;  // T_ is not an estimate yet: the velocity is only updated between estimates
+  velocity_known_ = motion_per_scan.has_value();
+}
+
+RegistrationResult Localizer::align(const PointCloud& scan, const Eigen::Isometry3d& init,
+                                    bool wide) const {
+  registration::RegistrationSettings s = settings_;
+  if (wide) {  // recovery: the widest lookup and more iterations
+    s.neighbourhood = s.d2d_neighbourhood = registration::Neighbourhood::k27;
+    s.max_iterations *= 2;
+  }
+  if (cfg_.method == "p2d") {
+    return registration::align_p2d(map_, registration::prepare_p2d_source(scan, source_), init, s);
+  }
+  return registration::align_d2d(map_, registration::prepare_d2d_source(scan, source_, source_cells_),
+                                 init, s);
+}
+
+ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
+                             const std::optional<GnssObservation>& gnss) {
+  ScanEstimate est;
+  est.stamp = stamp;
+  // Prediction: constant velocity, scaled to this scan's time step.
+  Eigen::Isometry3d predicted = T_;
+  const bool moving = velocity_known_;
+  if (moving) {
+    const double k = period_ > 0.0 ? (stamp - stamp_) / period_ : 1.0;
+    predicted = T_ * lie::se3_exp(lie::se3_log(velocity_) * k);
+  }
+  if (gnss && (predicted.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
+    predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
+  }
+  PointCloud scan = raw;
+  if (cfg_.drop_dynamic && scan.has_labels()) {
+    std::vector<std::uint8_t> keep(scan.size());
+    for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
+    scan = select(scan, keep);
+  }
+  if (cfg_.deskew && moving) {
+    const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;
+    scan = deskewed(scan, lie::se3_exp(lie::se3_log(velocity_) * k), cfg_.sweep_period_s);
+  }
+  const auto judge = [&](const RegistrationResult& r, const Eigen::Isometry3d& from) {
+    const double ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
+    const double jump = (r.T_target_source.translation() - from.translation()).norm();
+    if (r.reason == registration::StopReason::no_correspondences) return std::string("no correspondences");
+    if (ratio < cfg_.min_correspondence_ratio) return fmt::format("correspondence ratio {:.2f}", ratio);
+    if (moving && jump > cfg_.max_correction_m) return fmt::format("correction {:.2f} m", jump);
+    return std::string();
+  };
+  RegistrationResult r = align(scan, predicted, false);
+  std::string why = judge(r, predicted);
+  if (!why.empty()) {
+    // Recovery: from the GNSS fix when there is one, with the widest search.
+    Eigen::Isometry3d seed = predicted;
+    if (gnss) seed.translation() = gnss->position;
+    const RegistrationResult r2 = align(scan, seed, true);
+    const std::string why2 = judge(r2, seed);
+    est.time_ms += r.time_ms;
+    if (why2.empty()) {
+      r = r2;
+      why.clear();
+      est.recovered = true;
+    }
+  }
+  est.iterations = r.iterations;
+  est.score = r.score;
+  est.correspondence_ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
+  est.time_ms += r.time_ms;
+  if (why.empty()) {
+    est.ok = true;
+    est.status = est.recovered ? "recovered" : "ok";
+    est.T_map_lidar = r.T_target_source;
+    // Covariance from the Hessian of the cost (its inverse), and degeneracy of the translation.
+    Eigen::SelfAdjointEigenSolver<registration::Matrix6d> es(r.H);
+    if (es.eigenvalues().minCoeff() > 0.0) est.covariance = r.H.inverse();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> et(r.H.topLeftCorner<3, 3>());
+    const Eigen::Vector3d ev = et.eigenvalues().cwiseAbs();
+    est.degenerate = ev.minCoeff() < cfg_.degenerate_ratio * ev.maxCoeff();
+  } else {
+    est.status = "failed: " + why;
+    est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
+  }
+  if (steps_ >= 1) {
+    velocity_ = T_.inverse() * est.T_map_lidar;
+    const double dt = stamp - stamp_;
+    if (dt > 0.0) period_ = dt;
+  }
+  T_ = est.T_map_lidar;
+  stamp_ = stamp;
+  ++steps_;
+  velocity_known_ = velocity_known_ || steps_ >= 2;
+  return est;
+}
+
+}  // namespace ndtkit::localization

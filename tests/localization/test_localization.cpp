@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/localization/localizer.hpp"
+#include "ndtkit/map/build.hpp"
+#include "ndtkit/sim/drive.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+
+namespace {
+
+sim::Scenario small_highway() {
+  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/highway.yaml");
+  sc.lidar = sim::LidarModel::hdl64();
+  for (auto& d : sc.drives) d.duration_s = 1.5;
+  return sc;
+}
+
+}  // namespace
+
+TEST(Deskew, UndoesConstantVelocityMotion) {
+  PointCloud c;
+  c.xyz = {Vec3f(10, 0, 0), Vec3f(10, 0, 0)};
+  c.intensity = {1, 1};
+  c.time = {0.0f, 0.05f};
+  const Eigen::Isometry3d motion = lie::pose_from_xyzrpy(2.0, 0, 0, 0, 0, 0);  // over 0.1 s
+  const PointCloud d = deskewed(c, motion, 0.1);
+  EXPECT_NEAR((d.xyz[0] - Vec3f(10, 0, 0)).norm(), 0.0f, 1e-6f);
+  EXPECT_NEAR((d.xyz[1] - Vec3f(11, 0, 0)).norm(), 0.0f, 1e-5f);  // fired 1 m further along
+}
+
+// Drive 1 (snow) builds the map with its true poses; drive 2 (rain, wet road, other lane, scene
+// changed) is positioned scan after scan from a perturbed start.
+TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
+  const sim::Scenario sc = small_highway();
+  const auto dir = ndtkit::test::temp_dir("localize");
+  sim::write_drive(sc, 0, dir / "feb", 2);
+  sim::write_drive(sc, 1, dir / "jun", 2);
+  const io::KittiSequence feb(dir / "feb"), jun(dir / "jun");
+  ASSERT_TRUE(jun.has_point_times());
+  std::vector<std::size_t> frames(feb.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
+  map::BuildReport rep;
+  const map::NdtMap m = map::build_ndt_map(feb, frames, map::NdtMapConfig{}, 0.5, 2, &rep);
+  EXPECT_LT(rep.points_used, rep.points_in);  // snow returns were dropped from the map
+  const registration::NdtTarget target = registration::make_target(m);
+  localization::LocalizerConfig lc;
+  lc.method = "p2d";
+  localization::Localizer loc(target, lc, {}, {}, {});
+  const Eigen::Isometry3d start = jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.3, 0.2, 0, 0, 0, lie::rad(1.0));
+  loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
+  double sse = 0.0;
+  for (std::size_t k = 0; k < jun.size(); ++k) {
+    const auto est = loc.step(jun.scan(k), *jun.time(k));
+    EXPECT_TRUE(est.ok) << k << " " << est.status;
+    const Eigen::Isometry3d E = jun.T_lidar0_lidar(k).inverse() * est.T_map_lidar;
+    sse += E.translation().squaredNorm();
+    EXPECT_LT(E.translation().norm(), 0.05) << k;
+    EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 0.2) << k;
+  }
+  EXPECT_LT(std::sqrt(sse / jun.size()), 0.03);
+}

@@ -23,6 +23,9 @@ void LocalizerConfig::validate() const {
     throw ConfigError("localization.min_correspondence_ratio: must be in [0, 1)");
   }
   if (!(max_correction_m > 0.0)) throw ConfigError("localization.max_correction_m: must be > 0");
+  if (!(max_rotation_correction_deg > 0.0)) {
+    throw ConfigError("localization.max_rotation_correction_deg: must be > 0");
+  }
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
 }
@@ -94,6 +97,11 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     if (r.reason == registration::StopReason::no_correspondences) return std::string("no correspondences");
     if (ratio < cfg_.min_correspondence_ratio) return fmt::format("correspondence ratio {:.2f}", ratio);
     if (moving && jump > cfg_.max_correction_m) return fmt::format("correction {:.2f} m", jump);
+    const double turn =
+        lie::deg(lie::rotation_angle(from.linear().transpose() * r.T_target_source.linear()));
+    if (moving && turn > cfg_.max_rotation_correction_deg) {
+      return fmt::format("rotation correction {:.2f} deg", turn);
+    }
     return std::string();
   };
   RegistrationResult r = align(scan, predicted, false);
@@ -129,7 +137,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     est.status = "failed: " + why;
     est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
   }
-  if (steps_ >= 1) {
+  if (steps_ >= 1 && est.ok) {  // a failed scan keeps the last good velocity
     velocity_ = T_.inverse() * est.T_map_lidar;
     const double dt = stamp - stamp_;
     if (dt > 0.0) period_ = dt;

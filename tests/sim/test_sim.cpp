@@ -105,7 +105,9 @@ TEST(Sweep, PointsLieOnTheSurfaceTheirLabelNames) {
     ASSERT_TRUE(hit.has_value());
     EXPECT_EQ(w.surfaces[hit->surface].packed_label(), c.label[i]);
     EXPECT_NEAR(hit->range, (p - T.translation()).norm(), 1e-4);
-    if (cls::is_ground(Label::semantic(c.label[i]))) EXPECT_NEAR(p.z(), 0.0, 1e-4);
+    if (cls::is_ground(Label::semantic(c.label[i]))) {
+      EXPECT_NEAR(p.z(), 0.0, 1e-4);
+    }
     ++checked;
   }
   EXPECT_GT(checked, 500u);

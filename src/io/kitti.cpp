@@ -15,7 +15,12 @@
 namespace ndtkit::io {
 namespace fs = std::filesystem;
 
-PointCloud read_kitti_bin(const fs::path& path, ReadReport* report) {
+namespace {
+
+/// The one parser of KITTI .bin bytes: `labels` (empty = none) must have one entry per raw point;
+/// non-finite points are dropped together with their label and counted.
+PointCloud parse_bin(const fs::path& path, const std::vector<std::uint32_t>& labels,
+                     ReadReport* report) {
   const std::vector<std::uint8_t> bytes = read_file_bytes(path);
   if (bytes.size() % 16 != 0) {
     throw FormatError(fmt::format("{}: size {} B is not a multiple of 16 B (x y z i float32): "
@@ -23,8 +28,9 @@ PointCloud read_kitti_bin(const fs::path& path, ReadReport* report) {
                                   path.string(), bytes.size()));
   }
   const std::size_t n = bytes.size() / 16;
+  const bool labelled = !labels.empty();
   PointCloud cloud;
-  cloud.reserve(n);
+  cloud.reserve(n, labelled);
   ReadReport rep;
   rep.points_read = n;
   for (std::size_t i = 0; i < n; ++i) {
@@ -36,9 +42,16 @@ PointCloud read_kitti_bin(const fs::path& path, ReadReport* report) {
     }
     cloud.xyz.emplace_back(v[0], v[1], v[2]);
     cloud.intensity.push_back(std::isfinite(v[3]) ? v[3] : 0.0f);
+    if (labelled) cloud.label.push_back(labels[i]);
   }
   if (report) *report = rep;
   return cloud;
+}
+
+}  // namespace
+
+PointCloud read_kitti_bin(const fs::path& path, ReadReport* report) {
+  return parse_bin(path, {}, report);
 }
 
 void write_kitti_bin(const fs::path& path, const PointCloud& cloud) {
@@ -69,34 +82,15 @@ void write_labels(const fs::path& path, const std::vector<std::uint32_t>& labels
 }
 
 PointCloud read_labelled_scan(const fs::path& bin, const fs::path& label, ReadReport* report) {
-  const std::vector<std::uint8_t> bytes = read_file_bytes(bin);
   const std::vector<std::uint32_t> labels = read_labels(label);
-  if (bytes.size() % 16 != 0) {
-    throw FormatError(fmt::format("{}: size {} B is not a multiple of 16 B: truncated file",
-                                  bin.string(), bytes.size()));
-  }
-  const std::size_t n = bytes.size() / 16;
-  if (labels.size() != n) {
+  std::error_code ec;
+  const auto bin_bytes = fs::file_size(bin, ec);
+  if (ec) throw IoError(fmt::format("{}: cannot open for reading", bin.string()));
+  if (bin_bytes % 16 == 0 && labels.size() != bin_bytes / 16) {
     throw FormatError(fmt::format("{}: {} labels for {} points in {}", label.string(),
-                                  labels.size(), n, bin.string()));
+                                  labels.size(), bin_bytes / 16, bin.string()));
   }
-  PointCloud cloud;
-  cloud.reserve(n, true);
-  ReadReport rep;
-  rep.points_read = n;
-  for (std::size_t i = 0; i < n; ++i) {
-    float v[4];
-    std::memcpy(v, bytes.data() + 16 * i, 16);
-    if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2])) {
-      ++rep.dropped_non_finite;
-      continue;
-    }
-    cloud.xyz.emplace_back(v[0], v[1], v[2]);
-    cloud.intensity.push_back(std::isfinite(v[3]) ? v[3] : 0.0f);
-    cloud.label.push_back(labels[i]);
-  }
-  if (report) *report = rep;
-  return cloud;
+  return parse_bin(bin, labels, report);
 }
 
 namespace {

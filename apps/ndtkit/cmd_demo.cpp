@@ -13,6 +13,7 @@
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/registration/align.hpp"
@@ -35,26 +36,23 @@ struct DemoOptions {
 struct MethodStats {
   std::string name;
   double source_cell_m = 0.0;
-  std::vector<double> pos_err, rot_err, time_ms;
+  eval::PosePairs poses;  ///< truth and estimate per positioned scan
+  std::vector<double> time_ms;
 };
 
+/// One results row: seed 001 Eq. 2-7 from the evaluation module, plus the median time.
 nlohmann::json summarise(const MethodStats& m) {
-  double sp = 0, sr = 0;
-  int ok = 0;
-  for (std::size_t i = 0; i < m.pos_err.size(); ++i) {
-    sp += m.pos_err[i] * m.pos_err[i];
-    sr += m.rot_err[i] * m.rot_err[i];
-    ok += m.pos_err[i] < 1.0;
-  }
-  const double n = std::max<std::size_t>(1, m.pos_err.size());
+  const eval::PositioningReport r = eval::evaluate_positioning(m.poses);
   std::vector<double> t = m.time_ms;
   std::sort(t.begin(), t.end());
   return {{"method", m.name},
           {"source_cell_m", m.source_cell_m},
-          {"scans", m.pos_err.size()},
-          {"success_pct", 100.0 * ok / n},
-          {"ate_pos_m", std::sqrt(sp / n)},    // seed 001 Eq. 6
-          {"ate_rot_deg", std::sqrt(sr / n)},  // seed 001 Eq. 7
+          {"scans", r.scans},
+          {"success_pct", r.success_pct},
+          {"ate_pos_m", r.ate_pos_m},
+          {"ate_rot_deg", r.ate_rot_deg},
+          {"ate_pos_success_m", r.ate_pos_success_m},
+          {"ate_rot_success_deg", r.ate_rot_success_deg},
           {"median_time_ms", t.empty() ? 0.0 : t[t.size() / 2]}};
 }
 
@@ -85,8 +83,7 @@ void run(const DemoOptions& o) {
   spdlog::info("map from the even scans: {} cells, {} B -> {}", info.cells, info.file_bytes,
                map_path);
   const registration::NdtTarget target = registration::make_target(map::load_ndt_map(map_path));
-  std::vector<MethodStats> methods = {{"p2d", 0.0, {}, {}, {}},
-                                      {"d2d", cfg.source.cell_size_m, {}, {}, {}}};
+  std::vector<MethodStats> methods = {{"p2d", 0.0, {}, {}}, {"d2d", cfg.source.cell_size_m, {}, {}}};
   std::mt19937 rng(o.seed);
   std::normal_distribution<double> g(0.0, 1.0);
   for (int i = 1; i < o.scans; i += 2) {
@@ -104,9 +101,8 @@ void run(const DemoOptions& o) {
                                target,
                                registration::prepare_d2d_source(scans[i], cfg.source, cfg.map),
                                init, cfg.registration);
-      const Eigen::Isometry3d E = T_world_lidar[i].inverse() * r.T_target_source;  // Eq. 2
-      m.pos_err.push_back(E.translation().norm());                                  // Eq. 3
-      m.rot_err.push_back(lie::deg(lie::rotation_angle(E.linear())));               // Eq. 4
+      m.poses.ref.push_back(T_world_lidar[i]);
+      m.poses.est.push_back(r.T_target_source);
       m.time_ms.push_back(r.time_ms);
     }
   }

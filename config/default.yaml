@@ -6,6 +6,7 @@ source:
   voxel_m: 0.1  # averaging voxel filter of P2D source points, metres (0 = off)
   cell_size_m: 2  # D2D source NDT cell size, metres
   min_range_m: 0.5  # drop points closer to the sensor, metres
+  split_by_class: false  # D2D: one source NDT per semantic class of labelled scans
 registration:
   max_iterations: 35  # Newton iterations at most
   translation_tolerance_m: 0.0005  # converged when a step moves less than this (metres) and...
@@ -13,9 +14,33 @@ registration:
   outlier_ratio: 0.55  # expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)
   neighbourhood: 7  # P2D: target leaves visited per point: 1, 7 or 27
   d2d_neighbourhood: 27  # D2D: target leaves visited per cell: 1, 7 or 27
+  class_match: hard  # D2D on labelled cells: off, hard or soft
   max_step_m: 1  # longest translation of one step, metres
   max_step_rad: 0.1  # longest rotation of one step, radians
   armijo_c1: 0.0001  # line-search sufficient-decrease constant, (0, 0.5)
   max_line_search_steps: 10  # line-search trials per iteration
   coarse_stride: 8  # P2D: first converge on every n-th point (1 = off)
   num_threads: 1  # threads per registration call
+eandt:
+  cell_size_m: 1  # EA-NDT cell size: cells cover about its square of surface, m
+  voxel_m: 0.1  # averaging voxel grid before primitive extraction, metres
+  cluster_distance_m: 0.3  # instance clustering distance d_o, metres
+  cluster_min_points: 10  # instance minimum points n_p
+  ground_cluster_distance_m: 0.5  # d_o for ground, metres
+  ground_cluster_min_points: 3000  # n_p for ground
+  normal_distance_weight: 0.7853981633974483  # RANSAC normal distance weight alpha
+  alpha_reading: max_angle  # alpha as max_angle (radians) or pcl_weight (0..1)
+  plane_distance_m: 0.15  # plane distance threshold d_l, metres
+  ground_plane_distance_m: 0.3  # d_l for ground, metres
+  ground_area_m2: 100  # ground split into k-means++ areas of this size, m^2
+  ransac_iterations: 200  # plane hypotheses per RANSAC round at most
+  min_plane_points: 30  # points a plane primitive needs
+  min_plane_voxels: 25  # voxels a plane primitive needs
+  raster_m: 0.1  # raster cell of the observed-area estimate, metres
+  kmeans_iterations: 10  # Lloyd iterations of k-means++
+  min_points_per_cell: 5  # cells with fewer points are dropped
+  min_eigen_ratio: 0.01  # covariance eigenvalue floor for registration
+  seed: 1  # RANSAC and k-means++ seed
+  ground_classes: [40, 44, 48, 49, 60, 72]  # SemanticKITTI ids modelled as ground
+  planar_classes: [50, 51, 52, 70, 81, 99]  # ids modelled as planes
+  cylindrical_classes: [71, 80]  # ids modelled as cylinders

@@ -20,9 +20,14 @@ ndtkit_module(registration
           registration/align.cpp registration/source.cpp
   DEPS ndtkit::core ndtkit::map TBB::tbb)
 
+ndtkit_module(eandt
+  SOURCES eandt/config.cpp eandt/voxels.cpp eandt/cluster.cpp eandt/primitives.cpp
+          eandt/geometric_labeller.cpp eandt/build.cpp
+  DEPS ndtkit::core ndtkit::io ndtkit::map TBB::tbb)
+
 ndtkit_module(config
   SOURCES config/config.cpp
-  DEPS ndtkit::map ndtkit::registration
+  DEPS ndtkit::map ndtkit::registration ndtkit::eandt
   PRIVATE_DEPS yaml-cpp)
 
 find_package(embree 3 REQUIRED)
@@ -33,9 +38,11 @@ ndtkit_module(sim
   DEPS ndtkit::core ndtkit::io TBB::tbb
   PRIVATE_DEPS embree yaml-cpp PNG::PNG)
 
+find_package(nanoflann REQUIRED)
 ndtkit_module(eval
-  SOURCES eval/metrics.cpp
-  DEPS ndtkit::core ndtkit::io)
+  SOURCES eval/metrics.cpp eval/descriptivity.cpp
+  DEPS ndtkit::core ndtkit::io ndtkit::registration TBB::tbb
+  PRIVATE_DEPS nanoflann::nanoflann)
 
 ndtkit_module(localization
   SOURCES localization/localizer.cpp

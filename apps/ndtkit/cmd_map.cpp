@@ -2,10 +2,16 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <filesystem>
+#include <memory>
 #include <iostream>
 
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/eandt/build.hpp"
+#include "ndtkit/eval/descriptivity.hpp"
+#include "ndtkit/registration/target.hpp"
+#include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/map_file.hpp"
@@ -15,36 +21,92 @@ namespace {
 
 struct BuildOptions {
   CommonOptions common;
-  std::string sequence, frames = "0:", type = "ndt", output;
+  std::string sequence, frames = "0:", type = "ndt", output, labeller = "auto", dump;
   double cell_size = 0.0;
 };
 
+map::Progress progress_logger() {
+  auto last = std::make_shared<std::chrono::steady_clock::time_point>(
+      std::chrono::steady_clock::now());
+  return [last](std::size_t done, std::size_t total) {
+    const auto now = std::chrono::steady_clock::now();
+    if (done == total || now - *last > std::chrono::seconds(2)) {
+      spdlog::info("  scan {}/{}", done, total);
+      *last = now;
+    }
+  };
+}
+
+/// Builds the EA-NDT map, writes it (and the stage dumps), returns its JSON extras.
+nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
+                        const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+                        map::BuildReport& rep) {
+  const bool geometric = o.labeller == "geometric" || (o.labeller == "auto" && !seq.has_labels());
+  const eandt::Labeller labeller = geometric ? eandt::Labeller::geometric : eandt::Labeller::truth;
+  map::ScanFilter filter;
+  filter.min_range_m = cfg.source.min_range_m;
+  const auto t0 = std::chrono::steady_clock::now();
+  const eandt::SemanticVoxels voxels =
+      eandt::aggregate_scans(seq, frames, cfg.eandt, filter, labeller,
+                             cfg.registration.num_threads, &rep, progress_logger());
+  const double t_agg = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  spdlog::info("  {} voxels of {} m in {} classes ({} labels), {:.2f} s", voxels.voxels(),
+               cfg.eandt.voxel_m, voxels.classes().size(), geometric ? "geometric" : "true", t_agg);
+  eandt::EaNdtReport er;
+  eandt::StageDump dump;
+  const eandt::EaNdtMap m = eandt::build_ea_ndt(voxels, cfg.eandt, cfg.registration.num_threads,
+                                                &er, o.dump.empty() ? nullptr : &dump);
+  spdlog::info("  {} instances -> {} planes, {} cylinders, {} scattered -> {} cells", er.instances,
+               er.planes, er.cylinders, er.scattered, er.cells);
+  eandt::save_ea_ndt_map(o.output, m);
+  if (!o.dump.empty()) {
+    std::filesystem::create_directories(o.dump);
+    std::vector<std::int32_t> sem(dump.semantic.begin(), dump.semantic.end());
+    io::write_id_ply(std::filesystem::path(o.dump) / "semantic.ply", dump.pos, sem);
+    io::write_id_ply(std::filesystem::path(o.dump) / "instances.ply", dump.pos, dump.instance);
+    io::write_id_ply(std::filesystem::path(o.dump) / "primitives.ply", dump.pos, dump.primitive);
+    io::write_id_ply(std::filesystem::path(o.dump) / "cells.ply", dump.pos, dump.cell);
+    spdlog::info("  stage dumps in {}", o.dump);
+  }
+  return {{"labeller", geometric ? "geometric" : "truth"},
+          {"voxels", er.voxels},
+          {"instances", er.instances},
+          {"planes", er.planes},
+          {"cylinders", er.cylinders},
+          {"scattered", er.scattered},
+          {"points_dropped_class", er.points_dropped_class},
+          {"points_dropped_small", er.points_dropped_small},
+          {"points_unexplained", er.points_unexplained},
+          {"points_dropped_cells", er.points_dropped_cells},
+          {"time_aggregate_s", t_agg},
+          {"time_cluster_s", er.time_cluster_s},
+          {"time_primitives_s", er.time_primitives_s},
+          {"time_cells_s", er.time_cells_s}};
+}
+
 void run_build(const BuildOptions& o) {
   config::Config cfg = load(o.common);
-  if (o.type != "ndt") {
-    throw InvalidArgument("map build --type " + o.type +
-                          ": only 'ndt' is available in this version (EA-NDT is being built)");
+  if (o.cell_size > 0.0) {
+    cfg.map.cell_size_m = o.cell_size;
+    cfg.eandt.cell_size_m = o.cell_size;
   }
-  if (o.cell_size > 0.0) cfg.map.cell_size_m = o.cell_size;
   cfg.validate();
   const io::KittiSequence seq(o.sequence);
   if (!seq.has_poses()) throw InvalidArgument(o.sequence + ": map build needs poses.txt");
   const auto frames = io::parse_frame_range(o.frames, seq.size());
+  const bool ea = o.type == "ea-ndt";
   spdlog::info("building {} map from {} scans of {} at {} m", o.type, frames.size(), o.sequence,
-               cfg.map.cell_size_m);
+               ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m);
   const auto t0 = std::chrono::steady_clock::now();
   map::BuildReport rep;
-  auto last = t0;
-  const map::NdtMap m = map::build_ndt_map(
-      seq, frames, cfg.map, cfg.source.min_range_m, cfg.registration.num_threads, &rep,
-      [&](std::size_t done, std::size_t total) {
-        const auto now = std::chrono::steady_clock::now();
-        if (done == total || now - last > std::chrono::seconds(2)) {
-          spdlog::info("  scan {}/{}", done, total);
-          last = now;
-        }
-      });
-  map::save_ndt_map(o.output, m);
+  nlohmann::json extra = nlohmann::json::object();
+  if (ea) {
+    extra = build_ea(o, cfg, seq, frames, rep);
+  } else {
+    const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, cfg.source.min_range_m,
+                                             cfg.registration.num_threads, &rep, progress_logger());
+    map::save_ndt_map(o.output, m);
+  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const map::MapFileInfo info = map::read_map_file(o.output).info;
   if (rep.dropped_non_finite > 0) {
@@ -53,20 +115,21 @@ void run_build(const BuildOptions& o) {
   spdlog::info("wrote {}: {} cells, {} B ({:.1f} s, {:.2f} M points/s)", o.output, info.cells,
                info.file_bytes, secs, rep.points_in / secs / 1e6);
   if (o.common.json) {
-    std::cout << nlohmann::json{{"map", o.output},
-                                {"type", map::to_string(info.type)},
-                                {"cells", info.cells},
-                                {"cell_bytes", info.cell_bytes},
-                                {"bytes", info.file_bytes},
-                                {"size_eq8_bytes", info.cells * info.cell_bytes},
-                                {"cell_size_m", info.cell_size_m},
-                                {"scans", rep.scans},
-                                {"points_in", rep.points_in},
-                                {"points_used", rep.points_used},
-                                {"dropped_non_finite", rep.dropped_non_finite},
-                                {"time_s", secs}}
-                     .dump(2)
-              << "\n";
+    nlohmann::json j{{"map", o.output},
+                     {"type", map::to_string(info.type)},
+                     {"cells", info.cells},
+                     {"cell_bytes", info.cell_bytes},
+                     {"bytes", info.file_bytes},
+                     {"size_eq8_bytes", info.cells * info.cell_bytes},
+                     {"cell_size_m", info.cell_size_m},
+                     {"scans", rep.scans},
+                     {"points_in", rep.points_in},
+                     {"points_used", rep.points_used},
+                     {"dropped_non_finite", rep.dropped_non_finite},
+                     {"time_s", secs},
+                     {"points_per_s", rep.points_in / secs}};
+    j.update(extra);
+    std::cout << j.dump(2) << "\n";
   }
 }
 
@@ -90,6 +153,65 @@ void run_info(const std::string& path, bool json) {
   }
 }
 
+struct ScoreOptions {
+  CommonOptions common;
+  std::string map, sequence, frames = "1::2", points = "mapped";
+  std::size_t samples = 200000;
+};
+
+/// Descriptivity of a map on held-out scans (issue 4): log-likelihood, coverage, entropy of
+/// points resampled from the map.
+void run_score(const ScoreOptions& o) {
+  config::Config cfg = load(o.common);
+  const map::MapFileContent content = map::read_map_file(o.map);
+  const registration::NdtTarget target = registration::make_target(content);
+  const io::KittiSequence seq(o.sequence);
+  if (!seq.has_poses()) throw InvalidArgument(o.sequence + ": map score needs poses.txt");
+  const auto frames = io::parse_frame_range(o.frames, seq.size());
+  map::ScanFilter filter;
+  filter.min_range_m = cfg.source.min_range_m;
+  std::vector<Eigen::Vector3d> pts;
+  const bool mapped_only = o.points == "mapped" && seq.has_labels();
+  map::accumulate_map_scans(
+      seq, frames, filter, cfg.registration.num_threads,
+      [&](const PointCloud& c) {
+        std::vector<Eigen::Vector3d> v;
+        v.reserve(c.size());
+        for (std::size_t i = 0; i < c.size(); ++i) {
+          if (mapped_only &&
+              cfg.eandt.groups.group_of(Label::semantic(c.label[i])) == eandt::Group::dropped) {
+            continue;
+          }
+          v.push_back(c.xyz[i].cast<double>());
+        }
+        return v;
+      },
+      [&](std::vector<Eigen::Vector3d>&& v) { pts.insert(pts.end(), v.begin(), v.end()); });
+  const auto ll = eval::map_log_likelihood(target, pts, cfg.registration.num_threads);
+  eval::EntropyConfig ec;
+  ec.num_threads = cfg.registration.num_threads;
+  ec.max_points = o.samples;
+  const auto resampled = eval::sample_map(target, std::min(o.samples, pts.size()), 1);
+  const double e_map = eval::point_cloud_entropy(resampled, ec);
+  const double e_data = eval::point_cloud_entropy(pts, ec);
+  const nlohmann::json j{{"map", o.map},
+                         {"type", map::to_string(content.info.type)},
+                         {"cells", content.info.cells},
+                         {"bytes", content.info.file_bytes},
+                         {"size_eq8_bytes", content.info.cells * content.info.cell_bytes},
+                         {"held_out_points", pts.size()},
+                         {"points", mapped_only ? "mapped classes" : "all"},
+                         {"mean_log_likelihood", ll.mean_log_likelihood},
+                         {"coverage", ll.coverage},
+                         {"resampled_entropy", e_map},
+                         {"data_entropy", e_data}};
+  spdlog::info("{}: {} cells, log-likelihood {:.3f} nats/point, coverage {:.1f} %, entropy of "
+               "resampled points {:.2f} (data {:.2f})",
+               o.map, content.info.cells, ll.mean_log_likelihood, 100.0 * ll.coverage, e_map,
+               e_data);
+  if (o.common.json) std::cout << j.dump(2) << "\n";
+}
+
 }  // namespace
 
 void register_map(CLI::App& app) {
@@ -102,9 +224,31 @@ void register_map(CLI::App& app) {
   build->add_option("--frames", bo->frames, "A:B[:STEP], B exclusive (default: all)");
   build->add_option("--type", bo->type, "map type")->check(CLI::IsMember({"ndt", "ea-ndt"}));
   build->add_option("--cell-size", bo->cell_size, "cell size, metres (default: config)");
+  build->add_option("--labeller", bo->labeller,
+                    "EA-NDT labels: truth (the scans' labels), geometric, or auto (truth when "
+                    "the sequence has labels)")
+      ->check(CLI::IsMember({"auto", "truth", "geometric"}));
+  build->add_option("--dump", bo->dump,
+                    "EA-NDT: write the stage outputs (semantic, instances, primitives, cells) "
+                    "as PLY into this directory");
   build->add_option("-o,--output", bo->output, "map file to write")->required();
   add_common(*build, bo->common);
   build->callback([bo] { run_build(*bo); });
+
+  auto so = std::make_shared<ScoreOptions>();
+  auto* score = map_cmd->add_subcommand(
+      "score", "descriptivity of a map on held-out scans: log-likelihood, coverage, entropy");
+  score->add_option("--map", so->map, "map file (NDT or EA-NDT)")->required();
+  score->add_option("--sequence", so->sequence, "posed sequence with the held-out scans")
+      ->required();
+  score->add_option("--frames", so->frames, "held-out scans A:B[:STEP] (default: odd, 1::2)");
+  score->add_option("--points", so->points,
+                    "mapped: only points of classes EA-NDT models (labelled data), all: every "
+                    "point")
+      ->check(CLI::IsMember({"mapped", "all"}));
+  score->add_option("--samples", so->samples, "points resampled from the map for the entropy");
+  add_common(*score, so->common);
+  score->callback([so] { run_score(*so); });
 
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);

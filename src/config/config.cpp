@@ -2,6 +2,7 @@
 #include "ndtkit/config/config.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -29,6 +30,7 @@ void visit(SourceConfig& c, V& v) {
   v("voxel_m", c.voxel_m, "averaging voxel filter of P2D source points, metres (0 = off)");
   v("cell_size_m", c.cell_size_m, "D2D source NDT cell size, metres");
   v("min_range_m", c.min_range_m, "drop points closer to the sensor, metres");
+  v("split_by_class", c.split_by_class, "D2D: one source NDT per semantic class of labelled scans");
 }
 template <typename V>
 void visit(registration::RegistrationSettings& c, V& v) {
@@ -39,12 +41,39 @@ void visit(registration::RegistrationSettings& c, V& v) {
   v("outlier_ratio", c.outlier_ratio, "expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)");
   v("neighbourhood", c.neighbourhood, "P2D: target leaves visited per point: 1, 7 or 27");
   v("d2d_neighbourhood", c.d2d_neighbourhood, "D2D: target leaves visited per cell: 1, 7 or 27");
+  v("class_match", c.class_match, "D2D on labelled cells: off, hard or soft");
   v("max_step_m", c.max_step_m, "longest translation of one step, metres");
   v("max_step_rad", c.max_step_rad, "longest rotation of one step, radians");
   v("armijo_c1", c.armijo_c1, "line-search sufficient-decrease constant, (0, 0.5)");
   v("max_line_search_steps", c.max_line_search_steps, "line-search trials per iteration");
   v("coarse_stride", c.coarse_stride, "P2D: first converge on every n-th point (1 = off)");
   v("num_threads", c.num_threads, "threads per registration call");
+}
+
+template <typename V>
+void visit(eandt::EaNdtConfig& c, V& v) {
+  v("cell_size_m", c.cell_size_m, "EA-NDT cell size: cells cover about its square of surface, m");
+  v("voxel_m", c.voxel_m, "averaging voxel grid before primitive extraction, metres");
+  v("cluster_distance_m", c.cluster_distance_m, "instance clustering distance d_o, metres");
+  v("cluster_min_points", c.cluster_min_points, "instance minimum points n_p");
+  v("ground_cluster_distance_m", c.ground_cluster_distance_m, "d_o for ground, metres");
+  v("ground_cluster_min_points", c.ground_cluster_min_points, "n_p for ground");
+  v("normal_distance_weight", c.normal_distance_weight, "RANSAC normal distance weight alpha");
+  v("alpha_reading", c.alpha_reading, "alpha as max_angle (radians) or pcl_weight (0..1)");
+  v("plane_distance_m", c.plane_distance_m, "plane distance threshold d_l, metres");
+  v("ground_plane_distance_m", c.ground_plane_distance_m, "d_l for ground, metres");
+  v("ground_area_m2", c.ground_area_m2, "ground split into k-means++ areas of this size, m^2");
+  v("ransac_iterations", c.ransac_iterations, "plane hypotheses per RANSAC round at most");
+  v("min_plane_points", c.min_plane_points, "points a plane primitive needs");
+  v("min_plane_voxels", c.min_plane_voxels, "voxels a plane primitive needs");
+  v("raster_m", c.raster_m, "raster cell of the observed-area estimate, metres");
+  v("kmeans_iterations", c.kmeans_iterations, "Lloyd iterations of k-means++");
+  v("min_points_per_cell", c.min_points_per_cell, "cells with fewer points are dropped");
+  v("min_eigen_ratio", c.min_eigen_ratio, "covariance eigenvalue floor for registration");
+  v("seed", c.seed, "RANSAC and k-means++ seed");
+  v("ground_classes", c.groups.ground, "SemanticKITTI ids modelled as ground");
+  v("planar_classes", c.groups.planar, "ids modelled as planes");
+  v("cylindrical_classes", c.groups.cylindrical, "ids modelled as cylinders");
 }
 
 template <typename T>
@@ -72,6 +101,28 @@ struct Loader {
         throw ConfigError(fmt::format("{}: must be 1, 7 or 27, got {}", key, k));
       }
       field = static_cast<Neighbourhood>(k);
+    } else if constexpr (std::is_same_v<T, registration::ClassMatch>) {
+      const std::string r = convert<std::string>(n, key);
+      if (r != "off" && r != "hard" && r != "soft") {
+        throw ConfigError(fmt::format("{}: must be off, hard or soft, got {}", key, r));
+      }
+      field = r == "off" ? registration::ClassMatch::off
+              : r == "hard" ? registration::ClassMatch::hard
+                            : registration::ClassMatch::soft;
+    } else if constexpr (std::is_same_v<T, eandt::AlphaReading>) {
+      const std::string r = convert<std::string>(n, key);
+      if (r != "max_angle" && r != "pcl_weight") {
+        throw ConfigError(fmt::format("{}: must be max_angle or pcl_weight, got {}", key, r));
+      }
+      field = r == "max_angle" ? eandt::AlphaReading::max_angle : eandt::AlphaReading::pcl_weight;
+    } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>>) {
+      if (!n.IsSequence()) throw ConfigError(fmt::format("{}: must be a list of class ids", key));
+      field.clear();
+      for (const auto& item : n) {
+        const long long c = convert<long long>(item, key);
+        if (c < 0 || c > 65535) throw ConfigError(fmt::format("{}: bad class id {}", key, c));
+        field.push_back(static_cast<std::uint16_t>(c));
+      }
     } else if constexpr (std::is_unsigned_v<T>) {
       const long long x = convert<long long>(n, key);
       if (x < 0) throw ConfigError(fmt::format("{}: must be >= 0, got {}", key, x));
@@ -91,6 +142,13 @@ struct Dumper {
   void operator()(const char* name, T& field, const char* doc) {
     if constexpr (std::is_same_v<T, Neighbourhood>) {
       out << fmt::format("  {}: {}  # {}\n", name, static_cast<int>(field), doc);
+    } else if constexpr (std::is_same_v<T, registration::ClassMatch>) {
+      out << fmt::format("  {}: {}  # {}\n", name, registration::to_string(field), doc);
+    } else if constexpr (std::is_same_v<T, eandt::AlphaReading>) {
+      out << fmt::format("  {}: {}  # {}\n", name,
+                         field == eandt::AlphaReading::max_angle ? "max_angle" : "pcl_weight", doc);
+    } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>>) {
+      out << fmt::format("  {}: [{}]  # {}\n", name, fmt::join(field, ", "), doc);
     } else {
       out << fmt::format("  {}: {}  # {}\n", name, field, doc);
     }
@@ -126,6 +184,7 @@ void Config::validate() const {
   with_prefix("map", [&] { map.validate(); });
   with_prefix("source", [&] { source.validate(); });
   with_prefix("registration", [&] { registration.validate(); });
+  with_prefix("eandt", [&] { eandt.validate(); });
 }
 
 void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& origin) {
@@ -139,7 +198,7 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
   if (!root.IsMap()) throw ConfigError(fmt::format("{}: top level must be a mapping", origin));
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
-    if (key != "map" && key != "source" && key != "registration") {
+    if (key != "map" && key != "source" && key != "registration" && key != "eandt") {
       throw ConfigError(fmt::format("{}: unknown key", key));
     }
   }
@@ -147,6 +206,7 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
     load_section(root, "map", cfg.map);
     load_section(root, "source", cfg.source);
     load_section(root, "registration", cfg.registration);
+    load_section(root, "eandt", cfg.eandt);
     cfg.validate();
   } catch (const ConfigError& e) {
     throw ConfigError(fmt::format("{}: {}", origin, e.what()));
@@ -173,6 +233,8 @@ std::string dump_config(const Config& cfg_in) {
   visit(cfg.source, d);
   out << "registration:\n";
   visit(cfg.registration, d);
+  out << "eandt:\n";
+  visit(cfg.eandt, d);
   return out.str();
 }
 

@@ -8,12 +8,13 @@
 
 #include <charconv>
 #include <cmath>
-#include <sstream>
 #include <cstring>
 #include <fstream>
+#include <sstream>
 #include <unistd.h>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 
 namespace ndtkit::io {
 namespace fs = std::filesystem;
@@ -257,6 +258,36 @@ void write_ply(const fs::path& path, const PointCloud& cloud) {
     pcl::PLYWriter w;
     return w.writeBinary(tmp, c);
   });
+}
+
+void write_id_ply(const fs::path& path, const std::vector<Eigen::Vector3f>& xyz,
+                  const std::vector<std::int32_t>& ids) {
+  if (xyz.size() != ids.size()) {
+    throw InvalidArgument(path.string() + ": write_id_ply: xyz and ids differ in length");
+  }
+  std::string out = fmt::format(
+      "ply\nformat binary_little_endian 1.0\nelement vertex {}\nproperty float x\n"
+      "property float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+      "property uchar blue\nproperty int id\nend_header\n",
+      xyz.size());
+  const std::size_t header = out.size();
+  constexpr std::size_t kRecord = 3 * 4 + 3 + 4;
+  out.resize(header + xyz.size() * kRecord);
+  char* at = out.data() + header;
+  for (std::size_t i = 0; i < xyz.size(); ++i) {
+    std::memcpy(at, xyz[i].data(), 12);
+    std::uint8_t rgb[3] = {128, 128, 128};
+    if (ids[i] >= 0) {  // golden-ratio hue walk: neighbouring ids get distinct colours
+      std::uint32_t h = static_cast<std::uint32_t>(ids[i]) * 2654435761u;
+      rgb[0] = static_cast<std::uint8_t>(64 + (h & 0xBF));
+      rgb[1] = static_cast<std::uint8_t>(64 + ((h >> 8) & 0xBF));
+      rgb[2] = static_cast<std::uint8_t>(64 + ((h >> 16) & 0xBF));
+    }
+    std::memcpy(at + 12, rgb, 3);
+    std::memcpy(at + 15, &ids[i], 4);
+    at += kRecord;
+  }
+  write_file_atomic(path, std::string_view(out));
 }
 
 }  // namespace ndtkit::io

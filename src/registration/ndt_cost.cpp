@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/map/label_vector.hpp"
 
 namespace ndtkit::registration {
 namespace {
@@ -21,12 +22,13 @@ constexpr double kMaxExponent = 40.0;
 /// e: transformed mean - mu_target, B: inverse of the combined covariance.
 inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
                                const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
-                               const GaussConstants& k, bool derivatives, CostEvaluation& acc) {
+                               const GaussConstants& k, double weight, bool derivatives,
+                               CostEvaluation& acc) {
   const Eigen::Vector3d b = B * e;
   const double s = e.dot(b);
   const double x = 0.5 * k.d2 * s;
   if (!(x < kMaxExponent)) return;
-  const double f = k.d1 * std::exp(-x);
+  const double f = weight * k.d1 * std::exp(-x);
   acc.cost += f;
   ++acc.correspondences;
   if (!derivatives) return;
@@ -143,9 +145,21 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
     const Eigen::Vector3d q = R * source[i].mean;  // relative to the sensor position t
     const Eigen::Vector3d x = q + t;
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
+    const map::LabelVector ls = map::unpack_label_vector(source[i].label);
+    const bool gated = settings.class_match != ClassMatch::off && ls.class_a != 0;
     near.for_each(x, [&](const Gaussian& g) {
+      double w = 1.0;
+      if (gated && g.label != 0) {
+        const map::LabelVector lt = map::unpack_label_vector(g.label);
+        if (settings.class_match == ClassMatch::hard) {
+          if (lt.class_a != ls.class_a) return;
+        } else {
+          w = ls.similarity(lt);
+          if (!(w > 0.0)) return;
+        }
+      }
       const Eigen::Matrix3d B = (C + g.cov).inverse();
-      accumulate_d2d_term(q, C, x - g.mean, B, k, derivatives, acc);
+      accumulate_d2d_term(q, C, x - g.mean, B, k, w, derivatives, acc);
     });
   });
 }

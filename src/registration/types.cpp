@@ -41,6 +41,15 @@ void RegistrationSettings::validate() const {
   }
 }
 
+const char* to_string(ClassMatch m) {
+  switch (m) {
+    case ClassMatch::off: return "off";
+    case ClassMatch::hard: return "hard";
+    case ClassMatch::soft: break;
+  }
+  return "soft";
+}
+
 const char* to_string(StopReason r) {
   switch (r) {
     case StopReason::converged: return "converged";

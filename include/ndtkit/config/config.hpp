@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <string>
 
+#include "ndtkit/eandt/config.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/types.hpp"
@@ -18,6 +19,7 @@ struct Config {
   map::NdtMapConfig map;
   SourceConfig source;
   registration::RegistrationSettings registration;
+  eandt::EaNdtConfig eandt;
   void validate() const;
 };
 

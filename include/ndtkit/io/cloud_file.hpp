@@ -31,4 +31,9 @@ void write_pcd(const std::filesystem::path& path, const PointCloud& cloud,
                PcdEncoding encoding = PcdEncoding::binary);
 void write_ply(const std::filesystem::path& path, const PointCloud& cloud);
 
+/// Binary PLY of points coloured by an integer id (a fixed colour per id; id < 0 is grey) with
+/// the id as a property `id`: the stage dumps of EA-NDT building. Atomically written.
+void write_id_ply(const std::filesystem::path& path, const std::vector<Eigen::Vector3f>& xyz,
+                  const std::vector<std::int32_t>& ids);
+
 }  // namespace ndtkit::io

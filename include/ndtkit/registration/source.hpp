@@ -14,6 +14,9 @@ struct SourceConfig {
   double voxel_m = 0.1;      ///< averaging voxel filter for P2D source points, m (0 = off)
   double cell_size_m = 2.0;  ///< D2D source NDT cell size, m (seed 001: 1, 2 or 4 on a 1 m map)
   double min_range_m = 0.5;  ///< points closer to the sensor are dropped, m
+  /// D2D on labelled scans: one source NDT per semantic class, each cell labelled with its class
+  /// (the class-matched D2D of seed 001 §3.3.2). Off: one NDT of all points, unlabelled cells.
+  bool split_by_class = false;
   void validate() const;     ///< throws ConfigError naming the field
 };
 
@@ -24,7 +27,8 @@ PointCloud range_filtered(const PointCloud& scan, double min_range_m);
 std::vector<Eigen::Vector3d> prepare_p2d_source(const PointCloud& scan, const SourceConfig& cfg);
 
 /// Range filter, then an NDT of the scan at cfg.cell_size_m (min points and eigenvalue floor of
-/// `cells`): the D2D source Gaussians.
+/// `cells`): the D2D source Gaussians. With split_by_class and a labelled scan, one NDT per class
+/// (classes 1..255 labelled one-hot, others unlabelled), in class order.
 std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
                                          const map::NdtMapConfig& cells);
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "ndtkit/core/voxel_key.hpp"
+#include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/registration/types.hpp"
 
@@ -22,7 +23,7 @@ struct Gaussian {
   Eigen::Matrix3d cov;   ///< regularised covariance
   Eigen::Matrix3d icov;  ///< its inverse
   std::uint32_t count = 0;
-  std::uint32_t label = 0;
+  std::uint32_t label = 0;  ///< packed label vector (map/label_vector.hpp); 0 = unlabelled
 };
 
 /// Regularises `cov` (eigenvalue floor) and fills icov. Returns false if not invertible.
@@ -95,6 +96,10 @@ void NeighbourView::for_each(const Eigen::Vector3d& p, Fn&& fn) const {
 /// Target from an NDT map: every cell with >= min_points_per_cell points, regularised by the
 /// map's min_eigen_ratio; leaves are the map's voxels.
 NdtTarget make_target(const map::NdtMap& map);
+
+/// Target from a map file's cells (NDT or EA-NDT; the label vector travels in Gaussian::label);
+/// leaves of the file's cell size (the EA-NDT search grid, seed 001 §3.2.6).
+NdtTarget make_target(const map::MapFileContent& content);
 
 /// Source Gaussians of D2D registration: the usable cells of a (source-frame) NDT map.
 std::vector<Gaussian> make_source_gaussians(const map::NdtMap& map);

@@ -12,6 +12,12 @@ namespace ndtkit::registration {
 /// Which target leaves are visited around a query position.
 enum class Neighbourhood { k1 = 1, k7 = 7, k27 = 27 };
 
+/// Class-matched correspondences (seed 001 §3.3.1-3.3.2) when both cells carry a label vector:
+/// off: every cell pair; hard: only cells whose top classes agree; soft: every pair weighted by
+/// the label vectors' similarity (map/label_vector.hpp). Unlabelled cells always match.
+enum class ClassMatch { off = 0, hard = 1, soft = 2 };
+const char* to_string(ClassMatch m);
+
 struct RegistrationSettings {
   int max_iterations = 35;
   /// Converged when one accepted Newton step moves less than BOTH tolerances. These compare the
@@ -26,6 +32,8 @@ struct RegistrationSettings {
   /// leaves, and 27 leaves widen its basin (1 m / 10 deg starts on the real pair; 7 leaves fail
   /// one in ten).
   Neighbourhood d2d_neighbourhood = Neighbourhood::k27;
+  /// D2D: how labelled source cells are matched with labelled target cells.
+  ClassMatch class_match = ClassMatch::hard;
   /// Longest translation of one Newton step, metres; longer steps are scaled down.
   double max_step_m = 1.0;
   /// Longest rotation of one Newton step, radians.

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Parameters of EA-NDT map building (seed 001 §3.2; defaults from its Table 1).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace ndtkit::eandt {
+
+/// How a semantic class is modelled (seed 001 §3.2.3).
+enum class Group : std::uint8_t { dropped = 0, ground = 1, planar = 2, cylindrical = 3 };
+const char* to_string(Group g);
+
+/// Class-to-group table (SemanticKITTI ids). A class in no list is dropped: it never enters the
+/// map. Classes of the three modelled groups must be below 256 (the label vector stores a byte).
+struct ClassGroups {
+  /// road, parking, sidewalk, other-ground, lane-marking, terrain
+  std::vector<std::uint16_t> ground{40, 44, 48, 49, 60, 72};
+  /// building, fence, other-structure, vegetation, traffic-sign, other-object
+  std::vector<std::uint16_t> planar{50, 51, 52, 70, 81, 99};
+  /// trunk, pole
+  std::vector<std::uint16_t> cylindrical{71, 80};
+  Group group_of(std::uint16_t semantic) const;
+};
+
+/// Two readings of the seed's "normal distance weight alpha = pi/4" (seed 001 Table 1):
+/// pcl_weight: PCL's SACMODEL_NORMAL_PLANE distance w * angle + (1 - w) * euclidean < d_l with
+///   w = alpha (PCL takes any value; pi/4 = 0.785 lets the angle dominate);
+/// max_angle: inlier when euclidean < d_l and the angle between the point's normal and the plane
+///   normal is below alpha (45 deg).
+enum class AlphaReading : std::uint8_t { pcl_weight = 0, max_angle = 1 };
+
+struct EaNdtConfig {
+  ClassGroups groups;
+  double cell_size_m = 1.0;  ///< target cell edge: cells cover about cell_size^2 of surface, m
+  double voxel_m = 0.1;      ///< averaging voxel grid before primitive extraction, m (§3.2.3)
+  double cluster_distance_m = 0.30;         ///< d_o, instance clustering, non-ground, m
+  std::uint32_t cluster_min_points = 10;    ///< n_p, non-ground
+  double ground_cluster_distance_m = 0.50;  ///< d_o, ground, m
+  std::uint32_t ground_cluster_min_points = 3000;  ///< n_p, ground
+  double normal_distance_weight = 0.7853981633974483;  ///< alpha (pi/4)
+  AlphaReading alpha_reading = AlphaReading::max_angle;
+  double plane_distance_m = 0.15;         ///< d_l, non-ground, m
+  double ground_plane_distance_m = 0.30;  ///< d_l, ground, m
+  double ground_area_m2 = 100.0;  ///< ground instances are split into areas of about this size
+  int ransac_iterations = 100;    ///< plane hypotheses per RANSAC round at most
+  /// A plane needs this many points to become a primitive; what is left of an instance after its
+  /// planes is one more (scattered) primitive if it has at least cluster_min_points.
+  std::uint32_t min_plane_points = 30;
+  /// ...and this many voxels (25 voxels of 10 cm: a quarter of a 1 m cell's area).
+  std::uint32_t min_plane_voxels = 25;
+  double raster_m = 0.1;  ///< raster cell for the observed-area estimate, m
+  int kmeans_iterations = 10;
+  std::uint32_t min_points_per_cell = 5;  ///< EA-NDT cells with fewer points are dropped
+  double min_eigen_ratio = 0.01;          ///< covariance eigenvalue floor for registration
+  std::uint64_t seed = 1;  ///< RANSAC and k-means++ seeding (deterministic for a given seed)
+  void validate() const;   ///< throws ConfigError naming the field
+};
+
+}  // namespace ndtkit::eandt

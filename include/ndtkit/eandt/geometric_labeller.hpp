@@ -1,0 +1,35 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// A geometric labeller for unlabelled map drives: EA-NDT maps without a learned model (issue 4).
+// Ground by plane fitting per tile on the lowest returns, poles and trunks by vertical linear
+// clusters, planar versus scattered structure by the local covariance shape. It cannot tell a
+// parked car from a wall: with unlabelled input, dynamic objects are not removed.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "ndtkit/map/cell_stats.hpp"
+
+namespace ndtkit::eandt {
+
+struct GeometricLabellerConfig {
+  double tile_m = 10.0;               ///< ground plane tiles, m
+  double column_m = 1.0;              ///< columns whose lowest voxel is a ground candidate, m
+  double ground_threshold_m = 0.25;   ///< voxels this close to the tile plane are ground, m
+  double ground_max_slope_deg = 20.0; ///< steeper tile planes are rejected
+  double pole_cluster_m = 0.30;       ///< Euclidean clustering of non-ground voxels, m
+  double pole_min_height_m = 1.5;     ///< vertical extent of a pole cluster, m
+  double pole_max_width_m = 0.6;      ///< 4 sigma of its horizontal spread, m
+  double feature_cell_m = 0.5;        ///< neighbourhood of the planarity test, m
+  double planar_ratio = 0.1;          ///< planar when lambda_min < ratio * lambda_mid
+};
+
+/// SemanticKITTI ids the labeller assigns.
+inline constexpr std::uint16_t kGeoGround = 40, kGeoPole = 80, kGeoPlanar = 50, kGeoScattered = 70;
+
+/// One class per voxel, from the voxels' point statistics (any voxel size, 0.1 m intended).
+std::vector<std::uint16_t> label_geometric(std::span<const map::CellStats> stats,
+                                           const GeometricLabellerConfig& cfg = {});
+
+}  // namespace ndtkit::eandt

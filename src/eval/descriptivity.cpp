@@ -1,0 +1,132 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/eval/descriptivity.hpp"
+
+#include <nanoflann.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace ndtkit::eval {
+
+MapLikelihood map_log_likelihood(const registration::NdtTarget& map,
+                                 std::span<const Eigen::Vector3d> points, int num_threads) {
+  MapLikelihood out;
+  out.points = points.size();
+  if (points.empty() || map.size() == 0) return out;
+  double total = 0.0;
+  for (const auto& g : map.cells()) total += g.count;
+  // Per cell: log weight - 0.5 log det(2 pi Sigma).
+  std::vector<double> log_norm(map.size());
+  const auto* base = map.cells().data();
+  for (std::size_t j = 0; j < map.size(); ++j) {
+    const auto& g = map.cells()[j];
+    log_norm[j] = std::log(g.count / total) -
+                  0.5 * std::log((2.0 * std::numbers::pi) * (2.0 * std::numbers::pi) *
+                                 (2.0 * std::numbers::pi) * g.cov.determinant());
+  }
+  const auto view = map.neighbours(registration::Neighbourhood::k27);
+  using Acc = std::pair<double, std::size_t>;
+  tbb::task_arena arena(std::max(1, num_threads));
+  const Acc acc = arena.execute([&] {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, points.size(), 1024), Acc{0.0, 0},
+        [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            double p = 0.0;
+            bool any = false;
+            view.for_each(points[i], [&](const registration::Gaussian& g) {
+              const Eigen::Vector3d e = points[i] - g.mean;
+              p += std::exp(log_norm[static_cast<std::size_t>(&g - base)] - 0.5 * e.dot(g.icov * e));
+              any = true;
+            });
+            a.first += std::log(std::max(p, kLikelihoodFloor));
+            a.second += any;
+          }
+          return a;
+        },
+        [](Acc a, const Acc& b) { return Acc{a.first + b.first, a.second + b.second}; });
+  });
+  out.mean_log_likelihood = acc.first / static_cast<double>(points.size());
+  out.coverage = static_cast<double>(acc.second) / static_cast<double>(points.size());
+  return out;
+}
+
+std::vector<Eigen::Vector3d> sample_map(const registration::NdtTarget& map, std::size_t n,
+                                        std::uint64_t seed) {
+  std::vector<Eigen::Vector3d> out;
+  if (map.size() == 0 || n == 0) return out;
+  std::vector<double> w(map.size());
+  std::vector<Eigen::Matrix3d> L(map.size());
+  for (std::size_t j = 0; j < map.size(); ++j) {
+    w[j] = map.cells()[j].count;
+    L[j] = map.cells()[j].cov.llt().matrixL();
+  }
+  std::mt19937_64 rng(seed);
+  std::discrete_distribution<std::size_t> pick(w.begin(), w.end());
+  std::normal_distribution<double> normal;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t j = pick(rng);
+    const Eigen::Vector3d z(normal(rng), normal(rng), normal(rng));
+    out.push_back(map.cells()[j].mean + L[j] * z);
+  }
+  return out;
+}
+
+namespace {
+
+struct Cloud {  // nanoflann dataset adaptor
+  std::span<const Eigen::Vector3d> pts;
+  std::size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>,
+                                                 Cloud, 3, std::size_t>;
+
+}  // namespace
+
+double point_cloud_entropy(std::span<const Eigen::Vector3d> points, const EntropyConfig& cfg) {
+  if (points.size() < 2) return 0.0;
+  std::vector<Eigen::Vector3d> sub;
+  std::span<const Eigen::Vector3d> used = points;
+  if (points.size() > cfg.max_points) {
+    const double stride = static_cast<double>(points.size()) / static_cast<double>(cfg.max_points);
+    sub.reserve(cfg.max_points);
+    for (std::size_t i = 0; i < cfg.max_points; ++i) {
+      sub.push_back(points[static_cast<std::size_t>(static_cast<double>(i) * stride)]);
+    }
+    used = sub;
+  }
+  const Cloud cloud{used};
+  Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(cfg.neighbours) + 1, used.size());
+  const double inv_s2 = 1.0 / (cfg.sigma_m * cfg.sigma_m);
+  tbb::task_arena arena(std::max(1, cfg.num_threads));
+  const double sum = arena.execute([&] {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, used.size(), 512), 0.0,
+        [&](const tbb::blocked_range<std::size_t>& r, double s) {
+          std::vector<std::size_t> idx(k);
+          std::vector<double> d2(k);
+          for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const std::size_t found = tree.knnSearch(used[i].data(), k, idx.data(), d2.data());
+            for (std::size_t m = 0; m < found; ++m) {
+              if (idx[m] != i) s += std::exp(-d2[m] * inv_s2);
+            }
+          }
+          return s;
+        },
+        [](double a, double b) { return a + b; });
+  });
+  return -sum / static_cast<double>(used.size());
+}
+
+}  // namespace ndtkit::eval

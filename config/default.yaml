@@ -33,7 +33,7 @@ eandt:
   plane_distance_m: 0.15  # plane distance threshold d_l, metres
   ground_plane_distance_m: 0.3  # d_l for ground, metres
   ground_area_m2: 100  # ground split into k-means++ areas of this size, m^2
-  ransac_iterations: 200  # plane hypotheses per RANSAC round at most
+  ransac_iterations: 100  # plane hypotheses per RANSAC round at most
   min_plane_points: 30  # points a plane primitive needs
   min_plane_voxels: 25  # voxels a plane primitive needs
   raster_m: 0.1  # raster cell of the observed-area estimate, metres

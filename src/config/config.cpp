@@ -123,6 +123,8 @@ struct Loader {
         if (c < 0 || c > 65535) throw ConfigError(fmt::format("{}: bad class id {}", key, c));
         field.push_back(static_cast<std::uint16_t>(c));
       }
+    } else if constexpr (std::is_same_v<T, bool>) {
+      field = convert<bool>(n, key);
     } else if constexpr (std::is_unsigned_v<T>) {
       const long long x = convert<long long>(n, key);
       if (x < 0) throw ConfigError(fmt::format("{}: must be >= 0, got {}", key, x));

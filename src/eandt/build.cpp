@@ -84,7 +84,10 @@ class InstanceModeller {
 
   bool try_cylinder(const std::vector<std::uint32_t>& all) {
     CylinderModel cyl;
-    if (!fit_cylinder(pts_.pos, pts_.weight, cyl)) return false;
+    std::vector<map::CellStats> stats;
+    stats.reserve(in_.members.size());
+    for (const auto v : in_.members) stats.push_back(in_.voxels->stats[v]);
+    if (!fit_cylinder(stats, cyl)) return false;
     if (cyl.radius > 1.0 || cyl.rms_m > cfg_.plane_distance_m) return false;
     PrimitiveInfo p;
     p.type = PrimitiveType::cylinder;

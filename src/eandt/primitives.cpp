@@ -190,48 +190,62 @@ std::vector<PlaneFit> extract_planes(const InstancePoints& inst,
   return planes;
 }
 
-bool fit_cylinder(std::span<const Eigen::Vector3d> pos, std::span<const std::uint32_t> weight,
-                  CylinderModel& out) {
-  if (pos.size() < 5) return false;
-  Moments m;
-  for (std::size_t i = 0; i < pos.size(); ++i) m.add(pos[i], weight.empty() ? 1.0 : weight[i]);
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m.cov());
+bool fit_cylinder(std::span<const map::CellStats> voxels, CylinderModel& out) {
+  if (voxels.size() < 3) return false;
+  // Total second moments of the points (within-voxel scatter included).
+  double n = 0.0;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
+  for (const auto& v : voxels) {
+    n += v.count;
+    sum += v.count * v.mean;
+    sq += v.scatter + v.count * v.mean * v.mean.transpose();
+  }
+  const Eigen::Vector3d centre = sum / n;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(sq / n - centre * centre.transpose());
   const Eigen::Vector3d ev = es.eigenvalues();
   if (!(ev(2) > 2.0 * ev(1))) return false;  // not elongated
   Eigen::Vector3d axis = es.eigenvectors().col(2);
   if (axis.z() < 0.0) axis = -axis;
-  const Eigen::Vector3d centre = m.mean();
   const Eigen::Vector3d u = es.eigenvectors().col(1);
   const Eigen::Vector3d v = axis.cross(u);
-  // Kasa fit: x^2 + y^2 + D x + E y + F = 0, weighted least squares.
+  Eigen::Matrix<double, 3, 2> P;  // projection onto the plane orthogonal to the axis
+  P.col(0) = u;
+  P.col(1) = v;
+  // Kasa fit on voxel moments: a point on the circle satisfies |q|^2 + D qx + E qy + F = 0, and so
+  // does the mean over a voxel's points with |q|^2 replaced by its mean |mu|^2 + tr(C_2d). Exact
+  // for noise-free points however coarse the voxels (no inward bias of averaged arcs).
+  std::vector<Eigen::Vector2d> mu(voxels.size());
+  std::vector<double> tr(voxels.size()), w(voxels.size());
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
-  std::vector<Eigen::Vector2d> uv(pos.size());
-  for (std::size_t i = 0; i < pos.size(); ++i) {
-    const Eigen::Vector3d q = pos[i] - centre;
-    uv[i] = {q.dot(u), q.dot(v)};
-    const Eigen::Vector3d row(uv[i].x(), uv[i].y(), 1.0);
-    const double w = weight.empty() ? 1.0 : weight[i];
-    A += w * row * row.transpose();
-    rhs -= w * row * uv[i].squaredNorm();
+  for (std::size_t i = 0; i < voxels.size(); ++i) {
+    mu[i] = P.transpose() * (voxels[i].mean - centre);
+    const Eigen::Matrix3d C = voxels[i].scatter / std::max(1u, voxels[i].count);
+    tr[i] = (P.transpose() * C * P).trace();
+    w[i] = voxels[i].count;
+    const Eigen::Vector3d row(mu[i].x(), mu[i].y(), 1.0);
+    A += w[i] * row * row.transpose();
+    rhs -= w[i] * row * (mu[i].squaredNorm() + tr[i]);
   }
   const Eigen::Vector3d s = A.ldlt().solve(rhs);
+  if (!s.allFinite()) return false;
   Eigen::Vector2d c(-0.5 * s(0), -0.5 * s(1));
-  double r2 = c.squaredNorm() - s(2);
-  if (!(r2 > 0.0) || !s.allFinite()) return false;
+  const double r2 = c.squaredNorm() - s(2);
+  if (!(r2 > 0.0)) return false;
   double r = std::sqrt(r2);
-  // Gauss-Newton on sum w (|p - c| - r)^2 over (cx, cy, r).
+  // Gauss-Newton on sum w (sqrt(|mu - c|^2 + tr) - r)^2 over (cx, cy, r): the geometric error of
+  // the voxel's RMS radius.
   for (int it = 0; it < 20; ++it) {
     Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
     Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < uv.size(); ++i) {
-      const Eigen::Vector2d d = uv[i] - c;
-      const double dist = d.norm();
-      if (dist < 1e-9) continue;
-      const Eigen::Vector3d J(-d.x() / dist, -d.y() / dist, -1.0);
-      const double w = weight.empty() ? 1.0 : weight[i];
-      JtJ += w * J * J.transpose();
-      Jtr += w * J * (dist - r);
+    for (std::size_t i = 0; i < mu.size(); ++i) {
+      const Eigen::Vector2d d = mu[i] - c;
+      const double rho = std::sqrt(d.squaredNorm() + tr[i]);
+      if (rho < 1e-9) continue;
+      const Eigen::Vector3d J(-d.x() / rho, -d.y() / rho, -1.0);
+      JtJ += w[i] * J * J.transpose();
+      Jtr += w[i] * J * (rho - r);
     }
     const Eigen::Vector3d step = JtJ.ldlt().solve(-Jtr);
     if (!step.allFinite()) return false;
@@ -240,17 +254,15 @@ bool fit_cylinder(std::span<const Eigen::Vector3d> pos, std::span<const std::uin
     if (step.norm() < 1e-7) break;
   }
   if (!(r > 0.0) || !std::isfinite(r)) return false;
-  double ss = 0.0, ws = 0.0;
-  for (std::size_t i = 0; i < uv.size(); ++i) {
-    const double w = weight.empty() ? 1.0 : weight[i];
-    const double e = (uv[i] - c).norm() - r;
-    ss += w * e * e;
-    ws += w;
+  double ss = 0.0;
+  for (std::size_t i = 0; i < mu.size(); ++i) {
+    const double e = std::sqrt((mu[i] - c).squaredNorm() + tr[i]) - r;
+    ss += w[i] * e * e;
   }
   out.axis = axis;
-  out.point = centre + c.x() * u + c.y() * v;
+  out.point = centre + P * c;
   out.radius = r;
-  out.rms_m = std::sqrt(ss / ws);
+  out.rms_m = std::sqrt(ss / n);
   return true;
 }
 

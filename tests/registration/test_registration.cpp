@@ -8,6 +8,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/ndt_cost.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -99,6 +100,70 @@ TEST(NdtCost, D2dDerivativesMatchCentralDifferences) {
   check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
     return evaluate_d2d(*p.target, p.cells, T, s, d);
   }, p.T);
+}
+
+TEST(NdtCost, SoftClassMatchedD2dDerivativesMatchCentralDifferences) {
+  FdProblem p = make_fd_problem();
+  // Label the cells with mixed label vectors so that the soft weights differ from 0 and 1.
+  std::vector<Gaussian> target = p.target->cells();
+  for (std::size_t i = 0; i < target.size(); ++i) {
+    map::LabelVector lv{static_cast<std::uint8_t>(50 + i % 3), static_cast<std::uint8_t>(70),
+                        0.6f + 0.1f * static_cast<float>(i % 3), 0.2f};
+    target[i].label = map::pack_label_vector(lv);
+  }
+  for (std::size_t i = 0; i < p.cells.size(); ++i) {
+    p.cells[i].label = map::pack_label_vector({static_cast<std::uint8_t>(50 + i % 2), 0, 1.0f, 0.0f});
+  }
+  const NdtTarget labelled(target, 1.0);
+  RegistrationSettings s;
+  s.class_match = ClassMatch::soft;
+  check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
+    return evaluate_d2d(labelled, p.cells, T, s, d);
+  }, p.T);
+  // The soft weights change the cost: it is not the unweighted one.
+  RegistrationSettings off = s;
+  off.class_match = ClassMatch::off;
+  EXPECT_LT(std::abs(evaluate_d2d(labelled, p.cells, p.T, s, false).cost),
+            std::abs(evaluate_d2d(labelled, p.cells, p.T, off, false).cost));
+}
+
+TEST(Registration, HardClassMatchIgnoresCellsOfOtherClasses) {
+  // A wall (class 50) at x = 0 and a fence (class 51) at x = 0.6 m, both planes x = const.
+  // The source holds only wall cells, starting 0.45 m off: nearer the fence than the wall.
+  const auto plane_cell = [](double x, double y, double z, std::uint8_t cls) {
+    Gaussian g;
+    Eigen::Matrix3d C = Eigen::Vector3d(0.02, 0.08, 0.08).asDiagonal();
+    EXPECT_TRUE(make_gaussian({x, y, z}, C, 0.001, 50, 0, g));
+    g.label = map::pack_label_vector({cls, 0, 1.0f, 0.0f});
+    return g;
+  };
+  std::vector<Gaussian> target, source;
+  for (int y = -4; y <= 4; ++y) {
+    for (int z = 0; z <= 3; ++z) {
+      target.push_back(plane_cell(0.02, y + 0.5, z + 0.5, 50));
+      target.push_back(plane_cell(0.6, y + 0.5, z + 0.5, 51));
+      // Other geometry (ground at z = 0, class 40) constrains z; both see it.
+      target.push_back(plane_cell(y + 0.5, z - 1.5, 0.0, 40));
+      source.push_back(plane_cell(0.02, y + 0.5, z + 0.5, 50));
+    }
+  }
+  for (auto& g : target) {
+    if (map::unpack_label_vector(g.label).class_a == 40) {
+      g.cov = Eigen::Vector3d(0.08, 0.08, 0.02).asDiagonal();
+      g.icov = g.cov.inverse();
+    }
+  }
+  const NdtTarget t(target, 1.0);
+  Eigen::Isometry3d init = Eigen::Isometry3d::Identity();
+  init.translation().x() = 0.45;
+  RegistrationSettings s;
+  s.max_step_m = 0.2;
+  s.class_match = ClassMatch::hard;
+  const RegistrationResult hard = align_d2d(t, source, init, s);
+  EXPECT_NEAR(hard.T_target_source.translation().x(), 0.0, 0.02);
+  s.class_match = ClassMatch::off;
+  const RegistrationResult off = align_d2d(t, source, init, s);
+  EXPECT_GT(off.T_target_source.translation().x(), 0.2);  // pulled away by the fence
 }
 
 namespace {

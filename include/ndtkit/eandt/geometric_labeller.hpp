@@ -20,7 +20,7 @@ struct GeometricLabellerConfig {
   double ground_max_slope_deg = 20.0; ///< steeper tile planes are rejected
   double pole_cluster_m = 0.30;       ///< Euclidean clustering of non-ground voxels, m
   double pole_min_height_m = 1.5;     ///< vertical extent of a pole cluster, m
-  double pole_max_width_m = 0.6;      ///< 4 sigma of its horizontal spread, m
+  double pole_max_width_m = 1.0;      ///< 4 sigma of its horizontal spread, m
   double feature_cell_m = 0.5;        ///< neighbourhood of the planarity test, m
   double planar_ratio = 0.1;          ///< planar when lambda_min < ratio * lambda_mid
 };

@@ -14,6 +14,7 @@
 
 #include "ndtkit/core/voxel_key.hpp"
 #include "ndtkit/eandt/config.hpp"
+#include "ndtkit/map/cell_stats.hpp"
 
 namespace ndtkit::eandt {
 
@@ -81,11 +82,10 @@ std::vector<PlaneFit> extract_planes(const InstancePoints& inst,
 Plane fit_plane(std::span<const Eigen::Vector3d> pos, std::span<const std::uint32_t> weight,
                 std::span<const std::uint32_t> subset);
 
-/// Cylinder along the principal axis of the elements: weighted algebraic circle fit (Kasa) in
-/// the plane orthogonal to the axis, refined by Gauss-Newton on the geometric distance.
-/// Returns false when the elements are not elongated or the fit diverges.
-bool fit_cylinder(std::span<const Eigen::Vector3d> pos, std::span<const std::uint32_t> weight,
-                  CylinderModel& out);
+/// Cylinder along the principal axis of the points of `voxels` (their exact moments): a Kasa
+/// circle fit on the voxel moments in the plane orthogonal to the axis, refined by Gauss-Newton
+/// on each voxel's RMS radius. Returns false when the points are not elongated or the fit fails.
+bool fit_cylinder(std::span<const map::CellStats> voxels, CylinderModel& out);
 
 /// Observed area of elements on a plane: occupied raster cells (edge raster_m) of their
 /// projections onto the plane, times raster_m^2.

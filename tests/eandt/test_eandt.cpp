@@ -1,0 +1,385 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/eandt/build.hpp"
+#include "ndtkit/eandt/cluster.hpp"
+#include "ndtkit/eandt/geometric_labeller.hpp"
+#include "ndtkit/map/label_vector.hpp"
+#include "ndtkit/sim/labels.hpp"
+#include "ndtkit/sim/lidar.hpp"
+#include "ndtkit/sim/raycaster.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::eandt;
+namespace cls = ndtkit::sim::cls;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+struct TrueWall {
+  Eigen::Vector3d normal, point;
+};
+struct TruePole {
+  Eigen::Vector2d axis;
+  double radius;
+  std::uint16_t semantic;
+};
+
+/// A small scene of known geometry: ground, two walls and a fence at known orientations, poles
+/// and a trunk of known radii, and a parked car (a dropped class).
+struct Scene {
+  sim::World world;
+  std::vector<TrueWall> walls;  // building and fence
+  std::vector<TruePole> poles;
+};
+
+Scene make_scene() {
+  Scene s;
+  auto& w = s.world;
+  const auto road = w.add_surface({cls::road, 1, 0.2f});
+  w.add_quad({-30, -30, 0}, {30, -30, 0}, {30, 30, 0}, {-30, 30, 0}, road);
+  const auto wall = [&](double yaw_deg, Eigen::Vector3d p, double half_len, double height,
+                        std::uint16_t semantic, std::uint16_t inst) {
+    const Eigen::Vector3d n(std::cos(yaw_deg * kDeg), std::sin(yaw_deg * kDeg), 0.0);
+    const Eigen::Vector3d t(-n.y(), n.x(), 0.0);
+    const auto sf = w.add_surface({semantic, inst, 0.6f});
+    const Eigen::Vector3d a = p - half_len * t, b = p + half_len * t, up(0, 0, height);
+    w.add_quad(a, b, b + up, a + up, sf);
+    s.walls.push_back({n, p});
+  };
+  wall(200.0, {14, 3, 0}, 9.0, 6.0, cls::building, 2);
+  wall(-80.0, {-2, 15, 0}, 8.0, 5.0, cls::building, 3);
+  wall(65.0, {-6, -12, 0}, 6.0, 1.5, cls::fence, 4);
+  const auto pole = [&](double x, double y, double r, double h, std::uint16_t semantic,
+                        std::uint16_t inst) {
+    w.add_cylinder({Eigen::Vector2d(x, y), r, 0.0, h, w.add_surface({semantic, inst, 0.5f})});
+    s.poles.push_back({Eigen::Vector2d(x, y), r, semantic});
+  };
+  pole(6, 6, 0.08, 5.0, cls::pole, 5);
+  pole(-8, -3, 0.15, 6.0, cls::pole, 6);
+  pole(4, -8, 0.25, 4.0, cls::pole, 7);
+  pole(-9, 7, 0.30, 3.0, cls::trunk, 8);
+  w.add_box({2, 4, 0.75}, {2.0, 0.9, 0.75}, 0.3, w.add_surface({cls::car, 9, 0.7f}));
+  return s;
+}
+
+/// Labelled sweeps from a few static poses, in the world frame.
+SemanticVoxels scan_scene(const Scene& s, double voxel_m, std::vector<PointCloud>* clouds = nullptr) {
+  const sim::Raycaster rc(s.world);
+  sim::LidarModel lidar = sim::LidarModel::hdl64();
+  lidar.columns = 1200;
+  SemanticVoxels v(voxel_m);
+  std::mt19937_64 rng(7);
+  for (const Eigen::Vector3d p : {Eigen::Vector3d(0, 0, 1.8), Eigen::Vector3d(3, -2, 1.8),
+                                  Eigen::Vector3d(-3, 3, 1.8), Eigen::Vector3d(0, -5, 1.8)}) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = p;
+    const PointCloud c = sim::simulate_sweep(rc, s.world, nullptr, nullptr,
+                                             [&](double) { return T; }, 0.0, lidar,
+                                             sim::Weather{}, rng);
+    PointCloud world = transformed(c, T, "world");
+    v.insert(world);
+    if (clouds) clouds->push_back(std::move(world));
+  }
+  return v;
+}
+
+double distance_to_wall(const TrueWall& w, const Eigen::Vector3d& p) {
+  return std::abs(w.normal.dot(p - w.point));
+}
+
+}  // namespace
+
+TEST(LabelVector, PackUnpackAndSimilarity) {
+  const map::LabelVector v{50, 70, 0.75f, 0.25f};
+  const map::LabelVector u = map::unpack_label_vector(map::pack_label_vector(v));
+  EXPECT_EQ(u.class_a, 50);
+  EXPECT_EQ(u.class_b, 70);
+  EXPECT_NEAR(u.share_a, 0.75f, 0.5f / 255);
+  EXPECT_NEAR(u.share_b, 0.25f, 0.5f / 255);
+  const map::LabelVector one_hot{50, 0, 1.0f, 0.0f}, other{80, 0, 1.0f, 0.0f};
+  EXPECT_FLOAT_EQ(one_hot.similarity(one_hot), 1.0f);
+  EXPECT_FLOAT_EQ(one_hot.similarity(other), 0.0f);
+  EXPECT_NEAR(one_hot.similarity(v), 0.75f / std::sqrt(0.75f * 0.75f + 0.25f * 0.25f), 1e-6);
+  EXPECT_FLOAT_EQ(map::LabelVector{}.similarity(other), 1.0f);  // unlabelled matches all
+  std::array<std::uint32_t, 256> hist{};
+  hist[50] = 6;
+  hist[70] = 3;
+  hist[40] = 1;
+  const map::LabelVector h = map::label_vector_from_histogram(hist);
+  EXPECT_EQ(h.class_a, 50);
+  EXPECT_EQ(h.class_b, 70);
+  EXPECT_FLOAT_EQ(h.share_a, 0.6f);
+}
+
+TEST(Cluster, EuclideanClustersEqualBruteForceComponents) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 6.0);
+  std::vector<Eigen::Vector3d> p(600);
+  for (auto& x : p) x = {u(rng), u(rng), 0.3 * u(rng)};
+  const double d = 0.35;
+  const Clusters c = euclidean_clusters(p, {}, d, 1);
+  // Brute force: same cluster iff connected by a chain of pairs within d.
+  std::vector<int> comp(p.size(), -1);
+  int n = 0;
+  for (std::size_t s = 0; s < p.size(); ++s) {
+    if (comp[s] >= 0) continue;
+    std::vector<std::size_t> stack{s};
+    comp[s] = n;
+    while (!stack.empty()) {
+      const std::size_t i = stack.back();
+      stack.pop_back();
+      for (std::size_t j = 0; j < p.size(); ++j) {
+        if (comp[j] < 0 && (p[i] - p[j]).norm() <= d) {
+          comp[j] = n;
+          stack.push_back(j);
+        }
+      }
+    }
+    ++n;
+  }
+  EXPECT_EQ(c.count, n);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t j = i + 1; j < p.size(); ++j)
+      ASSERT_EQ(c.id[i] == c.id[j], comp[i] == comp[j]) << i << " " << j;
+  // Minimum weight drops small clusters and numbers the rest densely.
+  const Clusters big = euclidean_clusters(p, {}, d, 20);
+  for (const int id : big.id) EXPECT_LT(id, big.count);
+}
+
+TEST(Cluster, KMeansAssignsEveryElementToItsNearestCentre) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 10.0);
+  std::vector<Eigen::Vector3d> p(3000);
+  std::vector<double> w(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p[i] = {u(rng), u(rng), 0.0};
+    w[i] = 1.0 + (i % 3);
+  }
+  std::mt19937_64 r(1);
+  const KMeans km = kmeans_pp(p, w, 40, 50, 1.0, r);
+  ASSERT_EQ(km.centres.size(), 40u);
+  std::size_t wrong = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    double best = 1e300;
+    for (const auto& c : km.centres) best = std::min(best, (p[i] - c).squaredNorm());
+    wrong += (p[i] - km.centres[km.assignment[i]]).squaredNorm() > best + 1e-12;
+  }
+  EXPECT_LT(wrong, p.size() / 1000 + 1);  // the 1-in-1000 convergence rule
+  std::mt19937_64 r2(1);
+  EXPECT_EQ(kmeans_pp(p, w, 40, 50, 1.0, r2).assignment, km.assignment);  // deterministic
+}
+
+TEST(Primitives, CylinderFitOnCoarseVoxelsRecoversTheRadius) {
+  // Half-visible poles sampled densely with 1 cm noise, averaged into 10 cm voxels: the moment fit
+  // has no inward bias however few voxels a thin pole covers.
+  for (const double r : {0.05, 0.1, 0.3}) {
+    std::mt19937 rng(9);
+    std::normal_distribution<double> noise(0.0, 0.01);
+    std::uniform_real_distribution<double> ang(-1.4, 1.4), h(0.0, 4.0);
+    SemanticVoxels v(0.1);
+    PointCloud c;
+    for (int i = 0; i < 20000; ++i) {
+      const double a = ang(rng), rr = r + noise(rng);
+      c.xyz.emplace_back(static_cast<float>(2 + rr * std::cos(a)),
+                         static_cast<float>(1 + rr * std::sin(a)), static_cast<float>(h(rng)));
+      c.intensity.push_back(0.f);
+    }
+    v.insert(c);
+    CylinderModel cyl;
+    ASSERT_TRUE(fit_cylinder(v.classes().at(0).stats, cyl)) << r;
+    EXPECT_NEAR(cyl.radius, r, 0.005) << r;
+    EXPECT_NEAR(cyl.point.x() + cyl.axis.x() * 0, 2.0, 0.01);
+    EXPECT_GT(std::abs(cyl.axis.z()), std::cos(0.5 * kDeg));
+  }
+}
+
+TEST(Primitives, BothAlphaReadingsAcceptTheIdealPlane) {
+  Plane pl;  // z = 0
+  PlaneParams p;
+  p.distance_m = 0.15;
+  for (const AlphaReading reading : {AlphaReading::max_angle, AlphaReading::pcl_weight}) {
+    p.reading = reading;
+    EXPECT_TRUE(is_plane_inlier(pl, {1, 2, 0.05}, {0, 0, 1}, p));
+    EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.2}, {0, 0, 1}, p));   // too far
+    EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.0}, {1, 0, 0}, p));  // normal at 90 deg
+  }
+  // They differ in between: a 30 deg normal at 5 cm passes the 45 deg gate but not PCL's weight
+  // (0.785 * 0.52 + 0.215 * 0.05 = 0.42 > 0.15).
+  const Eigen::Vector3d n30(std::sin(30 * kDeg), 0, std::cos(30 * kDeg));
+  p.reading = AlphaReading::max_angle;
+  EXPECT_TRUE(is_plane_inlier(pl, {0, 0, 0.05}, n30, p));
+  p.reading = AlphaReading::pcl_weight;
+  EXPECT_FALSE(is_plane_inlier(pl, {0, 0, 0.05}, n30, p));
+}
+
+class SimulatedScene : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scene_ = new Scene(make_scene());
+    voxels_ = new SemanticVoxels(scan_scene(*scene_, 0.1));
+  }
+  static void TearDownTestSuite() {
+    delete voxels_;
+    delete scene_;
+  }
+  static Scene* scene_;
+  static SemanticVoxels* voxels_;
+};
+Scene* SimulatedScene::scene_ = nullptr;
+SemanticVoxels* SimulatedScene::voxels_ = nullptr;
+
+TEST_F(SimulatedScene, PlanesAndPolesMatchTheTrueGeometry) {
+  for (const AlphaReading reading : {AlphaReading::max_angle, AlphaReading::pcl_weight}) {
+    EaNdtConfig cfg;
+    cfg.alpha_reading = reading;
+    EaNdtReport rep;
+    const EaNdtMap m = build_ea_ndt(*voxels_, cfg, 2, &rep);
+    SCOPED_TRACE(reading == AlphaReading::max_angle ? "max_angle" : "pcl_weight");
+    std::size_t wall_planes = 0, cylinders = 0;
+    std::vector<int> wall_seen(scene_->walls.size(), 0), pole_seen(scene_->poles.size(), 0);
+    for (const PrimitiveInfo& p : m.primitives) {
+      if (p.type == PrimitiveType::plane && (p.semantic == cls::building || p.semantic == cls::fence) &&
+          p.points > 2000) {
+        // Its true wall: the one of the nearest orientation (the walls differ by >= 45 deg).
+        double best = 1e9;
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < scene_->walls.size(); ++i) {
+          const double a =
+              std::acos(std::min(1.0, std::abs(p.plane.normal.dot(scene_->walls[i].normal))));
+          if (a < best) {
+            best = a;
+            k = i;
+          }
+        }
+        EXPECT_LT(best, 1.0 * kDeg) << "plane normal " << p.plane.normal.transpose();
+        ++wall_seen[k];
+        ++wall_planes;
+      }
+      if (p.type == PrimitiveType::plane && p.semantic == cls::road && p.points > 2000) {
+        EXPECT_GT(std::abs(p.plane.normal.z()), std::cos(1.0 * kDeg));
+      }
+      if (p.type == PrimitiveType::cylinder) {
+        std::size_t k = 0;
+        double best = 1e9;
+        for (std::size_t i = 0; i < scene_->poles.size(); ++i) {
+          const double d = (p.cylinder.point.head<2>() - scene_->poles[i].axis).norm();
+          if (d < best) {
+            best = d;
+            k = i;
+          }
+        }
+        EXPECT_LT(best, 0.05);
+        EXPECT_EQ(p.semantic, scene_->poles[k].semantic);
+        EXPECT_NEAR(p.cylinder.radius, scene_->poles[k].radius, 0.02)
+            << "pole " << k << " of radius " << scene_->poles[k].radius;
+        ++pole_seen[k];
+        ++cylinders;
+      }
+    }
+    for (std::size_t i = 0; i < wall_seen.size(); ++i) EXPECT_GE(wall_seen[i], 1) << "wall " << i;
+    for (std::size_t i = 0; i < pole_seen.size(); ++i) EXPECT_EQ(pole_seen[i], 1) << "pole " << i;
+    EXPECT_GT(rep.points_dropped_class, 1000u);  // the car
+  }
+}
+
+TEST_F(SimulatedScene, EveryCellHasTheLabelOfTheSurfaceItLiesOn) {
+  const EaNdtMap m = build_ea_ndt(*voxels_, EaNdtConfig{}, 1);
+  ASSERT_GT(m.cells.size(), 100u);
+  for (const EaCell& c : m.cells) {
+    const map::LabelVector lv = map::unpack_label_vector(c.label);
+    const Eigen::Vector3d& p = c.stats.mean;
+    ASSERT_NE(lv.class_a, cls::car) << "a cell of a dropped class";
+    EXPECT_FLOAT_EQ(lv.share_a, 1.0f);
+    // The distance from the cell mean to the nearest surface of its own class is small.
+    double d = 1e9;
+    if (lv.class_a == cls::road) d = std::abs(p.z());
+    for (std::size_t i = 0; i < scene_->walls.size(); ++i) {
+      const std::uint16_t wc = i < 2 ? cls::building : cls::fence;
+      if (wc == lv.class_a) d = std::min(d, distance_to_wall(scene_->walls[i], p));
+    }
+    for (const auto& pole : scene_->poles) {
+      if (pole.semantic == lv.class_a) {
+        d = std::min(d, std::abs((p.head<2>() - pole.axis).norm() - pole.radius));
+      }
+    }
+    EXPECT_LT(d, 0.1) << "cell of class " << int(lv.class_a) << " at " << p.transpose();
+  }
+}
+
+TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
+  const EaNdtMap a = build_ea_ndt(*voxels_, EaNdtConfig{}, 1);
+  const EaNdtMap b = build_ea_ndt(*voxels_, EaNdtConfig{}, 2);
+  ASSERT_EQ(a.cells.size(), b.cells.size());
+  for (std::size_t i = 0; i < a.cells.size(); ++i) {
+    ASSERT_EQ(a.cells[i].stats.mean, b.cells[i].stats.mean);
+    ASSERT_EQ(a.cells[i].label, b.cells[i].label);
+  }
+  const auto dir = test::temp_dir("eandt_roundtrip");
+  save_ea_ndt_map(dir / "m.ndtmap", a);
+  const map::MapFileContent back = map::read_map_file(dir / "m.ndtmap");
+  EXPECT_EQ(back.info.type, map::MapType::ea_ndt);
+  EXPECT_EQ(back.info.cell_bytes, 48u);
+  EXPECT_EQ(back.info.file_bytes, map::kMapHeaderBytes + back.info.frame.size() + 48 * back.cells.size());
+  ASSERT_EQ(back.cells.size(), a.cells.size());
+  for (std::size_t i = 0; i < a.cells.size(); ++i) {
+    EXPECT_LT((back.cells[i].mean - a.cells[i].stats.mean).norm(), 1e-5);
+    EXPECT_EQ(back.cells[i].label, a.cells[i].label);
+  }
+}
+
+TEST_F(SimulatedScene, GeometricLabellerFindsGroundPolesAndWalls) {
+  // Relabel everything (car included) geometrically and compare with the truth per voxel.
+  std::vector<map::CellStats> stats;
+  std::vector<std::uint16_t> truth;
+  for (const auto& [c, cv] : voxels_->classes()) {
+    stats.insert(stats.end(), cv.stats.begin(), cv.stats.end());
+    truth.insert(truth.end(), cv.stats.size(), c);
+  }
+  const auto geo = label_geometric(stats);
+  std::size_t ground_ok = 0, ground = 0, pole_ok = 0, pole = 0, wall_ok = 0, wall = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const std::size_t w = stats[i].count;
+    if (truth[i] == cls::road) {
+      ground += w;
+      ground_ok += geo[i] == kGeoGround ? w : 0;
+    } else if (truth[i] == cls::pole || truth[i] == cls::trunk) {
+      // The 1 m base of a pole lies within the ground band; count the rest.
+      if (stats[i].mean.z() < 0.3) continue;
+      pole += w;
+      pole_ok += geo[i] == kGeoPole ? w : 0;
+    } else if (truth[i] == cls::building) {
+      if (stats[i].mean.z() < 0.3) continue;
+      wall += w;
+      wall_ok += geo[i] == kGeoPlanar ? w : 0;
+    }
+  }
+  EXPECT_GT(static_cast<double>(ground_ok) / ground, 0.98);
+  EXPECT_GT(static_cast<double>(pole_ok) / pole, 0.9);
+  EXPECT_GT(static_cast<double>(wall_ok) / wall, 0.9);
+}
+
+TEST(EaNdtConfig, BadValuesNameTheField) {
+  EaNdtConfig c;
+  c.cell_size_m = 0.0;
+  try {
+    c.validate();
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("cell_size_m"), std::string::npos);
+  }
+  c = {};
+  c.groups.planar.push_back(300);
+  EXPECT_THROW(c.validate(), ConfigError);
+  c = {};
+  c.alpha_reading = AlphaReading::pcl_weight;
+  c.normal_distance_weight = 1.2;
+  EXPECT_THROW(c.validate(), ConfigError);
+}

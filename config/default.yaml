@@ -29,7 +29,7 @@ eandt:
   ground_cluster_distance_m: 0.5  # d_o for ground, metres
   ground_cluster_min_points: 3000  # n_p for ground
   normal_distance_weight: 0.7853981633974483  # RANSAC normal distance weight alpha
-  alpha_reading: max_angle  # alpha as max_angle (radians) or pcl_weight (0..1)
+  alpha_reading: pcl_weight  # alpha as max_angle (radians) or pcl_weight (0..1)
   plane_distance_m: 0.15  # plane distance threshold d_l, metres
   ground_plane_distance_m: 0.3  # d_l for ground, metres
   ground_area_m2: 100  # ground split into k-means++ areas of this size, m^2

@@ -203,12 +203,13 @@ void run_score(const ScoreOptions& o) {
                          {"points", mapped_only ? "mapped classes" : "all"},
                          {"mean_log_likelihood", ll.mean_log_likelihood},
                          {"coverage", ll.coverage},
+                         {"mean_log_likelihood_covered", ll.mean_log_likelihood_covered},
                          {"resampled_entropy", e_map},
                          {"data_entropy", e_data}};
-  spdlog::info("{}: {} cells, log-likelihood {:.3f} nats/point, coverage {:.1f} %, entropy of "
-               "resampled points {:.2f} (data {:.2f})",
-               o.map, content.info.cells, ll.mean_log_likelihood, 100.0 * ll.coverage, e_map,
-               e_data);
+  spdlog::info("{}: {} cells, log-likelihood {:.3f} nats/point ({:.3f} on the {:.1f} % covered), "
+               "entropy of resampled points {:.2f} (data {:.2f})",
+               o.map, content.info.cells, ll.mean_log_likelihood, ll.mean_log_likelihood_covered,
+               100.0 * ll.coverage, e_map, e_data);
   if (o.common.json) std::cout << j.dump(2) << "\n";
 }
 

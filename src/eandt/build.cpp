@@ -121,11 +121,11 @@ class InstanceModeller {
     PlaneParams pp;
     pp.distance_m = distance_m;
     pp.alpha = cfg_.normal_distance_weight;
-    pp.cos_alpha = std::cos(pp.alpha);
     pp.reading = cfg_.alpha_reading;
     pp.iterations = cfg_.ransac_iterations;
     pp.min_points = cfg_.min_plane_points;
     pp.min_elements = cfg_.min_plane_voxels;
+    pp.update_derived();
     std::vector<std::uint32_t> rest;
     for (auto& f : extract_planes(pts_, subset, pp, rng_, &rest)) {
       PrimitiveInfo p;
@@ -363,11 +363,11 @@ SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
     filter.keep_labels = true;
   }
   // Scans are loaded in parallel; each is then added to the sharded accumulator in frame order.
-  VoxelAccumulator acc(cfg.voxel_m);
+  VoxelAccumulator acc(cfg.voxel_m, num_threads);
   map::accumulate_map_scans(
       seq, frames, filter, num_threads,
       [&](const PointCloud& cloud) { return acc.prepare(cloud); },
-      [&](VoxelAccumulator::Prepared&& p) { acc.insert(p, num_threads); }, report, progress);
+      [&](VoxelAccumulator::Prepared&& p) { acc.insert(p); }, report, progress);
   SemanticVoxels all = acc.take();
   if (labeller == Labeller::geometric) return relabel_geometric(all, geo);
   return all;

@@ -138,10 +138,9 @@ class CentreIndex {
       i = j;
     }
   }
-  int nearest(const Eigen::Vector3d& p) const {
-    const VoxelCoord c = voxel_coord(p, inv_);
-    int best = -1;
-    double best_d2 = std::numeric_limits<double>::infinity();
+  /// Centres in the 3x3x3 grid cells around grid cell c, appended to `out`.
+  void candidates(const VoxelCoord& c, std::vector<std::uint32_t>& out) const {
+    out.clear();
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz) {
@@ -149,12 +148,19 @@ class CentreIndex {
           if (it == cells_.end()) continue;
           const auto b = static_cast<std::uint32_t>(it->second >> 32);
           const auto e = static_cast<std::uint32_t>(it->second);
-          for (std::uint32_t k = b; k < e; ++k) consider(p, order_[k], best, best_d2);
+          out.insert(out.end(), order_.begin() + b, order_.begin() + e);
         }
+  }
+  /// Nearest centre of p among `cand` (the candidates of p's grid cell), else among all.
+  int nearest(const Eigen::Vector3d& p, const std::vector<std::uint32_t>& cand) const {
+    int best = -1;
+    double best_d2 = std::numeric_limits<double>::infinity();
+    for (const std::uint32_t i : cand) consider(p, i, best, best_d2);
     if (best_d2 <= grid2_) return best;  // anything outside the 3x3x3 block is farther
     for (std::uint32_t i = 0; i < centres_.size(); ++i) consider(p, i, best, best_d2);
     return best;
   }
+  double inv() const { return inv_; }
 
  private:
   void consider(const Eigen::Vector3d& p, std::uint32_t i, int& best, double& best_d2) const {
@@ -210,14 +216,33 @@ KMeans kmeans_pp(std::span<const Eigen::Vector3d> pos, std::span<const double> w
     }
     out.centres.push_back(pos[seed_idx[pick]]);
   }
-  // Lloyd iterations.
+  // Lloyd iterations. Elements are visited grouped by grid cell so that each cell's candidate
+  // centres are gathered once per iteration.
+  const double inv_grid = 1.0 / grid_m;
+  std::vector<std::uint64_t> cell_key(n);
+  std::vector<std::uint32_t> by_cell(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell_key[i] = pack_voxel(voxel_coord(pos[i], inv_grid));
+    by_cell[i] = static_cast<std::uint32_t>(i);
+  }
+  std::sort(by_cell.begin(), by_cell.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return cell_key[a] < cell_key[b] || (cell_key[a] == cell_key[b] && a < b);
+  });
+  std::vector<std::uint32_t> cand;
   for (int it = 0; it <= iterations; ++it) {
     const CentreIndex index(out.centres, grid_m);
     std::size_t changed = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const int a = index.nearest(pos[i]);
-      changed += a != out.assignment[i];
-      out.assignment[i] = a;
+    for (std::size_t g = 0; g < n;) {
+      std::size_t h = g;
+      while (h < n && cell_key[by_cell[h]] == cell_key[by_cell[g]]) ++h;
+      index.candidates(unpack_voxel(cell_key[by_cell[g]]), cand);
+      for (std::size_t q = g; q < h; ++q) {
+        const std::uint32_t i = by_cell[q];
+        const int a = index.nearest(pos[i], cand);
+        changed += a != out.assignment[i];
+        out.assignment[i] = a;
+      }
+      g = h;
     }
     // Converged when (almost) nothing moves: fewer than 1 in 1000 elements changed cell.
     if (it > 0 && changed * 1000 < n) break;

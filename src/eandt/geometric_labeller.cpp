@@ -40,6 +40,7 @@ std::vector<std::uint8_t> ground_flags(std::span<const Eigen::Vector3d> pos,
   pp.distance_m = 0.15;
   pp.min_points = 5;
   pp.iterations = 100;
+  pp.update_derived();
   for (const auto& [tile, unsorted] : tiles) {
     std::vector<std::uint32_t> members = unsorted;
     std::sort(members.begin(), members.end());  // deterministic regardless of hash order

@@ -74,6 +74,13 @@ std::vector<Eigen::Vector3d> voxel_normals(
   return normals;
 }
 
+void PlaneParams::update_derived() {
+  cos_alpha = std::cos(alpha);
+  // |w a + (1 - w) d| < t with d in [0, t): a < (t - (1 - w) d) / w, which lies in (t, t / w].
+  cos_outer = std::cos(std::min(std::numbers::pi / 2, distance_m / std::max(alpha, 1e-9)));
+  cos_inner = std::cos(std::min(std::numbers::pi / 2, distance_m));
+}
+
 bool is_plane_inlier(const Plane& plane, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                      const PlaneParams& params) {
   const double de = plane.distance(p);
@@ -82,6 +89,8 @@ bool is_plane_inlier(const Plane& plane, const Eigen::Vector3d& p, const Eigen::
   const double c = std::abs(n.dot(plane.normal));
   if (params.reading == AlphaReading::max_angle) return c > params.cos_alpha;
   // PCL SACMODEL_NORMAL_PLANE: |w * angle + (1 - w) * euclidean| < threshold.
+  if (c <= params.cos_outer) return false;
+  if (c >= params.cos_inner && params.alpha <= 1.0) return true;
   const double da = std::acos(std::min(1.0, c));
   return std::abs(params.alpha * da + (1.0 - params.alpha) * de) < params.distance_m;
 }

@@ -110,10 +110,13 @@ std::size_t SemanticVoxels::voxels() const {
   return n;
 }
 
-VoxelAccumulator::VoxelAccumulator(double voxel_m) : voxel_m_(voxel_m) {
+VoxelAccumulator::VoxelAccumulator(double voxel_m, int num_threads)
+    : voxel_m_(voxel_m), arena_(std::make_unique<tbb::task_arena>(std::max(1, num_threads))) {
   shards_.reserve(kShards);
   for (int s = 0; s < kShards; ++s) shards_.emplace_back(voxel_m);
 }
+
+VoxelAccumulator::~VoxelAccumulator() = default;
 
 VoxelAccumulator::Prepared VoxelAccumulator::prepare(PointCloud cloud) const {
   Prepared p;
@@ -142,9 +145,8 @@ VoxelAccumulator::Prepared VoxelAccumulator::prepare(PointCloud cloud) const {
   return p;
 }
 
-void VoxelAccumulator::insert(const Prepared& p, int num_threads) {
-  tbb::task_arena arena(std::max(1, num_threads));
-  arena.execute([&] {
+void VoxelAccumulator::insert(const Prepared& p) {
+  arena_->execute([&] {
     tbb::parallel_for(0, kShards, [&](int s) {
       shards_[s].insert_indexed(
           p.cloud, p.keys,

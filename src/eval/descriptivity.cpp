@@ -30,11 +30,14 @@ MapLikelihood map_log_likelihood(const registration::NdtTarget& map,
                                  (2.0 * std::numbers::pi) * g.cov.determinant());
   }
   const auto view = map.neighbours(registration::Neighbourhood::k27);
-  using Acc = std::pair<double, std::size_t>;
+  struct Acc {
+    double all = 0.0, covered = 0.0;
+    std::size_t n_covered = 0;
+  };
   tbb::task_arena arena(std::max(1, num_threads));
   const Acc acc = arena.execute([&] {
     return tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, points.size(), 1024), Acc{0.0, 0},
+        tbb::blocked_range<std::size_t>(0, points.size(), 1024), Acc{},
         [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
           for (std::size_t i = r.begin(); i < r.end(); ++i) {
             double p = 0.0;
@@ -44,15 +47,24 @@ MapLikelihood map_log_likelihood(const registration::NdtTarget& map,
               p += std::exp(log_norm[static_cast<std::size_t>(&g - base)] - 0.5 * e.dot(g.icov * e));
               any = true;
             });
-            a.first += std::log(std::max(p, kLikelihoodFloor));
-            a.second += any;
+            const double ll = std::log(std::max(p, kLikelihoodFloor));
+            a.all += ll;
+            if (any) {
+              a.covered += ll;
+              ++a.n_covered;
+            }
           }
           return a;
         },
-        [](Acc a, const Acc& b) { return Acc{a.first + b.first, a.second + b.second}; });
+        [](Acc a, const Acc& b) {
+          return Acc{a.all + b.all, a.covered + b.covered, a.n_covered + b.n_covered};
+        });
   });
-  out.mean_log_likelihood = acc.first / static_cast<double>(points.size());
-  out.coverage = static_cast<double>(acc.second) / static_cast<double>(points.size());
+  out.mean_log_likelihood = acc.all / static_cast<double>(points.size());
+  out.coverage = static_cast<double>(acc.n_covered) / static_cast<double>(points.size());
+  if (acc.n_covered > 0) {
+    out.mean_log_likelihood_covered = acc.covered / static_cast<double>(acc.n_covered);
+  }
   return out;
 }
 

@@ -207,6 +207,7 @@ TEST(Primitives, BothAlphaReadingsAcceptTheIdealPlane) {
   p.distance_m = 0.15;
   for (const AlphaReading reading : {AlphaReading::max_angle, AlphaReading::pcl_weight}) {
     p.reading = reading;
+    p.update_derived();
     EXPECT_TRUE(is_plane_inlier(pl, {1, 2, 0.05}, {0, 0, 1}, p));
     EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.2}, {0, 0, 1}, p));   // too far
     EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.0}, {1, 0, 0}, p));  // normal at 90 deg
@@ -216,6 +217,15 @@ TEST(Primitives, BothAlphaReadingsAcceptTheIdealPlane) {
   const Eigen::Vector3d n30(std::sin(30 * kDeg), 0, std::cos(30 * kDeg));
   p.reading = AlphaReading::max_angle;
   EXPECT_TRUE(is_plane_inlier(pl, {0, 0, 0.05}, n30, p));
+  // ...and PCL's test, evaluated directly, agrees with the shortcut at every angle and distance.
+  p.reading = AlphaReading::pcl_weight;
+  for (double a = 0.0; a < 0.4; a += 0.003) {
+    for (double dz = 0.0; dz < 0.15; dz += 0.01) {
+      const Eigen::Vector3d n(std::sin(a), 0, std::cos(a));
+      const bool direct = std::abs(p.alpha * a + (1 - p.alpha) * dz) < p.distance_m;
+      EXPECT_EQ(is_plane_inlier(pl, {0, 0, dz}, n, p), direct) << a << " " << dz;
+    }
+  }
   p.reading = AlphaReading::pcl_weight;
   EXPECT_FALSE(is_plane_inlier(pl, {0, 0, 0.05}, n30, p));
 }

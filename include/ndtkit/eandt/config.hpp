@@ -39,7 +39,7 @@ struct EaNdtConfig {
   double ground_cluster_distance_m = 0.50;  ///< d_o, ground, m
   std::uint32_t ground_cluster_min_points = 3000;  ///< n_p, ground
   double normal_distance_weight = 0.7853981633974483;  ///< alpha (pi/4)
-  AlphaReading alpha_reading = AlphaReading::max_angle;
+  AlphaReading alpha_reading = AlphaReading::pcl_weight;
   double plane_distance_m = 0.15;         ///< d_l, non-ground, m
   double ground_plane_distance_m = 0.30;  ///< d_l, ground, m
   double ground_area_m2 = 100.0;  ///< ground instances are split into areas of about this size

@@ -50,12 +50,17 @@ std::vector<Eigen::Vector3d> voxel_normals(
 struct PlaneParams {
   double distance_m = 0.15;  ///< d_l
   double alpha = 0.7853981633974483;
-  double cos_alpha = 0.7071067811865476;  ///< cos(alpha), kept in step with alpha by the caller
   AlphaReading reading = AlphaReading::max_angle;
   int iterations = 200;
   std::uint32_t min_points = 30;  ///< a plane's inlier weight (points) must reach this
   std::size_t min_elements = 3;   ///< and its inlier count (voxels)
   std::size_t score_sample = 500;  ///< hypotheses are scored on this many sampled elements
+
+  /// Cosines derived from alpha and distance_m for the inlier test; call after changing them.
+  void update_derived();
+  double cos_alpha = 0.7071067811865476;  ///< max_angle: cos(alpha)
+  double cos_outer = 0.0;  ///< pcl_weight: angles beyond distance_m / alpha never pass
+  double cos_inner = 1.0;  ///< pcl_weight: angles within distance_m always pass (if d < d_l)
 };
 
 /// Whether element i with normal n_i (possibly zero) is an inlier of `plane` (see AlphaReading).

@@ -4,12 +4,14 @@
 // Eq. 1-2), so cells computed from voxels equal cells computed from the points.
 #pragma once
 
+#include <tbb/task_arena.h>
 #include <tsl/robin_map.h>
 
 #include <array>
 #include <cstdint>
 #include <span>
 #include <map>
+#include <memory>
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
@@ -67,16 +69,18 @@ class VoxelAccumulator {
     std::vector<std::uint32_t> order;     ///< point indices grouped by shard
     std::array<std::uint32_t, kShards + 1> begin{};  ///< shard s: order[begin[s], begin[s+1])
   };
-  explicit VoxelAccumulator(double voxel_m);
+  VoxelAccumulator(double voxel_m, int num_threads);
+  ~VoxelAccumulator();
   Prepared prepare(PointCloud cloud_map) const;
-  /// Adds a prepared map-frame cloud (labels as in SemanticVoxels::insert), `num_threads` threads.
-  void insert(const Prepared& cloud, int num_threads);
+  /// Adds a prepared map-frame cloud (labels as in SemanticVoxels::insert).
+  void insert(const Prepared& cloud);
   /// The accumulated voxels (shards concatenated in shard order per class).
   SemanticVoxels take();
 
  private:
   double voxel_m_;
   std::vector<SemanticVoxels> shards_;
+  std::unique_ptr<tbb::task_arena> arena_;
 };
 
 }  // namespace ndtkit::eandt

@@ -19,6 +19,8 @@ struct MapLikelihood {
   double mean_log_likelihood = 0.0;
   /// Share of points with a cell in the 27 leaves around them.
   double coverage = 0.0;
+  /// Mean log p(x) over the covered points only (the floor excluded).
+  double mean_log_likelihood_covered = 0.0;
   std::size_t points = 0;
 };
 

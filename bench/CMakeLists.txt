@@ -13,3 +13,8 @@ target_link_libraries(ndtkit_bench_sim PRIVATE ndtkit::sim nlohmann_json::nlohma
 target_compile_definitions(ndtkit_bench_sim PRIVATE
   NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
 ndtkit_target_options(ndtkit_bench_sim)
+
+add_executable(ndtkit_bench_eandt bench_eandt.cpp)
+target_link_libraries(ndtkit_bench_eandt PRIVATE ndtkit::eandt ndtkit::eval ndtkit::registration
+  nlohmann_json::nlohmann_json)
+ndtkit_target_options(ndtkit_bench_eandt)

@@ -1,0 +1,212 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// ndtkit_bench_eandt: EA-NDT against NDT on one posed, labelled sequence, in one run. Maps from
+// the map scans (default even), descriptivity on the held-out ones (default odd). Each variant
+// is built in a child process of this program so that its peak memory is its own.
+//   ndtkit_bench_eandt --sequence DIR [--frames 0::2] [--held-out 1::2] [--threads N] [--json]
+// Rows: variant, cells, bytes, size_share_of_ndt, build_s, points_per_s, peak_rss_mb,
+// mean_log_likelihood(_covered), coverage, resampled_entropy; plus the geometric labeller's
+// agreement with the true labels per group (points).
+#include <sys/resource.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "ndtkit/eandt/build.hpp"
+#include "ndtkit/eval/descriptivity.hpp"
+#include "ndtkit/map/build.hpp"
+#include "ndtkit/registration/target.hpp"
+
+using namespace ndtkit;
+namespace fs = std::filesystem;
+
+namespace {
+
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+/// Builds one variant (ndt@S, ea@S or ea-geometric@S), writes it to `out`, prints JSON.
+int build_variant(const std::string& variant, const io::KittiSequence& seq,
+                  const std::vector<std::size_t>& frames, int threads, const fs::path& out) {
+  const auto at = variant.find('@');
+  const std::string kind = variant.substr(0, at);
+  const double cell = std::stod(variant.substr(at + 1));
+  const auto t0 = std::chrono::steady_clock::now();
+  map::BuildReport rep;
+  if (kind == "ndt") {
+    map::NdtMapConfig c;
+    c.cell_size_m = cell;
+    map::save_ndt_map(out, map::build_ndt_map(seq, frames, c, 0.5, threads, &rep));
+  } else {
+    eandt::EaNdtConfig c;
+    c.cell_size_m = cell;
+    const auto labeller = kind == "ea" ? eandt::Labeller::truth : eandt::Labeller::geometric;
+    const auto voxels = eandt::aggregate_scans(seq, frames, c, {}, labeller, threads, &rep);
+    eandt::save_ea_ndt_map(out, eandt::build_ea_ndt(voxels, c, threads));
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << nlohmann::json{{"build_s", s},
+                              {"points_in", rep.points_in},
+                              {"points_per_s", rep.points_in / s},
+                              {"peak_rss_mb", peak_rss_mb()}}
+                   .dump()
+            << "\n";
+  return 0;
+}
+
+nlohmann::json run_child(const std::string& self, const std::string& args) {
+  std::unique_ptr<FILE, int (*)(FILE*)> p(popen((self + " " + args).c_str(), "r"), pclose);
+  if (!p) throw std::runtime_error("cannot start " + self);
+  std::string text;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p.get())) text += buf.data();
+  return nlohmann::json::parse(text);
+}
+
+/// The geometric labeller against the true labels, per EA-NDT group, weighted by points.
+nlohmann::json labeller_agreement(const io::KittiSequence& seq,
+                                  const std::vector<std::size_t>& frames, int threads) {
+  const eandt::EaNdtConfig cfg;
+  const auto truth = eandt::aggregate_scans(seq, frames, cfg, {}, eandt::Labeller::truth, threads);
+  std::vector<map::CellStats> stats;
+  std::vector<eandt::Group> groups;
+  for (const auto& [c, cv] : truth.classes()) {
+    stats.insert(stats.end(), cv.stats.begin(), cv.stats.end());
+    groups.insert(groups.end(), cv.stats.size(), cfg.groups.group_of(c));
+  }
+  const auto geo = eandt::label_geometric(stats);
+  std::array<std::array<double, 4>, 4> m{};  // [truth][geometric]
+  for (std::size_t i = 0; i < stats.size(); ++i) {
+    m[static_cast<int>(groups[i])][static_cast<int>(cfg.groups.group_of(geo[i]))] += stats[i].count;
+  }
+  nlohmann::json j;
+  double agree = 0.0, total = 0.0;
+  for (int t = 0; t < 4; ++t) {
+    double row = 0.0;
+    for (int g = 0; g < 4; ++g) row += m[t][g];
+    if (t != 0) {
+      agree += m[t][t];
+      total += row;
+    }
+    nlohmann::json r;
+    for (int g = 0; g < 4; ++g) r[eandt::to_string(static_cast<eandt::Group>(g))] = row > 0 ? m[t][g] / row : 0.0;
+    j["truth_" + std::string(eandt::to_string(static_cast<eandt::Group>(t)))] = r;
+  }
+  j["agreement_static_points"] = total > 0 ? agree / total : 0.0;
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string sequence, frames_spec = "0::2", held_spec = "1::2", variant, out_path;
+  std::string variants = "ndt@1,ndt@1.5,ndt@2,ea@1,ea@1.5,ea-geometric@1";
+  int threads = 2;
+  bool json = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has = i + 1 < argc;
+    if (a == "--sequence" && has) sequence = argv[++i];
+    else if (a == "--frames" && has) frames_spec = argv[++i];
+    else if (a == "--held-out" && has) held_spec = argv[++i];
+    else if (a == "--threads" && has) threads = std::atoi(argv[++i]);
+    else if (a == "--variants" && has) variants = argv[++i];
+    else if (a == "--variant" && has) variant = argv[++i];  // internal: child process
+    else if (a == "--out" && has) out_path = argv[++i];      // internal
+    else if (a == "--json") json = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: %s --sequence DIR [--frames 0::2] [--held-out 1::2] [--threads N] "
+                   "[--variants ndt@1,ea@1,...] [--json]\n", argv[0]);
+      return 2;
+    }
+  }
+  if (sequence.empty()) {
+    std::fprintf(stderr, "%s: --sequence is required\n", argv[0]);
+    return 2;
+  }
+  try {
+    const io::KittiSequence seq(sequence);
+    const auto frames = io::parse_frame_range(frames_spec, seq.size());
+    if (!variant.empty()) return build_variant(variant, seq, frames, threads, out_path);
+    const auto held = io::parse_frame_range(held_spec, seq.size());
+    const fs::path dir = fs::temp_directory_path() / ("ndtkit_bench_eandt_" + std::to_string(getpid()));
+    fs::create_directories(dir);
+    // Held-out points of the classes EA-NDT models (a fair test for both map kinds).
+    const eandt::EaNdtConfig cfg;
+    std::vector<Eigen::Vector3d> pts;
+    for (const auto f : held) {
+      const PointCloud c = map::load_map_scan(seq, f, {});
+      for (std::size_t i = 0; i < c.size(); ++i) {
+        if (c.has_labels() && cfg.groups.group_of(Label::semantic(c.label[i])) == eandt::Group::dropped) continue;
+        pts.push_back(c.xyz[i].cast<double>());
+      }
+    }
+    nlohmann::json rows = nlohmann::json::array();
+    double ndt1_bytes = 0.0;
+    FILE* table = json ? stderr : stdout;  // with --json, stdout holds only the JSON
+    std::fprintf(table, "%-18s %7s %9s %7s %8s %9s %8s %9s %9s %8s\n", "variant", "cells", "bytes", "share",
+                "build_s", "Mpts/s", "rss_MB", "loglik", "ll_cov", "cover%");
+    std::size_t start = 0;
+    while (start < variants.size()) {
+      const std::size_t comma = variants.find(',', start);
+      const std::string v = variants.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      start = comma == std::string::npos ? variants.size() : comma + 1;
+      if (v.rfind("ea@", 0) == 0 && !seq.has_labels()) continue;
+      const fs::path file = dir / (v + ".ndtmap");
+      nlohmann::json r = run_child(argv[0], "--sequence '" + sequence + "' --frames " + frames_spec +
+                                                " --threads " + std::to_string(threads) +
+                                                " --variant " + v + " --out '" + file.string() + "'");
+      const map::MapFileContent content = map::read_map_file(file);
+      const auto target = registration::make_target(content);
+      const auto ll = eval::map_log_likelihood(target, pts, threads);
+      eval::EntropyConfig ec;
+      ec.num_threads = threads;
+      ec.max_points = 50000;
+      const double ent = eval::point_cloud_entropy(eval::sample_map(target, 50000, 1), ec);
+      const double bytes = static_cast<double>(content.info.file_bytes);
+      if (v == "ndt@1") ndt1_bytes = bytes;
+      r["variant"] = v;
+      r["cells"] = content.info.cells;
+      r["bytes"] = bytes;
+      r["size_eq8_bytes"] = content.info.cells * content.info.cell_bytes;
+      r["size_share_of_ndt"] = ndt1_bytes > 0 ? bytes / ndt1_bytes : 0.0;
+      r["mean_log_likelihood"] = ll.mean_log_likelihood;
+      r["mean_log_likelihood_covered"] = ll.mean_log_likelihood_covered;
+      r["coverage"] = ll.coverage;
+      r["resampled_entropy"] = ent;
+      std::fprintf(table, "%-18s %7zu %9.0f %6.1f%% %8.2f %9.2f %8.0f %9.3f %9.3f %8.2f\n", v.c_str(),
+                  static_cast<std::size_t>(content.info.cells), bytes,
+                  100.0 * r["size_share_of_ndt"].get<double>(), r["build_s"].get<double>(),
+                  r["points_per_s"].get<double>() / 1e6, r["peak_rss_mb"].get<double>(),
+                  ll.mean_log_likelihood, ll.mean_log_likelihood_covered, 100.0 * ll.coverage);
+      rows.push_back(r);
+    }
+    nlohmann::json result{{"sequence", sequence},
+                          {"map_frames", frames_spec},
+                          {"held_out_frames", held_spec},
+                          {"held_out_points", pts.size()},
+                          {"threads", threads},
+                          {"rows", rows}};
+    if (seq.has_labels()) {
+      result["geometric_labeller"] = labeller_agreement(seq, frames, threads);
+      std::fprintf(table, "geometric labeller agrees with the true labels on %.1f %% of static points\n",
+                  100.0 * result["geometric_labeller"]["agreement_static_points"].get<double>());
+    }
+    fs::remove_all(dir);
+    if (json) std::cout << result.dump(2) << "\n";
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", argv[0], e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -20,6 +20,12 @@ else
   ./build/apps/ndtkit map info build/ci-demo/map.ndtmap --json > /dev/null
   ./build/apps/ndtkit sim --scenario suburban --duration 0.3 --lidar hdl64 -o build/ci-sim > /dev/null
   ./build/apps/ndtkit map build --sequence build/ci-sim/february --cell-size 1 -o build/ci-sim/f.ndtmap > /dev/null
+  ./build/apps/ndtkit map build --type ea-ndt --sequence build/ci-sim/february \
+    -o build/ci-sim/f-ea.ndtmap --dump build/ci-sim/stages --json > /dev/null
+  ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json | grep -q '"type": "ea-ndt"'
+  test -s build/ci-sim/stages/cells.ply
+  ./build/apps/ndtkit map score --map build/ci-sim/f-ea.ndtmap --sequence build/ci-sim/june \
+    --frames 0: --json > /dev/null
   data=${NDTKIT_DATA:-../shared/data}
   if [[ -d $data/trajectories ]]; then
     ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \

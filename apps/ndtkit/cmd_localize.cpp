@@ -61,7 +61,11 @@ void run(const LocalizeOptions& o) {
   config::Config cfg = load(o.common);
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
   cfg.validate();
-  const map::NdtMap m = map::load_ndt_map(o.map);
+  const map::MapFileContent m = map::read_map_file(o.map);  // NDT or EA-NDT
+  if (m.info.type == map::MapType::ea_ndt && o.method == "d2d") {
+    cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (seed 001 §3.3.2)
+    spdlog::info("EA-NDT map: class-matched D2D ({})", registration::to_string(cfg.registration.class_match));
+  }
   const registration::NdtTarget target = registration::make_target(m);
   const io::KittiSequence seq(o.sequence);
   const auto frames = io::parse_frame_range(o.frames, seq.size());
@@ -102,7 +106,7 @@ void run(const LocalizeOptions& o) {
   }
   loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
   io::Trajectory traj;
-  traj.frame = m.frame();
+  traj.frame = m.info.frame;
   nlohmann::json scans = nlohmann::json::array();
   std::size_t ok = 0, recovered = 0, degenerate = 0;
   std::vector<double> times;

@@ -24,10 +24,10 @@ struct RegisterOptions {
 /// A map file is used as it is; a point cloud becomes an NDT map at the target cell size.
 registration::NdtTarget load_target(const RegisterOptions& o, const config::Config& cfg) {
   if (o.target.ends_with(".ndtmap")) {
-    const map::NdtMap m = map::load_ndt_map(o.target);
-    if (o.target_cell > 0.0 && o.target_cell != m.cell_size()) {
+    const map::MapFileContent m = map::read_map_file(o.target);  // NDT or EA-NDT
+    if (o.target_cell > 0.0 && o.target_cell != m.info.cell_size_m) {
       throw InvalidArgument(fmt::format("--target-cell {} m differs from {}'s {} m cells",
-                                        o.target_cell, o.target, m.cell_size()));
+                                        o.target_cell, o.target, m.info.cell_size_m));
     }
     return registration::make_target(m);
   }

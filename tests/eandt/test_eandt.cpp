@@ -9,7 +9,10 @@
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eandt/cluster.hpp"
 #include "ndtkit/eandt/geometric_labeller.hpp"
+#include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
+#include "ndtkit/registration/align.hpp"
+#include "ndtkit/registration/source.hpp"
 #include "ndtkit/sim/labels.hpp"
 #include "ndtkit/sim/lidar.hpp"
 #include "ndtkit/sim/raycaster.hpp"
@@ -392,4 +395,86 @@ TEST(EaNdtConfig, BadValuesNameTheField) {
   c.alpha_reading = AlphaReading::pcl_weight;
   c.normal_distance_weight = 1.2;
   EXPECT_THROW(c.validate(), ConfigError);
+}
+
+TEST(EaNdtRealData, KittiMapIsSmallLabelledAndPositionsAScan) {
+  NDTKIT_REQUIRE_DATA(dir, "kitti00_first16");
+  const io::KittiSequence seq(dir);
+  std::vector<std::size_t> frames(seq.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
+  const EaNdtConfig cfg;
+  const SemanticVoxels v = aggregate_scans(seq, frames, cfg, {}, Labeller::truth, 2);
+  EaNdtReport rep;
+  const EaNdtMap m = build_ea_ndt(v, cfg, 2, &rep);
+  const map::MapFileContent ea = to_map_file_content(m);
+  const map::MapFileContent ndt =
+      map::to_map_file_content(map::build_ndt_map(seq, frames, map::NdtMapConfig{}, 0.5, 2));
+  const double share = static_cast<double>(ea.cells.size() * 48) / (ndt.cells.size() * 44);
+  // Measured 40.8 % (2685 of 7181 cells); the bound leaves room for RANSAC seeds, not for a
+  // regression to NDT-like sizes.
+  EXPECT_LT(share, 0.45);
+  EXPECT_GT(share, 0.2);
+  EXPECT_GT(rep.planes, 100u);
+  EXPECT_GT(rep.cylinders, 3u);
+  for (const auto& c : ea.cells) {
+    const auto lv = map::unpack_label_vector(c.label);
+    ASSERT_NE(cfg.groups.group_of(lv.class_a), Group::dropped) << int(lv.class_a);
+  }
+  // Class-matched D2D of scan 15 (2 m source cells per class) from a 0.5 m / 2 deg error.
+  const registration::NdtTarget target = registration::make_target(ea);
+  PointCloud scan = seq.scan(15);
+  std::vector<std::uint8_t> keep(scan.size());
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
+  }
+  scan = select(scan, keep);
+  registration::SourceConfig sc;
+  sc.split_by_class = true;
+  const auto source = registration::prepare_d2d_source(scan, sc, map::NdtMapConfig{});
+  const Eigen::Isometry3d gt = seq.T_lidar0_lidar(15);
+  Eigen::Isometry3d init = gt;
+  init.translation() += Eigen::Vector3d(0.4, -0.3, 0.0);
+  init.linear() = init.linear() * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto r = registration::align_d2d(target, source, init, {});
+  // The KITTI ground truth does not fit these scans exactly and both maps carry that blur: from
+  // the same start D2D ends 0.22 m / 0.60 deg from it on this EA-NDT map and 0.08 m / 0.37 deg on
+  // the NDT map (measured; from the exact ground-truth pose it stays at the same offsets, so they
+  // are the maps' optima, not a failure to converge). The exact check is on simulated data below.
+  EXPECT_LT((r.T_target_source.translation() - gt.translation()).norm(), 0.3);
+  EXPECT_LT(Eigen::AngleAxisd(gt.linear().transpose() * r.T_target_source.linear()).angle(),
+            0.8 * kDeg);
+}
+
+TEST_F(SimulatedScene, ClassMatchedD2dPositionsANewSweepOnTheMap) {
+  const EaNdtMap m = build_ea_ndt(*voxels_, EaNdtConfig{}, 2);
+  const registration::NdtTarget target = registration::make_target(to_map_file_content(m));
+  // A sweep from a pose the map was not built from, its dynamic class dropped.
+  const sim::Raycaster rc(scene_->world);
+  sim::LidarModel lidar = sim::LidarModel::hdl64();
+  lidar.columns = 1200;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(1.5, 1.0, 1.8);
+  T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  std::mt19937_64 rng(99);
+  PointCloud scan = sim::simulate_sweep(rc, scene_->world, nullptr, nullptr,
+                                        [&](double) { return T; }, 0.0, lidar, sim::Weather{}, rng);
+  std::vector<std::uint8_t> keep(scan.size());
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
+  }
+  scan = select(scan, keep);
+  registration::SourceConfig sc;
+  sc.split_by_class = true;
+  for (const double cell : {1.0, 2.0, 4.0}) {
+    sc.cell_size_m = cell;
+    const auto source = registration::prepare_d2d_source(scan, sc, map::NdtMapConfig{});
+    Eigen::Isometry3d init = T;
+    init.translation() += Eigen::Vector3d(0.4, -0.3, 0.1);
+    init.linear() = init.linear() * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const auto r = registration::align_d2d(target, source, init, {});
+    EXPECT_LT((r.T_target_source.translation() - T.translation()).norm(), 0.05) << cell;
+    EXPECT_LT(Eigen::AngleAxisd(T.linear().transpose() * r.T_target_source.linear()).angle(),
+              0.2 * kDeg)
+        << cell;
+  }
 }

@@ -4,6 +4,7 @@
 #include <random>
 
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/descriptivity.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "test_data.hpp"
@@ -72,4 +73,51 @@ TEST(Eval, PositioningEquationsAndSuccess) {
   PosePairs q = p;
   for (auto& e : q.est) e = T_ref_map.inverse() * e;
   EXPECT_NEAR(evaluate_positioning(q, T_ref_map).ate_pos_m, r.ate_pos_m, 1e-9);
+}
+
+TEST(Descriptivity, LogLikelihoodOfOneGaussianIsItsLogDensity) {
+  registration::Gaussian g;
+  const Eigen::Matrix3d C = Eigen::Vector3d(0.04, 0.09, 0.01).asDiagonal();
+  ASSERT_TRUE(registration::make_gaussian({0.5, 0.5, 0.5}, C, 1e-6, 20, 0, g));
+  const registration::NdtTarget t({g}, 1.0);
+  const std::vector<Eigen::Vector3d> pts{{0.5, 0.5, 0.5}, {0.7, 0.5, 0.5}, {40, 40, 40}};
+  const MapLikelihood ll = map_log_likelihood(t, pts);
+  const double log_norm = -0.5 * std::log(std::pow(2 * M_PI, 3) * C.determinant());
+  const double expected = (log_norm + (log_norm - 0.5 * 0.04 / 0.04) + std::log(kLikelihoodFloor)) / 3;
+  EXPECT_NEAR(ll.mean_log_likelihood, expected, 1e-9);
+  EXPECT_NEAR(ll.coverage, 2.0 / 3.0, 1e-12);
+  EXPECT_NEAR(ll.mean_log_likelihood_covered, log_norm - 0.25, 1e-9);
+}
+
+TEST(Descriptivity, SamplesFollowTheCellsAndEntropyPrefersCrispClouds) {
+  registration::Gaussian a, b;
+  ASSERT_TRUE(registration::make_gaussian({0, 0, 0}, Eigen::Vector3d(1, 1, 1e-4).asDiagonal(), 1e-6, 30, 0, a));
+  ASSERT_TRUE(registration::make_gaussian({5, 0, 0}, Eigen::Vector3d(1, 1, 1e-4).asDiagonal(), 1e-6, 10, 0, b));
+  const registration::NdtTarget t({a, b}, 1.0);
+  const auto s = sample_map(t, 40000, 3);
+  std::size_t near_a = 0;
+  double zz = 0.0;
+  for (const auto& p : s) {
+    near_a += p.x() < 2.5;
+    zz += p.z() * p.z();
+  }
+  EXPECT_NEAR(static_cast<double>(near_a) / s.size(), 0.75, 0.02);  // weights 30 : 10
+  EXPECT_NEAR(std::sqrt(zz / s.size()), 0.01, 0.001);
+  EXPECT_EQ(sample_map(t, 100, 3), sample_map(t, 100, 3));  // deterministic for a seed
+  // Two points d apart: E = -exp(-d^2 / sigma^2) per point.
+  const std::vector<Eigen::Vector3d> two{{0, 0, 0}, {0.03, 0, 0}};
+  EXPECT_NEAR(point_cloud_entropy(two), -std::exp(-0.03 * 0.03 / (0.04 * 0.04)), 1e-12);
+  // The same surface, blurred: higher (less negative) entropy.
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0.0, 0.05);
+  std::vector<Eigen::Vector3d> crisp, blurred;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d p(0.02 * (i % 60), 0.02 * (i / 60), 0.0);
+    crisp.push_back(p);
+    blurred.push_back(p + Eigen::Vector3d(0, 0, n(rng)));
+  }
+  EXPECT_LT(point_cloud_entropy(crisp), point_cloud_entropy(blurred));
+  EntropyConfig two_threads;
+  two_threads.num_threads = 2;
+  EXPECT_NEAR(point_cloud_entropy(blurred, two_threads), point_cloud_entropy(blurred), 1e-9);
 }

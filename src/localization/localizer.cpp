@@ -28,6 +28,9 @@ void LocalizerConfig::validate() const {
   }
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
+  if (!(velocity_gain > 0.0 && velocity_gain <= 1.0)) {
+    throw ConfigError("localization.velocity_gain: must be in (0, 1]");
+  }
 }
 
 
@@ -138,7 +141,11 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
   }
   if (steps_ >= 1 && est.ok) {  // a failed scan keeps the last good velocity
-    velocity_ = T_.inverse() * est.T_map_lidar;
+    const Eigen::Isometry3d measured = T_.inverse() * est.T_map_lidar;
+    // Exponential smoothing on se(3): the velocity also deskews the next scan, and an unsmoothed
+    // estimate feeds its own error back through the deskew (an oscillation that grows on D2D).
+    const double a = velocity_known_ ? cfg_.velocity_gain : 1.0;
+    velocity_ = lie::se3_exp(a * lie::se3_log(measured) + (1.0 - a) * lie::se3_log(velocity_));
     const double dt = stamp - stamp_;
     if (dt > 0.0) period_ = dt;
   }

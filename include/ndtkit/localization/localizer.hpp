@@ -25,6 +25,8 @@ struct LocalizerConfig {
   double gnss_gate_m = 5.0;               ///< a prediction this far from a GNSS fix is re-seeded
   double degenerate_ratio = 1e-3;         ///< translation Hessian eigenvalue ratio: degenerate
   double sweep_period_s = 0.1;            ///< lidar revolution time (for deskewing)
+  /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = no smoothing).
+  double velocity_gain = 0.5;
   void validate() const;                  ///< throws ConfigError naming the field
 };
 

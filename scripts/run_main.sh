@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# The README's main job: install, build Release, run the built-in demonstration on the
-# simulated street (map from one pass, positioning of the other scans by P2D and D2D).
+# The README's main job: install, build Release, run seed 001's positioning experiment on the
+# built-in simulated suburban scenario (two drives months apart, snow on the map drive, fog on
+# the other): NDT and EA-NDT maps at 1 m from drive 1, D2D positioning of drive 2 with 1, 2 and
+# 4 m source cells from a perturbed start, and the online GNSS row. Prints Tables 3 and 4.
+#   scripts/run_main.sh [OUT_DIR]   (default out/positioning)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
 bash scripts/build.sh build -DNDTKIT_BUILD_TESTS=OFF
-out=${1:-out/demo}
-./build/apps/ndtkit demo --out "$out"
-echo "results: $out/results.json, map: $out/map.ndtmap"
-./build/apps/ndtkit map info "$out/map.ndtmap" --json
+out=${1:-out/positioning}
+./build/apps/ndtkit experiment positioning --scenario suburban --out "$out" --threads "$(nproc)"
+echo "tables: $out/table3.md, $out/table4.md; every figure: $out/results.json;"
+echo "maps: $out/maps/; trajectories and per-scan reports: $out/estimates/; drives: $out/sim/"

@@ -19,13 +19,6 @@ namespace ndtkit::app {
 namespace fs = std::filesystem;
 namespace {
 
-struct LocalizeOptions {
-  CommonOptions common;
-  std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
-  std::string init_perturb = "0 0 0 0 0 0", gnss = "online";
-  double source_cell = 0.0;
-};
-
 struct Fix {
   double t;
   localization::GnssObservation obs;
@@ -57,7 +50,9 @@ std::optional<localization::GnssObservation> fix_at(const std::vector<Fix>& fixe
   return std::nullopt;
 }
 
-void run(const LocalizeOptions& o) {
+}  // namespace
+
+nlohmann::json run_localize(const LocalizeOptions& o) {
   config::Config cfg = load(o.common);
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
   cfg.validate();
@@ -67,6 +62,7 @@ void run(const LocalizeOptions& o) {
     spdlog::info("EA-NDT map: class-matched D2D ({})", registration::to_string(cfg.registration.class_match));
   }
   const registration::NdtTarget target = registration::make_target(m);
+  if (!o.quiet) spdlog::info("localizing {} on {} ({} cells)", o.sequence, o.map, target.size());
   const io::KittiSequence seq(o.sequence);
   const auto frames = io::parse_frame_range(o.frames, seq.size());
   const std::vector<Fix> fixes =
@@ -130,7 +126,7 @@ void run(const LocalizeOptions& o) {
                                       std::sqrt(std::max(0.0, est.covariance(1, 1))),
                                       std::sqrt(std::max(0.0, est.covariance(2, 2)))}}});
     const auto now = std::chrono::steady_clock::now();
-    if (k + 1 == frames.size() || now - last > std::chrono::seconds(2)) {
+    if (!o.quiet && (k + 1 == frames.size() || now - last > std::chrono::seconds(2))) {
       spdlog::info("  scan {}/{}: {}", k + 1, frames.size(), est.status);
       last = now;
     }
@@ -146,14 +142,10 @@ void run(const LocalizeOptions& o) {
   if (!o.report.empty()) io::write_file_atomic(o.report, report.dump(2) + "\n");
   spdlog::info("{} of {} scans registered ({} after recovery), median {:.1f} ms, p95 {:.1f} ms -> {}",
                ok, frames.size(), recovered, pct(0.5), pct(0.95), o.output);
-  if (o.common.json) {
-    nlohmann::json summary = report;
-    summary.erase("per_scan");
-    std::cout << summary.dump(2) << "\n";
-  }
+  nlohmann::json summary = report;
+  summary.erase("per_scan");
+  return summary;
 }
-
-}  // namespace
 
 void register_localize(CLI::App& app) {
   auto o = std::make_shared<LocalizeOptions>();
@@ -170,7 +162,10 @@ void register_localize(CLI::App& app) {
   cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
       ->check(CLI::IsMember({"online", "ppk", "none"}));
   add_common(*cmd, o->common);
-  cmd->callback([o] { run(*o); });
+  cmd->callback([o] {
+    const nlohmann::json summary = run_localize(*o);
+    if (o->common.json) std::cout << summary.dump(2) << "\n";
+  });
 }
 
 }  // namespace ndtkit::app

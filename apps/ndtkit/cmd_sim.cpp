@@ -14,6 +14,18 @@
 
 namespace ndtkit::app {
 namespace fs = std::filesystem;
+/// A scenario name is looked up in config/scenarios (source tree, then the installed share dir);
+/// anything else is a path.
+fs::path resolve_scenario(const std::string& s) {
+  if (fs::exists(s)) return s;
+  for (const fs::path& dir :
+       {fs::path(NDTKIT_SCENARIO_DIR), fs::path(NDTKIT_INSTALLED_SCENARIO_DIR)}) {
+    const fs::path p = dir / (s + ".yaml");
+    if (fs::exists(p)) return p;
+  }
+  throw InvalidArgument("--scenario " + s + ": neither a file nor a scenario in " NDTKIT_SCENARIO_DIR);
+}
+
 namespace {
 
 struct SimOptions {
@@ -24,17 +36,6 @@ struct SimOptions {
   double duration = 0.0;
   std::string lidar;
 };
-
-/// A scenario name is looked up in config/scenarios (source tree, then the installed share dir);
-/// anything else is a path.
-fs::path resolve_scenario(const std::string& s) {
-  if (fs::exists(s)) return s;
-  for (const fs::path dir : {fs::path(NDTKIT_SCENARIO_DIR), fs::path(NDTKIT_INSTALLED_SCENARIO_DIR)}) {
-    const fs::path p = dir / (s + ".yaml");
-    if (fs::exists(p)) return p;
-  }
-  throw InvalidArgument("--scenario " + s + ": neither a file nor a scenario in " NDTKIT_SCENARIO_DIR);
-}
 
 void run(const SimOptions& o) {
   const fs::path path = resolve_scenario(o.scenario);
@@ -57,7 +58,7 @@ void run(const SimOptions& o) {
                  sc.drives[i].duration_s, sc.drives[i].profile.speed_mps, sc.lidar.name);
     const auto rep = sim::write_drive(sc, i, fs::path(o.output) / sc.drives[i].name, o.threads,
                                       [&](std::size_t done, std::size_t total) {
-                                        if (done == total || done % 40 < 4 * o.threads)
+                                        if (done == total || done % 40 < 4 * static_cast<std::size_t>(o.threads))
                                           spdlog::info("  scan {}/{}", done, total);
                                       });
     spdlog::info("  {} scans, {} points, {:.1f} s ({:.2f} M rays/s)", rep.scans, rep.points,

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+#include <filesystem>
 #include <string>
 
 #include "ndtkit/config/config.hpp"
@@ -26,6 +27,19 @@ nlohmann::json to_json(const registration::RegistrationResult& r);
 /// "x y z roll pitch yaw" (m, deg; R = Rz(yaw) Ry(pitch) Rx(roll)).
 Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option);
 
+struct LocalizeOptions {
+  CommonOptions common;
+  std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
+  std::string init_perturb = "0 0 0 0 0 0", gnss = "online";
+  double source_cell = 0.0;
+  bool quiet = false;  ///< no per-scan progress lines
+};
+/// A scenario name (config/scenarios/NAME.yaml, source tree or installed) or a YAML path.
+std::filesystem::path resolve_scenario(const std::string& name_or_path);
+
+/// `ndtkit localize`: writes the trajectory (and report), returns the summary (no per_scan).
+nlohmann::json run_localize(const LocalizeOptions& o);
+
 void register_config(CLI::App& app);
 void register_map(CLI::App& app);
 void register_register(CLI::App& app);
@@ -33,5 +47,6 @@ void register_demo(CLI::App& app);
 void register_sim(CLI::App& app);
 void register_eval(CLI::App& app);
 void register_localize(CLI::App& app);
+void register_experiment(CLI::App& app);
 
 }  // namespace ndtkit::app

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   ndtkit::app::register_sim(app);
   ndtkit::app::register_eval(app);
   ndtkit::app::register_localize(app);
+  ndtkit::app::register_experiment(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

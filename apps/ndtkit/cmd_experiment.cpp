@@ -1,0 +1,289 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `ndtkit experiment positioning`: seed 001's positioning experiment (§3.3, Tables 3 and 4).
+// Simulated mode: both drives of a scenario are generated; NDT and EA-NDT maps at 1 m come from
+// drive 1 and its true poses; drive 2 is positioned with D2D at source cells of 1, 2 and 4 m; the
+// online GNSS row is evaluated too. KITTI mode (--sequence): maps from the even scans, the odd
+// ones positioned from a perturbed start.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "common.hpp"
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/eandt/build.hpp"
+#include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/trajectory.hpp"
+#include "ndtkit/map/build.hpp"
+#include "ndtkit/sim/drive.hpp"
+#include "ndtkit/sim/scenario.hpp"
+
+namespace ndtkit::app {
+namespace fs = std::filesystem;
+namespace {
+
+struct ExperimentOptions {
+  CommonOptions common;
+  std::string scenario = "suburban", out, sequence, weather = "scenario", init_perturb;
+  std::uint32_t seed = 0;
+  bool seed_given = false;
+  double duration = 20.0;
+  std::vector<double> source_cells{1.0, 2.0, 4.0};
+};
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+/// The reference trajectory of a sequence (poses at the scans' stamps).
+io::Trajectory reference(const io::KittiSequence& seq, const std::vector<std::size_t>& frames) {
+  io::Trajectory t;
+  for (const auto f : frames) {
+    t.stamps.push_back(seq.time(f).value_or(0.1 * static_cast<double>(f)));
+    t.poses.push_back(seq.T_lidar0_lidar(f));
+  }
+  return t;
+}
+
+nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, bool rotation) {
+  const eval::PositioningReport r = eval::evaluate_positioning(eval::matched(gt, est, 0.01));
+  nlohmann::json j{{"scans", r.scans},
+                   {"success_pct", r.success_pct},
+                   {"ate_pos_m", r.ate_pos_m},
+                   {"ate_pos_success_m", r.ate_pos_success_m}};
+  j["ate_rot_deg"] = rotation ? nlohmann::json(r.ate_rot_deg) : nlohmann::json(nullptr);
+  j["ate_rot_success_deg"] =
+      rotation ? nlohmann::json(r.ate_rot_success_deg) : nlohmann::json(nullptr);
+  // Horizontal and height errors (seed 001 Figure 6), summarised.
+  std::vector<double> h, v;
+  for (const auto& e : r.err_t) {
+    h.push_back(e.head<2>().norm());
+    v.push_back(std::abs(e.z()));
+  }
+  j["horizontal_error_m"] = {{"median", eval::statistics(h).median}, {"max", eval::statistics(h).max}};
+  j["height_error_m"] = {{"median", eval::statistics(v).median}, {"max", eval::statistics(v).max}};
+  return j;
+}
+
+/// The online GNSS solution as a trajectory (positions; orientation copied from the reference
+/// so that only the position is judged: a single antenna gives no attitude).
+io::Trajectory gnss_trajectory(const fs::path& file, const io::Trajectory& gt) {
+  io::Trajectory t;
+  std::ifstream in(file);
+  if (!in) throw IoError(file.string() + ": cannot open");
+  std::string line;
+  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    double s, x, y, z, sigma;
+    if (!(ls >> s >> x >> y >> z >> sigma)) {
+      throw FormatError(fmt::format("{}:{}: expected 't x y z sigma'", file.string(), ln));
+    }
+    for (std::size_t i = 0; i < gt.size(); ++i) {
+      if (std::abs(gt.stamps[i] - s) < 0.01) {
+        Eigen::Isometry3d T = gt.poses[i];
+        T.translation() = Eigen::Vector3d(x, y, z);
+        t.stamps.push_back(s);
+        t.poses.push_back(T);
+        break;
+      }
+    }
+  }
+  return t;
+}
+
+std::string fmt_or_dash(const nlohmann::json& v, const char* f) {
+  return v.is_null() ? "–" : fmt::format(fmt::runtime(f), v.get<double>());
+}
+
+std::string table3(const nlohmann::json& rows) {
+  std::string s =
+      "| Method | Success % | ATE pos (m) | ATE rot (°) | ATE pos, successful (m) | ATE rot, "
+      "successful (°) | median ms | p95 ms |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& r : rows) {
+    s += fmt::format("| {} | {:.1f} | {} | {} | {} | {} | {} | {} |\n", r["method"].get<std::string>(),
+                     r["success_pct"].get<double>(), fmt_or_dash(r["ate_pos_m"], "{:.3f}"),
+                     fmt_or_dash(r["ate_rot_deg"], "{:.3f}"),
+                     fmt_or_dash(r["ate_pos_success_m"], "{:.3f}"),
+                     fmt_or_dash(r["ate_rot_success_deg"], "{:.3f}"),
+                     fmt_or_dash(r.value("median_ms", nlohmann::json()), "{:.1f}"),
+                     fmt_or_dash(r.value("p95_ms", nlohmann::json()), "{:.1f}"));
+  }
+  return s;
+}
+
+std::string table4(const nlohmann::json& maps) {
+  std::string s = "| Map | Cells | Size, Eq. 8 (bytes) | File (bytes) | Share of the NDT map |\n"
+                  "|---|---|---|---|---|\n";
+  const double ndt = maps[0]["size_eq8_bytes"].get<double>();
+  for (const auto& m : maps) {
+    s += fmt::format("| {} | {} | {} | {} | {:.1f} % |\n", m["name"].get<std::string>(),
+                     m["cells"].get<std::size_t>(), m["size_eq8_bytes"].get<std::size_t>(),
+                     m["bytes"].get<std::size_t>(),
+                     100.0 * m["size_eq8_bytes"].get<double>() / ndt);
+  }
+  return s;
+}
+
+void run(const ExperimentOptions& o) {
+  const auto t_all = Clock::now();
+  config::Config cfg = load(o.common);
+  const fs::path out = o.out;
+  fs::create_directories(out / "maps");
+  fs::create_directories(out / "estimates");
+  fs::path map_seq_dir, loc_seq_dir;
+  std::string map_frames = "0:", loc_frames = "0:", init_perturb = o.init_perturb;
+  std::string gnss = "online";
+  nlohmann::json meta;
+  if (o.sequence.empty()) {
+    sim::Scenario sc = sim::load_scenario(resolve_scenario(o.scenario));
+    if (o.seed_given) sc.seed = o.seed;
+    if (sc.drives.size() < 2) throw InvalidArgument("the scenario needs two drives");
+    for (auto& d : sc.drives) {
+      if (o.duration > 0.0) d.duration_s = o.duration;
+      if (o.weather == "clear") d.weather = sim::Weather{};
+    }
+    sc.validate();
+    for (std::size_t i = 0; i < 2; ++i) {
+      const auto t0 = Clock::now();
+      spdlog::info("[sim] drive {} '{}': {:.0f} s", i + 1, sc.drives[i].name, sc.drives[i].duration_s);
+      sim::write_drive(sc, i, out / "sim" / sc.drives[i].name, std::max(1, cfg.registration.num_threads));
+      spdlog::info("[sim]   done in {:.1f} s", since(t0));
+    }
+    map_seq_dir = out / "sim" / sc.drives[0].name;
+    loc_seq_dir = out / "sim" / sc.drives[1].name;
+    if (init_perturb.empty()) init_perturb = "0.5 0.3 0 0 0 2";
+    meta = {{"scenario", sc.name}, {"seed", sc.seed}, {"weather", o.weather},
+            {"duration_s", sc.drives[0].duration_s}, {"map_drive", sc.drives[0].name},
+            {"positioning_drive", sc.drives[1].name}, {"map_poses", "true poses of the map drive"}};
+  } else {
+    map_seq_dir = loc_seq_dir = o.sequence;
+    map_frames = "0::2";
+    loc_frames = "1::2";
+    gnss = "none";
+    if (init_perturb.empty()) init_perturb = "1 0 0 0 0 5";
+    meta = {{"sequence", o.sequence}, {"map_frames", map_frames}, {"positioning_frames", loc_frames},
+            {"map_poses", "the sequence's poses.txt"}};
+  }
+  meta["init_perturb"] = init_perturb;
+  // Maps (Table 4).
+  const io::KittiSequence map_seq(map_seq_dir);
+  const auto mframes = io::parse_frame_range(map_frames, map_seq.size());
+  nlohmann::json maps = nlohmann::json::array();
+  const fs::path ndt_path = out / "maps" / "ndt_1m.ndtmap", ea_path = out / "maps" / "ea-ndt_1m.ndtmap";
+  {
+    auto t0 = Clock::now();
+    map::NdtMapConfig mc = cfg.map;
+    mc.cell_size_m = 1.0;
+    map::save_ndt_map(ndt_path, map::build_ndt_map(map_seq, mframes, mc, cfg.source.min_range_m,
+                                                   cfg.registration.num_threads));
+    spdlog::info("[maps] NDT 1 m: {:.1f} s", since(t0));
+    t0 = Clock::now();
+    eandt::EaNdtConfig ec = cfg.eandt;
+    ec.cell_size_m = 1.0;
+    map::ScanFilter filter;
+    filter.min_range_m = cfg.source.min_range_m;
+    const auto labeller = map_seq.has_labels() ? eandt::Labeller::truth : eandt::Labeller::geometric;
+    const auto voxels = eandt::aggregate_scans(map_seq, mframes, ec, filter, labeller,
+                                               cfg.registration.num_threads);
+    eandt::save_ea_ndt_map(ea_path, eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads));
+    spdlog::info("[maps] EA-NDT 1 m: {:.1f} s", since(t0));
+    for (const auto& [name, path] : {std::pair{"NDT 1 m", ndt_path}, std::pair{"EA-NDT 1 m", ea_path}}) {
+      const auto info = map::read_map_file(path).info;
+      maps.push_back({{"name", name}, {"map_type", map::to_string(info.type)}, {"file", path.string()},
+                      {"cells", info.cells}, {"bytes", info.file_bytes},
+                      {"size_eq8_bytes", info.cells * info.cell_bytes}});
+    }
+  }
+  // Positioning (Table 3).
+  const io::KittiSequence loc_seq(loc_seq_dir);
+  const auto lframes = io::parse_frame_range(loc_frames, loc_seq.size());
+  const io::Trajectory gt = reference(loc_seq, lframes);
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& m : maps) {
+    for (const double cell : o.source_cells) {
+      LocalizeOptions lo;
+      lo.common = o.common;
+      lo.common.json = false;
+      lo.map = m["file"].get<std::string>();
+      lo.sequence = loc_seq_dir.string();
+      lo.frames = loc_frames;
+      lo.source_cell = cell;
+      lo.init = "gt";
+      lo.init_perturb = init_perturb;
+      lo.gnss = gnss;
+      lo.quiet = true;
+      const std::string type = m["map_type"].get<std::string>();
+      const std::string tag = fmt::format("{}_{}m", type, cell);
+      lo.output = (out / "estimates" / (tag + ".tum")).string();
+      lo.report = (out / "estimates" / (tag + ".json")).string();
+      const nlohmann::json s = run_localize(lo);
+      nlohmann::json row = eval_row(gt, io::read_tum(lo.output), true);
+      row["method"] = fmt::format("{} {} m", type == "ndt" ? "NDT" : "EA-NDT", cell);
+      row["map_type"] = type;
+      row["source_cell_m"] = cell;
+      row["map_bytes"] = m["bytes"];
+      row["median_ms"] = s["median_ms"];
+      row["p95_ms"] = s["p95_ms"];
+      row["registered"] = s["ok"];
+      row["recovered"] = s["recovered"];
+      spdlog::info("[positioning] {}: success {:.1f} %, ATE {:.3f} m / {:.3f} deg, median {:.1f} ms",
+                   row["method"].get<std::string>(), row["success_pct"].get<double>(),
+                   row["ate_pos_m"].get<double>(), row["ate_rot_deg"].get<double>(),
+                   s["median_ms"].get<double>());
+      rows.push_back(row);
+    }
+  }
+  if (gnss == "online" && fs::exists(loc_seq_dir / "gnss_online.txt")) {
+    const io::Trajectory g = gnss_trajectory(loc_seq_dir / "gnss_online.txt", gt);
+    nlohmann::json row = eval_row(gt, g, false);
+    row["method"] = "Online GNSS";
+    row["map_type"] = "gnss";
+    row["source_cell_m"] = nullptr;
+    row["map_bytes"] = 0;
+    rows.push_back(row);
+  }
+  const std::string t3 = table3(rows), t4 = table4(maps);
+  io::write_file_atomic(out / "table3.md", t3);
+  io::write_file_atomic(out / "table4.md", t4);
+  const nlohmann::json result{{"experiment", "positioning"}, {"setup", meta}, {"maps", maps},
+                              {"rows", rows}, {"time_s", since(t_all)}};
+  io::write_file_atomic(out / "results.json", result.dump(2) + "\n");
+  if (o.common.json) {
+    std::cout << result.dump(2) << "\n";
+  } else {
+    std::cout << "\nTable 3: positioning on the maps\n\n" << t3 << "\nTable 4: map sizes\n\n" << t4;
+  }
+  spdlog::info("results: {}, {}, {} ({:.0f} s)", (out / "results.json").string(),
+               (out / "table3.md").string(), (out / "table4.md").string(), since(t_all));
+}
+
+}  // namespace
+
+void register_experiment(CLI::App& app) {
+  auto* exp = app.add_subcommand("experiment", "seed experiments end to end");
+  exp->require_subcommand(1);
+  auto o = std::make_shared<ExperimentOptions>();
+  auto* pos = exp->add_subcommand(
+      "positioning", "seed 001's positioning experiment: maps from drive 1, D2D positioning of drive 2");
+  pos->add_option("--scenario", o->scenario, "highway, suburban or a scenario YAML (default suburban)");
+  pos->add_option("--seed", o->seed, "scene seed (default: the scenario's)")
+      ->each([o](const std::string&) { o->seed_given = true; });
+  pos->add_option("--duration", o->duration, "seconds of each drive (0 = the scenario's; default 20)");
+  pos->add_option("--weather", o->weather, "scenario (its weather) or clear")
+      ->check(CLI::IsMember({"scenario", "clear"}));
+  pos->add_option("--sequence", o->sequence,
+                  "KITTI mode: map from the even scans of this sequence, position the odd ones");
+  pos->add_option("--source-cells", o->source_cells, "D2D source cell sizes, m (default 1 2 4)");
+  pos->add_option("--init-perturb", o->init_perturb,
+                  "start error \"x y z roll pitch yaw\" (default 0.5 0.3 0 0 0 2 sim, 1 0 0 0 0 5 KITTI)");
+  pos->add_option("--out", o->out, "output directory")->required();
+  add_common(*pos, o->common);
+  pos->callback([o] { run(*o); });
+}
+
+}  // namespace ndtkit::app

@@ -26,6 +26,9 @@ void LocalizerConfig::validate() const {
   if (!(max_rotation_correction_deg > 0.0)) {
     throw ConfigError("localization.max_rotation_correction_deg: must be > 0");
   }
+  if (!(init_max_correction_m > 0.0) || !(init_max_rotation_correction_deg > 0.0)) {
+    throw ConfigError("localization.init_max_correction_m / _rotation_correction_deg: must be > 0");
+  }
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
   if (!(velocity_gain > 0.0 && velocity_gain <= 1.0)) {
@@ -94,15 +97,21 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;
     scan = deskewed(scan, lie::se3_exp(lie::se3_log(velocity_) * k), cfg_.sweep_period_s);
   }
+  // The first scan after reset() corrects the initial pose, whose error is larger than a
+  // prediction's: it is judged against the wider initialisation bounds.
+  const bool first = steps_ == 0;
+  const double max_jump = first ? cfg_.init_max_correction_m : cfg_.max_correction_m;
+  const double max_turn =
+      first ? cfg_.init_max_rotation_correction_deg : cfg_.max_rotation_correction_deg;
   const auto judge = [&](const RegistrationResult& r, const Eigen::Isometry3d& from) {
     const double ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
     const double jump = (r.T_target_source.translation() - from.translation()).norm();
     if (r.reason == registration::StopReason::no_correspondences) return std::string("no correspondences");
     if (ratio < cfg_.min_correspondence_ratio) return fmt::format("correspondence ratio {:.2f}", ratio);
-    if (moving && jump > cfg_.max_correction_m) return fmt::format("correction {:.2f} m", jump);
+    if (moving && jump > max_jump) return fmt::format("correction {:.2f} m", jump);
     const double turn =
         lie::deg(lie::rotation_angle(from.linear().transpose() * r.T_target_source.linear()));
-    if (moving && turn > cfg_.max_rotation_correction_deg) {
+    if (moving && turn > max_turn) {
       return fmt::format("rotation correction {:.2f} deg", turn);
     }
     return std::string();

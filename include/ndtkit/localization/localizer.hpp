@@ -22,6 +22,9 @@ struct LocalizerConfig {
   double min_correspondence_ratio = 0.3;  ///< below: failed (fraction of source elements matched)
   double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed
   double max_rotation_correction_deg = 3.0;  ///< a larger turn away from the prediction: failed
+  /// The first scan after reset() corrects the initial pose: its bounds (m, deg).
+  double init_max_correction_m = 5.0;
+  double init_max_rotation_correction_deg = 15.0;
   double gnss_gate_m = 5.0;               ///< a prediction this far from a GNSS fix is re-seeded
   double degenerate_ratio = 1e-3;         ///< translation Hessian eigenvalue ratio: degenerate
   double sweep_period_s = 0.1;            ///< lidar revolution time (for deskewing)

@@ -18,3 +18,7 @@ add_executable(ndtkit_bench_eandt bench_eandt.cpp)
 target_link_libraries(ndtkit_bench_eandt PRIVATE ndtkit::eandt ndtkit::eval ndtkit::registration
   nlohmann_json::nlohmann_json)
 ndtkit_target_options(ndtkit_bench_eandt)
+
+add_executable(ndtkit_bench_weather bench_weather.cpp)
+target_link_libraries(ndtkit_bench_weather PRIVATE ndtkit::filters ndtkit::io nlohmann_json::nlohmann_json)
+ndtkit_target_options(ndtkit_bench_weather)

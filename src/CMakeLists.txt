@@ -39,6 +39,10 @@ ndtkit_module(sim
   PRIVATE_DEPS embree yaml-cpp PNG::PNG)
 
 find_package(nanoflann REQUIRED)
+ndtkit_module(filters
+  SOURCES filters/weather.cpp
+  DEPS ndtkit::core)
+
 ndtkit_module(eval
   SOURCES eval/metrics.cpp eval/descriptivity.cpp
   DEPS ndtkit::core ndtkit::io ndtkit::registration TBB::tbb
@@ -46,4 +50,4 @@ ndtkit_module(eval
 
 ndtkit_module(localization
   SOURCES localization/localizer.cpp
-  DEPS ndtkit::registration)
+  DEPS ndtkit::registration ndtkit::filters)

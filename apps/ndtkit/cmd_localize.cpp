@@ -82,6 +82,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
   localization::LocalizerConfig lc;
   lc.method = o.method;
+  lc.weather_filter = o.weather_filter == "dror";
   localization::Localizer loc(target, lc, cfg.registration, cfg.source, cfg.map);
   const auto stamp_of = [&](std::size_t f) { return seq.time(f).value_or(0.1 * f); };
   // Experiments that start from the ground truth also take its first motion as the initial
@@ -159,6 +160,9 @@ void register_localize(CLI::App& app) {
   cmd->add_option("--source-cell", o->source_cell, "D2D source cell size, m");
   cmd->add_option("--init", o->init, "gt, gnss or \"x y z roll pitch yaw\" (m, deg)");
   cmd->add_option("--init-perturb", o->init_perturb, "error added to the start (lidar frame)");
+  cmd->add_option("--weather-filter", o->weather_filter,
+                  "none, or dror: drop snow and rain returns before registering")
+      ->check(CLI::IsMember({"none", "dror"}));
   cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
       ->check(CLI::IsMember({"online", "ppk", "none"}));
   add_common(*cmd, o->common);

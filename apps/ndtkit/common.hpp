@@ -30,7 +30,7 @@ Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option)
 struct LocalizeOptions {
   CommonOptions common;
   std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
-  std::string init_perturb = "0 0 0 0 0 0", gnss = "online";
+  std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
   double source_cell = 0.0;
   bool quiet = false;  ///< no per-scan progress lines
 };

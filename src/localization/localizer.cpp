@@ -31,6 +31,7 @@ void LocalizerConfig::validate() const {
   }
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
+  if (weather_filter) dror.validate();
   if (!(velocity_gain > 0.0 && velocity_gain <= 1.0)) {
     throw ConfigError("localization.velocity_gain: must be in (0, 1]");
   }
@@ -87,7 +88,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   if (gnss && (predicted.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
     predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
   }
-  PointCloud scan = raw;
+  PointCloud scan = cfg_.weather_filter ? filters::dror_filter(raw, cfg_.dror) : raw;
   if (cfg_.drop_dynamic && scan.has_labels()) {
     std::vector<std::uint8_t> keep(scan.size());
     for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/filters/weather.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/registration/types.hpp"
@@ -18,6 +19,9 @@ namespace ndtkit::localization {
 struct LocalizerConfig {
   std::string method = "d2d";             ///< "d2d" or "p2d"
   bool drop_dynamic = true;               ///< drop map::is_transient_class labels (labelled scans)
+  /// Remove snow and rain returns first (DROR, filters/weather.hpp); off by default.
+  bool weather_filter = false;
+  filters::DrorConfig dror;
   bool deskew = true;                     ///< undo motion distortion with the predicted motion
   double min_correspondence_ratio = 0.3;  ///< below: failed (fraction of source elements matched)
   double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed

@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// ndtkit_bench_weather: how well DROR (filters/weather.hpp) separates snow and rain returns from
+// surface returns on a labelled drive (the simulator labels precipitation returns 1, outlier).
+//   ndtkit_bench_weather --sequence DIR [--frames A:B[:STEP]] [--json]
+// Prints true_kept_pct (surface returns kept), spurious_removed_pct (precipitation returns
+// removed), both within max_range_m and overall, and the time per scan.
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "ndtkit/filters/weather.hpp"
+#include "ndtkit/io/kitti.hpp"
+
+using namespace ndtkit;
+
+int main(int argc, char** argv) {
+  std::string sequence, frames = "0:";
+  bool json = false;
+  filters::DrorConfig cfg;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--sequence" && i + 1 < argc) sequence = argv[++i];
+    else if (a == "--frames" && i + 1 < argc) frames = argv[++i];
+    else if (a == "--json") json = true;
+    else {
+      std::fprintf(stderr, "usage: %s --sequence DIR [--frames A:B[:STEP]] [--json]\n", argv[0]);
+      return 2;
+    }
+  }
+  if (sequence.empty()) {
+    std::fprintf(stderr, "%s: --sequence is required\n", argv[0]);
+    return 2;
+  }
+  try {
+    const io::KittiSequence seq(sequence);
+    if (!seq.has_labels()) throw std::runtime_error(sequence + ": needs labels/ to score the filter");
+    std::size_t surface = 0, surface_kept = 0, spurious = 0, spurious_removed = 0;
+    std::vector<double> ms;
+    std::size_t tested = 0, exact = 0;
+    for (const auto f : io::parse_frame_range(frames, seq.size())) {
+      const PointCloud scan = seq.scan(f);
+      filters::DrorReport rep;
+      const auto keep = filters::dror_keep(scan, cfg, &rep);
+      ms.push_back(rep.time_ms);
+      tested += rep.tested;
+      exact += rep.exact_queries;
+      for (std::size_t i = 0; i < scan.size(); ++i) {
+        const bool snow = Label::semantic(scan.label[i]) == 1;
+        (snow ? spurious : surface) += 1;
+        if (snow && !keep[i]) ++spurious_removed;
+        if (!snow && keep[i]) ++surface_kept;
+      }
+    }
+    std::sort(ms.begin(), ms.end());
+    const auto q = [&](double p) { return ms.empty() ? 0.0 : ms[std::min(ms.size() - 1, std::size_t(p * ms.size()))]; };
+    const nlohmann::json j{
+        {"sequence", sequence},
+        {"scans", ms.size()},
+        {"surface_returns", surface},
+        {"precipitation_returns", spurious},
+        {"true_kept_pct", surface ? 100.0 * surface_kept / surface : 100.0},
+        {"spurious_removed_pct", spurious ? 100.0 * spurious_removed / spurious : 100.0},
+        {"ms_median", q(0.5)},
+        {"ms_p95", q(0.95)},
+        {"max_range_m", cfg.max_range_m},
+        {"tested", tested},
+        {"exact_queries", exact}};
+    if (json) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::printf("%zu scans: surface returns kept %.3f %% of %zu, precipitation removed %.2f %% of "
+                  "%zu, %.1f ms median / %.1f ms p95 per scan\n",
+                  ms.size(), j["true_kept_pct"].get<double>(), surface,
+                  j["spurious_removed_pct"].get<double>(), spurious, q(0.5), q(0.95));
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", argv[0], e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -22,3 +22,9 @@ ndtkit_target_options(ndtkit_bench_eandt)
 add_executable(ndtkit_bench_weather bench_weather.cpp)
 target_link_libraries(ndtkit_bench_weather PRIVATE ndtkit::filters ndtkit::io nlohmann_json::nlohmann_json)
 ndtkit_target_options(ndtkit_bench_weather)
+
+add_executable(ndtkit_bench_localization bench_localization.cpp)
+target_link_libraries(ndtkit_bench_localization PRIVATE ndtkit::registration ndtkit::map
+  nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+target_include_directories(ndtkit_bench_localization SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+ndtkit_target_options(ndtkit_bench_localization)

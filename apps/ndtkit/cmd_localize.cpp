@@ -123,6 +123,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
                      {"z", p.z()}, {"iterations", est.iterations}, {"score", est.score},
                      {"correspondence_ratio", est.correspondence_ratio},
                      {"degenerate", est.degenerate}, {"time_ms", est.time_ms},
+                     {"registration_ms", est.registration_ms},
                      {"sigma_xyz_m", {std::sqrt(std::max(0.0, est.covariance(0, 0))),
                                       std::sqrt(std::max(0.0, est.covariance(1, 1))),
                                       std::sqrt(std::max(0.0, est.covariance(2, 2)))}}});

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/localization/localizer.hpp"
 
+#include <chrono>
+
 #include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
@@ -76,6 +78,7 @@ RegistrationResult Localizer::align(const PointCloud& scan, const Eigen::Isometr
 
 ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
                              const std::optional<GnssObservation>& gnss) {
+  const auto t_start = std::chrono::steady_clock::now();
   ScanEstimate est;
   est.stamp = stamp;
   // Prediction: constant velocity, scaled to this scan's time step.
@@ -125,7 +128,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     if (gnss) seed.translation() = gnss->position;
     const RegistrationResult r2 = align(scan, seed, true);
     const std::string why2 = judge(r2, seed);
-    est.time_ms += r.time_ms;
+    est.registration_ms += r.time_ms;
     if (why2.empty()) {
       r = r2;
       why.clear();
@@ -135,7 +138,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   est.iterations = r.iterations;
   est.score = r.score;
   est.correspondence_ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
-  est.time_ms += r.time_ms;
+  est.registration_ms += r.time_ms;
   if (why.empty()) {
     est.ok = true;
     est.status = est.recovered ? "recovered" : "ok";
@@ -163,6 +166,8 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   stamp_ = stamp;
   ++steps_;
   velocity_known_ = velocity_known_ || steps_ >= 2;
+  est.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start)
+                    .count();
   return est;
 }
 

@@ -51,7 +51,10 @@ struct ScanEstimate {
   bool degenerate = false;  ///< weakly constrained direction (tunnel, open road)
   std::string status;       ///< "ok", "recovered", "failed: ..." (then the prediction is kept)
   int iterations = 0;
-  double score = 0.0, correspondence_ratio = 0.0, time_ms = 0.0;
+  double score = 0.0, correspondence_ratio = 0.0;
+  /// The whole step (filters, deskew, source preparation, registrations, judgement), ms.
+  double time_ms = 0.0;
+  double registration_ms = 0.0;  ///< of which the registrations (align calls), ms
   registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
 };
 

@@ -25,7 +25,7 @@ struct LocalizerConfig {
   bool deskew = true;                     ///< undo motion distortion with the predicted motion
   double min_correspondence_ratio = 0.3;  ///< below: failed (fraction of source elements matched)
   double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed
-  double max_rotation_correction_deg = 3.0;  ///< a larger turn away from the prediction: failed
+  double max_rotation_correction_deg = 6.0;  ///< a larger turn away from the prediction: failed
   /// The first scan after reset() corrects the initial pose: its bounds (m, deg).
   double init_max_correction_m = 5.0;
   double init_max_rotation_correction_deg = 15.0;

@@ -9,6 +9,7 @@
 
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/trajectory.hpp"
@@ -40,6 +41,41 @@ std::vector<Fix> read_gnss(const fs::path& path) {
     fixes.push_back(f);
   }
   return fixes;
+}
+
+struct GyroSample {
+  double t;
+  Eigen::Vector3d w;
+};
+
+/// Reads the gyro columns of an IMU side file ("t ax ay az gx gy gz"); empty if absent.
+std::vector<GyroSample> read_gyro(const fs::path& path) {
+  std::vector<GyroSample> out;
+  if (!fs::exists(path)) return out;
+  std::ifstream in(path);
+  std::string line;
+  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    GyroSample g;
+    double a[3];
+    if (!(ls >> g.t >> a[0] >> a[1] >> a[2] >> g.w.x() >> g.w.y() >> g.w.z())) {
+      throw FormatError(fmt::format("{}:{}: expected 't ax ay az gx gy gz'", path.string(), ln));
+    }
+    out.push_back(g);
+  }
+  return out;
+}
+
+/// Rotation from t0 to t1 (body frame), integrating the samples as piecewise-constant rates.
+Eigen::Matrix3d integrate_gyro(const std::vector<GyroSample>& g, double t0, double t1) {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double a = std::max(t0, g[i].t);
+    const double b = std::min(t1, i + 1 < g.size() ? g[i + 1].t : g[i].t);
+    if (b > a) R = R * lie::so3_exp(g[i].w * (b - a));
+  }
+  return R;
 }
 
 std::optional<localization::GnssObservation> fix_at(const std::vector<Fix>& fixes, double t) {
@@ -102,6 +138,10 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     }
   }
   loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
+  const std::vector<GyroSample> gyro =
+      o.imu == "none" ? std::vector<GyroSample>{} : read_gyro(fs::path(o.sequence) / "imu.txt");
+  if (!gyro.empty() && !o.quiet) spdlog::info("gyro-aided rotation prediction ({} samples)", gyro.size());
+  double prev_t = 0.0;
   io::Trajectory traj;
   traj.frame = m.info.frame;
   nlohmann::json scans = nlohmann::json::array();
@@ -111,7 +151,12 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const std::size_t f = frames[k];
     const double t = stamp_of(f);
-    const auto est = loc.step(seq.scan(f), t, fix_at(fixes, t));
+    std::optional<localization::GyroMotion> gm;
+    if (!gyro.empty() && k > 0) {
+      gm = localization::GyroMotion{integrate_gyro(gyro, prev_t, t), integrate_gyro(gyro, t, t + 0.1)};
+    }
+    const auto est = loc.step(seq.scan(f), t, fix_at(fixes, t), gm);
+    prev_t = t;
     traj.stamps.push_back(t);
     traj.poses.push_back(est.T_map_lidar);
     ok += est.ok;
@@ -164,6 +209,9 @@ void register_localize(CLI::App& app) {
   cmd->add_option("--weather-filter", o->weather_filter,
                   "none, or dror: drop snow and rain returns before registering")
       ->check(CLI::IsMember({"none", "dror"}));
+  cmd->add_option("--imu", o->imu, "auto: use the sequence's imu.txt gyro for the rotation "
+                  "prediction when present; none: constant velocity only")
+      ->check(CLI::IsMember({"auto", "none"}));
   cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
       ->check(CLI::IsMember({"online", "ppk", "none"}));
   add_common(*cmd, o->common);

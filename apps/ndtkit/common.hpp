@@ -31,6 +31,7 @@ struct LocalizeOptions {
   CommonOptions common;
   std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
   std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
+  std::string imu = "auto";
   double source_cell = 0.0;
   bool quiet = false;  ///< no per-scan progress lines
 };

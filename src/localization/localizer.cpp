@@ -77,7 +77,8 @@ RegistrationResult Localizer::align(const PointCloud& scan, const Eigen::Isometr
 }
 
 ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
-                             const std::optional<GnssObservation>& gnss) {
+                             const std::optional<GnssObservation>& gnss,
+                             const std::optional<GyroMotion>& gyro) {
   const auto t_start = std::chrono::steady_clock::now();
   ScanEstimate est;
   est.stamp = stamp;
@@ -86,7 +87,9 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   const bool moving = velocity_known_;
   if (moving) {
     const double k = period_ > 0.0 ? (stamp - stamp_) / period_ : 1.0;
-    predicted = T_ * lie::se3_exp(lie::se3_log(velocity_) * k);
+    Eigen::Isometry3d motion = lie::se3_exp(lie::se3_log(velocity_) * k);
+    if (gyro) motion.linear() = gyro->R_prev_curr;  // measured, not extrapolated
+    predicted = T_ * motion;
   }
   if (gnss && (predicted.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
     predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
@@ -99,7 +102,9 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   }
   if (cfg_.deskew && moving) {
     const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;
-    scan = deskewed(scan, lie::se3_exp(lie::se3_log(velocity_) * k), cfg_.sweep_period_s);
+    Eigen::Isometry3d sweep = lie::se3_exp(lie::se3_log(velocity_) * k);
+    if (gyro) sweep.linear() = gyro->R_sweep;
+    scan = deskewed(scan, sweep, cfg_.sweep_period_s);
   }
   // The first scan after reset() corrects the initial pose, whose error is larger than a
   // prediction's: it is judged against the wider initialisation bounds.

@@ -58,6 +58,14 @@ struct ScanEstimate {
   registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
 };
 
+/// Rotations measured by a gyro in the lidar frame (integrated angular rate): from the previous
+/// scan's stamp to this one, and over this scan's sweep. They replace the constant-velocity
+/// rotation in the prediction and in the deskew; the translation stays constant-velocity.
+struct GyroMotion {
+  Eigen::Matrix3d R_prev_curr = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R_sweep = Eigen::Matrix3d::Identity();
+};
+
 class Localizer {
  public:
   Localizer(const registration::NdtTarget& map, LocalizerConfig config,
@@ -72,7 +80,8 @@ class Localizer {
              double scan_period_s = 0.1);
   /// Positions one scan taken at `stamp` (sweep start; per-point `time` if the scan has it).
   ScanEstimate step(const PointCloud& scan, double stamp,
-                    const std::optional<GnssObservation>& gnss = std::nullopt);
+                    const std::optional<GnssObservation>& gnss = std::nullopt,
+                    const std::optional<GyroMotion>& gyro = std::nullopt);
 
  private:
   registration::RegistrationResult align(const PointCloud& scan, const Eigen::Isometry3d& init,

@@ -73,21 +73,12 @@ nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, boo
 /// so that only the position is judged: a single antenna gives no attitude).
 io::Trajectory gnss_trajectory(const fs::path& file, const io::Trajectory& gt) {
   io::Trajectory t;
-  std::ifstream in(file);
-  if (!in) throw IoError(file.string() + ": cannot open");
-  std::string line;
-  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ls(line);
-    double s, x, y, z, sigma;
-    if (!(ls >> s >> x >> y >> z >> sigma)) {
-      throw FormatError(fmt::format("{}:{}: expected 't x y z sigma'", file.string(), ln));
-    }
+  for (const Fix& f : read_gnss(file)) {
     for (std::size_t i = 0; i < gt.size(); ++i) {
-      if (std::abs(gt.stamps[i] - s) < 0.01) {
+      if (std::abs(gt.stamps[i] - f.t) < 0.01) {
         Eigen::Isometry3d T = gt.poses[i];
-        T.translation() = Eigen::Vector3d(x, y, z);
-        t.stamps.push_back(s);
+        T.translation() = f.position;
+        t.stamps.push_back(f.t);
         t.poses.push_back(T);
         break;
       }

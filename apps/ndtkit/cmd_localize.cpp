@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -18,14 +19,7 @@
 
 namespace ndtkit::app {
 namespace fs = std::filesystem;
-namespace {
 
-struct Fix {
-  double t;
-  localization::GnssObservation obs;
-};
-
-/// Reads a GNSS side file ("t x y z sigma", '#' comments); empty if absent.
 std::vector<Fix> read_gnss(const fs::path& path) {
   std::vector<Fix> fixes;
   if (!fs::exists(path)) return fixes;
@@ -35,13 +29,15 @@ std::vector<Fix> read_gnss(const fs::path& path) {
     if (line.empty() || line[0] == '#') continue;
     std::istringstream ls(line);
     Fix f;
-    if (!(ls >> f.t >> f.obs.position.x() >> f.obs.position.y() >> f.obs.position.z() >> f.obs.sigma_m)) {
+    if (!(ls >> f.t >> f.position.x() >> f.position.y() >> f.position.z() >> f.sigma_m)) {
       throw FormatError(fmt::format("{}:{}: expected 't x y z sigma'", path.string(), ln));
     }
     fixes.push_back(f);
   }
   return fixes;
 }
+
+namespace {
 
 struct GyroSample {
   double t;
@@ -70,7 +66,10 @@ std::vector<GyroSample> read_gyro(const fs::path& path) {
 /// Rotation from t0 to t1 (body frame), integrating the samples as piecewise-constant rates.
 Eigen::Matrix3d integrate_gyro(const std::vector<GyroSample>& g, double t0, double t1) {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  for (std::size_t i = 0; i < g.size(); ++i) {
+  auto first = std::upper_bound(g.begin(), g.end(), t0,
+                                [](double t, const GyroSample& s) { return t < s.t; });
+  for (std::size_t i = first == g.begin() ? 0 : std::size_t(first - g.begin()) - 1;
+       i < g.size() && g[i].t < t1; ++i) {
     const double a = std::max(t0, g[i].t);
     const double b = std::min(t1, i + 1 < g.size() ? g[i + 1].t : g[i].t);
     if (b > a) R = R * lie::so3_exp(g[i].w * (b - a));
@@ -82,7 +81,12 @@ std::optional<localization::GnssObservation> fix_at(const std::vector<Fix>& fixe
   const Fix* best = nullptr;
   for (const Fix& f : fixes)
     if (!best || std::abs(f.t - t) < std::abs(best->t - t)) best = &f;
-  if (best && std::abs(best->t - t) < 0.2) return best->obs;
+  if (best && std::abs(best->t - t) < 0.2) {
+    localization::GnssObservation obs;
+    obs.position = best->position;
+    obs.sigma_m = best->sigma_m;
+    return obs;
+  }
   return std::nullopt;
 }
 

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "ndtkit/config/config.hpp"
 #include "ndtkit/registration/types.hpp"
@@ -37,6 +38,15 @@ struct LocalizeOptions {
 };
 /// A scenario name (config/scenarios/NAME.yaml, source tree or installed) or a YAML path.
 std::filesystem::path resolve_scenario(const std::string& name_or_path);
+
+/// One fix of a GNSS side file ("t x y z sigma", world frame).
+struct Fix {
+  double t;
+  Eigen::Vector3d position;
+  double sigma_m;
+};
+/// Reads a GNSS side file ('#' comments); empty if absent. FormatError names file and line.
+std::vector<Fix> read_gnss(const std::filesystem::path& path);
 
 /// `ndtkit localize`: writes the trajectory (and report), returns the summary (no per_scan).
 nlohmann::json run_localize(const LocalizeOptions& o);

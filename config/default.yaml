@@ -44,3 +44,41 @@ eandt:
   ground_classes: [40, 44, 48, 49, 60, 72]  # SemanticKITTI ids modelled as ground
   planar_classes: [50, 51, 52, 70, 81, 99]  # ids modelled as planes
   cylindrical_classes: [71, 80]  # ids modelled as cylinders
+odometry:
+  max_range_m: 100  # points farther from the sensor are dropped, m
+  min_range_m: 5  # points closer are dropped, m
+  voxel_size_m: 0  # local map voxel, m; 0 = max_range_m / 100 (KISS-ICP)
+  max_points_per_voxel: 20  # local map capacity per voxel
+  max_map_age_scans: 100  # drop voxels unseen for this many scans (0 = never, KISS-ICP)
+  initial_threshold_m: 2  # correspondence threshold before motion was seen, m
+  min_motion_m: 0.1  # model errors below this do not adapt the threshold, m
+  max_iterations: 500  # ICP iterations per scan
+  convergence: 0.0001  # ICP stops when the update norm falls below this
+  deskew: true  # motion-compensate scans with per-point times
+  sweep_period_s: 0.1  # sweep duration, s
+  drop_transient: true  # labelled scans: drop vehicles, people, outliers
+  vertical_correction_deg: 0  # raise elevations by this (KITTI HDL-64E: 0.205), deg
+loops:
+  search_radius_m: 25  # loop candidates closer than this, m
+  min_time_gap_s: 20  # ... and at least this far apart in time, s
+  candidate_stride: 10  # one query scan every this many scans
+  submap_half_width: 5  # scans each side of a loop submap's centre
+  submap_voxel_m: 0.2  # submap thinning voxel, m
+  target_voxel_m: 0.5  # voxel of the matched submap's ICP map, m
+  icp_thresholds_m: [1, 0.3, 0.1]  # ICP thresholds sigma, coarse to fine, m
+  overlap_distance_m: 0.3  # acceptance: a query point this close to a matched one overlaps, m
+  min_overlap: 0.5  # acceptance: share of query points that overlap
+  max_correction_m: 3  # acceptance: largest correction of the guess, m
+  max_correction_deg: 10  # acceptance: largest correction of the guess, deg
+  sigma_m: 0.05  # loop edge sigma, translation, m
+  sigma_deg: 0.1  # loop edge sigma, rotation, deg
+georef:
+  odometry_covariance_scale: 100  # odometry edges: ICP covariance multiplied by this
+  odometry_min_sigma_m: 0.01  # odometry edge sigma floor, translation, m
+  odometry_min_sigma_deg: 0.1  # odometry edge sigma floor, rotation, deg
+  gnss_min_sigma_m: 0.01  # GNSS prior sigma floor, m
+  gnss_huber_sigmas: 3  # GNSS priors: Huber kink, sigmas
+  loop_cauchy: 1  # loop edges: Cauchy scale, whitened units
+  graph_max_iterations: 100  # pose graph solver iterations
+  loop_closures: true  # search and verify loop closures
+  heading_time_constant_s: 5  # GNSS/INS: heading filter time constant, s

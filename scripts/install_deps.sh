@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libtbb-dev libyaml-cpp-dev libfmt-dev libspdlog-dev nlohmann-json3-dev
   libcli11-dev robin-map-dev libnanoflann-dev zlib1g-dev libpcl-dev libembree-dev libpng-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libceres-dev liboctomap-dev
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

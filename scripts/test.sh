@@ -26,7 +26,17 @@ else
   test -s build/ci-sim/stages/cells.ply
   ./build/apps/ndtkit map score --map build/ci-sim/f-ea.ndtmap --sequence build/ci-sim/june \
     --frames 0: --json > /dev/null
+  # Georeferencing: the chain and its Table 2 on the short drive, the entropy of its poses.
+  ./build/apps/ndtkit sim --scenario suburban --duration 2 --lidar hdl64 -o build/ci-geo > /dev/null
+  ./build/apps/ndtkit georef --sequence build/ci-geo/february -o build/ci-geo/out --no-cloud \
+    --scan-stride 5 --json | grep -q '"best": "graph_gnss"'
+  test -s build/ci-geo/out/poses.tum && test -s build/ci-geo/out/table2.md
+  ./build/apps/ndtkit entropy --sequence build/ci-geo/february --poses build/ci-geo/out/poses.tum \
+    --scan-stride 5 --json | grep -q '"mme"'
   data=${NDTKIT_DATA:-../shared/data}
+  if [[ -d $data/kitti00_first16 ]]; then
+    ./build/apps/ndtkit odometry --sequence "$data/kitti00_first16" -o build/ci-geo/kitti.tum --json > /dev/null
+  fi
   if [[ -d $data/trajectories ]]; then
     ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \
       --est "$data/trajectories/KITTI_00_ORB.txt" --format kitti --align se3 --json > /dev/null

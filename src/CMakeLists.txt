@@ -5,6 +5,7 @@ ndtkit_module(core
 
 ndtkit_module(io
   SOURCES io/atomic_file.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
+          io/side_files.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES})
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
@@ -25,11 +26,6 @@ ndtkit_module(eandt
           eandt/geometric_labeller.cpp eandt/build.cpp
   DEPS ndtkit::core ndtkit::io ndtkit::map TBB::tbb)
 
-ndtkit_module(config
-  SOURCES config/config.cpp
-  DEPS ndtkit::map ndtkit::registration ndtkit::eandt
-  PRIVATE_DEPS yaml-cpp)
-
 find_package(embree 3 REQUIRED)
 find_package(PNG REQUIRED)
 ndtkit_module(sim
@@ -47,6 +43,21 @@ ndtkit_module(eval
   SOURCES eval/metrics.cpp eval/descriptivity.cpp
   DEPS ndtkit::core ndtkit::io ndtkit::registration TBB::tbb
   PRIVATE_DEPS nanoflann::nanoflann)
+
+ndtkit_module(odometry
+  SOURCES odometry/voxel_hash_map.cpp odometry/kiss_icp.cpp
+  DEPS ndtkit::core ndtkit::map TBB::tbb)
+
+find_package(Ceres REQUIRED)
+ndtkit_module(georef
+  SOURCES georef/gnss_ins.cpp georef/loop_closure.cpp georef/pose_graph.cpp georef/georef.cpp
+  DEPS ndtkit::odometry ndtkit::registration ndtkit::eval ndtkit::io
+  PRIVATE_DEPS Ceres::ceres)
+
+ndtkit_module(config
+  SOURCES config/config.cpp
+  DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef
+  PRIVATE_DEPS yaml-cpp)
 
 ndtkit_module(localization
   SOURCES localization/localizer.cpp

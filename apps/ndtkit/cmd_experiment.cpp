@@ -18,6 +18,7 @@
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/sim/drive.hpp"
@@ -73,7 +74,7 @@ nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, boo
 /// so that only the position is judged: a single antenna gives no attitude).
 io::Trajectory gnss_trajectory(const fs::path& file, const io::Trajectory& gt) {
   io::Trajectory t;
-  for (const Fix& f : read_gnss(file)) {
+  for (const io::GnssFix& f : io::read_gnss(file)) {
     for (std::size_t i = 0; i < gt.size(); ++i) {
       if (std::abs(gt.stamps[i] - f.t) < 0.01) {
         Eigen::Isometry3d T = gt.poses[i];

@@ -13,6 +13,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/map/map_file.hpp"
@@ -20,74 +21,15 @@
 namespace ndtkit::app {
 namespace fs = std::filesystem;
 
-std::vector<Fix> read_gnss(const fs::path& path) {
-  std::vector<Fix> fixes;
-  if (!fs::exists(path)) return fixes;
-  std::ifstream in(path);
-  std::string line;
-  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ls(line);
-    Fix f;
-    if (!(ls >> f.t >> f.position.x() >> f.position.y() >> f.position.z() >> f.sigma_m)) {
-      throw FormatError(fmt::format("{}:{}: expected 't x y z sigma'", path.string(), ln));
-    }
-    fixes.push_back(f);
-  }
-  return fixes;
-}
-
 namespace {
 
-struct GyroSample {
-  double t;
-  Eigen::Vector3d w;
-};
-
-/// Reads the gyro columns of an IMU side file ("t ax ay az gx gy gz"); empty if absent.
-std::vector<GyroSample> read_gyro(const fs::path& path) {
-  std::vector<GyroSample> out;
-  if (!fs::exists(path)) return out;
-  std::ifstream in(path);
-  std::string line;
-  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ls(line);
-    GyroSample g;
-    double a[3];
-    if (!(ls >> g.t >> a[0] >> a[1] >> a[2] >> g.w.x() >> g.w.y() >> g.w.z())) {
-      throw FormatError(fmt::format("{}:{}: expected 't ax ay az gx gy gz'", path.string(), ln));
-    }
-    out.push_back(g);
-  }
-  return out;
-}
-
-/// Rotation from t0 to t1 (body frame), integrating the samples as piecewise-constant rates.
-Eigen::Matrix3d integrate_gyro(const std::vector<GyroSample>& g, double t0, double t1) {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  auto first = std::upper_bound(g.begin(), g.end(), t0,
-                                [](double t, const GyroSample& s) { return t < s.t; });
-  for (std::size_t i = first == g.begin() ? 0 : std::size_t(first - g.begin()) - 1;
-       i < g.size() && g[i].t < t1; ++i) {
-    const double a = std::max(t0, g[i].t);
-    const double b = std::min(t1, i + 1 < g.size() ? g[i + 1].t : g[i].t);
-    if (b > a) R = R * lie::so3_exp(g[i].w * (b - a));
-  }
-  return R;
-}
-
-std::optional<localization::GnssObservation> fix_at(const std::vector<Fix>& fixes, double t) {
-  const Fix* best = nullptr;
-  for (const Fix& f : fixes)
-    if (!best || std::abs(f.t - t) < std::abs(best->t - t)) best = &f;
-  if (best && std::abs(best->t - t) < 0.2) {
-    localization::GnssObservation obs;
-    obs.position = best->position;
-    obs.sigma_m = best->sigma_m;
-    return obs;
-  }
-  return std::nullopt;
+std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFix>& fixes, double t) {
+  const auto f = io::nearest_fix(fixes, t, 0.2);
+  if (!f) return std::nullopt;
+  localization::GnssObservation obs;
+  obs.position = f->position;
+  obs.sigma_m = f->sigma_m;
+  return obs;
 }
 
 }  // namespace
@@ -105,8 +47,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   if (!o.quiet) spdlog::info("localizing {} on {} ({} cells)", o.sequence, o.map, target.size());
   const io::KittiSequence seq(o.sequence);
   const auto frames = io::parse_frame_range(o.frames, seq.size());
-  const std::vector<Fix> fixes =
-      o.gnss == "none" ? std::vector<Fix>{} : read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
+  const std::vector<io::GnssFix> fixes =
+      o.gnss == "none" ? std::vector<io::GnssFix>{} : io::read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
   Eigen::Isometry3d T0;
   if (o.init == "gt") {
     T0 = seq.T_lidar0_lidar(frames.front());
@@ -142,8 +84,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     }
   }
   loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
-  const std::vector<GyroSample> gyro =
-      o.imu == "none" ? std::vector<GyroSample>{} : read_gyro(fs::path(o.sequence) / "imu.txt");
+  const std::vector<io::ImuSample> gyro =
+      o.imu == "none" ? std::vector<io::ImuSample>{} : io::read_imu(fs::path(o.sequence) / "imu.txt");
   if (!gyro.empty() && !o.quiet) spdlog::info("gyro-aided rotation prediction ({} samples)", gyro.size());
   double prev_t = 0.0;
   io::Trajectory traj;
@@ -157,7 +99,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     const double t = stamp_of(f);
     std::optional<localization::GyroMotion> gm;
     if (!gyro.empty() && k > 0) {
-      gm = localization::GyroMotion{integrate_gyro(gyro, prev_t, t), integrate_gyro(gyro, t, t + 0.1)};
+      gm = localization::GyroMotion{io::integrate_gyro(gyro, prev_t, t), io::integrate_gyro(gyro, t, t + 0.1)};
     }
     const auto est = loc.step(seq.scan(f), t, fix_at(fixes, t), gm);
     prev_t = t;

@@ -18,7 +18,10 @@ void add_common(CLI::App& cmd, CommonOptions& o) {
 config::Config load(const CommonOptions& o) {
   config::Config cfg;
   if (!o.config_path.empty()) cfg = config::load_config(o.config_path);
-  if (o.threads > 0) cfg.registration.num_threads = o.threads;
+  if (o.threads > 0) {
+    cfg.registration.num_threads = o.threads;
+    cfg.georef.num_threads = o.threads;
+  }
   cfg.validate();
   return cfg;
 }

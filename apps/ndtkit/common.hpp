@@ -39,15 +39,6 @@ struct LocalizeOptions {
 /// A scenario name (config/scenarios/NAME.yaml, source tree or installed) or a YAML path.
 std::filesystem::path resolve_scenario(const std::string& name_or_path);
 
-/// One fix of a GNSS side file ("t x y z sigma", world frame).
-struct Fix {
-  double t;
-  Eigen::Vector3d position;
-  double sigma_m;
-};
-/// Reads a GNSS side file ('#' comments); empty if absent. FormatError names file and line.
-std::vector<Fix> read_gnss(const std::filesystem::path& path);
-
 /// `ndtkit localize`: writes the trajectory (and report), returns the summary (no per_scan).
 nlohmann::json run_localize(const LocalizeOptions& o);
 
@@ -59,5 +50,6 @@ void register_sim(CLI::App& app);
 void register_eval(CLI::App& app);
 void register_localize(CLI::App& app);
 void register_experiment(CLI::App& app);
+void register_georef(CLI::App& app);
 
 }  // namespace ndtkit::app

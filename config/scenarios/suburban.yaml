@@ -22,7 +22,7 @@ lidar: {model: vls128, rate_hz: 10, max_range_m: 120, range_noise_m: 0.02}
 gnss: {ppk_rate_hz: 10, ppk_sigma_m: 0.02, online_rate_hz: 5, online_sigma_m: 0.5}
 drives:
   - name: february
-    duration_s: 55
+    duration_s: 62
     speed_mps: 10
     lateral_offset_m: -1.75
     weather: {snow: 0.5}

@@ -76,6 +76,53 @@ void visit(eandt::EaNdtConfig& c, V& v) {
   v("cylindrical_classes", c.groups.cylindrical, "ids modelled as cylinders");
 }
 
+template <typename V>
+void visit(odometry::KissIcpConfig& c, V& v) {
+  v("max_range_m", c.max_range_m, "points farther from the sensor are dropped, m");
+  v("min_range_m", c.min_range_m, "points closer are dropped, m");
+  v("voxel_size_m", c.voxel_size_m, "local map voxel, m; 0 = max_range_m / 100 (KISS-ICP)");
+  v("max_points_per_voxel", c.max_points_per_voxel, "local map capacity per voxel");
+  v("max_map_age_scans", c.max_map_age_scans, "drop voxels unseen for this many scans (0 = never, KISS-ICP)");
+  v("initial_threshold_m", c.initial_threshold_m, "correspondence threshold before motion was seen, m");
+  v("min_motion_m", c.min_motion_m, "model errors below this do not adapt the threshold, m");
+  v("max_iterations", c.max_iterations, "ICP iterations per scan");
+  v("convergence", c.convergence, "ICP stops when the update norm falls below this");
+  v("deskew", c.deskew, "motion-compensate scans with per-point times");
+  v("sweep_period_s", c.sweep_period_s, "sweep duration, s");
+  v("drop_transient", c.drop_transient, "labelled scans: drop vehicles, people, outliers");
+  v("vertical_correction_deg", c.vertical_correction_deg, "raise elevations by this (KITTI HDL-64E: 0.205), deg");
+}
+
+template <typename V>
+void visit(georef::LoopClosureConfig& c, V& v) {
+  v("search_radius_m", c.search_radius_m, "loop candidates closer than this, m");
+  v("min_time_gap_s", c.min_time_gap_s, "... and at least this far apart in time, s");
+  v("candidate_stride", c.candidate_stride, "one query scan every this many scans");
+  v("submap_half_width", c.submap_half_width, "scans each side of a loop submap's centre");
+  v("submap_voxel_m", c.submap_voxel_m, "submap thinning voxel, m");
+  v("target_voxel_m", c.target_voxel_m, "voxel of the matched submap's ICP map, m");
+  v("icp_thresholds_m", c.icp_thresholds_m, "ICP thresholds sigma, coarse to fine, m");
+  v("overlap_distance_m", c.overlap_distance_m, "acceptance: a query point this close to a matched one overlaps, m");
+  v("min_overlap", c.min_overlap, "acceptance: share of query points that overlap");
+  v("max_correction_m", c.max_correction_m, "acceptance: largest correction of the guess, m");
+  v("max_correction_deg", c.max_correction_deg, "acceptance: largest correction of the guess, deg");
+  v("sigma_m", c.sigma_m, "loop edge sigma, translation, m");
+  v("sigma_deg", c.sigma_deg, "loop edge sigma, rotation, deg");
+}
+
+template <typename V>
+void visit(georef::GeorefConfig& c, V& v) {
+  v("odometry_covariance_scale", c.odometry_covariance_scale, "odometry edges: ICP covariance multiplied by this");
+  v("odometry_min_sigma_m", c.odometry_min_sigma_m, "odometry edge sigma floor, translation, m");
+  v("odometry_min_sigma_deg", c.odometry_min_sigma_deg, "odometry edge sigma floor, rotation, deg");
+  v("gnss_min_sigma_m", c.gnss_min_sigma_m, "GNSS prior sigma floor, m");
+  v("gnss_huber_sigmas", c.graph.gnss_huber_sigmas, "GNSS priors: Huber kink, sigmas");
+  v("loop_cauchy", c.graph.loop_cauchy, "loop edges: Cauchy scale, whitened units");
+  v("graph_max_iterations", c.graph.max_iterations, "pose graph solver iterations");
+  v("loop_closures", c.loop_closures, "search and verify loop closures");
+  v("heading_time_constant_s", c.gnss_ins.heading_time_constant_s, "GNSS/INS: heading filter time constant, s");
+}
+
 template <typename T>
 T convert(const YAML::Node& node, const std::string& key) {
   try {
@@ -123,6 +170,14 @@ struct Loader {
         if (c < 0 || c > 65535) throw ConfigError(fmt::format("{}: bad class id {}", key, c));
         field.push_back(static_cast<std::uint16_t>(c));
       }
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      if (!n.IsSequence()) throw ConfigError(fmt::format("{}: must be a list of numbers", key));
+      field.clear();
+      for (const auto& item : n) {
+        const double x = convert<double>(item, key);
+        if (!std::isfinite(x)) throw ConfigError(fmt::format("{}: must be finite", key));
+        field.push_back(x);
+      }
     } else if constexpr (std::is_same_v<T, bool>) {
       field = convert<bool>(n, key);
     } else if constexpr (std::is_unsigned_v<T>) {
@@ -149,7 +204,8 @@ struct Dumper {
     } else if constexpr (std::is_same_v<T, eandt::AlphaReading>) {
       out << fmt::format("  {}: {}  # {}\n", name,
                          field == eandt::AlphaReading::max_angle ? "max_angle" : "pcl_weight", doc);
-    } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>>) {
+    } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>> ||
+                         std::is_same_v<T, std::vector<double>>) {
       out << fmt::format("  {}: [{}]  # {}\n", name, fmt::join(field, ", "), doc);
     } else {
       out << fmt::format("  {}: {}  # {}\n", name, field, doc);
@@ -187,6 +243,7 @@ void Config::validate() const {
   with_prefix("source", [&] { source.validate(); });
   with_prefix("registration", [&] { registration.validate(); });
   with_prefix("eandt", [&] { eandt.validate(); });
+  georef.validate();  // its messages already name odometry., loops., graph. or georef.
 }
 
 void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& origin) {
@@ -200,7 +257,8 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
   if (!root.IsMap()) throw ConfigError(fmt::format("{}: top level must be a mapping", origin));
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
-    if (key != "map" && key != "source" && key != "registration" && key != "eandt") {
+    if (key != "map" && key != "source" && key != "registration" && key != "eandt" &&
+        key != "odometry" && key != "loops" && key != "georef") {
       throw ConfigError(fmt::format("{}: unknown key", key));
     }
   }
@@ -209,6 +267,9 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
     load_section(root, "source", cfg.source);
     load_section(root, "registration", cfg.registration);
     load_section(root, "eandt", cfg.eandt);
+    load_section(root, "odometry", cfg.georef.odometry);
+    load_section(root, "loops", cfg.georef.loops);
+    load_section(root, "georef", cfg.georef);
     cfg.validate();
   } catch (const ConfigError& e) {
     throw ConfigError(fmt::format("{}: {}", origin, e.what()));
@@ -237,6 +298,12 @@ std::string dump_config(const Config& cfg_in) {
   visit(cfg.registration, d);
   out << "eandt:\n";
   visit(cfg.eandt, d);
+  out << "odometry:\n";
+  visit(cfg.georef.odometry, d);
+  out << "loops:\n";
+  visit(cfg.georef.loops, d);
+  out << "georef:\n";
+  visit(cfg.georef, d);
   return out.str();
 }
 

@@ -7,6 +7,7 @@
 #include <tbb/task_arena.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -104,32 +105,37 @@ using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<do
 
 }  // namespace
 
+namespace {
+
+/// Indices of the query points: all, or a deterministic uniform stride of max_points.
+std::vector<std::size_t> query_indices(std::size_t n, std::size_t max_points) {
+  const std::size_t m = std::min(n, std::max<std::size_t>(1, max_points));
+  std::vector<std::size_t> idx(m);
+  const double stride = static_cast<double>(n) / static_cast<double>(m);
+  for (std::size_t i = 0; i < m; ++i) idx[i] = static_cast<std::size_t>(static_cast<double>(i) * stride);
+  return idx;
+}
+
+}  // namespace
+
 double point_cloud_entropy(std::span<const Eigen::Vector3d> points, const EntropyConfig& cfg) {
   if (points.size() < 2) return 0.0;
-  std::vector<Eigen::Vector3d> sub;
-  std::span<const Eigen::Vector3d> used = points;
-  if (points.size() > cfg.max_points) {
-    const double stride = static_cast<double>(points.size()) / static_cast<double>(cfg.max_points);
-    sub.reserve(cfg.max_points);
-    for (std::size_t i = 0; i < cfg.max_points; ++i) {
-      sub.push_back(points[static_cast<std::size_t>(static_cast<double>(i) * stride)]);
-    }
-    used = sub;
-  }
-  const Cloud cloud{used};
+  const Cloud cloud{points};
   Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   tree.buildIndex();
-  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(cfg.neighbours) + 1, used.size());
+  const std::vector<std::size_t> queries = query_indices(points.size(), cfg.max_points);
+  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(cfg.neighbours) + 1, points.size());
   const double inv_s2 = 1.0 / (cfg.sigma_m * cfg.sigma_m);
   tbb::task_arena arena(std::max(1, cfg.num_threads));
   const double sum = arena.execute([&] {
-    return tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, used.size(), 512), 0.0,
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, queries.size(), 512), 0.0,
         [&](const tbb::blocked_range<std::size_t>& r, double s) {
           std::vector<std::size_t> idx(k);
           std::vector<double> d2(k);
-          for (std::size_t i = r.begin(); i < r.end(); ++i) {
-            const std::size_t found = tree.knnSearch(used[i].data(), k, idx.data(), d2.data());
+          for (std::size_t q = r.begin(); q < r.end(); ++q) {
+            const std::size_t i = queries[q];
+            const std::size_t found = tree.knnSearch(points[i].data(), k, idx.data(), d2.data());
             for (std::size_t m = 0; m < found; ++m) {
               if (idx[m] != i) s += std::exp(-d2[m] * inv_s2);
             }
@@ -138,7 +144,63 @@ double point_cloud_entropy(std::span<const Eigen::Vector3d> points, const Entrop
         },
         [](double a, double b) { return a + b; });
   });
-  return -sum / static_cast<double>(used.size());
+  return -sum / static_cast<double>(queries.size());
+}
+
+MapQuality map_quality(std::span<const Eigen::Vector3d> points, const MapQualityConfig& cfg) {
+  MapQuality out;
+  if (points.size() < 2) return out;
+  const Cloud cloud{points};
+  Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+  const std::vector<std::size_t> queries = query_indices(points.size(), cfg.max_points);
+  const double r2 = cfg.radius_m * cfg.radius_m;  // nanoflann's L2_Simple radius is squared
+  struct Acc {
+    double entropy = 0.0, plane_variance = 0.0;
+    std::size_t n = 0;
+  };
+  tbb::task_arena arena(std::max(1, cfg.num_threads));
+  const Acc acc = arena.execute([&] {
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, queries.size(), 256), Acc{},
+        [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
+          std::vector<std::pair<std::size_t, double>> found;
+          for (std::size_t q = r.begin(); q < r.end(); ++q) {
+            const Eigen::Vector3d& x = points[queries[q]];
+            found.clear();
+            tree.radiusSearch(x.data(), r2, found, nanoflann::SearchParams(32, 0.0f, false));
+            if (found.size() < static_cast<std::size_t>(cfg.min_neighbours)) continue;
+            Eigen::Vector3d mu = Eigen::Vector3d::Zero();
+            for (const auto& f : found) mu += points[f.first];
+            mu /= static_cast<double>(found.size());
+            Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+            for (const auto& f : found) {
+              const Eigen::Vector3d d = points[f.first] - mu;
+              C.noalias() += d * d.transpose();
+            }
+            C /= static_cast<double>(found.size());
+            const double det = (2.0 * std::numbers::pi * std::numbers::e * C).determinant();
+            if (!(det > 0.0)) continue;
+            a.entropy += 0.5 * std::log(det);
+            a.plane_variance += Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly)
+                                    .eigenvalues()(0);
+            ++a.n;
+          }
+          return a;
+        },
+        [](Acc a, const Acc& b) {
+          a.entropy += b.entropy;
+          a.plane_variance += b.plane_variance;
+          a.n += b.n;
+          return a;
+        });
+  });
+  out.points_evaluated = acc.n;
+  if (acc.n) {
+    out.mean_map_entropy = acc.entropy / static_cast<double>(acc.n);
+    out.mean_plane_variance = acc.plane_variance / static_cast<double>(acc.n);
+  }
+  return out;
 }
 
 }  // namespace ndtkit::eval

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "ndtkit/eandt/config.hpp"
+#include "ndtkit/georef/georef.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/types.hpp"
@@ -20,6 +21,7 @@ struct Config {
   SourceConfig source;
   registration::RegistrationSettings registration;
   eandt::EaNdtConfig eandt;
+  georef::GeorefConfig georef;  ///< sections odometry:, loops: and georef:
   void validate() const;
 };
 

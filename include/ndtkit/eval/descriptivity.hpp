@@ -38,8 +38,10 @@ std::vector<Eigen::Vector3d> sample_map(const registration::NdtTarget& map, std:
 struct EntropyConfig {
   int neighbours = 80;   ///< the k nearest neighbours each point is summed over (seed 001)
   double sigma_m = 0.04; ///< sigma of Eq. 1, metres
-  /// Points used: clouds larger than this are subsampled uniformly (deterministic stride) and
-  /// the metric is reported per point, so it compares clouds of any size.
+  /// Query points: in clouds larger than this, every point is a neighbour candidate but only a
+  /// uniform deterministic stride of max_points points is summed over; the metric is reported
+  /// per query point, so it compares clouds of any size (and the same points of one cloud under
+  /// different poses).
   std::size_t max_points = 200000;
   int num_threads = 1;
 };
@@ -47,5 +49,23 @@ struct EntropyConfig {
 /// Seed 001 Eq. 1, E = -sum_i sum_j exp(-|x_i - x_j|^2 / sigma^2) over the k nearest neighbours
 /// j != i of each point, divided by the number of points evaluated (lower = crisper cloud).
 double point_cloud_entropy(std::span<const Eigen::Vector3d> points, const EntropyConfig& cfg = {});
+
+struct MapQualityConfig {
+  double radius_m = 0.3;      ///< neighbourhood radius, m (Razlaw et al. 2015 use 0.3 m)
+  int min_neighbours = 5;     ///< points with fewer neighbours are skipped
+  std::size_t max_points = 200000;  ///< query points, chosen as in EntropyConfig
+  int num_threads = 1;
+};
+
+struct MapQuality {
+  /// Mean map entropy: mean over the query points of 1/2 ln det(2 pi e Sigma) of the points
+  /// within the radius (nats; lower = crisper).
+  double mean_map_entropy = 0.0;
+  /// Mean plane variance: mean smallest eigenvalue of the same covariances, m^2.
+  double mean_plane_variance = 0.0;
+  std::size_t points_evaluated = 0;
+};
+
+MapQuality map_quality(std::span<const Eigen::Vector3d> points, const MapQualityConfig& cfg = {});
 
 }  // namespace ndtkit::eval

@@ -8,15 +8,12 @@
 #include <functional>
 #include <vector>
 
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/sim/scenario.hpp"
 
 namespace ndtkit::sim {
 
-struct GnssFix {
-  double t = 0.0;                                ///< seconds since the drive started
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< world frame, m
-  double sigma_m = 0.0;                          ///< the receiver's own 1-sigma claim
-};
+using GnssFix = io::GnssFix;
 
 enum class GnssKind { ppk, online };
 
@@ -25,13 +22,7 @@ std::vector<GnssFix> simulate_gnss(GnssKind kind, const GnssSpec& spec, double d
                                    const std::function<Eigen::Vector3d(double)>& truth,
                                    const std::function<bool(double)>& denied, std::uint64_t seed);
 
-/// One IMU sample in the sensor (lidar) frame: specific force (m/s^2, gravity included) and
-/// angular rate (rad/s).
-struct ImuSample {
-  double t = 0.0;
-  Eigen::Vector3d accel = Eigen::Vector3d::Zero();
-  Eigen::Vector3d gyro = Eigen::Vector3d::Zero();
-};
+using ImuSample = io::ImuSample;
 
 /// IMU co-located with the lidar, from the analytic trajectory by central differences, with white
 /// noise and random-walk biases (ImuSpec).

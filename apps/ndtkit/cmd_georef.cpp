@@ -1,0 +1,340 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `ndtkit odometry`, `ndtkit georef` and `ndtkit entropy` (seed 001 §3.1, Table 2).
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include "common.hpp"
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/descriptivity.hpp"
+#include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/georef/georef.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/cloud_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/side_files.hpp"
+#include "ndtkit/io/trajectory.hpp"
+
+namespace ndtkit::app {
+namespace fs = std::filesystem;
+namespace {
+
+io::Trajectory trajectory(const std::vector<double>& stamps, const std::vector<Eigen::Isometry3d>& poses,
+                          const std::string& frame) {
+  io::Trajectory t;
+  t.frame = frame;
+  t.stamps = stamps;
+  t.poses = poses;
+  return t;
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+struct CloudScore {
+  double entropy = 0.0, mme = 0.0, mpv = 0.0;
+  std::size_t points = 0, queries = 0;
+};
+
+CloudScore score_cloud(const io::KittiSequence& seq, const std::vector<Eigen::Isometry3d>& poses,
+                       const georef::CloudConfig& cc, std::size_t max_queries, int threads) {
+  const PointCloud cloud = georef::accumulate_cloud(seq, poses, cc, "map", threads);
+  std::vector<Eigen::Vector3d> pts(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) pts[i] = cloud.xyz[i].cast<double>();
+  eval::EntropyConfig ec;
+  ec.max_points = max_queries;
+  ec.num_threads = threads;
+  eval::MapQualityConfig mq;
+  mq.max_points = max_queries;
+  mq.num_threads = threads;
+  const eval::MapQuality q = eval::map_quality(pts, mq);
+  return {eval::point_cloud_entropy(pts, ec), q.mean_map_entropy, q.mean_plane_variance, pts.size(),
+          std::min(max_queries, pts.size())};
+}
+
+nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref, const std::vector<Eigen::Isometry3d>& est) {
+  eval::PosePairs p{ref, est};
+  const auto pos = eval::evaluate_positioning(p, Eigen::Isometry3d::Identity(), 1.0);
+  eval::PosePairs a = p;
+  eval::align_se3(a);
+  const auto al = eval::evaluate_positioning(a, Eigen::Isometry3d::Identity(), 1.0);
+  return {{"ate_pos_m", pos.ate_pos_m}, {"ate_rot_deg", pos.ate_rot_deg},
+          {"ate_pos_se3_m", al.ate_pos_m}, {"ate_rot_se3_deg", al.ate_rot_deg}};
+}
+
+// ---------------------------------------------------------------------------------------------
+struct OdometryOptions {
+  CommonOptions common;
+  std::string sequence, output, imu = "auto", report, gnss = "ppk";
+  bool quiet = false;
+};
+
+void run_odometry(const OdometryOptions& o) {
+  const config::Config cfg = load(o.common);
+  const io::KittiSequence seq(o.sequence);
+  odometry::KissIcpConfig oc = cfg.georef.odometry;
+  oc.num_threads = cfg.georef.num_threads;
+  const auto imu = o.imu == "none" ? std::vector<io::ImuSample>{} : io::read_imu(fs::path(o.sequence) / "imu.txt");
+  if (!imu.empty() && !o.common.json) spdlog::info("gyro-aided ({} IMU samples)", imu.size());
+  const auto progress = [&](std::size_t done, std::size_t total) {
+    if (!o.quiet && !o.common.json && (done % 100 == 0 || done == total)) spdlog::info("  scan {}/{}", done, total);
+  };
+  std::vector<double> t_all;
+  for (std::size_t k = 0; k < seq.size(); ++k) t_all.push_back(seq.time(k).value_or(0.1 * double(k)));
+  std::optional<Eigen::Vector3d> v0;
+  const auto gnss = o.gnss == "none" ? std::vector<io::GnssFix>{}
+                                     : io::read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
+  if (!gnss.empty() && t_all.size() > 1) {
+    const std::vector<double> first2(t_all.begin(), t_all.begin() + 2);
+    v0 = georef::initial_velocity(georef::gnss_ins_trajectory(first2, gnss, imu), first2);
+  }
+  const auto frames = georef::run_odometry(seq, imu, oc, progress, v0);
+  std::vector<double> stamps, ms, iters, source;
+  std::vector<Eigen::Isometry3d> poses;
+  nlohmann::json per_scan = nlohmann::json::array();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const auto& f = frames[k];
+    per_scan.push_back({{"frame", k}, {"iterations", f.iterations}, {"correspondences", f.correspondences},
+                        {"source_points", f.source_points}, {"map_points", f.map_points},
+                        {"threshold_m", f.threshold_m}, {"time_ms", f.time_ms},
+                        {"sigma_xyz_m", {std::sqrt(f.covariance(0, 0)), std::sqrt(f.covariance(1, 1)),
+                                         std::sqrt(f.covariance(2, 2))}}});
+    stamps.push_back(seq.time(k).value_or(0.1 * double(k)));
+    poses.push_back(f.T_odom_lidar);
+    ms.push_back(f.time_ms);
+    iters.push_back(f.iterations);
+    source.push_back(static_cast<double>(f.source_points));
+  }
+  io::write_tum(o.output, trajectory(stamps, poses, "lidar0"));
+  const Eigen::Isometry3d& last = poses.back();
+  nlohmann::json j{{"sequence", o.sequence}, {"output", o.output}, {"scans", seq.size()},
+                   {"median_ms", percentile(ms, 0.5)}, {"p95_ms", percentile(ms, 0.95)},
+                   {"median_iterations", percentile(iters, 0.5)},
+                   {"median_source_points", percentile(source, 0.5)},
+                   {"T_lidar0_last", to_json(last)},
+                   {"travel_m", last.translation().norm()},
+                   {"last_yaw_deg", lie::deg(std::atan2(last.linear()(1, 0), last.linear()(0, 0)))}};
+  if (seq.has_poses()) j["vs_ground_truth"] = ate_json(seq.lidar_poses(), poses);
+  if (!o.report.empty()) {
+    nlohmann::json r = j;
+    r["per_scan"] = per_scan;
+    io::write_file_atomic(o.report, r.dump(1) + "\n");
+  }
+  if (o.common.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    spdlog::info("{} scans, median {:.1f} ms per scan -> {}", seq.size(), percentile(ms, 0.5), o.output);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+struct GeorefOptions {
+  CommonOptions common;
+  std::string sequence, out, gnss = "ppk";
+  bool no_entropy = false, no_cloud = false;
+  std::size_t entropy_stride = 10, entropy_queries = 200000;
+  double entropy_range_m = 30.0, cloud_voxel_m = 0.1;
+};
+
+std::string table2(const nlohmann::json& rows) {
+  std::string s =
+      "| Poses | entropy (Eq. 1) | mean map entropy | mean plane variance (mm²) | ATE pos (m) | ATE rot (°) |\n"
+      "|---|---|---|---|---|---|\n";
+  for (const auto& r : rows) {
+    const auto num = [&](const char* k, const char* f, double scale = 1.0) {
+      return r.contains(k) && !r[k].is_null() ? fmt::format(fmt::runtime(f), r[k].get<double>() * scale)
+                                              : std::string("–");
+    };
+    s += fmt::format("| {} | {} | {} | {} | {} | {} |\n", r["variant"].get<std::string>(),
+                     num("entropy", "{:.3f}"), num("mme", "{:.4f}"), num("mpv", "{:.3f}", 1e6),
+                     num("ate_pos_m", "{:.3f}"), num("ate_rot_deg", "{:.3f}"));
+  }
+  return s;
+}
+
+void run_georef(const GeorefOptions& o) {
+  const config::Config cfg = load(o.common);
+  const io::KittiSequence seq(o.sequence);
+  const fs::path dir(o.sequence), out(o.out);
+  fs::create_directories(out / "variants");
+  const auto gnss = o.gnss == "none" ? std::vector<io::GnssFix>{} : io::read_gnss(dir / ("gnss_" + o.gnss + ".txt"));
+  const auto imu = io::read_imu(dir / "imu.txt");
+  spdlog::info("georeferencing {} ({} scans, {} GNSS fixes, {} IMU samples)", o.sequence, seq.size(),
+               gnss.size(), imu.size());
+  auto last = std::chrono::steady_clock::now();
+  const auto progress = [&](std::size_t done, std::size_t total) {
+    const auto now = std::chrono::steady_clock::now();
+    if (done == total || now - last > std::chrono::seconds(3)) {
+      spdlog::info("  odometry {}/{}", done, total);
+      last = now;
+    }
+  };
+  const georef::GeorefResult r = georef::georeference(seq, gnss, imu, cfg.georef, progress);
+  std::size_t accepted = 0;
+  nlohmann::json loops = nlohmann::json::array();
+  for (const auto& l : r.loops) {
+    accepted += l.accepted;
+    loops.push_back({{"query", l.query}, {"match", l.match}, {"distance_m", l.distance_m},
+                     {"accepted", l.accepted}, {"reason", l.reason},
+                     {"overlap", l.overlap},
+                     {"correction_m", l.correction_m}, {"correction_deg", l.correction_deg},
+                     {"iterations", l.iterations}, {"T_match_query", to_json(l.T_match_query)}});
+  }
+  spdlog::info("loop closures: {} of {} candidates accepted", accepted, r.loops.size());
+  for (const auto& v : r.variants) {
+    io::write_tum(out / "variants" / (v.name + ".tum"), trajectory(r.stamps, v.poses, r.frame));
+  }
+  const auto& best = r.best();
+  io::write_tum(out / "poses.tum", trajectory(r.stamps, best.poses, r.frame));
+  io::write_kitti_trajectory(out / "poses_kitti.txt", trajectory(r.stamps, best.poses, r.frame));
+
+  georef::CloudConfig cc;
+  cc.scan_stride = o.entropy_stride;
+  cc.max_range_m = o.entropy_range_m;
+  cc.sweep_period_s = cfg.georef.odometry.sweep_period_s;
+  const int threads = cfg.georef.num_threads;
+  nlohmann::json rows = nlohmann::json::array();
+  const bool truth = seq.has_poses();
+  std::vector<std::pair<std::string, const std::vector<Eigen::Isometry3d>*>> judged;
+  for (const auto& v : r.variants) judged.emplace_back(v.name, &v.poses);
+  if (truth) judged.emplace_back("reference (sequence poses)", &seq.lidar_poses());
+  for (const auto& [name, poses] : judged) {
+    nlohmann::json row{{"variant", name}};
+    if (truth) row.update(ate_json(seq.lidar_poses(), *poses));
+    if (!o.no_entropy) {
+      const CloudScore s = score_cloud(seq, *poses, cc, o.entropy_queries, threads);
+      row.update({{"entropy", s.entropy}, {"mme", s.mme}, {"mpv", s.mpv}, {"cloud_points", s.points},
+                  {"query_points", s.queries}});
+      spdlog::info("  {}: entropy {:.3f}, mme {:.4f}", name, s.entropy, s.mme);
+    }
+    rows.push_back(row);
+  }
+  if (!o.no_cloud) {
+    georef::CloudConfig full;
+    full.scan_stride = 1;
+    full.max_range_m = cfg.georef.odometry.max_range_m;
+    full.voxel_m = o.cloud_voxel_m;
+    full.sweep_period_s = cc.sweep_period_s;
+    PointCloud cloud = georef::accumulate_cloud(seq, best.poses, full, r.frame, threads);
+    cloud = voxel_downsample(cloud, o.cloud_voxel_m);
+    io::write_pcd(out / "cloud.pcd", cloud);
+    spdlog::info("accumulated cloud: {} points -> {}", cloud.size(), (out / "cloud.pcd").string());
+  }
+  std::vector<double> ms;
+  for (const auto& f : r.odometry) ms.push_back(f.time_ms);
+  nlohmann::json report{{"sequence", o.sequence}, {"frame", r.frame}, {"scans", seq.size()},
+                        {"gnss", o.gnss}, {"gnss_fixes", gnss.size()}, {"best", best.name},
+                        {"odometry_median_ms", percentile(ms, 0.5)},
+                        {"odometry_p95_ms", percentile(ms, 0.95)}, {"odometry_ms", r.odometry_ms},
+                        {"loops_ms", r.loops_ms}, {"graph_ms", r.graph_ms},
+                        {"loop_candidates", r.loops.size()}, {"loops_accepted", accepted},
+                        {"entropy_scan_stride", o.entropy_stride},
+                        {"entropy_max_range_m", o.entropy_range_m}, {"table2", rows}};
+  io::write_file_atomic(out / "loops.json", loops.dump(2) + "\n");
+  io::write_file_atomic(out / "report.json", report.dump(2) + "\n");
+  const std::string t2 = table2(rows);
+  io::write_file_atomic(out / "table2.md", "# Table 2: " + o.sequence + "\n\n" + t2);
+  if (o.common.json) {
+    std::cout << report.dump(2) << "\n";
+  } else {
+    std::cout << t2;
+    spdlog::info("poses -> {}, report -> {}", (out / "poses.tum").string(), (out / "report.json").string());
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+struct EntropyOptions {
+  CommonOptions common;
+  std::string sequence, poses, format = "tum";
+  std::size_t stride = 10, queries = 200000;
+  double range_m = 30.0;
+};
+
+void run_entropy(const EntropyOptions& o) {
+  const config::Config cfg = load(o.common);
+  const io::KittiSequence seq(o.sequence);
+  std::vector<Eigen::Isometry3d> poses;
+  if (o.poses.empty()) {
+    if (!seq.has_poses()) throw InvalidArgument(o.sequence + ": no poses.txt; pass --poses");
+    poses = seq.lidar_poses();
+  } else {
+    poses = (o.format == "tum" ? io::read_tum(o.poses) : io::read_kitti_trajectory(o.poses)).poses;
+  }
+  if (poses.size() != seq.size()) {
+    throw InvalidArgument(fmt::format("{}: {} poses for {} scans", o.poses, poses.size(), seq.size()));
+  }
+  georef::CloudConfig cc;
+  cc.scan_stride = o.stride;
+  cc.max_range_m = o.range_m;
+  cc.sweep_period_s = cfg.georef.odometry.sweep_period_s;
+  const CloudScore s = score_cloud(seq, poses, cc, o.queries, cfg.georef.num_threads);
+  const nlohmann::json j{{"sequence", o.sequence}, {"poses", o.poses.empty() ? "sequence" : o.poses},
+                         {"entropy", s.entropy}, {"mme", s.mme}, {"mpv", s.mpv},
+                         {"cloud_points", s.points}, {"query_points", s.queries},
+                         {"scan_stride", o.stride}, {"max_range_m", o.range_m}};
+  if (o.common.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << fmt::format("entropy {:.4f}  mean map entropy {:.4f}  mean plane variance {:.3f} mm^2 ({} points)\n",
+                             s.entropy, s.mme, s.mpv * 1e6, s.points);
+  }
+}
+
+void add_cloud_options(CLI::App* cmd, std::size_t& stride, double& range, std::size_t& queries) {
+  cmd->add_option("--scan-stride", stride, "entropy cloud: every N-th scan")->check(CLI::PositiveNumber);
+  cmd->add_option("--max-range", range, "entropy cloud: points within this range, m")->check(CLI::PositiveNumber);
+  cmd->add_option("--queries", queries, "entropy: query points (a uniform stride of the cloud)")
+      ->check(CLI::PositiveNumber);
+}
+
+}  // namespace
+
+void register_georef(CLI::App& app) {
+  {
+    auto o = std::make_shared<OdometryOptions>();
+    auto* cmd = app.add_subcommand("odometry", "KISS-ICP-style lidar odometry of a sequence");
+    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
+    cmd->add_option("-o,--output", o->output, "poses (TUM, frame lidar0)")->required();
+    cmd->add_flag("--quiet", o->quiet, "no progress lines");
+    cmd->add_option("--report", o->report, "JSON report with per-scan statistics");
+    cmd->add_option("--gnss", o->gnss, "GNSS side file for the initial velocity: ppk, online or none (at rest)")
+        ->check(CLI::IsMember({"ppk", "online", "none"}));
+    cmd->add_option("--imu", o->imu, "auto: gyro-aided when the sequence has imu.txt; none")
+        ->check(CLI::IsMember({"auto", "none"}));
+    add_common(*cmd, o->common);
+    cmd->callback([o] { run_odometry(*o); });
+  }
+  {
+    auto o = std::make_shared<GeorefOptions>();
+    auto* cmd = app.add_subcommand("georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
+    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
+    cmd->add_option("-o,--out", o->out, "output folder")->required();
+    cmd->add_option("--gnss", o->gnss, "GNSS side file: ppk, online or none")
+        ->check(CLI::IsMember({"ppk", "online", "none"}));
+    cmd->add_flag("--no-entropy", o->no_entropy, "skip Table 2's entropies");
+    cmd->add_flag("--no-cloud", o->no_cloud, "do not write OUT/cloud.pcd");
+    cmd->add_option("--cloud-voxel", o->cloud_voxel_m, "OUT/cloud.pcd voxel filter, m")->check(CLI::PositiveNumber);
+    add_cloud_options(cmd, o->entropy_stride, o->entropy_range_m, o->entropy_queries);
+    add_common(*cmd, o->common);
+    cmd->callback([o] { run_georef(*o); });
+  }
+  {
+    auto o = std::make_shared<EntropyOptions>();
+    auto* cmd = app.add_subcommand("entropy", "point-cloud entropy (seed 001 Eq. 1) and mean map entropy of posed scans");
+    cmd->add_option("--sequence", o->sequence, "sequence folder")->required();
+    cmd->add_option("--poses", o->poses, "poses of every scan (default: the sequence's poses.txt)");
+    cmd->add_option("--format", o->format, "tum or kitti")->check(CLI::IsMember({"tum", "kitti"}));
+    add_cloud_options(cmd, o->stride, o->range_m, o->queries);
+    add_common(*cmd, o->common);
+    cmd->callback([o] { run_entropy(*o); });
+  }
+}
+
+}  // namespace ndtkit::app

@@ -1,0 +1,88 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The georeferencing chain of a map drive (seed 001 §3.1): motion-compensated KISS-ICP-style
+// odometry, loop closures, and a pose graph fusing both with GNSS, giving the variants of the
+// seed's Table 2 (GNSS/INS only, odometry only, graph with loops, graph with loops and GNSS).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ndtkit/georef/gnss_ins.hpp"
+#include "ndtkit/georef/loop_closure.hpp"
+#include "ndtkit/georef/pose_graph.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/side_files.hpp"
+#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/odometry/kiss_icp.hpp"
+
+namespace ndtkit::georef {
+
+struct GeorefConfig {
+  odometry::KissIcpConfig odometry;
+  GnssInsConfig gnss_ins;
+  LoopClosureConfig loops;
+  PoseGraphConfig graph;
+  /// Odometry edges: the ICP covariance is multiplied by this (neighbouring residuals are not
+  /// independent, so sigma^2 H^-1 is optimistic), then floored per axis below.
+  double odometry_covariance_scale = 100.0;
+  double odometry_min_sigma_m = 0.01;     ///< per-edge floor, translation, m
+  double odometry_min_sigma_deg = 0.1;    ///< per-edge floor, rotation, deg
+  /// GNSS priors use the receiver's sigma, floored at this, m.
+  double gnss_min_sigma_m = 0.01;
+  bool loop_closures = true;
+  int num_threads = 1;
+  void validate() const;  ///< throws ConfigError naming the field
+};
+
+/// One trajectory of Table 2: T_frame_lidar at each scan's sweep start.
+struct GeorefVariant {
+  std::string name;  ///< gnss_ins | odometry | graph_loops | graph_gnss
+  std::vector<Eigen::Isometry3d> poses;
+};
+
+struct GeorefResult {
+  std::string frame;  ///< "world" (GNSS frame) when the drive has GNSS, else "lidar0"
+  std::vector<double> stamps;
+  std::vector<odometry::OdometryFrame> odometry;  ///< poses in the odometry frame
+  std::vector<LoopCandidate> loops;
+  std::vector<GeorefVariant> variants;  ///< in Table 2 order; only those the data allow
+  PoseGraphResult graph_loops, graph_gnss;  ///< solver summaries (poses empty if not run)
+  double odometry_ms = 0.0, loops_ms = 0.0, graph_ms = 0.0;
+  /// The best variant available: graph_gnss, else graph_loops, else odometry.
+  const GeorefVariant& best() const;
+  const GeorefVariant* find(const std::string& name) const;
+};
+
+/// The odometry of every scan of `seq`, gyro-aided when `imu` is not empty (rotation prediction
+/// and deskew from the gyro, translation from constant velocity). `initial_velocity` (m/s, in
+/// the first scan's lidar frame) predicts the first motion; without it the drive is assumed to
+/// start at rest, and one that starts fast may stick at zero motion (on flat ground the beam
+/// rings of consecutive scans match best unmoved).
+std::vector<odometry::OdometryFrame> run_odometry(
+    const io::KittiSequence& seq, const std::vector<io::ImuSample>& imu,
+    const odometry::KissIcpConfig& config, const map::Progress& progress = {},
+    const std::optional<Eigen::Vector3d>& initial_velocity = std::nullopt);
+
+/// Runs the chain on every scan of `seq`. `gnss` (positions of the lidar, world frame) and `imu`
+/// may be empty; without GNSS the GNSS/INS and graph+GNSS variants are absent and loop candidates
+/// come from the odometry. `progress(done, total)` after each odometry scan.
+GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::GnssFix>& gnss,
+                          const std::vector<io::ImuSample>& imu, const GeorefConfig& config,
+                          const map::Progress& progress = {});
+
+struct CloudConfig {
+  std::size_t scan_stride = 10;  ///< every this many scans
+  double min_range_m = 2.0, max_range_m = 30.0;
+  double sweep_period_s = 0.1;
+  bool drop_transient = true;  ///< labelled scans: no vehicles, people, outliers
+  double voxel_m = 0.0;        ///< > 0: averaging voxel filter of each scan, m
+};
+
+/// Points of every scan_stride-th scan placed by `poses` (deskewed by the motion to the next pose),
+/// with labels when the sequence has them: the cloud whose entropy judges the poses.
+PointCloud accumulate_cloud(const io::KittiSequence& seq, const std::vector<Eigen::Isometry3d>& poses,
+                            const CloudConfig& config, const std::string& frame, int num_threads);
+
+}  // namespace ndtkit::georef

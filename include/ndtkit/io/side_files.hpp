@@ -1,0 +1,44 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The GNSS and IMU side files of a sequence folder (written by `ndtkit sim`, see
+// docs/simulation.md): gnss_ppk.txt / gnss_online.txt ("t x y z sigma", world frame) and imu.txt
+// ("t ax ay az gx gy gz", lidar frame, gravity included).
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+namespace ndtkit::io {
+
+/// One GNSS position solution.
+struct GnssFix {
+  double t = 0.0;                                      ///< seconds since the drive started
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< world frame, m
+  double sigma_m = 0.0;                                ///< the receiver's own 1-sigma claim
+};
+
+/// One IMU sample in the sensor (lidar) frame.
+struct ImuSample {
+  double t = 0.0;
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();  ///< specific force, m/s^2 (gravity included)
+  Eigen::Vector3d gyro = Eigen::Vector3d::Zero();   ///< angular rate, rad/s
+};
+
+/// '#' lines are comments; an absent file gives an empty list (the sequence has no such sensor).
+/// FormatError names the file and line of a malformed row, or of a time going backwards.
+std::vector<GnssFix> read_gnss(const std::filesystem::path& path);
+std::vector<ImuSample> read_imu(const std::filesystem::path& path);
+
+/// The fix nearest to `t` if one lies within `max_dt_s`; fixes sorted by time.
+std::optional<GnssFix> nearest_fix(const std::vector<GnssFix>& fixes, double t, double max_dt_s);
+
+/// Position at `t` interpolated linearly between the two fixes around it, if both lie within
+/// `max_gap_s` of each other (outages are not bridged); sigma is the larger of the two.
+std::optional<GnssFix> interpolate_fix(const std::vector<GnssFix>& fixes, double t,
+                                       double max_gap_s);
+
+/// Rotation from t0 to t1 in the body frame, integrating the gyro as piecewise-constant rates.
+Eigen::Matrix3d integrate_gyro(const std::vector<ImuSample>& imu, double t0, double t1);
+
+}  // namespace ndtkit::io

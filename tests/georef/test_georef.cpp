@@ -1,0 +1,226 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/descriptivity.hpp"
+#include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/georef/georef.hpp"
+#include "ndtkit/io/side_files.hpp"
+#include "ndtkit/sim/drive.hpp"
+#include "ndtkit/sim/scenario.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::georef;
+
+namespace {
+
+Matrix6d info(double sigma_m, double sigma_rad) {
+  Matrix6d I = Matrix6d::Zero();
+  I.diagonal().head<3>().setConstant(1.0 / (sigma_m * sigma_m));
+  I.diagonal().tail<3>().setConstant(1.0 / (sigma_rad * sigma_rad));
+  return I;
+}
+
+/// A closed square loop of poses, 1 m apart, turning left at the corners.
+std::vector<Eigen::Isometry3d> square_loop(int side) {
+  std::vector<Eigen::Isometry3d> poses;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int k = 0; k < 4 * side; ++k) {
+    poses.push_back(T);
+    Eigen::Isometry3d step = lie::pose_from_xyzrpy(1.0, 0, 0, 0, 0, 0);
+    if ((k + 1) % side == 0) step.linear() = lie::rotation_from_rpy(0, 0, lie::rad(90));
+    T = T * step;
+  }
+  return poses;
+}
+
+double ate(const std::vector<Eigen::Isometry3d>& a, const std::vector<Eigen::Isometry3d>& b) {
+  double s = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += (a[i].translation() - b[i].translation()).squaredNorm();
+  return std::sqrt(s / double(a.size()));
+}
+
+sim::Scenario short_suburban(double duration_s) {
+  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
+  sc.lidar = sim::LidarModel::hdl64();
+  for (auto& d : sc.drives) d.duration_s = duration_s;
+  sc.drives.resize(1);
+  sc.drives[0].weather = {};
+  return sc;
+}
+
+}  // namespace
+
+TEST(PoseGraph, LoopClosureRemovesOdometryDrift) {
+  const auto truth = square_loop(10);
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<RelativeEdge> edges;
+  std::vector<Eigen::Isometry3d> odom{truth[0]};
+  for (std::size_t k = 1; k < truth.size(); ++k) {
+    Eigen::Isometry3d Z = truth[k - 1].inverse() * truth[k];
+    const Eigen::Isometry3d noise = lie::pose_from_xyzrpy(0.02 * n(rng), 0.02 * n(rng), 0, 0, 0,
+                                                          lie::rad(0.2) + lie::rad(0.1) * n(rng));
+    Z = Z * noise;  // a biased yaw: the loop does not close
+    edges.push_back({k - 1, k, Z, info(0.02, lie::rad(0.2)), false});
+    odom.push_back(odom.back() * Z);
+  }
+  const double before = ate(truth, odom);
+  EXPECT_GT(before, 0.5);
+  edges.push_back({0, truth.size() - 1, truth.front().inverse() * truth.back(), info(0.01, lie::rad(0.05)), false});
+  const PoseGraphResult r = optimize_pose_graph(odom, edges, {});
+  EXPECT_TRUE(r.converged);
+  EXPECT_LT(r.final_cost, r.initial_cost);
+  EXPECT_TRUE(r.poses[0].isApprox(truth[0]));  // no priors: the first node is the gauge
+  EXPECT_LT(ate(truth, r.poses), 0.3 * before);
+  // A wrong loop closure (3 m off) with the robust loss barely moves the solution.
+  auto with_outlier = edges;
+  with_outlier.push_back({5, 25, truth[5].inverse() * truth[25] * lie::pose_from_xyzrpy(3, 0, 0, 0, 0, 0),
+                          info(0.05, lie::rad(0.1)), true});
+  const PoseGraphResult ro = optimize_pose_graph(r.poses, with_outlier, {});
+  EXPECT_LT(ate(truth, ro.poses), ate(truth, r.poses) + 0.1);
+}
+
+TEST(PoseGraph, GnssPriorsAnchorTheGraphAndRejectAJump) {
+  const auto truth = square_loop(8);
+  std::vector<RelativeEdge> edges;
+  for (std::size_t k = 1; k < truth.size(); ++k)
+    edges.push_back({k - 1, k, truth[k - 1].inverse() * truth[k], info(0.01, lie::rad(0.1)), false});
+  std::vector<PositionPrior> priors;
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    Eigen::Vector3d p = truth[k].translation() + Eigen::Vector3d(5.0, -3.0, 1.0);  // a shifted frame
+    if (k == 10) p += Eigen::Vector3d(3.0, 0, 0);  // a GNSS jump: Huber keeps it from pulling
+    priors.push_back({k, p, 0.02});
+  }
+  std::vector<Eigen::Isometry3d> init(truth.size(), Eigen::Isometry3d::Identity());
+  for (std::size_t k = 0; k < truth.size(); ++k) init[k].translation() = truth[k].translation();
+  // The initial headings are the truth's: the graph has to find the offset, not a rotation.
+  for (std::size_t k = 0; k < truth.size(); ++k) init[k].linear() = truth[k].linear();
+  const PoseGraphResult r = optimize_pose_graph(init, edges, priors);
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    EXPECT_LT((r.poses[k].translation() - truth[k].translation() - Eigen::Vector3d(5, -3, 1)).norm(), 0.1) << k;
+  }
+  RelativeEdge bad{0, 1, Eigen::Isometry3d::Identity(), Matrix6d::Zero(), false};
+  EXPECT_THROW(optimize_pose_graph(init, {bad}, {}), InvalidArgument);
+  EXPECT_THROW(optimize_pose_graph(init, {{0, 999, Eigen::Isometry3d::Identity(), info(1, 1), false}}, {}), InvalidArgument);
+}
+
+TEST(GnssIns, PositionsInterpolatedHeadingFromTheTrackAndGapsBridged) {
+  std::vector<io::GnssFix> fixes;
+  for (int i = 0; i <= 50; ++i) {
+    if (i >= 20 && i < 30) continue;  // a 1 s outage
+    const double t = 0.1 * i;
+    fixes.push_back({t, Eigen::Vector3d(10.0 * t * std::cos(0.5), 10.0 * t * std::sin(0.5), 2.0), 0.02});
+  }
+  std::vector<double> stamps;
+  for (int i = 0; i <= 50; ++i) stamps.push_back(0.1 * i);
+  GnssInsConfig cfg;
+  cfg.max_gap_s = 0.5;  // the outage is not interpolated across
+  const GnssInsTrajectory g = gnss_ins_trajectory(stamps, fixes, {}, cfg);
+  ASSERT_EQ(g.T_world_lidar.size(), stamps.size());
+  EXPECT_FALSE(g.has_fix[25]);
+  EXPECT_TRUE(g.has_fix[5]);
+  for (std::size_t k = 0; k < stamps.size(); ++k) {
+    const Eigen::Vector3d expect(10.0 * stamps[k] * std::cos(0.5), 10.0 * stamps[k] * std::sin(0.5), 2.0);
+    EXPECT_LT((g.T_world_lidar[k].translation() - expect).norm(), 1e-6) << k;  // bridged linearly
+    const Eigen::Matrix3d& R = g.T_world_lidar[k].linear();
+    EXPECT_NEAR(std::atan2(R(1, 0), R(0, 0)), 0.5, 1e-6) << k;
+  }
+  const auto v = initial_velocity(g, stamps);
+  ASSERT_TRUE(v);
+  EXPECT_NEAR(v->x(), 10.0, 1e-6);
+  EXPECT_THROW(gnss_ins_trajectory(stamps, {}, {}), InvalidArgument);
+}
+
+TEST(LoopCandidates, NearestEarlierScanWithinRadiusAndTimeGap) {
+  std::vector<Eigen::Vector3d> pos;
+  std::vector<double> stamps;
+  for (int k = 0; k < 120; ++k) {  // a circle of 100 scans, then 20 more: the revisit
+    const double a = 2.0 * 3.14159265 * k / 100.0;
+    pos.emplace_back(30.0 * std::cos(a), 30.0 * std::sin(a), 0.0);
+    stamps.push_back(0.1 * k);
+  }
+  LoopClosureConfig cfg;
+  cfg.search_radius_m = 5.0;
+  cfg.min_time_gap_s = 5.0;
+  cfg.candidate_stride = 5;
+  const auto c = find_loop_candidates(pos, stamps, cfg);
+  ASSERT_FALSE(c.empty());
+  for (const auto& l : c) {
+    EXPECT_GE(stamps[l.query] - stamps[l.match], 5.0);
+    EXPECT_LE(l.distance_m, 5.0);
+    EXPECT_GE(l.query, 97u);
+    if (l.query >= 100) EXPECT_EQ(l.match, l.query - 100);
+  }
+}
+
+TEST(MapQuality, PlaneVarianceIsTheNoiseAndNoiseRaisesTheEntropies) {
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<double> mme, ent;
+  for (const double sigma : {0.01, 0.03}) {
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < 40000; ++i) pts.emplace_back(u(rng), u(rng), sigma * n(rng));
+    eval::MapQualityConfig mq;
+    mq.max_points = 3000;
+    const auto q = eval::map_quality(pts, mq);
+    EXPECT_NEAR(q.mean_plane_variance, sigma * sigma, 0.25 * sigma * sigma);
+    mme.push_back(q.mean_map_entropy);
+    eval::EntropyConfig ec;
+    ec.max_points = 3000;
+    ent.push_back(eval::point_cloud_entropy(pts, ec));
+  }
+  EXPECT_LT(mme[0], mme[1]);
+  EXPECT_LT(ent[0], ent[1]);  // Eq. 1: a crisper cloud has the lower (more negative) entropy
+}
+
+// The whole chain on a short simulated drive (PPK GNSS, IMU): every graph variant near the
+// truth, a loop verified between two scans of the same street, and the true poses' cloud the
+// crispest (a sanity check of the metric).
+TEST(Georef, SimulatedDriveChainAndEntropySanity) {
+  const auto dir = test::temp_dir("georef");
+  const sim::Scenario sc = short_suburban(4.0);
+  sim::write_drive(sc, 0, dir, 2);
+  const io::KittiSequence seq(dir);
+  const auto gnss = io::read_gnss(dir / "gnss_ppk.txt");
+  const auto imu = io::read_imu(dir / "imu.txt");
+  GeorefConfig cfg;
+  cfg.num_threads = 2;
+  cfg.loops.min_time_gap_s = 2.5;
+  cfg.loops.search_radius_m = 40.0;
+  cfg.loops.candidate_stride = 5;
+  const GeorefResult r = georeference(seq, gnss, imu, cfg);
+  ASSERT_NE(r.find("gnss_ins"), nullptr);
+  ASSERT_NE(r.find("graph_gnss"), nullptr);
+  EXPECT_EQ(r.frame, "world");
+  EXPECT_EQ(r.best().name, "graph_gnss");
+  const auto& truth = seq.lidar_poses();
+  EXPECT_LT(ate(truth, r.find("graph_gnss")->poses), 0.1);
+  EXPECT_LT(ate(truth, r.find("odometry")->poses), 0.3);
+  ASSERT_FALSE(r.loops.empty());
+  for (const auto& l : r.loops) {
+    if (!l.accepted) continue;
+    const Eigen::Isometry3d E = (truth[l.match].inverse() * truth[l.query]).inverse() * l.T_match_query;
+    EXPECT_LT(E.translation().norm(), 0.05) << l.query << " -> " << l.match;
+  }
+  CloudConfig cc;
+  cc.scan_stride = 4;
+  const auto score = [&](const std::vector<Eigen::Isometry3d>& poses) {
+    const PointCloud c = accumulate_cloud(seq, poses, cc, "world", 2);
+    std::vector<Eigen::Vector3d> pts;
+    for (const auto& p : c.xyz) pts.push_back(p.cast<double>());
+    eval::EntropyConfig ec;
+    ec.max_points = 20000;
+    ec.num_threads = 2;
+    return eval::point_cloud_entropy(pts, ec);
+  };
+  const double e_truth = score(truth);
+  EXPECT_LT(e_truth, score(r.find("gnss_ins")->poses));
+  EXPECT_LT(e_truth, score(r.find("graph_gnss")->poses));
+  std::filesystem::remove_all(dir);
+}

@@ -73,7 +73,7 @@ loops:
   sigma_m: 0.05  # loop edge sigma, translation, m
   sigma_deg: 0.1  # loop edge sigma, rotation, deg
 georef:
-  odometry_covariance_scale: 100  # odometry edges: ICP covariance multiplied by this
+  odometry_covariance_scale: 10  # odometry edges: ICP covariance multiplied by this
   odometry_min_sigma_m: 0.01  # odometry edge sigma floor, translation, m
   odometry_min_sigma_deg: 0.1  # odometry edge sigma floor, rotation, deg
   gnss_min_sigma_m: 0.01  # GNSS prior sigma floor, m

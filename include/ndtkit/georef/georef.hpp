@@ -26,7 +26,7 @@ struct GeorefConfig {
   PoseGraphConfig graph;
   /// Odometry edges: the ICP covariance is multiplied by this (neighbouring residuals are not
   /// independent, so sigma^2 H^-1 is optimistic), then floored per axis below.
-  double odometry_covariance_scale = 100.0;
+  double odometry_covariance_scale = 10.0;
   double odometry_min_sigma_m = 0.01;     ///< per-edge floor, translation, m
   double odometry_min_sigma_deg = 0.1;    ///< per-edge floor, rotation, deg
   /// GNSS priors use the receiver's sigma, floored at this, m.

@@ -20,18 +20,18 @@ target_link_libraries(ndtkit_bench_eandt PRIVATE ndtkit::eandt ndtkit::eval ndtk
 ndtkit_target_options(ndtkit_bench_eandt)
 
 add_executable(ndtkit_bench_weather bench_weather.cpp)
-target_link_libraries(ndtkit_bench_weather PRIVATE ndtkit::filters ndtkit::io nlohmann_json::nlohmann_json)
+target_link_libraries(ndtkit_bench_weather PRIVATE ndtkit::filters ndtkit::io ndtkit::eval nlohmann_json::nlohmann_json)
 ndtkit_target_options(ndtkit_bench_weather)
 
 add_executable(ndtkit_bench_localization bench_localization.cpp)
-target_link_libraries(ndtkit_bench_localization PRIVATE ndtkit::registration ndtkit::map
+target_link_libraries(ndtkit_bench_localization PRIVATE ndtkit::registration ndtkit::map ndtkit::eval
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_localization SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_localization)
 
 find_package(CLI11 REQUIRED)
 add_executable(ndtkit_bench_odometry bench_odometry.cpp)
-target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io CLI11::CLI11
+target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io ndtkit::eval CLI11::CLI11
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_odometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_odometry)

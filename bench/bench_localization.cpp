@@ -20,6 +20,7 @@
 #include <string>
 
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -38,11 +39,7 @@ struct Series {
   std::string method;
   std::vector<double> ms, err_m, err_deg;
   nlohmann::json summary() const {
-    auto q = [](std::vector<double> v, double p) {
-      if (v.empty()) return 0.0;
-      std::sort(v.begin(), v.end());
-      return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
-    };
+    const auto q = [](const std::vector<double>& v, double p) { return eval::percentile(v, p); };
     return {{"method", method},      {"scans", ms.size()},          {"median_ms", q(ms, 0.5)},
             {"p95_ms", q(ms, 0.95)}, {"max_err_m", q(err_m, 1.0)},  {"median_err_m", q(err_m, 0.5)},
             {"max_err_deg", q(err_deg, 1.0)}};

@@ -17,18 +17,13 @@
 #include <nlohmann/json.hpp>
 
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/odometry/kiss_icp.hpp"
 
 using namespace ndtkit;
 
 namespace {
-
-double pct(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
 
 pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts) {
   auto out = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
@@ -75,8 +70,8 @@ int main(int argc, char** argv) {
         }
         last = odo.poses().back();
       }
-      rows.push_back({{"threads", threads}, {"median_ms", pct(total, 0.5)}, {"p95_ms", pct(total, 0.95)},
-                      {"preprocess_median_ms", pct(pre, 0.5)}, {"registration_median_ms", pct(reg, 0.5)}});
+      rows.push_back({{"threads", threads}, {"median_ms", eval::percentile(total, 0.5)}, {"p95_ms", eval::percentile(total, 0.95)},
+                      {"preprocess_median_ms", eval::percentile(pre, 0.5)}, {"registration_median_ms", eval::percentile(reg, 0.5)}});
     }
     // The peer: PCL GICP of the last scan directly to the first, from the sequence's ground truth
     // (from identity GICP stops in a local minimum 11 m short).

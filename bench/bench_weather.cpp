@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/filters/weather.hpp"
 #include "ndtkit/io/kitti.hpp"
 
@@ -54,7 +55,7 @@ int main(int argc, char** argv) {
       }
     }
     std::sort(ms.begin(), ms.end());
-    const auto q = [&](double p) { return ms.empty() ? 0.0 : ms[std::min(ms.size() - 1, std::size_t(p * ms.size()))]; };
+    const auto q = [&](double p) { return eval::percentile(ms, p); };
     const nlohmann::json j{
         {"sequence", sequence},
         {"scans", ms.size()},

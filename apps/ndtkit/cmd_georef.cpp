@@ -32,12 +32,6 @@ io::Trajectory trajectory(const std::vector<double>& stamps, const std::vector<E
   return t;
 }
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
-
 struct CloudScore {
   double entropy = 0.0, mme = 0.0, mpv = 0.0;
   std::size_t points = 0, queries = 0;
@@ -86,16 +80,9 @@ void run_odometry(const OdometryOptions& o) {
   const auto progress = [&](std::size_t done, std::size_t total) {
     if (!o.quiet && !o.common.json && (done % 100 == 0 || done == total)) spdlog::info("  scan {}/{}", done, total);
   };
-  std::vector<double> t_all;
-  for (std::size_t k = 0; k < seq.size(); ++k) t_all.push_back(seq.time(k).value_or(0.1 * double(k)));
-  std::optional<Eigen::Vector3d> v0;
   const auto gnss = o.gnss == "none" ? std::vector<io::GnssFix>{}
                                      : io::read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
-  if (!gnss.empty() && t_all.size() > 1) {
-    const std::vector<double> first2(t_all.begin(), t_all.begin() + 2);
-    v0 = georef::initial_velocity(georef::gnss_ins_trajectory(first2, gnss, imu), first2);
-  }
-  const auto frames = georef::run_odometry(seq, imu, oc, progress, v0);
+  const auto frames = georef::run_odometry(seq, imu, gnss, oc, progress);
   std::vector<double> stamps, ms, iters, source;
   std::vector<Eigen::Isometry3d> poses;
   nlohmann::json per_scan = nlohmann::json::array();
@@ -115,9 +102,9 @@ void run_odometry(const OdometryOptions& o) {
   io::write_tum(o.output, trajectory(stamps, poses, "lidar0"));
   const Eigen::Isometry3d& last = poses.back();
   nlohmann::json j{{"sequence", o.sequence}, {"output", o.output}, {"scans", seq.size()},
-                   {"median_ms", percentile(ms, 0.5)}, {"p95_ms", percentile(ms, 0.95)},
-                   {"median_iterations", percentile(iters, 0.5)},
-                   {"median_source_points", percentile(source, 0.5)},
+                   {"median_ms", eval::percentile(ms, 0.5)}, {"p95_ms", eval::percentile(ms, 0.95)},
+                   {"median_iterations", eval::percentile(iters, 0.5)},
+                   {"median_source_points", eval::percentile(source, 0.5)},
                    {"T_lidar0_last", to_json(last)},
                    {"travel_m", last.translation().norm()},
                    {"last_yaw_deg", lie::deg(std::atan2(last.linear()(1, 0), last.linear()(0, 0)))}};
@@ -130,7 +117,7 @@ void run_odometry(const OdometryOptions& o) {
   if (o.common.json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    spdlog::info("{} scans, median {:.1f} ms per scan -> {}", seq.size(), percentile(ms, 0.5), o.output);
+    spdlog::info("{} scans, median {:.1f} ms per scan -> {}", seq.size(), eval::percentile(ms, 0.5), o.output);
   }
 }
 
@@ -231,8 +218,8 @@ void run_georef(const GeorefOptions& o) {
   for (const auto& f : r.odometry) ms.push_back(f.time_ms);
   nlohmann::json report{{"sequence", o.sequence}, {"frame", r.frame}, {"scans", seq.size()},
                         {"gnss", o.gnss}, {"gnss_fixes", gnss.size()}, {"best", best.name},
-                        {"odometry_median_ms", percentile(ms, 0.5)},
-                        {"odometry_p95_ms", percentile(ms, 0.95)}, {"odometry_ms", r.odometry_ms},
+                        {"odometry_median_ms", eval::percentile(ms, 0.5)},
+                        {"odometry_p95_ms", eval::percentile(ms, 0.95)}, {"odometry_ms", r.odometry_ms},
                         {"loops_ms", r.loops_ms}, {"graph_ms", r.graph_ms},
                         {"loop_candidates", r.loops.size()}, {"loops_accepted", accepted},
                         {"entropy_scan_stride", o.entropy_stride},

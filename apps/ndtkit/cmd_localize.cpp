@@ -11,6 +11,7 @@
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/side_files.hpp"
@@ -125,8 +126,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     }
   }
   io::write_tum(o.output, traj);
-  std::sort(times.begin(), times.end());
-  const auto pct = [&](double q) { return times.empty() ? 0.0 : times[std::min(times.size() - 1, std::size_t(q * times.size()))]; };
+  const auto pct = [&](double q) { return eval::percentile(times, q); };
   const nlohmann::json report{{"map", o.map}, {"sequence", o.sequence}, {"method", o.method},
                               {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},
                               {"scans", frames.size()}, {"ok", ok}, {"recovered", recovered},

@@ -11,6 +11,14 @@
 
 namespace ndtkit::eval {
 
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const std::size_t k = std::min(
+      v.size() - 1, static_cast<std::size_t>(std::max(0.0, q) * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
 ErrorStats statistics(const std::vector<double>& e) {
   ErrorStats s;
   s.count = e.size();

@@ -80,20 +80,26 @@ const GeorefVariant& GeorefResult::best() const {
   throw InvalidArgument("georef result holds no trajectory");
 }
 
-std::vector<odometry::OdometryFrame> run_odometry(
-    const io::KittiSequence& seq, const std::vector<io::ImuSample>& imu,
-    const odometry::KissIcpConfig& config, const map::Progress& progress,
-    const std::optional<Eigen::Vector3d>& initial_velocity) {
+std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
+                                                  const std::vector<io::ImuSample>& imu,
+                                                  const std::vector<io::GnssFix>& gnss,
+                                                  const odometry::KissIcpConfig& config,
+                                                  const map::Progress& progress) {
   odometry::KissIcp odo(config);
   std::vector<odometry::OdometryFrame> frames;
   const std::size_t n = seq.size();
   const auto stamp = [&](std::size_t k) { return seq.time(k).value_or(config.sweep_period_s * double(k)); };
+  std::optional<Eigen::Vector3d> initial_velocity;
+  if (!gnss.empty() && n > 1) {
+    const std::vector<double> first{stamp(0), stamp(1)};
+    initial_velocity = initial_velocity_of(gnss_ins_trajectory(first, gnss, imu), first);
+  }
   for (std::size_t k = 0; k < n; ++k) {
     std::optional<odometry::MotionPrior> prior;
     Eigen::Isometry3d cv = odo.prediction();
     if (k <= 1 && initial_velocity) {
       cv.translation() = *initial_velocity * config.sweep_period_s;
-      prior = odometry::MotionPrior{k == 0 ? Eigen::Isometry3d::Identity() : cv, cv};
+      prior = odometry::MotionPrior{k == 0 ? Eigen::Isometry3d::Identity() : cv, cv, {}};
     }
     if (!imu.empty()) {
       // The gyro's rotation profile over the sweep, in 32 steps.
@@ -146,9 +152,7 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
   }
   // 2. Odometry (deskewed by its constant-velocity prediction, gyro-aided where there is one).
   auto t0 = std::chrono::steady_clock::now();
-  std::optional<Eigen::Vector3d> v0;
-  if (with_gnss) v0 = initial_velocity({r.variants.front().poses, {}}, r.stamps);
-  r.odometry = run_odometry(seq, imu, cfg.odometry, progress, v0);
+  r.odometry = run_odometry(seq, imu, gnss, cfg.odometry, progress);
   r.odometry_ms = ms_since(t0);
   std::vector<Eigen::Isometry3d> odom;
   for (const auto& f : r.odometry) odom.push_back(f.T_odom_lidar);

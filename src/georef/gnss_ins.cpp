@@ -107,7 +107,7 @@ GnssInsTrajectory gnss_ins_trajectory(const std::vector<double>& stamps,
   return out;
 }
 
-std::optional<Eigen::Vector3d> initial_velocity(const GnssInsTrajectory& traj,
+std::optional<Eigen::Vector3d> initial_velocity_of(const GnssInsTrajectory& traj,
                                                 const std::vector<double>& stamps) {
   const auto& T = traj.T_world_lidar;
   if (T.size() < 2 || stamps.size() < 2 || !(stamps[1] > stamps[0])) return std::nullopt;

@@ -58,19 +58,34 @@ void KissIcpConfig::validate() const {
   if (num_threads < 1) throw ConfigError("odometry.num_threads must be >= 1");
 }
 
+namespace {
+
+/// T_start_u: constant twist xi (a screw: an arc in a turn), the rotation from the profile if
+/// there is one.
+Eigen::Isometry3d sweep_pose(const lie::Vec6& xi, const std::vector<Eigen::Matrix3d>& rotations, double v) {
+  Eigen::Isometry3d T = lie::se3_exp(xi * v);
+  if (rotations.size() < 2) return T;
+  const double x = std::clamp(v, 0.0, 1.0) * double(rotations.size() - 1);
+  const std::size_t i = std::min(rotations.size() - 2, static_cast<std::size_t>(x));
+  const Eigen::Matrix3d dR = rotations[i].transpose() * rotations[i + 1];
+  T.linear() = rotations[i] * lie::so3_exp(lie::so3_log(dR) * (x - double(i)));
+  return T;
+}
+
+}  // namespace
+
 Eigen::Isometry3d Deskew::at(double u) const {
   const lie::Vec6 xi = lie::se3_log(T_start_end);
-  const auto pose = [&](double v) {
-    // Constant twist (a screw: an arc in a turn); the rotation from the profile if there is one.
-    Eigen::Isometry3d T = lie::se3_exp(xi * v);
-    if (rotations.size() < 2) return T;
-    const double x = std::clamp(v, 0.0, 1.0) * double(rotations.size() - 1);
-    const std::size_t i = std::min(rotations.size() - 2, static_cast<std::size_t>(x));
-    const Eigen::Matrix3d dR = rotations[i].transpose() * rotations[i + 1];
-    T.linear() = rotations[i] * lie::so3_exp(lie::so3_log(dR) * (x - double(i)));
-    return T;
-  };
-  return reference == 0.0 ? pose(u) : pose(reference).inverse() * pose(u);
+  const Eigen::Isometry3d T_u = sweep_pose(xi, rotations, u);
+  return reference == 0.0 ? T_u : sweep_pose(xi, rotations, reference).inverse() * T_u;
+}
+
+std::vector<Eigen::Isometry3d> Deskew::table(int steps) const {
+  const lie::Vec6 xi = lie::se3_log(T_start_end);
+  const Eigen::Isometry3d T_ref_inv = sweep_pose(xi, rotations, reference).inverse();
+  std::vector<Eigen::Isometry3d> out(static_cast<std::size_t>(steps) + 1);
+  for (int i = 0; i <= steps; ++i) out[i] = T_ref_inv * sweep_pose(xi, rotations, double(i) / steps);
+  return out;
 }
 
 std::vector<Eigen::Vector3d> preprocess(const PointCloud& scan, const KissIcpConfig& cfg,
@@ -81,8 +96,7 @@ std::vector<Eigen::Vector3d> preprocess(const PointCloud& scan, const KissIcpCon
   constexpr int kDeskewSteps = 1024;
   std::vector<Eigen::Isometry3d> table;
   if (deskew) {
-    table.resize(kDeskewSteps + 1);
-    for (int i = 0; i <= kDeskewSteps; ++i) table[i] = deskew_in.at(double(i) / kDeskewSteps);
+    table = deskew_in.table(kDeskewSteps);
   }
   const double r2_min = cfg.min_range_m * cfg.min_range_m, r2_max = cfg.max_range_m * cfg.max_range_m;
   const bool thin = voxel_m > 0.0;

@@ -121,3 +121,11 @@ TEST(Descriptivity, SamplesFollowTheCellsAndEntropyPrefersCrispClouds) {
   two_threads.num_threads = 2;
   EXPECT_NEAR(point_cloud_entropy(blurred, two_threads), point_cloud_entropy(blurred), 1e-9);
 }
+
+TEST(Percentile, NearestRankAndEdges) {
+  EXPECT_DOUBLE_EQ(eval::percentile({}, 0.5), 0.0);
+  EXPECT_DOUBLE_EQ(eval::percentile({5, 1, 4, 2, 3}, 0.5), 3.0);
+  EXPECT_DOUBLE_EQ(eval::percentile({5, 1, 4, 2, 3}, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(eval::percentile({5, 1, 4, 2, 3}, 1.0), 5.0);  // clamped to the last
+  EXPECT_DOUBLE_EQ(eval::percentile({1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, 0.95), 10.0);
+}

@@ -130,7 +130,7 @@ TEST(GnssIns, PositionsInterpolatedHeadingFromTheTrackAndGapsBridged) {
     const Eigen::Matrix3d& R = g.T_world_lidar[k].linear();
     EXPECT_NEAR(std::atan2(R(1, 0), R(0, 0)), 0.5, 1e-6) << k;
   }
-  const auto v = initial_velocity(g, stamps);
+  const auto v = initial_velocity_of(g, stamps);
   ASSERT_TRUE(v);
   EXPECT_NEAR(v->x(), 10.0, 1e-6);
   EXPECT_THROW(gnss_ins_trajectory(stamps, {}, {}), InvalidArgument);

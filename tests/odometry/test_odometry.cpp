@@ -65,7 +65,9 @@ TEST(VoxelHashMap, NearestIsTheBruteForceNearestWithin27Voxels) {
     double d2 = 0.0;
     ASSERT_TRUE(map.nearest(x, found, d2));
     // Every stored point within one voxel of x lies in the 27 voxels searched.
-    if (best < 1.0) EXPECT_NEAR(d2, best, 1e-6);
+    if (best < 1.0) {
+      EXPECT_NEAR(d2, best, 1e-6);
+    }
   }
 }
 

@@ -18,6 +18,10 @@ struct ErrorStats {
 };
 ErrorStats statistics(const std::vector<double>& errors);
 
+/// The q-quantile (0..1) by the nearest-rank rule: the sorted value at floor(q n), clamped to the
+/// last; 0 for no values. Used for median and p95 timings.
+double percentile(std::vector<double> values, double q);
+
 /// Least-squares rigid (optionally similarity) transform mapping `from` onto `to`
 /// (Umeyama 1991, as in evo's umeyama_alignment): to ~= s R from + t. Returns T with scale folded
 /// into the rotation block when with_scale.

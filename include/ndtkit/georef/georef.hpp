@@ -56,14 +56,15 @@ struct GeorefResult {
 };
 
 /// The odometry of every scan of `seq`, gyro-aided when `imu` is not empty (rotation prediction
-/// and deskew from the gyro, translation from constant velocity). `initial_velocity` (m/s, in
-/// the first scan's lidar frame) predicts the first motion; without it the drive is assumed to
-/// start at rest, and one that starts fast may stick at zero motion (on flat ground the beam
-/// rings of consecutive scans match best unmoved).
-std::vector<odometry::OdometryFrame> run_odometry(
-    const io::KittiSequence& seq, const std::vector<io::ImuSample>& imu,
-    const odometry::KissIcpConfig& config, const map::Progress& progress = {},
-    const std::optional<Eigen::Vector3d>& initial_velocity = std::nullopt);
+/// and deskew from the gyro, translation from constant velocity). With `gnss` fixes, the first
+/// two GNSS/INS poses give the first motion; without them the drive is assumed to start at rest,
+/// and one that starts fast may stick at zero motion (on flat ground the beam rings of
+/// consecutive scans match best unmoved).
+std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
+                                                  const std::vector<io::ImuSample>& imu,
+                                                  const std::vector<io::GnssFix>& gnss,
+                                                  const odometry::KissIcpConfig& config,
+                                                  const map::Progress& progress = {});
 
 /// Runs the chain on every scan of `seq`. `gnss` (positions of the lidar, world frame) and `imu`
 /// may be empty; without GNSS the GNSS/INS and graph+GNSS variants are absent and loop candidates

@@ -33,7 +33,7 @@ GnssInsTrajectory gnss_ins_trajectory(const std::vector<double>& stamps,
 
 /// Velocity at the first stamp in that pose's own frame (m/s): the first two poses' displacement.
 /// Empty with fewer than two stamps.
-std::optional<Eigen::Vector3d> initial_velocity(const GnssInsTrajectory& traj,
+std::optional<Eigen::Vector3d> initial_velocity_of(const GnssInsTrajectory& traj,
                                                 const std::vector<double>& stamps);
 
 }  // namespace ndtkit::georef

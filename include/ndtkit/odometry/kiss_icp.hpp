@@ -78,6 +78,8 @@ struct Deskew {
   double reference = 0.0;
   /// T_ref_u: the sensor pose at sweep fraction u in the reference frame.
   Eigen::Isometry3d at(double u) const;
+  /// at(i / steps) for i = 0..steps, computed with one logarithm and one reference pose.
+  std::vector<Eigen::Isometry3d> table(int steps) const;
 };
 
 /// The constant-velocity motion with its rotations replaced by gyro integrals (the gyro of the

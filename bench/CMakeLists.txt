@@ -35,3 +35,12 @@ target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io 
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_odometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_odometry)
+
+find_package(octomap REQUIRED)
+add_executable(ndtkit_bench_occupancy bench_occupancy.cpp)
+target_link_libraries(ndtkit_bench_occupancy PRIVATE ndtkit::ndtom ndtkit::sim ndtkit::io ndtkit::eval
+  CLI11::CLI11 nlohmann_json::nlohmann_json ${OCTOMAP_LIBRARIES})
+target_include_directories(ndtkit_bench_occupancy SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_compile_definitions(ndtkit_bench_occupancy PRIVATE
+  NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
+ndtkit_target_options(ndtkit_bench_occupancy)

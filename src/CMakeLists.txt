@@ -3,11 +3,12 @@ ndtkit_module(core
   SOURCES core/point_cloud.cpp
   DEPS Eigen3::Eigen fmt::fmt tsl::robin_map)
 
+find_package(PNG REQUIRED)
 ndtkit_module(io
   SOURCES io/atomic_file.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
-          io/side_files.cpp
+          io/side_files.cpp io/png.cpp
   DEPS ndtkit::core
-  PRIVATE_DEPS ${PCL_LIBRARIES})
+  PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG)
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})
 
@@ -27,12 +28,11 @@ ndtkit_module(eandt
   DEPS ndtkit::core ndtkit::io ndtkit::map TBB::tbb)
 
 find_package(embree 3 REQUIRED)
-find_package(PNG REQUIRED)
 ndtkit_module(sim
   SOURCES sim/world.cpp sim/raycaster.cpp sim/route.cpp sim/lidar.cpp
           sim/scenario.cpp sim/world_gen.cpp sim/gnss.cpp sim/drive.cpp
   DEPS ndtkit::core ndtkit::io TBB::tbb
-  PRIVATE_DEPS embree yaml-cpp PNG::PNG)
+  PRIVATE_DEPS embree yaml-cpp)
 
 find_package(nanoflann REQUIRED)
 ndtkit_module(filters
@@ -58,6 +58,14 @@ ndtkit_module(config
   SOURCES config/config.cpp
   DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef
   PRIVATE_DEPS yaml-cpp)
+
+ndtkit_module(ndtom
+  SOURCES ndtom/occupancy_map.cpp ndtom/consistency.cpp
+  DEPS ndtkit::core ndtkit::map)
+
+ndtkit_module(update
+  SOURCES update/map_update.cpp
+  DEPS ndtkit::ndtom ndtkit::map ndtkit::io TBB::tbb)
 
 ndtkit_module(localization
   SOURCES localization/localizer.cpp

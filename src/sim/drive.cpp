@@ -2,7 +2,6 @@
 #include "ndtkit/sim/drive.hpp"
 
 #include <fmt/format.h>
-#include <png.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -13,6 +12,7 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/png.hpp"
 #include "ndtkit/sim/gnss.hpp"
 #include "ndtkit/sim/labels.hpp"
 #include "ndtkit/sim/raycaster.hpp"
@@ -39,6 +39,45 @@ constexpr const char* kCalib =
 
 }  // namespace
 
+struct DriveSimulator::Impl {
+  Route route;
+  World world;
+  Raycaster rc;
+  std::vector<Actor> actors;
+  Impl(const Scenario& sc, std::size_t di)
+      : route(sc.route()), world(generate_static_world(sc, di)), rc(world),
+        actors(generate_actors(sc, di)) {}
+};
+
+DriveSimulator::DriveSimulator(const Scenario& sc, std::size_t di) : sc_(sc), di_(di) {
+  if (di >= sc.drives.size()) throw InvalidArgument("DriveSimulator: no such drive");
+  impl_ = std::make_unique<Impl>(sc, di);
+  n_scans_ = static_cast<std::size_t>(std::floor(drive().duration_s / sc.lidar.period_s() + 1e-9));
+}
+
+DriveSimulator::~DriveSimulator() = default;
+
+Eigen::Isometry3d DriveSimulator::pose(double t) const {
+  return vehicle_pose(impl_->route, drive().profile, t);
+}
+
+SimScan DriveSimulator::scan(std::size_t k, SweepStats* stats) const {
+  const double period = sc_.lidar.period_s();
+  const double t0 = k * period;
+  // Moving actors are posed at mid-sweep; the ego motion is exact per column.
+  const World movers = pose_actors(impl_->route, impl_->actors, t0 + 0.5 * period);
+  std::unique_ptr<Raycaster> mrc;
+  if (!movers.triangles.empty()) mrc = std::make_unique<Raycaster>(movers);
+  std::mt19937_64 rng(stream_seed(sc_.seed, 1'000'000ull * (di_ + 1) + k));
+  const PoseFn pose_fn = [this](double t) { return pose(t); };
+  SimScan out;
+  out.t0 = t0;
+  out.T_world_lidar = pose(t0);
+  out.cloud = simulate_sweep(impl_->rc, impl_->world, mrc.get(), mrc ? &movers : nullptr, pose_fn,
+                             t0, sc_.lidar, drive().weather, rng, stats);
+  return out;
+}
+
 DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir, int num_threads,
                         const std::function<void(std::size_t, std::size_t)>& progress) {
   if (di >= sc.drives.size()) throw InvalidArgument("write_drive: no such drive");
@@ -47,13 +86,10 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
   DriveReport rep;
   rep.name = drive.name;
   for (const char* sub : {"velodyne", "labels", "point_times"}) fs::create_directories(dir / sub);
-  const Route route = sc.route();
-  const World world = generate_static_world(sc, di);
-  const Raycaster rc(world);
-  const std::vector<Actor> actors = generate_actors(sc, di);
-  const PoseFn pose = [&](double t) { return vehicle_pose(route, drive.profile, t); };
+  const DriveSimulator simulator(sc, di);
+  const PoseFn pose = [&](double t) { return simulator.pose(t); };
   const double period = sc.lidar.period_s();
-  const auto n_scans = static_cast<std::size_t>(std::floor(drive.duration_s / period + 1e-9));
+  const std::size_t n_scans = simulator.size();
   std::vector<std::size_t> points(n_scans), rays(n_scans), particles(n_scans);
   tbb::task_arena arena(std::max(1, num_threads));
   const std::size_t batch = 4 * static_cast<std::size_t>(std::max(1, num_threads));
@@ -61,15 +97,8 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
     const std::size_t b1 = std::min(n_scans, b0 + batch);
     arena.execute([&] {
       tbb::parallel_for(b0, b1, [&](std::size_t k) {
-        const double t0 = k * period;
-        // Moving actors are posed at mid-sweep; the ego motion is exact per column.
-        const World movers = pose_actors(route, actors, t0 + 0.5 * period);
-        std::unique_ptr<Raycaster> mrc;
-        if (!movers.triangles.empty()) mrc = std::make_unique<Raycaster>(movers);
-        std::mt19937_64 rng(stream_seed(sc.seed, 1'000'000ull * (di + 1) + k));
         SweepStats st;
-        const PointCloud cloud = simulate_sweep(rc, world, mrc.get(), mrc ? &movers : nullptr, pose,
-                                                t0, sc.lidar, drive.weather, rng, &st);
+        const PointCloud cloud = simulator.scan(k, &st).cloud;
         const std::string stem = fmt::format("{:06d}", k);
         io::write_kitti_bin(dir / "velodyne" / (stem + ".bin"), cloud);
         io::write_labels(dir / "labels" / (stem + ".label"), cloud.label);
@@ -177,26 +206,7 @@ void write_topdown_png(const Scenario& sc, std::size_t di, const fs::path& png, 
         }
     }
   }
-  const fs::path tmp = png.string() + ".tmp";
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw IoError(png.string() + ": cannot create");
-  png_structp ps = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png_create_info_struct(ps);
-  if (setjmp(png_jmpbuf(ps))) {
-    png_destroy_write_struct(&ps, &info);
-    std::fclose(f);
-    fs::remove(tmp);
-    throw IoError(png.string() + ": PNG encoding failed");
-  }
-  png_init_io(ps, f);
-  png_set_IHDR(ps, info, W, H, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(ps, info);
-  for (int r = 0; r < H; ++r) png_write_row(ps, img.data() + 3 * static_cast<std::size_t>(r) * W);
-  png_write_end(ps, nullptr);
-  png_destroy_write_struct(&ps, &info);
-  if (std::fclose(f) != 0) throw IoError(png.string() + ": write failed");
-  fs::rename(tmp, png);
+  io::write_png_rgb(png, W, H, img);
 }
 
 }  // namespace ndtkit::sim

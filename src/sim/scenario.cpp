@@ -80,6 +80,8 @@ DriveSpec read_drive(Section s, const DriveSpec& defaults) {
   c.get("vegetation_scale", d.changes.vegetation_scale);
   c.get("structures_added", d.changes.structures_added);
   c.get("structures_removed", d.changes.structures_removed);
+  c.get("moving_actors", d.changes.moving_actors);
+  c.get("actor_seed", d.changes.actor_seed);
   c.finish();
   s.finish();
   return d;

@@ -251,7 +251,9 @@ World generate_static_world(const Scenario& sc, std::size_t drive_index) {
 }
 
 std::vector<Actor> generate_actors(const Scenario& sc, std::size_t drive_index) {
-  Rng rng(stream_seed(sc.seed, 500 + drive_index));
+  const SceneChanges ch = drive_index < sc.drives.size() ? sc.drives[drive_index].changes : SceneChanges{};
+  if (!ch.moving_actors) return {};
+  Rng rng(stream_seed(sc.seed, ch.actor_seed > 0 ? 10'000 + ch.actor_seed : 500 + drive_index));
   const Route route = sc.route();
   const RoadLayout& r = sc.road;
   std::vector<Actor> out;

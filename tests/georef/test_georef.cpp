@@ -154,7 +154,9 @@ TEST(LoopCandidates, NearestEarlierScanWithinRadiusAndTimeGap) {
     EXPECT_GE(stamps[l.query] - stamps[l.match], 5.0);
     EXPECT_LE(l.distance_m, 5.0);
     EXPECT_GE(l.query, 97u);
-    if (l.query >= 100) EXPECT_EQ(l.match, l.query - 100);
+    if (l.query >= 100) {
+      EXPECT_EQ(l.match, l.query - 100);
+    }
   }
 }
 

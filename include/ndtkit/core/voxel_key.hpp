@@ -6,15 +6,23 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 namespace ndtkit {
 
 using VoxelCoord = Eigen::Vector3i;
 
+/// floor(x) as an int without a libm call (baseline x86-64 has no SSE4.1 round). Values outside
+/// +-2^30, and NaN, give INT_MIN, which voxel_in_range() rejects.
+inline int floor_to_int(double x) {
+  if (!(x > -1073741824.0 && x < 1073741824.0)) return std::numeric_limits<int>::min();
+  const int i = static_cast<int>(x);  // truncation toward zero
+  return i - (static_cast<double>(i) > x);
+}
+
 inline VoxelCoord voxel_coord(const Eigen::Vector3d& p, double inv_cell) {
-  return {static_cast<int>(std::floor(p.x() * inv_cell)),
-          static_cast<int>(std::floor(p.y() * inv_cell)),
-          static_cast<int>(std::floor(p.z() * inv_cell))};
+  return {floor_to_int(p.x() * inv_cell), floor_to_int(p.y() * inv_cell),
+          floor_to_int(p.z() * inv_cell)};
 }
 
 inline std::uint64_t pack_voxel(const VoxelCoord& c) {

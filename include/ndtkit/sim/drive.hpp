@@ -4,7 +4,10 @@
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
+
+#include "ndtkit/core/point_cloud.hpp"
 
 #include "ndtkit/sim/scenario.hpp"
 
@@ -15,6 +18,37 @@ struct DriveReport {
   std::size_t scans = 0, points = 0, rays = 0, particle_returns = 0;
   std::size_t gnss_ppk = 0, gnss_online = 0, imu = 0;
   double seconds = 0.0;  ///< wall time to simulate and write
+};
+
+/// One simulated sweep: the raw (motion-distorted) cloud with labels and point times, and the true
+/// pose at the sweep start.
+struct SimScan {
+  PointCloud cloud;
+  Eigen::Isometry3d T_world_lidar = Eigen::Isometry3d::Identity();  ///< at the sweep start
+  double t0 = 0.0;                                                  ///< sweep start, s
+};
+
+/// The sweeps of one drive, in memory (for experiments that need no files). scan(k) is a pure
+/// function of the scenario, the drive and k, and may be called from several threads at once.
+class DriveSimulator {
+ public:
+  DriveSimulator(const Scenario& sc, std::size_t drive_index);
+  ~DriveSimulator();
+  DriveSimulator(const DriveSimulator&) = delete;
+  DriveSimulator& operator=(const DriveSimulator&) = delete;
+
+  std::size_t size() const { return n_scans_; }
+  SimScan scan(std::size_t k, SweepStats* stats = nullptr) const;
+  /// True pose T_world_lidar at absolute drive time t.
+  Eigen::Isometry3d pose(double t) const;
+  const DriveSpec& drive() const { return sc_.drives[di_]; }
+
+ private:
+  struct Impl;
+  const Scenario& sc_;
+  std::size_t di_;
+  std::size_t n_scans_;
+  std::unique_ptr<Impl> impl_;
 };
 
 /// Simulates drive `drive_index` of `sc` into `dir` (created). Scans run in parallel on

@@ -48,6 +48,8 @@ struct SceneChanges {
   double vegetation_scale = 1.0;   ///< canopies and bushes grown (> 1) or cut (< 1)
   int structures_added = 0;        ///< buildings / barriers present only in this drive
   int structures_removed = 0;      ///< of the base scene's, absent in this drive
+  bool moving_actors = true;       ///< false: no moving cars or pedestrians (a static survey)
+  std::uint32_t actor_seed = 0;    ///< 0: actors drawn per drive; N: the shared actor draw N
 };
 
 struct DriveSpec {

@@ -82,3 +82,34 @@ georef:
   graph_max_iterations: 100  # pose graph solver iterations
   loop_closures: true  # search and verify loop closures
   heading_time_constant_s: 5  # GNSS/INS: heading filter time constant, s
+ndtom:
+  resolution_m: 0.4  # voxel edge, m (map update: the map's cell size)
+  max_points: 10000  # adaptation cap M of seed 003 Eq. 3, points
+  clamp_logodds: 250  # occupancy clamping: |log-odds| limit
+  p_hit: 0.6  # occupancy probability of an end-point cell, per point
+  beta: 0.45  # seed 003 Eq. 8: evidence for an empty cell without Gaussian, per point
+  eta: 0.3  # seed 003 Eq. 8: scaling of the Gaussian-cell evidence, (0, 0.5]
+  sensor_sigma_m: 0.1  # seed 003 Eq. 7 sensor noise sigma_s, m
+  max_range_m: 0  # longer rays only clear space up to this, m (0 = no limit)
+  end_guard_m: 3  # no free evidence for Gaussians this close before the end point, m (0 = paper)
+  ndt_sensor_model: true  # seed 003 Eq. 4-8 for voxels with a Gaussian (false: beta, as an occupancy grid)
+  cluster_means: true  # seed 003 III-D: one ray per scan-cluster mean
+  reset_logodds: 0  # a Gaussian is dropped when its voxel falls to this log-odds
+update:
+  prior_logodds: 20  # log-odds an old map voxel starts with
+  remove_logodds: -5  # old voxels ending at or below this are removed
+  add_logodds: 10  # new voxels need at least this log-odds
+  min_points: 0  # points a new cell needs (0 = the map's min_points_per_cell)
+  min_static_s: 2  # a new voxel must be hit over at least this span, s
+  changed_l2: 0.5  # kept voxels below this L2 similarity count as changed
+localmap:
+  kind: sliding_window  # sliding_window | keyframes: the local map D2D odometry registers to
+  window_scans: 40  # sliding window: scans kept (0 = a growing map)
+  keyframe_distance_m: 10  # keyframes: new one after this travel, m
+  keyframe_angle_deg: 30  # keyframes: ... or this heading change, deg
+  active_radius_m: 60  # keyframes: submaps further away are dropped, m
+  max_submaps: 12  # keyframes: at most this many submaps kept
+  drop_transient: true  # labelled scans: drop vehicles, people, moving-* and outliers
+  velocity_gain: 0.5  # weight of the newest motion in the smoothed velocity, (0, 1]
+  max_correction_m: 2  # registrations moving the prediction further are rejected, m
+  max_correction_deg: 10  # ... or rotating it further, deg

@@ -26,6 +26,17 @@ else
   test -s build/ci-sim/stages/cells.ply
   ./build/apps/ndtkit map score --map build/ci-sim/f-ea.ndtmap --sequence build/ci-sim/june \
     --frames 0: --json > /dev/null
+  # Map update (NDT-OM) of the February map with the June drive, and the local-map odometry.
+  ./build/apps/ndtkit map update --map build/ci-sim/f.ndtmap --sequence build/ci-sim/june \
+    -o build/ci-sim/f-updated.ndtmap --png build/ci-sim/change.png --json | grep -q '"removed"'
+  ./build/apps/ndtkit map info build/ci-sim/f-updated.ndtmap --json > /dev/null
+  test -s build/ci-sim/change.png
+  ./build/apps/ndtkit experiment localmap --scenario suburban --duration 1 --columns 360 \
+    --out build/ci-localmap --json | grep -q '"ndt_keyframes"'
+  if [[ -x build/bench/ndtkit_bench_occupancy ]]; then
+    ./build/bench/ndtkit_bench_occupancy --scenario suburban --scans 2 --repeat 1 \
+      --resolutions 1.0 --json | grep -q '"octomap_discrete_ms"'
+  fi
   # Georeferencing: the chain and its Table 2 on the short drive, the entropy of its poses.
   ./build/apps/ndtkit sim --scenario suburban --duration 2 --lidar hdl64 -o build/ci-geo > /dev/null
   ./build/apps/ndtkit georef --sequence build/ci-geo/february -o build/ci-geo/out --no-cloud \

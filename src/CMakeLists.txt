@@ -54,19 +54,25 @@ ndtkit_module(georef
   DEPS ndtkit::odometry ndtkit::registration ndtkit::eval ndtkit::io
   PRIVATE_DEPS Ceres::ceres)
 
-ndtkit_module(config
-  SOURCES config/config.cpp
-  DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef
-  PRIVATE_DEPS yaml-cpp)
-
 ndtkit_module(ndtom
-  SOURCES ndtom/occupancy_map.cpp ndtom/consistency.cpp
-  DEPS ndtkit::core ndtkit::map)
+  SOURCES ndtom/occupancy_map.cpp ndtom/consistency.cpp ndtom/tracking.cpp
+  DEPS ndtkit::core ndtkit::map ndtkit::registration)
 
 ndtkit_module(update
   SOURCES update/map_update.cpp
   DEPS ndtkit::ndtom ndtkit::map ndtkit::io TBB::tbb)
 
+ndtkit_module(localmap
+  SOURCES localmap/sliding_window.cpp localmap/keyframe_submaps.cpp localmap/local_odometry.cpp
+  DEPS ndtkit::core ndtkit::map ndtkit::registration)
+
+ndtkit_module(config
+  SOURCES config/config.cpp
+  DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef ndtkit::update
+       ndtkit::localmap
+  PRIVATE_DEPS yaml-cpp)
+
 ndtkit_module(localization
   SOURCES localization/localizer.cpp
   DEPS ndtkit::registration ndtkit::filters)
+

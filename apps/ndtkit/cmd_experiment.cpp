@@ -276,6 +276,9 @@ void register_experiment(CLI::App& app) {
   pos->add_option("--out", o->out, "output directory")->required();
   add_common(*pos, o->common);
   pos->callback([o] { run(*o); });
+  register_experiment_update(*exp);
+  register_experiment_occupancy(*exp);
+  register_experiment_localmap(*exp);
 }
 
 }  // namespace ndtkit::app

@@ -13,6 +13,8 @@
 #include "ndtkit/eval/descriptivity.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/georef/georef.hpp"
+#include "ndtkit/georef/gnss_ins.hpp"
+#include "ndtkit/localmap/local_odometry.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
@@ -66,9 +68,47 @@ nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref, const std::ve
 // ---------------------------------------------------------------------------------------------
 struct OdometryOptions {
   CommonOptions common;
-  std::string sequence, output, imu = "auto", report, gnss = "ppk";
+  std::string sequence, output, imu = "auto", report, gnss = "ppk", local_map = "none";
   bool quiet = false;
 };
+
+/// D2D odometry on a local NDT map (seed 002), with the same first motion (GNSS/INS) and gyro
+/// rotation prediction as the KISS-ICP path. Fills the poses and one JSON object per scan.
+std::vector<Eigen::Isometry3d> run_local_odometry(const io::KittiSequence& seq,
+                                                  const std::vector<io::ImuSample>& imu,
+                                                  const std::vector<io::GnssFix>& gnss,
+                                                  localmap::LocalOdometryConfig lc,
+                                                  nlohmann::json& per_scan, std::vector<double>& ms,
+                                                  const map::Progress& progress) {
+  localmap::LocalNdtOdometry odo(lc);
+  const std::size_t n = seq.size();
+  const auto stamp = [&](std::size_t k) { return seq.time(k).value_or(lc.period_s * double(k)); };
+  std::optional<Eigen::Vector3d> v0;
+  if (!gnss.empty() && n > 1) {
+    const std::vector<double> first{stamp(0), stamp(1)};
+    v0 = georef::initial_velocity_of(georef::gnss_ins_trajectory(first, gnss, imu), first);
+  }
+  std::vector<Eigen::Isometry3d> poses;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::optional<Eigen::Isometry3d> prior;
+    Eigen::Isometry3d cv = odo.prediction();
+    if (k <= 1 && v0) cv.translation() = *v0 * lc.period_s;
+    if (k <= 1 && v0) prior = cv;
+    if (!imu.empty() && k > 0) {
+      cv.linear() = io::integrate_gyro(imu, stamp(k - 1), stamp(k));
+      prior = cv;
+    }
+    const localmap::LocalOdometryStep st = odo.step(seq.scan(k), prior);
+    poses.push_back(st.T_odom_lidar);
+    ms.push_back(st.register_ms + st.update_ms);
+    per_scan.push_back({{"frame", k}, {"iterations", st.registration.iterations},
+                        {"correspondences", st.registration.num_correspondences},
+                        {"rejected", st.rejected}, {"map_cells", st.map_cells},
+                        {"memory_bytes", st.memory_bytes}, {"time_ms", ms.back()}});
+    if (progress) progress(k + 1, n);
+  }
+  return poses;
+}
 
 void run_odometry(const OdometryOptions& o) {
   const config::Config cfg = load(o.common);
@@ -82,10 +122,19 @@ void run_odometry(const OdometryOptions& o) {
   };
   const auto gnss = o.gnss == "none" ? std::vector<io::GnssFix>{}
                                      : io::read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
-  const auto frames = georef::run_odometry(seq, imu, gnss, oc, progress);
   std::vector<double> stamps, ms, iters, source;
   std::vector<Eigen::Isometry3d> poses;
   nlohmann::json per_scan = nlohmann::json::array();
+  std::vector<odometry::OdometryFrame> frames;
+  if (o.local_map != "none") {
+    localmap::LocalOdometryConfig lc = config::local_odometry_config(cfg);
+    lc.kind = localmap::local_map_kind_from_string(o.local_map);
+    lc.period_s = oc.sweep_period_s;
+    poses = run_local_odometry(seq, imu, gnss, lc, per_scan, ms, progress);
+    for (std::size_t k = 0; k < poses.size(); ++k) stamps.push_back(seq.time(k).value_or(0.1 * double(k)));
+  } else {
+    frames = georef::run_odometry(seq, imu, gnss, oc, progress);
+  }
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const auto& f = frames[k];
     per_scan.push_back({{"frame", k}, {"iterations", f.iterations}, {"correspondences", f.correspondences},
@@ -102,12 +151,20 @@ void run_odometry(const OdometryOptions& o) {
   io::write_tum(o.output, trajectory(stamps, poses, "lidar0"));
   const Eigen::Isometry3d& last = poses.back();
   nlohmann::json j{{"sequence", o.sequence}, {"output", o.output}, {"scans", seq.size()},
+                   {"method", o.local_map == "none" ? std::string("kiss_icp") : "ndt_" + o.local_map},
                    {"median_ms", eval::percentile(ms, 0.5)}, {"p95_ms", eval::percentile(ms, 0.95)},
-                   {"median_iterations", eval::percentile(iters, 0.5)},
-                   {"median_source_points", eval::percentile(source, 0.5)},
                    {"T_lidar0_last", to_json(last)},
                    {"travel_m", last.translation().norm()},
                    {"last_yaw_deg", lie::deg(std::atan2(last.linear()(1, 0), last.linear()(0, 0)))}};
+  if (frames.empty()) {  // local-map odometry
+    for (const auto& p : per_scan) iters.push_back(p["iterations"].get<double>());
+    std::size_t peak = 0;
+    for (const auto& p : per_scan) peak = std::max(peak, p["memory_bytes"].get<std::size_t>());
+    j["peak_memory_bytes"] = peak;
+  } else {
+    j["median_source_points"] = eval::percentile(source, 0.5);
+  }
+  j["median_iterations"] = eval::percentile(iters, 0.5);
   if (seq.has_poses()) j["vs_ground_truth"] = ate_json(seq.lidar_poses(), poses);
   if (!o.report.empty()) {
     nlohmann::json r = j;
@@ -295,6 +352,9 @@ void register_georef(CLI::App& app) {
         ->check(CLI::IsMember({"ppk", "online", "none"}));
     cmd->add_option("--imu", o->imu, "auto: gyro-aided when the sequence has imu.txt; none")
         ->check(CLI::IsMember({"auto", "none"}));
+    cmd->add_option("--local-map", o->local_map,
+                    "none: KISS-ICP; sliding_window or keyframes: D2D-NDT on that local NDT map (docs/localmap.md)")
+        ->check(CLI::IsMember({"none", "sliding_window", "keyframes"}));
     add_common(*cmd, o->common);
     cmd->callback([o] { run_odometry(*o); });
   }

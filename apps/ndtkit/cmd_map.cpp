@@ -15,6 +15,8 @@
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/map_file.hpp"
+#include "ndtkit/update/map_update.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 
 namespace ndtkit::app {
 namespace {
@@ -213,6 +215,65 @@ void run_score(const ScoreOptions& o) {
   if (o.common.json) std::cout << j.dump(2) << "\n";
 }
 
+struct UpdateOptions {
+  CommonOptions common;
+  std::string map, sequence, output, frames = "0:", report, png, labels = "use";
+  double min_static_s = -1.0;
+};
+
+/// `ndtkit map update`: folds a drive into a map with an NDT occupancy map (issue 7).
+void run_update(const UpdateOptions& o) {
+  config::Config cfg = load(o.common);
+  if (o.min_static_s >= 0) cfg.update.min_static_s = o.min_static_s;
+  cfg.update.ndtom = cfg.ndtom;
+  cfg.update.num_threads = cfg.registration.num_threads;
+  cfg.validate();
+  const map::MapFileContent old = map::read_map_file(o.map);
+  const io::KittiSequence seq(o.sequence);
+  const auto frames = io::parse_frame_range(o.frames, seq.size());
+  map::ScanFilter filter;
+  filter.min_range_m = cfg.source.min_range_m;
+  filter.keep_labels = o.labels == "use";
+  // Ignoring labels means the transient classes are not dropped either: the occupancy map alone
+  // must keep moving objects out.
+  filter.drop_transient = o.labels == "use";
+  spdlog::info("updating {} ({} cells, {} m) with {} scans of {}", o.map, old.cells.size(),
+               old.info.cell_size_m, frames.size(), o.sequence);
+  if (old.info.type == map::MapType::ea_ndt) {
+    // New EA-NDT cells only for the classes EA-NDT models.
+    cfg.update.keep_class = [&cfg](std::uint16_t c) { return cfg.eandt.groups.group_of(c) != eandt::Group::dropped; };
+  }
+  update::MapUpdateReport rep;
+  const map::MapFileContent updated =
+      update::update_map(old, seq, frames, cfg.update, filter, &rep, progress_logger());
+  map::write_map_file(o.output, updated);
+  if (!o.png.empty()) update::write_change_png(o.png, rep);
+  const nlohmann::json j{{"map", o.map},
+                         {"output", o.output},
+                         {"type", map::to_string(old.info.type)},
+                         {"scans", rep.scans},
+                         {"points", rep.points},
+                         {"labels", o.labels},
+                         {"cells_before", rep.cells_before},
+                         {"cells_after", rep.cells_after},
+                         {"kept", rep.kept},
+                         {"removed", rep.removed},
+                         {"added", rep.added},
+                         {"changed", rep.changed},
+                         {"rejected_transient", rep.rejected_transient},
+                         {"explained_by_old_cells", rep.explained},
+                         {"ndtom_cells", rep.ndtom_cells},
+                         {"ndtom_bytes", rep.ndtom_bytes},
+                         {"time_s", rep.seconds},
+                         {"png", o.png}};
+  if (!o.report.empty()) io::write_file_atomic(o.report, j.dump(2) + "\n");
+  spdlog::info("wrote {}: {} -> {} cells ({} kept, {} changed, {} removed, {} added, {} transient "
+               "voxels rejected), {:.1f} s",
+               o.output, rep.cells_before, rep.cells_after, rep.kept, rep.changed, rep.removed,
+               rep.added, rep.rejected_transient, rep.seconds);
+  if (o.common.json) std::cout << j.dump(2) << "\n";
+}
+
 }  // namespace
 
 void register_map(CLI::App& app) {
@@ -250,6 +311,22 @@ void register_map(CLI::App& app) {
   score->add_option("--samples", so->samples, "points resampled from the map for the entropy");
   add_common(*score, so->common);
   score->callback([so] { run_score(*so); });
+
+  auto uo = std::make_shared<UpdateOptions>();
+  auto* upd = map_cmd->add_subcommand(
+      "update", "fold a new drive into a map: remove what is gone, add new static structure");
+  upd->add_option("--map", uo->map, "map file to update (NDT or EA-NDT)")->required();
+  upd->add_option("--sequence", uo->sequence, "the new drive, posed in the map frame")->required();
+  upd->add_option("-o,--output", uo->output, "updated map file")->required();
+  upd->add_option("--frames", uo->frames, "A:B[:STEP] of the new drive (default: all)");
+  upd->add_option("--report", uo->report, "change report (JSON)");
+  upd->add_option("--png", uo->png, "top-down change image: kept grey, removed red, added green, changed orange");
+  upd->add_option("--labels", uo->labels,
+                  "use: drop the transient classes of labelled scans; ignore: treat the scans as unlabelled")
+      ->check(CLI::IsMember({"use", "ignore"}));
+  upd->add_option("--min-static-s", uo->min_static_s, "override update.min_static_s, s");
+  add_common(*upd, uo->common);
+  upd->callback([uo] { run_update(*uo); });
 
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);

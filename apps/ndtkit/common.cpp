@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "common.hpp"
 
+#include <iostream>
 #include <sstream>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 
 namespace ndtkit::app {
 
@@ -13,6 +15,15 @@ void add_common(CLI::App& cmd, CommonOptions& o) {
   cmd.add_flag("--json", o.json, "print machine-readable JSON on stdout");
   cmd.add_option("--threads", o.threads, "threads (default: the configuration's num_threads)")
       ->check(CLI::PositiveNumber);
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result, bool print_json) {
+  io::write_file_atomic(out_dir / "results.json", result.dump(2) + "\n");
+  if (print_json) std::cout << result.dump(2) << "\n";
 }
 
 config::Config load(const CommonOptions& o) {

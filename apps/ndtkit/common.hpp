@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+#include <chrono>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -22,6 +23,11 @@ struct CommonOptions {
 };
 void add_common(CLI::App& cmd, CommonOptions& o);
 config::Config load(const CommonOptions& o);
+
+/// Seconds since t0 (steady clock).
+double seconds_since(std::chrono::steady_clock::time_point t0);
+/// Writes OUT_DIR/results.json atomically, and prints it on stdout when `print_json`.
+void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result, bool print_json);
 
 nlohmann::json to_json(const Eigen::Isometry3d& T);  ///< 16 numbers, row-major
 nlohmann::json to_json(const registration::RegistrationResult& r);
@@ -50,6 +56,9 @@ void register_sim(CLI::App& app);
 void register_eval(CLI::App& app);
 void register_localize(CLI::App& app);
 void register_experiment(CLI::App& app);
+void register_experiment_update(CLI::App& experiment);
+void register_experiment_occupancy(CLI::App& experiment);
+void register_experiment_localmap(CLI::App& experiment);
 void register_georef(CLI::App& app);
 
 }  // namespace ndtkit::app

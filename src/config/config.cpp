@@ -123,6 +123,46 @@ void visit(georef::GeorefConfig& c, V& v) {
   v("heading_time_constant_s", c.gnss_ins.heading_time_constant_s, "GNSS/INS: heading filter time constant, s");
 }
 
+template <typename V>
+void visit(ndtom::NdtOmConfig& c, V& v) {
+  v("resolution_m", c.resolution_m, "voxel edge, m (map update: the map's cell size)");
+  v("max_points", c.max_points, "adaptation cap M of seed 003 Eq. 3, points");
+  v("clamp_logodds", c.clamp_logodds, "occupancy clamping: |log-odds| limit");
+  v("p_hit", c.p_hit, "occupancy probability of an end-point cell, per point");
+  v("beta", c.beta, "seed 003 Eq. 8: evidence for an empty cell without Gaussian, per point");
+  v("eta", c.eta, "seed 003 Eq. 8: scaling of the Gaussian-cell evidence, (0, 0.5]");
+  v("sensor_sigma_m", c.sensor_sigma_m, "seed 003 Eq. 7 sensor noise sigma_s, m");
+  v("max_range_m", c.max_range_m, "longer rays only clear space up to this, m (0 = no limit)");
+  v("end_guard_m", c.end_guard_m, "no free evidence for Gaussians this close before the end point, m (0 = paper)");
+  v("ndt_sensor_model", c.ndt_sensor_model, "seed 003 Eq. 4-8 for voxels with a Gaussian (false: beta, as an occupancy grid)");
+  v("cluster_means", c.cluster_means, "seed 003 III-D: one ray per scan-cluster mean");
+  v("reset_logodds", c.reset_logodds, "a Gaussian is dropped when its voxel falls to this log-odds");
+}
+
+template <typename V>
+void visit(update::MapUpdateConfig& c, V& v) {
+  v("prior_logodds", c.prior_logodds, "log-odds an old map voxel starts with");
+  v("remove_logodds", c.remove_logodds, "old voxels ending at or below this are removed");
+  v("add_logodds", c.add_logodds, "new voxels need at least this log-odds");
+  v("min_points", c.min_points, "points a new cell needs (0 = the map's min_points_per_cell)");
+  v("min_static_s", c.min_static_s, "a new voxel must be hit over at least this span, s");
+  v("changed_l2", c.changed_l2, "kept voxels below this L2 similarity count as changed");
+}
+
+template <typename V>
+void visit(localmap::LocalOdometryConfig& c, V& v) {
+  v("kind", c.kind, "sliding_window | keyframes: the local map D2D odometry registers to");
+  v("window_scans", c.window.window_scans, "sliding window: scans kept (0 = a growing map)");
+  v("keyframe_distance_m", c.keyframes.keyframe_distance_m, "keyframes: new one after this travel, m");
+  v("keyframe_angle_deg", c.keyframes.keyframe_angle_deg, "keyframes: ... or this heading change, deg");
+  v("active_radius_m", c.keyframes.active_radius_m, "keyframes: submaps further away are dropped, m");
+  v("max_submaps", c.keyframes.max_submaps, "keyframes: at most this many submaps kept");
+  v("drop_transient", c.drop_transient, "labelled scans: drop vehicles, people, moving-* and outliers");
+  v("velocity_gain", c.velocity_gain, "weight of the newest motion in the smoothed velocity, (0, 1]");
+  v("max_correction_m", c.max_correction_m, "registrations moving the prediction further are rejected, m");
+  v("max_correction_deg", c.max_correction_deg, "... or rotating it further, deg");
+}
+
 template <typename T>
 T convert(const YAML::Node& node, const std::string& key) {
   try {
@@ -162,6 +202,12 @@ struct Loader {
         throw ConfigError(fmt::format("{}: must be max_angle or pcl_weight, got {}", key, r));
       }
       field = r == "max_angle" ? eandt::AlphaReading::max_angle : eandt::AlphaReading::pcl_weight;
+    } else if constexpr (std::is_same_v<T, localmap::LocalMapKind>) {
+      try {
+        field = localmap::local_map_kind_from_string(convert<std::string>(n, key));
+      } catch (const ConfigError& e) {
+        throw ConfigError(prefix + "." + e.what());
+      }
     } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>>) {
       if (!n.IsSequence()) throw ConfigError(fmt::format("{}: must be a list of class ids", key));
       field.clear();
@@ -204,6 +250,8 @@ struct Dumper {
     } else if constexpr (std::is_same_v<T, eandt::AlphaReading>) {
       out << fmt::format("  {}: {}  # {}\n", name,
                          field == eandt::AlphaReading::max_angle ? "max_angle" : "pcl_weight", doc);
+    } else if constexpr (std::is_same_v<T, localmap::LocalMapKind>) {
+      out << fmt::format("  {}: {}  # {}\n", name, localmap::to_string(field), doc);
     } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>> ||
                          std::is_same_v<T, std::vector<double>>) {
       out << fmt::format("  {}: [{}]  # {}\n", name, fmt::join(field, ", "), doc);
@@ -244,6 +292,18 @@ void Config::validate() const {
   with_prefix("registration", [&] { registration.validate(); });
   with_prefix("eandt", [&] { eandt.validate(); });
   georef.validate();  // its messages already name odometry., loops., graph. or georef.
+  ndtom.validate();   // names ndtom.
+  update.validate();  // names update.
+  with_prefix("localmap", [&] { localmap.validate(); });
+}
+
+localmap::LocalOdometryConfig local_odometry_config(const Config& cfg) {
+  localmap::LocalOdometryConfig out = cfg.localmap;
+  out.window.map = cfg.map;
+  out.keyframes.map = cfg.map;
+  out.source = cfg.source;
+  out.registration = cfg.registration;
+  return out;
 }
 
 void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& origin) {
@@ -258,7 +318,8 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     if (key != "map" && key != "source" && key != "registration" && key != "eandt" &&
-        key != "odometry" && key != "loops" && key != "georef") {
+        key != "odometry" && key != "loops" && key != "georef" && key != "ndtom" &&
+        key != "update" && key != "localmap") {
       throw ConfigError(fmt::format("{}: unknown key", key));
     }
   }
@@ -270,6 +331,9 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
     load_section(root, "odometry", cfg.georef.odometry);
     load_section(root, "loops", cfg.georef.loops);
     load_section(root, "georef", cfg.georef);
+    load_section(root, "ndtom", cfg.ndtom);
+    load_section(root, "update", cfg.update);
+    load_section(root, "localmap", cfg.localmap);
     cfg.validate();
   } catch (const ConfigError& e) {
     throw ConfigError(fmt::format("{}: {}", origin, e.what()));
@@ -304,6 +368,12 @@ std::string dump_config(const Config& cfg_in) {
   visit(cfg.georef.loops, d);
   out << "georef:\n";
   visit(cfg.georef, d);
+  out << "ndtom:\n";
+  visit(cfg.ndtom, d);
+  out << "update:\n";
+  visit(cfg.update, d);
+  out << "localmap:\n";
+  visit(cfg.localmap, d);
   return out.str();
 }
 

@@ -60,6 +60,48 @@ void NdtMap::merge_cell(const CellStats& stats) {
   cell_at(stats.mean).merge(stats);
 }
 
+void NdtMap::subtract(const NdtMap& part) {
+  if (part.cell_size() != cell_size()) {
+    throw InvalidArgument(fmt::format("NDT map subtract: cell sizes differ ({} m vs {} m)",
+                                      cell_size(), part.cell_size()));
+  }
+  subtract(part.keys_, part.cells_);
+}
+
+void NdtMap::subtract(std::span<const std::uint64_t> keys, std::span<const CellStats> part) {
+  if (keys.size() != part.size()) throw InvalidArgument("NDT map subtract: keys and cells differ in number");
+  for (std::size_t j = 0; j < part.size(); ++j) {
+    const auto it = index_.find(keys[j]);
+    if (it == index_.end()) throw InvalidArgument("NDT map subtract: a voxel of the part is not in the map");
+    const std::uint32_t i = it->second;
+    cells_[i].subtract(part[j]);
+    if (cells_[i].count > 0) continue;
+    index_.erase(it);
+    if (i + 1 != cells_.size()) {  // move the last cell into the hole
+      cells_[i] = cells_.back();
+      keys_[i] = keys_.back();
+      index_[keys_[i]] = i;
+    }
+    cells_.pop_back();
+    keys_.pop_back();
+  }
+}
+
+void NdtMap::merge_transformed(const NdtMap& other, const Isometry3d& T_this_other) {
+  const Eigen::Matrix3d R = T_this_other.linear();
+  for (const CellStats& c : other.cells_) {
+    CellStats moved = c;
+    moved.mean = T_this_other * c.mean;
+    moved.scatter = R * c.scatter * R.transpose();
+    merge_cell(moved);
+  }
+}
+
+std::size_t NdtMap::memory_bytes() const {
+  return cells_.capacity() * sizeof(CellStats) + keys_.capacity() * sizeof(std::uint64_t) +
+         index_.bucket_count() * 16;
+}
+
 void NdtMap::merge(const NdtMap& other) {
   if (other.cell_size() != cell_size()) {
     throw InvalidArgument(fmt::format("NDT map merge: cell sizes differ ({} m vs {} m)",

@@ -40,6 +40,7 @@ void NdtOmConfig::validate() const {
   if (!(eta > 0.0 && eta <= 0.5)) bad("eta", "must be in (0, 0.5]");
   if (!(sensor_sigma_m > 0.0)) bad("sensor_sigma_m", "must be > 0");
   if (!(max_range_m >= 0.0)) bad("max_range_m", "must be >= 0");
+  if (!(end_guard_m >= 0.0)) bad("end_guard_m", "must be >= 0");
   if (!(reset_logodds < clamp_logodds)) bad("reset_logodds", "must be below clamp_logodds");
 }
 
@@ -94,6 +95,7 @@ void NdtOmMap::gaussian_free_update(Block& b, int i, const Eigen::Vector3d& orig
   // A small isotropic floor keeps one- and two-point cells and flat planes invertible.
   P.diagonal().array() += 0.0025 * config_.resolution_m * config_.resolution_m;
   const RayLikelihood r = ray_likelihood(origin, dir, z, mu, P.inverse(), config_.sensor_sigma_m);
+  if (config_.end_guard_m > 0 && (z - origin).dot(dir) - r.t_hat < config_.end_guard_m) return;
   const double p = std::max(1e-3, occupied_cell_evidence(r, config_.eta));  // Eq. 8
   float& lo = b.logodds[i];
   lo = std::max(static_cast<float>(lo + weight * logit(p)), clamp_min_);

@@ -65,7 +65,9 @@ SimScan DriveSimulator::scan(std::size_t k, SweepStats* stats) const {
   const double period = sc_.lidar.period_s();
   const double t0 = k * period;
   // Moving actors are posed at mid-sweep; the ego motion is exact per column.
-  const World movers = pose_actors(impl_->route, impl_->actors, t0 + 0.5 * period);
+  const double t_mid = t0 + 0.5 * period;
+  const Eigen::Vector2d ego = pose(t_mid).translation().head<2>();
+  const World movers = pose_actors(impl_->route, impl_->actors, t_mid, &ego);
   std::unique_ptr<Raycaster> mrc;
   if (!movers.triangles.empty()) mrc = std::make_unique<Raycaster>(movers);
   std::mt19937_64 rng(stream_seed(sc_.seed, 1'000'000ull * (di_ + 1) + k));

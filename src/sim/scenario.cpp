@@ -82,6 +82,7 @@ DriveSpec read_drive(Section s, const DriveSpec& defaults) {
   c.get("structures_removed", d.changes.structures_removed);
   c.get("moving_actors", d.changes.moving_actors);
   c.get("actor_seed", d.changes.actor_seed);
+  c.get("scene_of", d.changes.scene_of);
   c.finish();
   s.finish();
   return d;
@@ -127,6 +128,9 @@ void Scenario::validate() const {
     positive(d.profile.speed_mps, "drives[].speed_mps");
     if (d.name.empty() || d.name.find('/') != std::string::npos || !names.insert(d.name).second) {
       throw ConfigError("drives[].name: must be unique, non-empty and contain no '/': " + d.name);
+    }
+    if (d.changes.scene_of >= static_cast<int>(drives.size())) {
+      throw ConfigError(fmt::format("drives[{}].changes.scene_of: no drive {}", d.name, d.changes.scene_of));
     }
   }
 }

@@ -219,6 +219,12 @@ std::uint64_t stream_seed(std::uint32_t seed, std::uint64_t stream) {
 }
 
 World generate_static_world(const Scenario& sc, std::size_t drive_index) {
+  if (drive_index < sc.drives.size()) {
+    const int of = sc.drives[drive_index].changes.scene_of;
+    if (of >= 0 && static_cast<std::size_t>(of) != drive_index) {
+      return generate_static_world(sc, static_cast<std::size_t>(of));
+    }
+  }
   Builder b{sc, sc.route(), {}, 1};
   const SceneChanges ch = drive_index < sc.drives.size() ? sc.drives[drive_index].changes : SceneChanges{};
   add_ground(b);
@@ -277,11 +283,13 @@ std::vector<Actor> generate_actors(const Scenario& sc, std::size_t drive_index) 
   return out;
 }
 
-World pose_actors(const Route& route, const std::vector<Actor>& actors, double t) {
+World pose_actors(const Route& route, const std::vector<Actor>& actors, double t,
+                  const Eigen::Vector2d* ego_xy) {
   World w;
   for (const Actor& a : actors) {
     const double s = a.s0_m + (a.reverse ? -1 : 1) * a.speed_mps * t;
     const Eigen::Vector2d p = route.at(s, a.lateral_m);
+    if (ego_xy && (p - *ego_xy).norm() < a.half_extents.x() + 2.0) continue;
     const double yaw = route.heading(s) + (a.reverse ? std::numbers::pi : 0.0);
     w.add_box(Eigen::Vector3d(p.x(), p.y(), a.half_extents.z()), a.half_extents, yaw,
               w.add_surface(a.surface));

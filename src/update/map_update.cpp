@@ -176,6 +176,28 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     }
     if (changed) ++rep.changed;
   }
+  // A new voxel whose Gaussian mean an old cell already explains (within 3 sigma) is not new
+  // structure: EA-NDT cells span several voxels but seed only the voxel of their mean.
+  std::vector<Eigen::Matrix3d> old_icov(old.cells.size());
+  for (std::size_t i = 0; i < old.cells.size(); ++i) {
+    old_icov[i] = (stored_cov(old.cells[i].cov) + 0.0025 * res * res * Eigen::Matrix3d::Identity()).inverse();
+  }
+  const auto explained = [&](const Eigen::Vector3d& m) {
+    const VoxelCoord c = voxel_coord(m, inv);
+    for (int dz = -2; dz <= 2; ++dz)
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dx = -2; dx <= 2; ++dx) {
+          const auto it = old_index.find(pack_voxel(c + VoxelCoord(dx, dy, dz)));
+          if (it == old_index.end()) continue;
+          const OldVoxel& v = voxels[it->second];
+          for (std::uint32_t k = v.begin; k < v.end; ++k) {
+            const std::uint32_t i = by_voxel[k].second;
+            const Eigen::Vector3d d = m - old.cells[i].mean;
+            if (d.dot(old_icov[i] * d) < 9.0) return true;
+          }
+        }
+    return false;
+  };
   std::vector<std::pair<std::uint64_t, Candidate>> sorted(candidates.begin(), candidates.end());
   std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& [key, cand] : sorted) {
@@ -186,6 +208,11 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     }
     if (cand.last_t - cand.first_t < cfg.min_static_s) {
       ++rep.rejected_transient;
+      continue;
+    }
+    if (cfg.keep_class && cand.vote_count > 0 && !cfg.keep_class(cand.vote)) continue;
+    if (explained(c.mean)) {
+      ++rep.explained;
       continue;
     }
     map::StoredCell s;

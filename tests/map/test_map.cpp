@@ -94,6 +94,59 @@ TEST(NdtMap, IncrementalEqualsBatchAndMergeEqualsInsert) {
   EXPECT_THROW(left.merge(NdtMap(other)), InvalidArgument);
 }
 
+TEST(NdtMap, SubtractUndoesMergeAndErasesEmptiedVoxels) {
+  const auto pts = random_points(6000, 3, 10.0);
+  NdtMapConfig cfg;
+  NdtMap kept(cfg), part(cfg);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    (i % 4 ? kept : part).insert_point(pts[i], 1.0);
+  }
+  // Voxels only the part touches must disappear again.
+  for (int i = 0; i < 50; ++i) part.insert_point(Eigen::Vector3d(40.5 + i, 0.5, 0.5), 2.0);
+  NdtMap merged = kept;
+  merged.merge(part);
+  merged.subtract(part);
+  ASSERT_EQ(merged.size(), kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    const std::int64_t j = merged.find(kept.cells()[i].mean);
+    ASSERT_GE(j, 0);
+    const CellStats& a = kept.cells()[i];
+    const CellStats& b = merged.cells()[j];
+    EXPECT_EQ(a.count, b.count);
+    EXPECT_NEAR((a.mean - b.mean).norm(), 0.0, 1e-9);
+    EXPECT_NEAR((a.covariance() - b.covariance()).norm(), 0.0, 1e-9);
+    EXPECT_NEAR(a.intensity_mean, b.intensity_mean, 1e-9);
+  }
+  merged.subtract(kept);
+  EXPECT_EQ(merged.size(), 0u);
+  EXPECT_THROW(merged.subtract(part), InvalidArgument);  // voxels it no longer holds
+  CellStats c;
+  c.add(Eigen::Vector3d::Zero(), 1.0);
+  CellStats two = c;
+  two.merge(c);
+  EXPECT_THROW(c.subtract(two), InvalidArgument);
+}
+
+TEST(NdtMap, MergeTransformedMovesGaussiansRigidly) {
+  const auto pts = random_points(3000, 4, 0.45);  // one cell around the origin
+  NdtMapConfig cfg;
+  NdtMap local(cfg), moved(cfg);
+  for (const auto& p : pts) local.insert_point(p, 1.0);
+  Isometry3d T = Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(20.5, -7.5, 3.5);
+  moved.merge_transformed(local, T);
+  NdtMap direct(cfg);  // the moved points, inserted one by one
+  for (const auto& p : pts) direct.insert_point(T * p, 1.0);
+  // The points spread over several voxels once moved; their union's moments must match.
+  CellStats a, b;
+  for (const auto& c : moved.cells()) a.merge(c);
+  for (const auto& c : direct.cells()) b.merge(c);
+  EXPECT_EQ(a.count, b.count);
+  EXPECT_NEAR((a.mean - b.mean).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((a.covariance() - b.covariance()).norm(), 0.0, 1e-9);
+}
+
 TEST(NdtMap, ConfigValidationNamesField) {
   NdtMapConfig c;
   c.cell_size_m = -1;

@@ -8,9 +8,12 @@
 
 #include "ndtkit/eandt/config.hpp"
 #include "ndtkit/georef/georef.hpp"
+#include "ndtkit/localmap/local_odometry.hpp"
 #include "ndtkit/map/ndt_map.hpp"
+#include "ndtkit/ndtom/occupancy_map.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/types.hpp"
+#include "ndtkit/update/map_update.hpp"
 
 namespace ndtkit::config {
 
@@ -22,8 +25,16 @@ struct Config {
   registration::RegistrationSettings registration;
   eandt::EaNdtConfig eandt;
   georef::GeorefConfig georef;  ///< sections odometry:, loops: and georef:
+  ndtom::NdtOmConfig ndtom;     ///< NDT occupancy maps (seed 003)
+  update::MapUpdateConfig update;  ///< map update (its ndtom part is the section above)
+  /// Local NDT maps (seed 002); their cells, source and registration come from the sections
+  /// map:, source: and registration: (local_odometry_config()).
+  localmap::LocalOdometryConfig localmap;
   void validate() const;
 };
+
+/// The localmap: section completed by the map:, source: and registration: sections.
+localmap::LocalOdometryConfig local_odometry_config(const Config& cfg);
 
 /// Overrides the fields of `cfg` named in the YAML text; `origin` names the text in errors.
 void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& origin = "yaml");

@@ -22,6 +22,11 @@ struct CellStats {
   /// with T the point sums; the last term equals m n/(m+n) (mean_1 - mean_2)(...)^T.
   void merge(const CellStats& other);
 
+  /// Exact inverse of merge(): removes a subset `part` that was merged in before (the sliding
+  /// window's oldest scan). Eq. 1-2 solved for the remaining set; `part.count` must not exceed
+  /// `count` (InvalidArgument otherwise). Removing everything leaves an empty cell.
+  void subtract(const CellStats& part);
+
   /// Unbiased sample covariance S / (n - 1); zero for n < 2.
   Eigen::Matrix3d covariance() const;
 

@@ -5,6 +5,7 @@
 #include <tsl/robin_map.h>
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,17 @@ class NdtMap {
   void merge(const NdtMap& other);
   /// Adds (merges) prepared statistics into the voxel that contains `stats.mean`.
   void merge_cell(const CellStats& stats);
+  /// Exact inverse of merge(): removes, voxel by voxel, the statistics of a map merged in before
+  /// (CellStats::subtract); voxels left without points are erased. InvalidArgument if the cell
+  /// sizes differ or `part` holds a voxel this map does not.
+  void subtract(const NdtMap& part);
+  /// The same for statistics kept as (voxel key, cell) pairs, e.g. a scan's cells() and keys().
+  void subtract(std::span<const std::uint64_t> keys, std::span<const CellStats> cells);
+  /// Merges every cell of `other` moved by the rigid transform T_this_other (mean R mu + t,
+  /// scatter R S R^T) into the voxel of its moved mean: submaps re-anchored after a pose update.
+  void merge_transformed(const NdtMap& other, const Isometry3d& T_this_other);
+  /// Heap bytes held (cells, keys and the hash index).
+  std::size_t memory_bytes() const;
 
   const NdtMapConfig& config() const { return config_; }
   const std::string& frame() const { return frame_; }

@@ -35,7 +35,16 @@ struct NdtOmConfig {
   double eta = 0.3;                  ///< Eq. 8 scaling, in (0, 0.5]
   double sensor_sigma_m = 0.1;       ///< sigma_s of Eq. 7, metres
   double max_range_m = 0.0;          ///< longer rays only clear space up to this; 0 = no limit
+  /// Voxels holding a Gaussian whose most likely ray point (Eq. 6) lies within this distance
+  /// before the end point get no free evidence: a ray grazing a surface (the ground far away)
+  /// passes within the Gaussian's thickness over the last metres before it hits, which Eq. 7's
+  /// isotropic sigma_s does not cover. 0 = the paper's model. Metres (the default is ours,
+  /// measured on the map-update experiment, docs/ndtom.md).
+  double end_guard_m = 3.0;
   bool cluster_means = true;         ///< §III-D: one ray per scan-cluster mean, weighted by its count
+  /// false: every passed voxel gets beta, as in an occupancy grid and the original NDT-OM [10]
+  /// (the baseline of seed 003 §V).
+  bool ndt_sensor_model = true;
   /// A Gaussian whose voxel's log-odds falls to or below this is dropped (the structure has gone;
   /// the next hit starts a fresh one, seed 003 Fig. 1 case D).
   double reset_logodds = 0.0;
@@ -137,10 +146,14 @@ class NdtOmMap {
                    const Eigen::Vector3d& z, double weight, float free_delta, InsertStats& st) {
     const std::uint64_t bit = std::uint64_t{1} << i;
     b.observed |= bit;
-    if (b.gaussian & bit) {
+    if ((b.gaussian & bit) && config_.ndt_sensor_model) {
       gaussian_free_update(b, i, origin, dir, z, weight, st);
     } else {
       b.logodds[i] = std::max(b.logodds[i] + free_delta, clamp_min_);
+      if ((b.gaussian & bit) && b.logodds[i] <= config_.reset_logodds) {
+        drop_gaussian(b, i);
+        ++st.gaussians_reset;
+      }
     }
   }
   void gaussian_free_update(Block& b, int i, const Eigen::Vector3d& origin,

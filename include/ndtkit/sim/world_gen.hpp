@@ -21,8 +21,10 @@ struct Actor {
 
 World generate_static_world(const Scenario& sc, std::size_t drive_index);
 std::vector<Actor> generate_actors(const Scenario& sc, std::size_t drive_index);
-/// The actors at time t as a world of boxes.
-World pose_actors(const Route& route, const std::vector<Actor>& actors, double t);
+/// The actors at time t as a world of boxes. An actor whose centre comes within its half length
+/// plus 2 m of `ego_xy` (the recording vehicle) is left out: it would drive through the sensor.
+World pose_actors(const Route& route, const std::vector<Actor>& actors, double t,
+                  const Eigen::Vector2d* ego_xy = nullptr);
 
 /// Whether arc length s lies in the tunnel stretch (no GNSS there).
 bool in_tunnel(const Scenario& sc, double s);

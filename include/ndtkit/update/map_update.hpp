@@ -4,8 +4,8 @@
 // with the NDT sensor model (Eq. 4-8), and at the end
 //   - old cells whose voxel was observed free enough are removed (demolished buildings, moved
 //     cars, cut vegetation);
-//   - voxels that became occupied, hold enough points and were hit over a long enough time span
-//     are added as new cells (new structure). Moving objects pass through a voxel in well under
+//   - voxels that became occupied, hold enough points, were hit over a long enough time span and
+//     that no old cell explains (mean within 3 sigma) are added as new cells (new structure). Moving objects pass through a voxel in well under
 //     a second and then leave free space behind, so they never qualify, labelled or not;
 //   - kept NDT cells take the fused Gaussian (RCU, Eq. 1-3); kept EA-NDT cells keep their
 //     primitive-fitted shape and label, and count as "changed" when the drive's Gaussian in their
@@ -14,6 +14,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <vector>
 
 #include "ndtkit/io/kitti.hpp"
@@ -32,6 +33,8 @@ struct MapUpdateConfig {
   double min_static_s = 2.0;      ///< a new voxel must be hit over at least this time span, s
   double changed_l2 = 0.5;        ///< kept voxels below this L2 similarity count as changed
   int num_threads = 2;            ///< scan loading threads (insertion is sequential)
+  /// Labelled scans: classes new cells may have (EA-NDT maps model only some); empty = all.
+  std::function<bool(std::uint16_t)> keep_class;
   void validate() const;          ///< throws ConfigError naming the field
 };
 
@@ -41,6 +44,8 @@ struct MapUpdateReport {
   std::size_t kept = 0, removed = 0, added = 0, changed = 0;
   /// Voxels occupied at the end but hit over less than min_static_s (moving objects).
   std::size_t rejected_transient = 0;
+  /// Voxels occupied at the end that an old cell nearby already explains (within 3 sigma).
+  std::size_t explained = 0;
   std::size_t ndtom_cells = 0, ndtom_bytes = 0;
   double seconds = 0.0;
   std::vector<Eigen::Vector3d> removed_at, added_at, changed_at, kept_at;  ///< cell means

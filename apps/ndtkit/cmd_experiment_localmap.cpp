@@ -246,9 +246,7 @@ void register_experiment_localmap(CLI::App& exp) {
   cmd->add_option("--scenario", o->scenario, "scenario whose drive 1 is driven (default highway)");
   cmd->add_option("--duration", o->duration,
                   "drive length, s (default 120: 2.4 laps of the highway)");
-  cmd->add_option("--lidar", o->lidar, "vls128 or hdl64 (default hdl64)")
-      ->check(CLI::IsMember({"vls128", "hdl64"}));
-  cmd->add_option("--columns", o->columns, "lidar columns per revolution (default 1024)");
+  add_lidar_options(*cmd, o->lidar, o->columns);
   cmd->add_option("--imu", o->imu,
                   "gyro: rotation prediction and deskew from the simulated gyro; none")
       ->check(CLI::IsMember({"gyro", "none"}));

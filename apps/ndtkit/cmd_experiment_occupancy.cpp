@@ -260,8 +260,7 @@ void register_experiment_occupancy(CLI::App& exp) {
   cmd->add_option("--scenario", o->scenario, "scenario whose drive 2 holds the scene changes (default suburban)");
   cmd->add_option("--duration", o->duration, "seconds per lap (default 20)");
   cmd->add_option("--stride", o->stride, "insert every K-th scan (default 2)")->check(CLI::PositiveNumber);
-  cmd->add_option("--lidar", o->lidar, "vls128 or hdl64 (default hdl64)")->check(CLI::IsMember({"vls128", "hdl64"}));
-  cmd->add_option("--columns", o->columns, "lidar columns per revolution (default 1024)");
+  add_lidar_options(*cmd, o->lidar, o->columns);
   cmd->add_option("--resolution", o->resolution, "NDT-OM voxel, m (default 0.4)");
   cmd->add_option("--clamps", o->clamps, "clamping limits (default 10 50 250 1250 6250)");
   cmd->add_option("--caps", o->caps, "values of M (default 100 1000 10000 100000)");

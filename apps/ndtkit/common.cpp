@@ -26,6 +26,12 @@ void write_results(const std::filesystem::path& out_dir, const nlohmann::json& r
   if (print_json) std::cout << result.dump(2) << "\n";
 }
 
+void add_lidar_options(CLI::App& cmd, std::string& lidar, int& columns) {
+  cmd.add_option("--lidar", lidar, "vls128 or hdl64 (default " + lidar + ")")
+      ->check(CLI::IsMember({"vls128", "hdl64"}));
+  cmd.add_option("--columns", columns, "lidar columns per revolution (default " + std::to_string(columns) + ")");
+}
+
 config::Config load(const CommonOptions& o) {
   config::Config cfg;
   if (!o.config_path.empty()) cfg = config::load_config(o.config_path);

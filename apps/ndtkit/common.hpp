@@ -22,6 +22,8 @@ struct CommonOptions {
   int threads = 0;  ///< 0: keep the configured value
 };
 void add_common(CLI::App& cmd, CommonOptions& o);
+/// --lidar vls128|hdl64 and --columns N of the experiments that simulate their own drives.
+void add_lidar_options(CLI::App& cmd, std::string& lidar, int& columns);
 config::Config load(const CommonOptions& o);
 
 /// Seconds since t0 (steady clock).

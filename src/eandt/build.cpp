@@ -392,10 +392,7 @@ map::MapFileContent to_map_file_content(const EaNdtMap& m) {
     map::StoredCell s;
     s.mean = cell.stats.mean;
     s.intensity = static_cast<float>(cell.stats.intensity_mean);
-    const Eigen::Matrix3d cov = cell.stats.covariance();
-    s.cov = {static_cast<float>(cov(0, 0)), static_cast<float>(cov(0, 1)),
-             static_cast<float>(cov(0, 2)), static_cast<float>(cov(1, 1)),
-             static_cast<float>(cov(1, 2)), static_cast<float>(cov(2, 2))};
+    s.cov = map::pack_cov(cell.stats.covariance());
     s.count = cell.stats.count;
     s.label = cell.label;
     c.cells.push_back(s);

@@ -44,7 +44,7 @@ Localizer::Localizer(const registration::NdtTarget& map, LocalizerConfig config,
                      registration::RegistrationSettings settings, registration::SourceConfig source,
                      map::NdtMapConfig source_cells)
     : map_(map), cfg_(std::move(config)), settings_(settings), source_(source),
-      source_cells_(source_cells) {
+      source_cells_(source_cells), velocity_(cfg_.velocity_gain) {
   cfg_.validate();
   settings_.validate();
   source_.validate();
@@ -54,12 +54,12 @@ void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
                       const std::optional<Eigen::Isometry3d>& motion_per_scan, double scan_period_s) {
   // The first step() positions the scan at `stamp` itself: start one period earlier so that the
   // prediction lands there.
-  velocity_ = motion_per_scan.value_or(Eigen::Isometry3d::Identity());
+  velocity_ = SmoothedVelocity(cfg_.velocity_gain);
+  if (motion_per_scan) velocity_.update(*motion_per_scan);
   period_ = scan_period_s;
-  T_ = motion_per_scan ? T_map_lidar * velocity_.inverse() : T_map_lidar;
+  T_ = motion_per_scan ? T_map_lidar * motion_per_scan->inverse() : T_map_lidar;
   stamp_ = motion_per_scan ? stamp - scan_period_s : stamp;
   steps_ = 0;  // T_ is not an estimate yet: the velocity is only updated between estimates
-  velocity_known_ = motion_per_scan.has_value();
 }
 
 RegistrationResult Localizer::align(const PointCloud& scan, const Eigen::Isometry3d& init,
@@ -84,10 +84,10 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   est.stamp = stamp;
   // Prediction: constant velocity, scaled to this scan's time step.
   Eigen::Isometry3d predicted = T_;
-  const bool moving = velocity_known_;
+  const bool moving = velocity_.known();
   if (moving) {
     const double k = period_ > 0.0 ? (stamp - stamp_) / period_ : 1.0;
-    Eigen::Isometry3d motion = lie::se3_exp(lie::se3_log(velocity_) * k);
+    Eigen::Isometry3d motion = lie::se3_exp(lie::se3_log(velocity_.motion()) * k);
     if (gyro) motion.linear() = gyro->R_prev_curr;  // measured, not extrapolated
     predicted = T_ * motion;
   }
@@ -95,14 +95,10 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
   }
   PointCloud scan = cfg_.weather_filter ? filters::dror_filter(raw, cfg_.dror) : raw;
-  if (cfg_.drop_dynamic && scan.has_labels()) {
-    std::vector<std::uint8_t> keep(scan.size());
-    for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
-    scan = select(scan, keep);
-  }
+  if (cfg_.drop_dynamic) scan = map::without_transient(scan);
   if (cfg_.deskew && moving) {
     const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;
-    Eigen::Isometry3d sweep = lie::se3_exp(lie::se3_log(velocity_) * k);
+    Eigen::Isometry3d sweep = lie::se3_exp(lie::se3_log(velocity_.motion()) * k);
     if (gyro) sweep.linear() = gyro->R_sweep;
     scan = deskewed(scan, sweep, cfg_.sweep_period_s);
   }
@@ -159,18 +155,13 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
   }
   if (steps_ >= 1 && est.ok) {  // a failed scan keeps the last good velocity
-    const Eigen::Isometry3d measured = T_.inverse() * est.T_map_lidar;
-    // Exponential smoothing on se(3): the velocity also deskews the next scan, and an unsmoothed
-    // estimate feeds its own error back through the deskew (an oscillation that grows on D2D).
-    const double a = velocity_known_ ? cfg_.velocity_gain : 1.0;
-    velocity_ = lie::se3_exp(a * lie::se3_log(measured) + (1.0 - a) * lie::se3_log(velocity_));
+    velocity_.update(T_.inverse() * est.T_map_lidar);  // smoothed on se(3) (core/motion.hpp)
     const double dt = stamp - stamp_;
     if (dt > 0.0) period_ = dt;
   }
   T_ = est.T_map_lidar;
   stamp_ = stamp;
   ++steps_;
-  velocity_known_ = velocity_known_ || steps_ >= 2;
   est.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start)
                     .count();
   return est;

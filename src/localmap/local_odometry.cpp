@@ -67,25 +67,17 @@ LocalOdometryStep LocalNdtOdometry::step(const PointCloud& raw,
   const Isometry3d motion = T_prev_curr ? *T_prev_curr : velocity_.motion();
   const PointCloud scan = config_.period_s > 0.0 ? deskewed(raw, motion, config_.period_s) : raw;
   PointCloud kept = registration::range_filtered(scan, config_.source.min_range_m);
-  if (config_.drop_transient && kept.has_labels()) {
-    std::vector<std::uint8_t> keep(kept.size());
-    for (std::size_t i = 0; i < kept.size(); ++i) {
-      keep[i] = !map::is_transient_class(Label::semantic(kept.label[i]));
-    }
-    kept = select(kept, keep);
-  }
+  if (config_.drop_transient) kept = map::without_transient(kept);
   const Isometry3d predicted = n == 0 ? Isometry3d::Identity() : Isometry3d(poses_.back() * motion);
   out.T_odom_lidar = predicted;
   if (n > 0) {
     const registration::NdtTarget target = registration::make_target(local_map());
-    map::NdtMapConfig cells = config_.window.map;
-    cells.cell_size_m = config_.source.cell_size_m;
-    const auto source = registration::prepare_d2d_source(kept, config_.source, cells);
-    out.registration = registration::align_d2d(target, source, predicted, config_.registration);
-    out.rejected = target.size() == 0 || source.empty() ||
-                   !correction_within(predicted, out.registration.T_target_source,
-                                      config_.max_correction_m, config_.max_correction_deg);
-    if (!out.rejected) out.T_odom_lidar = out.registration.T_target_source;
+    const registration::GatedRegistration r = registration::align_d2d_gated(
+        target, kept, predicted, config_.source, config_.window.map, config_.registration,
+        config_.max_correction_m, config_.max_correction_deg);
+    out.registration = r.result;
+    out.rejected = r.rejected;
+    out.T_odom_lidar = r.T;
     // A rejected scan keeps the velocity (unless there is none yet).
     if (!out.rejected || !velocity_.known()) velocity_.update(poses_.back().inverse() * out.T_odom_lidar);
   } else if (T_prev_curr) {

@@ -11,6 +11,13 @@ bool is_transient_class(std::uint16_t c) {
   return c == 1 || (c >= 10 && c <= 32) || (c >= 252 && c <= 259);
 }
 
+PointCloud without_transient(const PointCloud& scan) {
+  if (!scan.has_labels()) return scan;
+  std::vector<std::uint8_t> keep(scan.size());
+  for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !is_transient_class(Label::semantic(scan.label[i]));
+  return select(scan, keep);
+}
+
 PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t f, const ScanFilter& filter,
                          io::ReadReport* read) {
   PointCloud scan = seq.scan(f, read);

@@ -159,9 +159,7 @@ MapFileContent to_map_file_content(const NdtMap& map) {
     StoredCell s;
     s.mean = c.mean;
     s.intensity = static_cast<float>(c.intensity_mean);
-    const Eigen::Matrix3d cov = c.covariance();
-    s.cov = {float(cov(0, 0)), float(cov(0, 1)), float(cov(0, 2)),
-             float(cov(1, 1)), float(cov(1, 2)), float(cov(2, 2))};
+    s.cov = pack_cov(c.covariance());
     s.count = c.count;
     content.cells.push_back(s);
   }
@@ -177,10 +175,7 @@ NdtMap from_map_file_content(const MapFileContent& content) {
   cfg.min_eigen_ratio = content.info.min_eigen_ratio;
   NdtMap map(cfg, content.info.frame);
   for (const StoredCell& s : content.cells) {
-    Eigen::Matrix3d cov;
-    cov << s.cov[0], s.cov[1], s.cov[2], s.cov[1], s.cov[3], s.cov[4], s.cov[2], s.cov[4],
-        s.cov[5];
-    map.merge_cell(CellStats::from_moments(s.count, s.mean, cov, s.intensity));
+    map.merge_cell(CellStats::from_moments(s.count, s.mean, unpack_cov(s.cov), s.intensity));
   }
   return map;
 }

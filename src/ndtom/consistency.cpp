@@ -11,9 +11,7 @@ namespace ndtkit::ndtom {
 namespace {
 
 // The same isotropic floor as the sensor model, so single-point cells compare sensibly.
-Eigen::Matrix3d floored(const Eigen::Matrix3d& P, double res) {
-  return P + 0.0025 * res * res * Eigen::Matrix3d::Identity();
-}
+Eigen::Matrix3d floored(const Eigen::Matrix3d& P, double res) { return P + covariance_floor(res); }
 
 }  // namespace
 

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/ndtom/occupancy_map.hpp"
 
+#include "ndtkit/map/map_file.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -90,10 +92,8 @@ void NdtOmMap::gaussian_free_update(Block& b, int i, const Eigen::Vector3d& orig
   ++st.gaussian_visits;
   const Gaussian& g = b.gaussians[rank_below(b.gaussian, i)];
   const Eigen::Vector3d mu(g.mean[0], g.mean[1], g.mean[2]);
-  Eigen::Matrix3d P;
-  P << g.cov[0], g.cov[1], g.cov[2], g.cov[1], g.cov[3], g.cov[4], g.cov[2], g.cov[4], g.cov[5];
   // A small isotropic floor keeps one- and two-point cells and flat planes invertible.
-  P.diagonal().array() += 0.0025 * config_.resolution_m * config_.resolution_m;
+  const Eigen::Matrix3d P = map::unpack_cov(g.cov) + covariance_floor(config_.resolution_m);
   const RayLikelihood r = ray_likelihood(origin, dir, z, mu, P.inverse(), config_.sensor_sigma_m);
   if (config_.end_guard_m > 0 && (z - origin).dot(dir) - r.t_hat < config_.end_guard_m) return;
   const double p = std::max(1e-3, occupied_cell_evidence(r, config_.eta));  // Eq. 8
@@ -111,20 +111,17 @@ void NdtOmMap::merge_gaussian(Block& b, int i, const map::CellStats& add) {
   map::CellStats merged = add;
   if (b.gaussian & bit) {
     const Gaussian& g = b.gaussians[slot];
-    Eigen::Matrix3d P;
-    P << g.cov[0], g.cov[1], g.cov[2], g.cov[1], g.cov[3], g.cov[4], g.cov[2], g.cov[4], g.cov[5];
     merged = map::CellStats::from_moments(static_cast<std::uint32_t>(g.count),
-                                          Eigen::Vector3d(g.mean[0], g.mean[1], g.mean[2]), P, 0.0);
+                                          Eigen::Vector3d(g.mean[0], g.mean[1], g.mean[2]),
+                                          map::unpack_cov(g.cov), 0.0);
     merged.merge(add);  // Eq. 1-2
   } else {
     b.gaussians.insert(b.gaussians.begin() + slot, Gaussian{});
     b.gaussian |= bit;
   }
-  const Eigen::Matrix3d P = merged.covariance();
   Gaussian& g = b.gaussians[slot];
   for (int k = 0; k < 3; ++k) g.mean[k] = static_cast<float>(merged.mean[k]);
-  g.cov = {static_cast<float>(P(0, 0)), static_cast<float>(P(0, 1)), static_cast<float>(P(0, 2)),
-           static_cast<float>(P(1, 1)), static_cast<float>(P(1, 2)), static_cast<float>(P(2, 2))};
+  g.cov = map::pack_cov(merged.covariance());
   // Eq. 3: the mean and covariance stay, the weight of T and S is capped at M points.
   g.count = static_cast<float>(std::min<double>(merged.count, config_.max_points));
 }
@@ -326,7 +323,7 @@ CellView NdtOmMap::view(const Block& b, const VoxelCoord& bc, int i) {
   if (v.has_gaussian) {
     const Gaussian& g = b.gaussians[rank_below(b.gaussian, i)];
     v.mean = Eigen::Vector3d(g.mean[0], g.mean[1], g.mean[2]);
-    v.cov << g.cov[0], g.cov[1], g.cov[2], g.cov[1], g.cov[3], g.cov[4], g.cov[2], g.cov[4], g.cov[5];
+    v.cov = map::unpack_cov(g.cov);
     v.count = g.count;
   }
   return v;

@@ -51,14 +51,12 @@ TrackedScan NdtOmTracker::track(const PointCloud& raw, const std::optional<Eigen
     const auto t0 = Clock::now();
     const registration::NdtTarget target =
         make_local_target(map_, guess.translation(), config_.target_radius_m);
-    map::NdtMapConfig cells;
-    cells.cell_size_m = config_.source.cell_size_m;
-    const auto source = registration::prepare_d2d_source(scan, config_.source, cells);
-    out.registration = registration::align_d2d(target, source, guess, config_.registration);
-    out.rejected = target.size() == 0 || source.empty() ||
-                   !correction_within(guess, out.registration.T_target_source, config_.max_correction_m,
-                                      config_.max_correction_deg);
-    out.T_map_lidar = out.rejected ? guess : out.registration.T_target_source;
+    const registration::GatedRegistration r = registration::align_d2d_gated(
+        target, scan, guess, config_.source, map::NdtMapConfig{}, config_.registration,
+        config_.max_correction_m, config_.max_correction_deg);
+    out.registration = r.result;
+    out.rejected = r.rejected;
+    out.T_map_lidar = r.T;
     if (!out.rejected || !velocity_.known()) velocity_.update(poses_.back().inverse() * out.T_map_lidar);
     out.register_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   }

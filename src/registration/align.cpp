@@ -8,6 +8,7 @@
 #include <chrono>
 
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/core/motion.hpp"
 #include "ndtkit/registration/ndt_cost.hpp"
 
 namespace ndtkit::registration {
@@ -96,8 +97,8 @@ RegistrationResult optimise(const Eval& eval, const Eigen::Isometry3d& T_init,
         // No decrease along a descent direction. Near the minimum the cost's discontinuities
         // (points changing cells) cause this: converged if the Newton step is within 10x the
         // tolerance, otherwise a real failure.
-        res.reason = is_small(0.1 * newton, s) ? StopReason::converged
-                                               : StopReason::line_search_failed;
+        res.reason =
+            is_small(0.1 * newton, s) ? StopReason::converged : StopReason::line_search_failed;
         break;
       }
       // A short accepted step only means convergence if it was the full Newton step (checked at
@@ -178,6 +179,22 @@ std::vector<Eigen::Vector3d> to_points(const PointCloud& cloud) {
   for (const auto& p : cloud.xyz) {
     if (p.allFinite()) out.push_back(p.cast<double>());
   }
+  return out;
+}
+
+GatedRegistration align_d2d_gated(const NdtTarget& target, const PointCloud& scan,
+                                  const Eigen::Isometry3d& predicted, const SourceConfig& source,
+                                  const map::NdtMapConfig& cells,
+                                  const RegistrationSettings& settings, double max_correction_m,
+                                  double max_correction_deg) {
+  GatedRegistration out;
+  out.T = predicted;
+  const std::vector<Gaussian> src = prepare_d2d_source(scan, source, cells);
+  out.result = align_d2d(target, src, predicted, settings);
+  out.rejected = target.size() == 0 || src.empty() ||
+                 !correction_within(predicted, out.result.T_target_source, max_correction_m,
+                                    max_correction_deg);
+  if (!out.rejected) out.T = out.result.T_target_source;
   return out;
 }
 

@@ -148,10 +148,8 @@ NdtTarget make_target(const map::MapFileContent& content) {
   cells.reserve(content.cells.size());
   for (const map::StoredCell& c : content.cells) {
     if (c.count < content.info.min_points_per_cell) continue;
-    Eigen::Matrix3d cov;
-    cov << c.cov[0], c.cov[1], c.cov[2], c.cov[1], c.cov[3], c.cov[4], c.cov[2], c.cov[4], c.cov[5];
     Gaussian g;
-    if (make_gaussian(c.mean, cov, content.info.min_eigen_ratio, c.count, c.label, g)) {
+    if (make_gaussian(c.mean, map::unpack_cov(c.cov), content.info.min_eigen_ratio, c.count, c.label, g)) {
       cells.push_back(g);
     }
   }

@@ -17,17 +17,6 @@
 namespace ndtkit::update {
 namespace {
 
-Eigen::Matrix3d stored_cov(const std::array<float, 6>& c) {
-  Eigen::Matrix3d P;
-  P << c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5];
-  return P;
-}
-
-std::array<float, 6> pack_cov(const Eigen::Matrix3d& P) {
-  return {static_cast<float>(P(0, 0)), static_cast<float>(P(0, 1)), static_cast<float>(P(0, 2)),
-          static_cast<float>(P(1, 1)), static_cast<float>(P(1, 2)), static_cast<float>(P(2, 2))};
-}
-
 /// What the drive did to a voxel that was not in the old map.
 struct Candidate {
   double first_t = 0.0, last_t = 0.0;
@@ -38,7 +27,7 @@ struct Candidate {
 };
 
 double similarity(const map::CellStats& a, const ndtom::CellView& b, double res) {
-  const Eigen::Matrix3d floor = 0.0025 * res * res * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d floor = ndtom::covariance_floor(res);
   return ndtom::l2_similarity(a.mean, a.covariance() + floor, b.mean, b.cov + floor);
 }
 
@@ -57,16 +46,17 @@ void MapUpdateConfig::validate() const {
 }
 
 map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSequence& seq,
-                               const std::vector<std::size_t>& frames, const MapUpdateConfig& cfg_in,
-                               const map::ScanFilter& filter, MapUpdateReport* report,
-                               const map::Progress& progress) {
+                               const std::vector<std::size_t>& frames,
+                               const MapUpdateConfig& cfg_in, const map::ScanFilter& filter,
+                               MapUpdateReport* report, const map::Progress& progress) {
   cfg_in.validate();
   if (!seq.has_poses()) throw InvalidArgument(seq.dir().string() + ": map update needs poses.txt");
   const auto t_start = std::chrono::steady_clock::now();
   MapUpdateConfig cfg = cfg_in;
   cfg.ndtom.resolution_m = old.info.cell_size_m;
   const double res = cfg.ndtom.resolution_m, inv = 1.0 / res;
-  const std::uint32_t min_points = cfg.min_points > 0 ? cfg.min_points : old.info.min_points_per_cell;
+  const std::uint32_t min_points =
+      cfg.min_points > 0 ? cfg.min_points : old.info.min_points_per_cell;
   ndtom::NdtOmMap om(cfg.ndtom);
   MapUpdateReport rep;
   rep.cells_before = old.cells.size();
@@ -76,7 +66,8 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
   by_voxel.reserve(old.cells.size());
   for (std::uint32_t i = 0; i < old.cells.size(); ++i) {
     const VoxelCoord c = voxel_coord(old.cells[i].mean, inv);
-    if (!voxel_in_range(c)) throw InvalidArgument("map update: a cell lies outside the voxel key range");
+    if (!voxel_in_range(c))
+      throw InvalidArgument("map update: a cell lies outside the voxel key range");
     by_voxel.emplace_back(pack_voxel(c), i);
   }
   std::sort(by_voxel.begin(), by_voxel.end());
@@ -92,8 +83,8 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     map::CellStats s;
     while (e < by_voxel.size() && by_voxel[e].first == by_voxel[b].first) {
       const map::StoredCell& c = old.cells[by_voxel[e].second];
-      s.merge(map::CellStats::from_moments(std::max<std::uint32_t>(c.count, 1), c.mean, stored_cov(c.cov),
-                                           c.intensity));
+      s.merge(map::CellStats::from_moments(std::max<std::uint32_t>(c.count, 1), c.mean,
+                                           map::unpack_cov(c.cov), c.intensity));
       ++e;
     }
     old_index.emplace(by_voxel[b].first, static_cast<std::uint32_t>(voxels.size()));
@@ -154,14 +145,15 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     const bool seen = om.cell(unpack_voxel(v.key), c);
     if (seen && c.logodds <= cfg.remove_logodds) {
       rep.removed += v.end - v.begin;
-      for (std::uint32_t k = v.begin; k < v.end; ++k) rep.removed_at.push_back(old.cells[by_voxel[k].second].mean);
+      for (std::uint32_t k = v.begin; k < v.end; ++k)
+        rep.removed_at.push_back(old.cells[by_voxel[k].second].mean);
       continue;
     }
     const bool changed = seen && c.has_gaussian && similarity(v.stats, c, res) < cfg.changed_l2;
     if (!ea && seen && c.has_gaussian && c.count >= min_points) {
       map::StoredCell s;
       s.mean = c.mean;
-      s.cov = pack_cov(c.cov);
+      s.cov = map::pack_cov(c.cov);
       s.count = static_cast<std::uint32_t>(c.count);
       s.intensity = static_cast<float>(v.stats.intensity_mean);
       out.cells.push_back(s);
@@ -180,7 +172,7 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
   // structure: EA-NDT cells span several voxels but seed only the voxel of their mean.
   std::vector<Eigen::Matrix3d> old_icov(old.cells.size());
   for (std::size_t i = 0; i < old.cells.size(); ++i) {
-    old_icov[i] = (stored_cov(old.cells[i].cov) + 0.0025 * res * res * Eigen::Matrix3d::Identity()).inverse();
+    old_icov[i] = (map::unpack_cov(old.cells[i].cov) + ndtom::covariance_floor(res)).inverse();
   }
   const auto explained = [&](const Eigen::Vector3d& m) {
     const VoxelCoord c = voxel_coord(m, inv);
@@ -199,7 +191,8 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     return false;
   };
   std::vector<std::pair<std::uint64_t, Candidate>> sorted(candidates.begin(), candidates.end());
-  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::sort(sorted.begin(), sorted.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& [key, cand] : sorted) {
     ndtom::CellView c;
     if (!om.cell(unpack_voxel(key), c) || !c.occupied() || c.logodds < cfg.add_logodds ||
@@ -217,9 +210,10 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     }
     map::StoredCell s;
     s.mean = c.mean;
-    s.cov = pack_cov(c.cov);
+    s.cov = map::pack_cov(c.cov);
     s.count = static_cast<std::uint32_t>(c.count);
-    s.intensity = cand.intensity_n > 0 ? static_cast<float>(cand.intensity_sum / cand.intensity_n) : 0.0f;
+    s.intensity =
+        cand.intensity_n > 0 ? static_cast<float>(cand.intensity_sum / cand.intensity_n) : 0.0f;
     if (ea && cand.vote_count > 0 && cand.vote < 256) {
       map::LabelVector lv;
       lv.class_a = static_cast<std::uint8_t>(cand.vote);
@@ -246,16 +240,21 @@ void write_change_png(const std::filesystem::path& png, const MapUpdateReport& r
   if (box.isEmpty()) box.extend(Eigen::Vector2d::Zero());
   box.extend(box.min() - Eigen::Vector2d::Constant(5));
   box.extend(box.max() + Eigen::Vector2d::Constant(5));
-  const int W = static_cast<int>(box.sizes().x() / px) + 1, H = static_cast<int>(box.sizes().y() / px) + 1;
-  if (static_cast<double>(W) * H > 1e8) throw InvalidArgument(png.string() + ": image too large; use a coarser pixel");
+  const int W = static_cast<int>(box.sizes().x() / px) + 1,
+            H = static_cast<int>(box.sizes().y() / px) + 1;
+  if (static_cast<double>(W) * H > 1e8)
+    throw InvalidArgument(png.string() + ": image too large; use a coarser pixel");
   std::vector<std::uint8_t> img(static_cast<std::size_t>(W) * H * 3, 255);
-  const auto draw = [&](const std::vector<Eigen::Vector3d>& pts, std::array<std::uint8_t, 3> col, int rad) {
+  const auto draw = [&](const std::vector<Eigen::Vector3d>& pts, std::array<std::uint8_t, 3> col,
+                        int rad) {
     for (const auto& p : pts) {
-      const int c = static_cast<int>((p.x() - box.min().x()) / px), row = static_cast<int>((box.max().y() - p.y()) / px);
+      const int c = static_cast<int>((p.x() - box.min().x()) / px),
+                row = static_cast<int>((box.max().y() - p.y()) / px);
       for (int dr = -rad; dr <= rad; ++dr)
         for (int dc = -rad; dc <= rad; ++dc) {
           if (row + dr < 0 || row + dr >= H || c + dc < 0 || c + dc >= W) continue;
-          std::copy(col.begin(), col.end(), img.begin() + 3 * (static_cast<std::size_t>(row + dr) * W + c + dc));
+          std::copy(col.begin(), col.end(),
+                    img.begin() + 3 * (static_cast<std::size_t>(row + dr) * W + c + dc));
         }
     }
   };

@@ -19,8 +19,10 @@ class SmoothedVelocity {
   bool known() const { return known_; }
   /// The first measurement is taken as it is; later ones with weight `gain`.
   void update(const Eigen::Isometry3d& measured) {
-    motion_ = known_ ? lie::se3_exp(gain_ * lie::se3_log(measured) + (1.0 - gain_) * lie::se3_log(motion_))
-                     : measured;
+    motion_ =
+        known_
+            ? lie::se3_exp(gain_ * lie::se3_log(measured) + (1.0 - gain_) * lie::se3_log(motion_))
+            : measured;
     known_ = true;
   }
 

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "ndtkit/core/motion.hpp"
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/filters/weather.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -92,10 +93,9 @@ class Localizer {
   registration::SourceConfig source_;
   map::NdtMapConfig source_cells_;
   Eigen::Isometry3d T_ = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  ///< T_prev^-1 T_cur per scan
+  SmoothedVelocity velocity_;  ///< T_prev^-1 T_cur per scan
   double stamp_ = 0.0, period_ = 0.1;
   int steps_ = 0;               ///< scans positioned since reset()
-  bool velocity_known_ = false;
 };
 
 

@@ -44,6 +44,18 @@ struct MapFileInfo {
   std::uint64_t file_bytes = 0;  ///< total size on disk
 };
 
+/// A symmetric covariance as its upper triangle xx xy xz yy yz zz in floats (the stored layout),
+/// and back.
+inline std::array<float, 6> pack_cov(const Eigen::Matrix3d& P) {
+  return {static_cast<float>(P(0, 0)), static_cast<float>(P(0, 1)), static_cast<float>(P(0, 2)),
+          static_cast<float>(P(1, 1)), static_cast<float>(P(1, 2)), static_cast<float>(P(2, 2))};
+}
+inline Eigen::Matrix3d unpack_cov(const std::array<float, 6>& c) {
+  Eigen::Matrix3d P;
+  P << c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5];
+  return P;
+}
+
 /// One cell as stored (values already in float precision).
 struct StoredCell {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();  ///< map frame (origin added back on read)

@@ -38,6 +38,9 @@ struct ScanFilter {
 /// returns), vehicles and people (10-32) and every moving-* class (252-259).
 bool is_transient_class(std::uint16_t semantic);
 
+/// The scan without its points of transient classes; unlabelled scans are returned unchanged.
+PointCloud without_transient(const PointCloud& scan);
+
 /// Scan `frame` of `seq` in the map frame (= first lidar frame, "lidar0"): read, motion-compensated
 /// when it has per-point times (the motion between its pose and the next one, the previous one
 /// for the last scan, spread over one sweep), filtered by `filter`. `points_read` and

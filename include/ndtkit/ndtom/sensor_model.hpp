@@ -50,4 +50,11 @@ inline double l2_similarity(const Eigen::Vector3d& mu1, const Eigen::Matrix3d& P
   return std::exp(-0.5 * d.dot(S.ldlt().solve(d)));
 }
 
+/// The isotropic floor (0.0025 res^2) added to a voxel Gaussian's covariance wherever it is
+/// inverted or compared, so one- and two-point cells and flat planes stay well conditioned (ours;
+/// docs/ndtom.md, deviations).
+inline Eigen::Matrix3d covariance_floor(double resolution_m) {
+  return 0.0025 * resolution_m * resolution_m * Eigen::Matrix3d::Identity();
+}
+
 }  // namespace ndtkit::ndtom

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/registration/types.hpp"
 
@@ -25,6 +26,21 @@ RegistrationResult align_p2d(const NdtTarget& target, std::span<const Eigen::Vec
 RegistrationResult align_d2d(const NdtTarget& target, std::span<const Gaussian> source,
                              const Eigen::Isometry3d& T_target_source_init,
                              const RegistrationSettings& settings = {});
+
+/// D2D of a scan (lidar frame) to `target` from the prediction, as scan-by-scan estimators use it:
+/// the scan's source NDT (prepare_d2d_source with `cells`), align_d2d, and a gate. The result is
+/// `rejected`, and T is the prediction, when the target or the source is empty or the estimate
+/// moves the prediction by more than max_correction_m / max_correction_deg.
+struct GatedRegistration {
+  RegistrationResult result;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  bool rejected = false;
+};
+GatedRegistration align_d2d_gated(const NdtTarget& target, const PointCloud& scan,
+                                  const Eigen::Isometry3d& predicted, const SourceConfig& source,
+                                  const map::NdtMapConfig& cells,
+                                  const RegistrationSettings& settings, double max_correction_m,
+                                  double max_correction_deg);
 
 /// Finite points of a cloud as doubles (the P2D source).
 std::vector<Eigen::Vector3d> to_points(const PointCloud& cloud);

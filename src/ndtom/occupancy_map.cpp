@@ -71,7 +71,39 @@ std::uint32_t NdtOmMap::lookup(std::uint64_t key) {
   return it->second;
 }
 
-NdtOmMap::Block& NdtOmMap::block_at(const VoxelCoord& bc) { return blocks_[lookup(pack_voxel(bc))]; }
+NdtOmMap::Block& NdtOmMap::block_at(const VoxelCoord& bc) { return blocks_[block_index(bc)]; }
+
+void NdtOmMap::begin_dense_blocks(const VoxelCoord& lo_voxel, const VoxelCoord& hi_voxel) {
+  const VoxelCoord lo(lo_voxel.x() >> kBlockBits, lo_voxel.y() >> kBlockBits, lo_voxel.z() >> kBlockBits);
+  const VoxelCoord hi(hi_voxel.x() >> kBlockBits, hi_voxel.y() >> kBlockBits, hi_voxel.z() >> kBlockBits);
+  const VoxelCoord n = hi - lo + VoxelCoord::Ones();
+  const double count = static_cast<double>(n.x()) * n.y() * n.z();
+  if (count > static_cast<double>(kMaxDenseSlots)) {
+    dense_.active = false;
+    return;
+  }
+  // Block indices stay valid until remove_outside() compacts the blocks, so the slots of the
+  // previous scan's box that overlap this one are carried over instead of looked up again.
+  std::vector<std::uint32_t>& next = dense_.spare;
+  next.assign(static_cast<std::size_t>(count), kNoBlock);
+  if (dense_.active) {
+    const VoxelCoord a = lo.cwiseMax(dense_.lo);
+    const VoxelCoord b = hi.cwiseMin(dense_.lo + VoxelCoord(dense_.nx - 1, dense_.ny - 1, dense_.nz - 1));
+    for (int z = a.z(); z <= b.z(); ++z) {
+      for (int y = a.y(); y <= b.y(); ++y) {
+        if (a.x() > b.x()) break;
+        const std::uint32_t* from = &dense_.slots[dense_slot(VoxelCoord(a.x(), y, z) - dense_.lo, dense_.nx, dense_.ny)];
+        std::copy(from, from + (b.x() - a.x() + 1), &next[dense_slot(VoxelCoord(a.x(), y, z) - lo, n.x(), n.y())]);
+      }
+    }
+  }
+  dense_.slots.swap(next);
+  dense_.lo = lo;
+  dense_.nx = n.x();
+  dense_.ny = n.y();
+  dense_.nz = n.z();
+  dense_.active = true;
+}
 
 const NdtOmMap::Block* NdtOmMap::find_block(const VoxelCoord& bc) const {
   if (!voxel_in_range(bc)) return nullptr;
@@ -193,6 +225,24 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     sc->s2(2, 2) += qz * qz;
   }
   for (ScanCell& c : cells) c.s2 = c.s2.selfadjointView<Eigen::Upper>();
+  {
+    VoxelCoord lo = voxel_coord(origin, inv_res_), hi = lo;
+    for (const ScanCell& c : cells) {
+      lo = lo.cwiseMin(c.coord);
+      hi = hi.cwiseMax(c.coord);
+    }
+    for (const Eigen::Vector3d& z : far_ends) {
+      const VoxelCoord c = voxel_coord(z, inv_res_);
+      if (!voxel_in_range(c)) continue;
+      lo = lo.cwiseMin(c);
+      hi = hi.cwiseMax(c);
+    }
+    if (voxel_in_range(lo) && voxel_in_range(hi)) {
+      begin_dense_blocks(lo, hi);
+    } else {
+      dense_.active = false;
+    }
+  }
 
   // 2. Mark this scan's end cells: a voxel hit in this scan gets no free evidence from it
   //    (occupied wins, as in occupancy grids).
@@ -285,6 +335,7 @@ std::size_t NdtOmMap::remove_outside(const Eigen::Vector3d& center, double radiu
   const double r2 = radius_m * radius_m;
   std::size_t removed = 0;
   clear_cache();
+  dense_.active = false;
   for (std::size_t k = 0; k < blocks_.size();) {
     const VoxelCoord bc = unpack_voxel(block_keys_[k]);
     const Eigen::Vector2d mid = (bc.head<2>().cast<double>().array() + 0.5).matrix() * block_m;
@@ -353,7 +404,8 @@ std::size_t NdtOmMap::num_gaussians() const {
 
 std::size_t NdtOmMap::scratch_bytes() const {
   return scratch_.index.bucket_count() * 16 + scratch_.cells.capacity() * sizeof(ScanCell) +
-         (scratch_.far_ends.capacity() + scratch_.points.capacity()) * sizeof(Eigen::Vector3d);
+         (scratch_.far_ends.capacity() + scratch_.points.capacity()) * sizeof(Eigen::Vector3d) +
+         (dense_.slots.capacity() + dense_.spare.capacity()) * sizeof(std::uint32_t);
 }
 
 std::size_t NdtOmMap::memory_bytes() const {

@@ -220,3 +220,36 @@ TEST(NdtOm, ClusterMeansAgreeWithPerRayUpdatesAndStaySmall) {
     EXPECT_LT((p - next.T_world_lidar.translation().head<2>()).norm(), 20.0 + 2.0);
   });
 }
+
+// The dense block index (moved from scan to scan, slots carried over) must address exactly the
+// blocks the hash index does: a map whose index is reset before every scan, and scans whose box
+// is too large for it (a far return), give bit-identical cells.
+TEST(NdtOm, TheMovingBlockIndexAddressesTheSameBlocksAsTheHashIndex) {
+  const sim::Scenario sc = tiny_scenario();
+  const sim::DriveSimulator drive(sc, 0);
+  NdtOmConfig cfg;
+  cfg.resolution_m = 1.0;
+  NdtOmMap carried(cfg), fresh(cfg);
+  for (std::size_t k = 0; k < drive.size(); ++k) {
+    const sim::SimScan s = drive.scan(k);
+    std::vector<Eigen::Vector3d> pts;
+    for (std::size_t i = 0; i < s.cloud.size(); ++i) pts.push_back(s.T_world_lidar * s.cloud.xyz[i].cast<double>());
+    // Every fourth scan holds a return 5 km up: its box exceeds the dense index, which falls back.
+    if (k % 4 == 3) pts.emplace_back(s.T_world_lidar.translation() + Eigen::Vector3d(0, 0, 5000));
+    carried.insert_points(pts, s.T_world_lidar.translation());
+    fresh.remove_outside(s.T_world_lidar.translation(), 1e9);  // removes nothing, resets the index
+    fresh.insert_points(pts, s.T_world_lidar.translation());
+  }
+  ASSERT_EQ(carried.num_cells(), fresh.num_cells());
+  ASSERT_GT(carried.num_cells(), 1000u);
+  std::size_t compared = 0;
+  carried.for_each_cell([&](const CellView& a) {
+    CellView b;
+    ASSERT_TRUE(fresh.cell(a.coord, b));
+    EXPECT_EQ(a.logodds, b.logodds);
+    EXPECT_EQ(a.has_gaussian, b.has_gaussian);
+    EXPECT_EQ(a.mean, b.mean);
+    ++compared;
+  });
+  EXPECT_EQ(compared, carried.num_cells());
+}

@@ -169,6 +169,36 @@ class NdtOmMap {
   std::uint32_t lookup(std::uint64_t key);
   void clear_cache();
 
+  /// Dense index of the blocks inside the box spanned by the sensor and the scan's end cells,
+  /// which holds every voxel a ray of that scan can pass (a segment stays in its box). Moved
+  /// with each scan; slots are filled on first use; a box over kMaxDenseSlots falls back to
+  /// lookup(). Written here because the hash index plus cache cost ~14 % of a 1 m insertion.
+  struct DenseBlocks {
+    VoxelCoord lo = VoxelCoord::Zero();
+    int nx = 0, ny = 0, nz = 0;
+    bool active = false;
+    std::vector<std::uint32_t> slots, spare;
+  };
+  static std::size_t dense_slot(const VoxelCoord& d, int nx, int ny) {
+    return (static_cast<std::size_t>(d.z()) * ny + d.y()) * nx + d.x();
+  }
+  static constexpr std::size_t kMaxDenseSlots = std::size_t{1} << 20;
+  void begin_dense_blocks(const VoxelCoord& lo_voxel, const VoxelCoord& hi_voxel);
+  std::uint32_t block_index(const VoxelCoord& block_coord) {
+    if (dense_.active) {
+      const VoxelCoord d = block_coord - dense_.lo;
+      if (static_cast<unsigned>(d.x()) < static_cast<unsigned>(dense_.nx) &&
+          static_cast<unsigned>(d.y()) < static_cast<unsigned>(dense_.ny) &&
+          static_cast<unsigned>(d.z()) < static_cast<unsigned>(dense_.nz)) {
+        std::uint32_t& slot = dense_.slots[dense_slot(d, dense_.nx, dense_.ny)];
+        if (slot == kNoBlock) slot = lookup(pack_voxel(block_coord));
+        return slot;
+      }
+    }
+    return lookup(pack_voxel(block_coord));
+  }
+  static constexpr std::uint32_t kNoBlock = ~std::uint32_t{0};
+
   /// Reused between scans so that insertion allocates nothing in steady state.
   struct Scratch {
     tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index;
@@ -180,6 +210,7 @@ class NdtOmMap {
   NdtOmConfig config_;
   Scratch scratch_;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> cache_;
+  DenseBlocks dense_;
   double inv_res_;
   double l_hit_, l_free_;
   float clamp_min_;

@@ -52,22 +52,23 @@ void traverse_segment(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double
   int x = c0.x(), y = c0.y(), z = c0.z();
   int n = lx + ly + lz;
   int axis = -1;
+  // An axis without steps left gets t = inf, so the nearest boundary alone picks the axis.
+  if (lx == 0) tx = inf;
+  if (ly == 0) ty = inf;
+  if (lz == 0) tz = inf;
   while (n-- > 0) {
     visit(VoxelCoord(x, y, z), axis);
-    if (lx > 0 && (ly == 0 || tx <= ty) && (lz == 0 || tx <= tz)) {
+    if (tx <= ty && tx <= tz) {
       x += sx;
-      tx += dtx;
-      --lx;
+      tx = --lx > 0 ? tx + dtx : inf;
       axis = 0;
-    } else if (ly > 0 && (lz == 0 || ty <= tz)) {
+    } else if (ty <= tz) {
       y += sy;
-      ty += dty;
-      --ly;
+      ty = --ly > 0 ? ty + dty : inf;
       axis = 1;
     } else {
       z += sz;
-      tz += dtz;
-      --lz;
+      tz = --lz > 0 ? tz + dtz : inf;
       axis = 2;
     }
   }

@@ -73,11 +73,12 @@ loops:
   sigma_m: 0.05  # loop edge sigma, translation, m
   sigma_deg: 0.1  # loop edge sigma, rotation, deg
 georef:
-  odometry_covariance_scale: 10  # odometry edges: ICP covariance multiplied by this
-  odometry_min_sigma_m: 0.003  # odometry edge sigma floor, translation, m
-  odometry_min_sigma_deg: 0.1  # odometry edge sigma floor, rotation, deg
-  gyro_sigma_deg: 0.01  # gyro edges between consecutive scans (sigma, deg; 0 = none)
+  odometry_covariance_scale: 1  # odometry edges: ICP covariance multiplied by this
+  odometry_min_sigma_m: 0.001  # odometry edge sigma floor, translation, m
+  odometry_min_sigma_deg: 0.01  # odometry edge sigma floor, rotation, deg
+  gyro_sigma_deg: 0  # gyro edges between consecutive scans (sigma, deg; 0 = none)
   gnss_min_sigma_m: 0.01  # GNSS prior sigma floor, m
+  gnss_vertical_factor: 1.5  # GNSS priors: vertical sigma = this x the fix's sigma
   gnss_huber_sigmas: 3  # GNSS priors: Huber kink, sigmas
   loop_cauchy: 1  # loop edges: Cauchy scale, whitened units
   graph_max_iterations: 100  # pose graph solver iterations

@@ -78,6 +78,7 @@ void GeorefConfig::validate() const {
   if (!(odometry_min_sigma_m > 0.0 && odometry_min_sigma_deg > 0.0))
     throw ConfigError("georef: odometry sigma floors must be > 0");
   if (!(gnss_min_sigma_m > 0.0)) throw ConfigError("georef.gnss_min_sigma_m must be > 0");
+  if (!(gnss_vertical_factor > 0.0)) throw ConfigError("georef.gnss_vertical_factor must be > 0");
   if (!(gyro_sigma_deg >= 0.0)) throw ConfigError("georef.gyro_sigma_deg must be >= 0");
   if (num_threads < 1) throw ConfigError("georef.num_threads must be >= 1");
 }
@@ -160,7 +161,8 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
     T_world_odom = gi.T_world_lidar.front();
     for (std::size_t k = 0; k < n; ++k) {
       if (const auto f = io::interpolate_fix(gnss, r.stamps[k], cfg.gnss_ins.max_gap_s)) {
-        priors.push_back({k, f->position, std::max(cfg.gnss_min_sigma_m, f->sigma_m)});
+        const double sigma = std::max(cfg.gnss_min_sigma_m, f->sigma_m);
+        priors.push_back({k, f->position, sigma, sigma * cfg.gnss_vertical_factor});
       }
     }
   }

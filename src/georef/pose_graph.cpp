@@ -51,10 +51,10 @@ struct RotationCost {
 
 struct PositionCost {
   Eigen::Vector3d z;
-  double inv_sigma;
+  double inv_sigma, inv_sigma_up;
   template <typename T>
   bool operator()(const T* p, T* res) const {
-    for (int i = 0; i < 3; ++i) res[i] = (p[i] - T(z[i])) * T(inv_sigma);
+    for (int i = 0; i < 3; ++i) res[i] = (p[i] - T(z[i])) * T(i == 2 ? inv_sigma_up : inv_sigma);
     return true;
   }
 };
@@ -114,9 +114,12 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
   }
   for (const PositionPrior& pr : priors) {
     if (pr.node >= n) throw InvalidArgument("pose graph: a prior names a node that does not exist");
-    if (!(pr.sigma_m > 0.0)) throw InvalidArgument("pose graph: a prior's sigma must be > 0");
+    if (!(pr.sigma_m > 0.0) || !(pr.sigma_up_m >= 0.0)) {
+      throw InvalidArgument("pose graph: a prior's sigma must be > 0");
+    }
+    const double up = pr.sigma_up_m > 0.0 ? pr.sigma_up_m : pr.sigma_m;
     auto* cost = new ceres::AutoDiffCostFunction<PositionCost, 3, 3>(
-        new PositionCost{pr.position, 1.0 / pr.sigma_m});
+        new PositionCost{pr.position, 1.0 / pr.sigma_m, 1.0 / up});
     problem.AddResidualBlock(cost, new ceres::HuberLoss(config.gnss_huber_sigmas), p[pr.node].data());
   }
   if (priors.empty() && n > 0) {

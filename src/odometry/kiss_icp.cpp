@@ -227,8 +227,7 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optiona
   const Eigen::Isometry3d last = poses_.empty() ? Eigen::Isometry3d::Identity() : poses_.back();
   // Constant velocity (§III-A): the last motion predicts this one and deskews its sweep (frame
   // period = sweep period); a prior from another sensor replaces both.
-  const Eigen::Isometry3d delta = prior ? prior->T_prev_curr : prediction();
-  const Eigen::Isometry3d sweep = prior ? prior->T_start_end : delta;
+  const Eigen::Isometry3d sweep = prior ? prior->T_start_end : prediction();
   // The scan is registered in its mid-sweep frame, as KISS-ICP does: an error of the deskew
   // velocity then stretches the scan symmetrically instead of shifting it, which would feed the
   // error back into the next velocity (an along-track oscillation on weakly constrained roads).
@@ -236,6 +235,9 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optiona
   const Eigen::Isometry3d half =
       deskew ? Deskew{sweep, prior ? prior->sweep_rotations : std::vector<Eigen::Matrix3d>{}, 0.0}.at(0.5)
              : Eigen::Isometry3d::Identity();
+  // A prior's motion is sweep start to sweep start; the poses are mid-sweep. Where the turn
+  // rate changes within a sweep (a turn begins) the two differ by half a sweep's rotation.
+  const Eigen::Isometry3d delta = prior ? last_half_.inverse() * prior->T_prev_curr * half : prediction();
   // Mid-sweep poses; the first scan's sweep start is the odometry frame's origin.
   const Eigen::Isometry3d guess = poses_.empty() ? half : last * delta;
   const double v = config_.voxel();
@@ -283,6 +285,7 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optiona
   // would otherwise amplify rounding errors of R by about 2.4x per scan.
   T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
   poses_.push_back(T);
+  last_half_ = half;
   out.T_odom_lidar = T * half.inverse();  // back to the sweep start
   out.map_points = map_.num_points();
   out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

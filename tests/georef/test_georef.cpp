@@ -109,6 +109,20 @@ TEST(PoseGraph, GnssPriorsAnchorTheGraphAndRejectAJump) {
   EXPECT_THROW(optimize_pose_graph(init, {{0, 999, Eigen::Isometry3d::Identity(), info(1, 1), false}}, {}), InvalidArgument);
 }
 
+// Two nodes joined by a stiff edge, and two priors that disagree with it by 4 cm in x and in z.
+// The solution splits each disagreement by the priors' weights: x at the midpoint (equal
+// sigmas), z 9:1 towards the second prior (the first one's vertical sigma is 3x larger).
+TEST(PoseGraph, AVerticalSigmaWeighsHeightsOnItsOwn) {
+  const std::vector<Eigen::Isometry3d> init(2, Eigen::Isometry3d::Identity());
+  const std::vector<RelativeEdge> edges{{0, 1, Eigen::Isometry3d::Identity(), info(1e-4, 1e-4), false}};
+  const std::vector<PositionPrior> priors{{0, Eigen::Vector3d(0, 0, 0), 0.02, 0.06},
+                                          {1, Eigen::Vector3d(0.04, 0, 0.04), 0.02, 0.02}};
+  const PoseGraphResult r = optimize_pose_graph(init, edges, priors);
+  EXPECT_NEAR(r.poses[0].translation().x(), 0.02, 1e-3);        // equal weights: the midpoint
+  EXPECT_NEAR(r.poses[0].translation().z(), 0.04 * 0.9, 1e-3);  // weights 1/9 : 1
+  EXPECT_THROW(optimize_pose_graph(init, edges, {{0, Eigen::Vector3d::Zero(), 0.02, -1.0}}), InvalidArgument);
+}
+
 TEST(PoseGraph, GyroEdgesRemoveTheOdometrysRotationScatter) {
   // Odometry edges whose rotations scatter by 0.2 deg per edge (as the lidar odometry's yaw does),
   // GNSS positions, and exact gyro rotations between consecutive nodes: the fused headings follow

@@ -179,6 +179,41 @@ TEST(KissIcp, TracksASyntheticDriveAndIsThreadCountInvariant) {
   }
 }
 
+// A prior's motion runs from sweep start to sweep start while the odometry registers mid-sweep
+// frames. Where a turn begins exactly at a sweep start, the two differ by half a sweep's
+// rotation (2 degrees here); the poses must follow the prior exactly. The scans' points lie
+// inside the range gate, so no registration moves the poses off the prior.
+TEST(KissIcp, APriorIsTakenSweepStartToSweepStartWhenATurnBegins) {
+  constexpr double period = 0.1;
+  // Straight at 10 m/s, then a 40 deg/s left turn from t = 0.3 s (the start of scan 3).
+  const auto pose_at = [](double t) {
+    const double rate = lie::rad(40.0), t0 = 0.3;
+    if (t <= t0) return lie::pose_from_xyzrpy(10.0 * t, 0, 0, 0, 0, 0);
+    const double a = rate * (t - t0), r = 10.0 / rate;
+    return lie::pose_from_xyzrpy(10.0 * t0 + r * std::sin(a), r * (1 - std::cos(a)), 0, 0, 0, a);
+  };
+  PointCloud scan;
+  for (int i = 0; i < 100; ++i) {
+    scan.xyz.emplace_back(1.0f, 0.0f, 0.0f);  // inside the 5 m range gate
+    scan.intensity.push_back(1.0f);
+    scan.time.push_back(static_cast<float>(period * i / 100.0));
+  }
+  odometry::KissIcp odo{KissIcpConfig{}};
+  for (int k = 0; k < 7; ++k) {
+    const double t = k * period;
+    odometry::MotionPrior prior;
+    prior.T_prev_curr = k == 0 ? Eigen::Isometry3d::Identity() : pose_at(t - period).inverse() * pose_at(t);
+    prior.T_start_end = pose_at(t).inverse() * pose_at(t + period);
+    for (int i = 0; i <= 32; ++i) {
+      prior.sweep_rotations.push_back((pose_at(t).inverse() * pose_at(t + period * i / 32.0)).linear());
+    }
+    const Eigen::Isometry3d est = odo.register_frame(scan, prior).T_odom_lidar;
+    const Eigen::Isometry3d E = pose_at(t).inverse() * est;
+    EXPECT_LT(E.translation().norm(), 1e-6) << "scan " << k;
+    EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 1e-6) << "scan " << k;
+  }
+}
+
 TEST(KissIcp, ConfigValidation) {
   KissIcpConfig c;
   c.min_range_m = 200.0;

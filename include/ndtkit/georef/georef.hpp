@@ -24,17 +24,20 @@ struct GeorefConfig {
   GnssInsConfig gnss_ins;
   LoopClosureConfig loops;
   PoseGraphConfig graph;
-  /// Odometry edges: the ICP covariance is multiplied by this (neighbouring residuals are not
-  /// independent, so sigma^2 H^-1 is optimistic), then floored per axis below.
-  double odometry_covariance_scale = 10.0;
-  double odometry_min_sigma_m = 0.003;    ///< per-edge floor, translation, m
-  double odometry_min_sigma_deg = 0.1;    ///< per-edge floor, rotation, deg
+  /// Odometry edges: the ICP covariance is multiplied by this, then floored per axis below
+  /// (measured on the simulated map drive, docs/georef.md).
+  double odometry_covariance_scale = 1.0;
+  double odometry_min_sigma_m = 0.001;    ///< per-edge floor, translation, m
+  double odometry_min_sigma_deg = 0.01;   ///< per-edge floor, rotation, deg
   /// GNSS priors use the receiver's sigma, floored at this, m.
   double gnss_min_sigma_m = 0.01;
+  /// The vertical sigma of a GNSS prior is the receiver's (horizontal) sigma times this: GNSS
+  /// heights are typically 1.5-2x worse (satellites only above the horizon). 1 = isotropic.
+  double gnss_vertical_factor = 1.5;
   /// Gyro edges: the rotation between consecutive scans integrated from the IMU's gyro, with
-  /// this sigma per edge, deg (0 = none). A gyro's relative rotation over 0.1 s is far better
-  /// than the odometry's (about 0.2 deg of yaw scatter per scan), which positions cannot correct.
-  double gyro_sigma_deg = 0.01;
+  /// this sigma per edge, deg (0 = none, the default: the gyro-aided odometry's rotation is
+  /// already better than the gyro's integral with its bias, measured in docs/georef.md).
+  double gyro_sigma_deg = 0.0;
   bool loop_closures = true;
   int num_threads = 1;
   void validate() const;  ///< throws ConfigError naming the field

@@ -26,7 +26,8 @@ struct RelativeEdge {
 struct PositionPrior {
   std::size_t node = 0;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
-  double sigma_m = 0.02;
+  double sigma_m = 0.02;    ///< horizontal sigma, m
+  double sigma_up_m = 0.0;  ///< vertical sigma, m (0 = sigma_m)
 };
 
 /// A measured relative rotation R_from_to (an integrated gyro between two scans), isotropic

@@ -63,7 +63,8 @@ struct OdometryFrame {
 
 /// Motion known from another sensor (a gyro): replaces the constant-velocity model.
 struct MotionPrior {
-  Eigen::Isometry3d T_prev_curr = Eigen::Isometry3d::Identity();  ///< previous scan to this one
+  /// Previous scan to this one, sweep start to sweep start.
+  Eigen::Isometry3d T_prev_curr = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_start_end = Eigen::Isometry3d::Identity();  ///< over this scan's sweep
   /// Optional: R_start(u) at u = i / (n - 1) of the sweep (the gyro integrated point by point),
   /// so a turn that begins inside the sweep is deskewed exactly; empty = constant rate.
@@ -112,6 +113,7 @@ class KissIcp {
   KissIcpConfig config_;
   VoxelHashMap map_;
   std::vector<Eigen::Isometry3d> poses_;
+  Eigen::Isometry3d last_half_ = Eigen::Isometry3d::Identity();  ///< last sweep start to its mid-sweep frame
   double model_sse_ = 0.0;
   std::size_t model_samples_ = 0;
 };

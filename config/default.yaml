@@ -34,8 +34,8 @@ eandt:
   ground_plane_distance_m: 0.3  # d_l for ground, metres
   ground_area_m2: 100  # ground split into k-means++ areas of this size, m^2
   ransac_iterations: 100  # plane hypotheses per RANSAC round at most
-  min_plane_points: 30  # points a plane primitive needs
-  min_plane_voxels: 25  # voxels a plane primitive needs
+  min_plane_points: 200  # points a plane primitive needs
+  min_plane_voxels: 100  # voxels a plane primitive needs
   raster_m: 0.1  # raster cell of the observed-area estimate, metres
   kmeans_iterations: 10  # Lloyd iterations of k-means++
   min_points_per_cell: 5  # cells with fewer points are dropped

@@ -45,10 +45,12 @@ struct EaNdtConfig {
   double ground_area_m2 = 100.0;  ///< ground instances are split into areas of about this size
   int ransac_iterations = 100;    ///< plane hypotheses per RANSAC round at most
   /// A plane needs this many points to become a primitive; what is left of an instance after its
-  /// planes is one more (scattered) primitive if it has at least cluster_min_points.
-  std::uint32_t min_plane_points = 30;
-  /// ...and this many voxels (25 voxels of 10 cm: a quarter of a 1 m cell's area).
-  std::uint32_t min_plane_voxels = 25;
+  /// planes is one more (scattered) primitive if it has at least cluster_min_points. Ours (the
+  /// seed gives no minimum); chosen on KITTI, where smaller planes made the map both larger and
+  /// less descriptive (docs/eandt.md).
+  std::uint32_t min_plane_points = 200;
+  /// ...and this many voxels (100 voxels of 10 cm: one 1 m cell's area).
+  std::uint32_t min_plane_voxels = 100;
   double raster_m = 0.1;  ///< raster cell for the observed-area estimate, m
   int kmeans_iterations = 10;
   std::uint32_t min_points_per_cell = 5;  ///< EA-NDT cells with fewer points are dropped

@@ -410,9 +410,9 @@ TEST(EaNdtRealData, KittiMapIsSmallLabelledAndPositionsAScan) {
   const map::MapFileContent ndt =
       map::to_map_file_content(map::build_ndt_map(seq, frames, map::NdtMapConfig{}, 0.5, 2));
   const double share = static_cast<double>(ea.cells.size() * 48) / (ndt.cells.size() * 44);
-  // Measured 40.8 % (2685 of 7181 cells); the bound leaves room for RANSAC seeds, not for a
-  // regression to NDT-like sizes.
-  EXPECT_LT(share, 0.45);
+  // Measured 34.6 % (2275 of 7181 cells; 40.8 % before planes needed one cell's area); the
+  // bound leaves room for RANSAC seeds, not for a regression to the smaller planes.
+  EXPECT_LT(share, 0.37);
   EXPECT_GT(share, 0.2);
   EXPECT_GT(rep.planes, 100u);
   EXPECT_GT(rep.cylinders, 3u);

@@ -148,9 +148,13 @@ void run_localmap(const LocalMapOptions& o) {
         Eigen::Isometry3d T;
         std::size_t mem = 0;
         if (v.ndt) {
-          std::optional<Eigen::Isometry3d> prior = start;
-          if (!prior && !imu.empty()) prior = with_gyro(v.ndt->prediction());
-          const localmap::LocalOdometryStep st = v.ndt->step(s.cloud, prior);
+          std::optional<Eigen::Isometry3d> prior = start, sweep;
+          if (!prior && !imu.empty()) {
+            prior = with_gyro(v.ndt->prediction());
+            sweep = prior;
+            sweep->linear() = io::integrate_gyro(imu, stamp, stamp + period);  // this sweep's turn
+          }
+          const localmap::LocalOdometryStep st = v.ndt->step(s.cloud, prior, sweep);
           T = st.T_odom_lidar;
           mem = st.memory_bytes;
         } else {

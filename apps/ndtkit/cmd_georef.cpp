@@ -90,15 +90,17 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::KittiSequence& seq,
   }
   std::vector<Eigen::Isometry3d> poses;
   for (std::size_t k = 0; k < n; ++k) {
-    std::optional<Eigen::Isometry3d> prior;
+    std::optional<Eigen::Isometry3d> prior, sweep;
     Eigen::Isometry3d cv = odo.prediction();
     if (k <= 1 && v0) cv.translation() = *v0 * lc.period_s;
     if (k <= 1 && v0) prior = cv;
     if (!imu.empty() && k > 0) {
       cv.linear() = io::integrate_gyro(imu, stamp(k - 1), stamp(k));
       prior = cv;
+      sweep = cv;
+      sweep->linear() = io::integrate_gyro(imu, stamp(k), stamp(k) + lc.period_s);
     }
-    const localmap::LocalOdometryStep st = odo.step(seq.scan(k), prior);
+    const localmap::LocalOdometryStep st = odo.step(seq.scan(k), prior, sweep);
     poses.push_back(st.T_odom_lidar);
     ms.push_back(st.register_ms + st.update_ms);
     per_scan.push_back({{"frame", k}, {"iterations", st.registration.iterations},

@@ -58,14 +58,16 @@ std::size_t LocalNdtOdometry::memory_bytes() const {
 }
 
 LocalOdometryStep LocalNdtOdometry::step(const PointCloud& raw,
-                                         const std::optional<Isometry3d>& T_prev_curr) {
+                                         const std::optional<Isometry3d>& T_prev_curr,
+                                         const std::optional<Isometry3d>& T_start_end) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   LocalOdometryStep out;
   // Constant velocity (smoothed), unless another sensor gives the motion.
   const std::size_t n = poses_.size();
   const Isometry3d motion = T_prev_curr ? *T_prev_curr : velocity_.motion();
-  const PointCloud scan = config_.period_s > 0.0 ? deskewed(raw, motion, config_.period_s) : raw;
+  const Isometry3d sweep = T_start_end ? *T_start_end : motion;
+  const PointCloud scan = config_.period_s > 0.0 ? deskewed(raw, sweep, config_.period_s) : raw;
   PointCloud kept = registration::range_filtered(scan, config_.source.min_range_m);
   if (config_.drop_transient) kept = map::without_transient(kept);
   const Isometry3d predicted = n == 0 ? Isometry3d::Identity() : Isometry3d(poses_.back() * motion);

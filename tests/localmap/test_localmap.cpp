@@ -180,11 +180,14 @@ TEST(LocalNdtOdometry, FollowsASimulatedDrive) {
       // The car is already at speed: its first motion comes from outside (a GNSS velocity);
       // afterwards the gyro gives the rotation of the prediction.
       Isometry3d prior = T_world_0.inverse() * drive.pose(period);
+      std::optional<Isometry3d> sweep;
       if (k >= 2) {
         prior = odo.prediction();
         prior.linear() = io::integrate_gyro(imu, s.t0 - period, s.t0);
+        sweep = prior;
+        sweep->linear() = io::integrate_gyro(imu, s.t0, s.t0 + period);
       }
-      const LocalOdometryStep step = odo.step(s.cloud, prior);
+      const LocalOdometryStep step = odo.step(s.cloud, prior, sweep);
       distance += (s.T_world_lidar.translation() - last).norm();
       last = s.T_world_lidar.translation();
       const Eigen::Vector3d est = (T_world_0 * step.T_odom_lidar).translation();
@@ -196,4 +199,41 @@ TEST(LocalNdtOdometry, FollowsASimulatedDrive) {
   }
   EXPECT_EQ(local_map_kind_from_string("keyframes"), LocalMapKind::keyframes);
   EXPECT_THROW(local_map_kind_from_string("window"), ConfigError);
+}
+
+// The sweep's own motion, when given, deskews the scan (not the motion since the previous scan):
+// the first scan's map equals the map of the same scan deskewed beforehand.
+TEST(LocalNdtOdometry, TheSweepMotionDeskewsTheScan) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  PointCloud scan;
+  for (int i = 0; i < 20000; ++i) {
+    const double a = 2 * M_PI * u(rng), r = 8.0 + 4.0 * u(rng);  // a ring of walls 8-12 m away
+    scan.xyz.emplace_back(static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)),
+                          static_cast<float>(-1.5 + 3.0 * u(rng)));
+    scan.intensity.push_back(1.0f);
+    scan.time.push_back(static_cast<float>(0.1 * a / (2 * M_PI)));
+  }
+  Isometry3d turn = Isometry3d::Identity();
+  turn.linear() = Eigen::AngleAxisd(0.08, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  turn.translation() = Eigen::Vector3d(1.0, 0.0, 0.0);
+  LocalOdometryConfig cfg;
+  cfg.period_s = 0.1;
+  LocalNdtOdometry with_sweep(cfg), pre_deskewed(cfg), motion_only(cfg);
+  with_sweep.step(scan, Isometry3d::Identity(), turn);
+  PointCloud done = deskewed(scan, turn, 0.1);
+  done.time.clear();
+  pre_deskewed.step(done, Isometry3d::Identity());
+  motion_only.step(scan, Isometry3d::Identity());
+  const auto& a = with_sweep.local_map().cells();
+  const auto& b = pre_deskewed.local_map().cells();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_LT((a[i].mean - b[i].mean).norm(), 1e-4) << i;
+  // Without it, the (identity) motion since the previous scan leaves the scan skewed.
+  const auto centroid = [](const map::NdtMap& m) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& cell : m.cells()) c += cell.mean;
+    return Eigen::Vector3d(c / static_cast<double>(m.size()));
+  };
+  EXPECT_GT((centroid(motion_only.local_map()) - centroid(with_sweep.local_map())).norm(), 0.2);
 }

@@ -59,9 +59,12 @@ class LocalNdtOdometry {
   /// Registers the next scan (lidar frame) and merges it into the local map. `T_prev_curr`, the
   /// motion since the previous scan from another sensor (an initial velocity from GNSS, wheel
   /// odometry), replaces the constant-velocity prediction and deskew when given: a car that is
-  /// already moving at the first scan has no velocity estimate yet.
+  /// already moving at the first scan has no velocity estimate yet. `T_start_end`, the motion
+  /// over this scan's own sweep (a gyro integrated over it), deskews the scan when given; else
+  /// the motion since the previous scan does, which lags where a turn begins.
   LocalOdometryStep step(const PointCloud& scan,
-                         const std::optional<Isometry3d>& T_prev_curr = std::nullopt);
+                         const std::optional<Isometry3d>& T_prev_curr = std::nullopt,
+                         const std::optional<Isometry3d>& T_start_end = std::nullopt);
   const std::vector<Isometry3d>& poses() const { return poses_; }
   /// The (smoothed) constant-velocity motion T_prev_curr the next scan would be predicted with;
   /// a gyro-aided caller replaces its rotation and passes it to step().

@@ -73,7 +73,23 @@ std::uint32_t NdtOmMap::lookup(std::uint64_t key) {
 
 NdtOmMap::Block& NdtOmMap::block_at(const VoxelCoord& bc) { return blocks_[block_index(bc)]; }
 
-void NdtOmMap::begin_dense_blocks(const VoxelCoord& lo_voxel, const VoxelCoord& hi_voxel) {
+void NdtOmMap::begin_dense_blocks(const Eigen::Vector3d& origin) {
+  // The box of the sensor, the scan's end cells and its clipped far returns, in blocks.
+  VoxelCoord lo_voxel = voxel_coord(origin, inv_res_), hi_voxel = lo_voxel;
+  for (const ScanCell& c : scratch_.cells) {
+    lo_voxel = lo_voxel.cwiseMin(c.coord);
+    hi_voxel = hi_voxel.cwiseMax(c.coord);
+  }
+  for (const Eigen::Vector3d& z : scratch_.far_ends) {
+    const VoxelCoord c = voxel_coord(z, inv_res_);
+    if (!voxel_in_range(c)) continue;
+    lo_voxel = lo_voxel.cwiseMin(c);
+    hi_voxel = hi_voxel.cwiseMax(c);
+  }
+  if (!voxel_in_range(lo_voxel) || !voxel_in_range(hi_voxel)) {
+    dense_.active = false;
+    return;
+  }
   const VoxelCoord lo(lo_voxel.x() >> kBlockBits, lo_voxel.y() >> kBlockBits, lo_voxel.z() >> kBlockBits);
   const VoxelCoord hi(hi_voxel.x() >> kBlockBits, hi_voxel.y() >> kBlockBits, hi_voxel.z() >> kBlockBits);
   const VoxelCoord n = hi - lo + VoxelCoord::Ones();
@@ -225,24 +241,7 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     sc->s2(2, 2) += qz * qz;
   }
   for (ScanCell& c : cells) c.s2 = c.s2.selfadjointView<Eigen::Upper>();
-  {
-    VoxelCoord lo = voxel_coord(origin, inv_res_), hi = lo;
-    for (const ScanCell& c : cells) {
-      lo = lo.cwiseMin(c.coord);
-      hi = hi.cwiseMax(c.coord);
-    }
-    for (const Eigen::Vector3d& z : far_ends) {
-      const VoxelCoord c = voxel_coord(z, inv_res_);
-      if (!voxel_in_range(c)) continue;
-      lo = lo.cwiseMin(c);
-      hi = hi.cwiseMax(c);
-    }
-    if (voxel_in_range(lo) && voxel_in_range(hi)) {
-      begin_dense_blocks(lo, hi);
-    } else {
-      dense_.active = false;
-    }
-  }
+  begin_dense_blocks(origin);
 
   // 2. Mark this scan's end cells: a voxel hit in this scan gets no free evidence from it
   //    (occupied wins, as in occupancy grids).

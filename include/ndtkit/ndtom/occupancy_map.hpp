@@ -183,7 +183,9 @@ class NdtOmMap {
     return (static_cast<std::size_t>(d.z()) * ny + d.y()) * nx + d.x();
   }
   static constexpr std::size_t kMaxDenseSlots = std::size_t{1} << 20;
-  void begin_dense_blocks(const VoxelCoord& lo_voxel, const VoxelCoord& hi_voxel);
+  /// Moves the dense index to the box of the scan in scratch_ (its cells and far ends) seen from
+  /// `origin`; called once per insertion, before any block of the scan is touched.
+  void begin_dense_blocks(const Eigen::Vector3d& origin);
   std::uint32_t block_index(const VoxelCoord& block_coord) {
     if (dense_.active) {
       const VoxelCoord d = block_coord - dense_.lo;

@@ -24,7 +24,7 @@ target_link_libraries(ndtkit_bench_weather PRIVATE ndtkit::filters ndtkit::io nd
 ndtkit_target_options(ndtkit_bench_weather)
 
 add_executable(ndtkit_bench_localization bench_localization.cpp)
-target_link_libraries(ndtkit_bench_localization PRIVATE ndtkit::registration ndtkit::map ndtkit::eval
+target_link_libraries(ndtkit_bench_localization PRIVATE ndtkit::localization ndtkit::registration ndtkit::map ndtkit::eval
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_localization SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_localization)

@@ -8,19 +8,32 @@
 //       [--frames 0::10] [--threads N] [--json]
 // Times include source preparation for ndtkit (voxel filter / source NDT) and only align() for
 // PCL, which is given ndtkit's 0.1 m voxel-filtered points.
+//
+// --track [--init-perturb "x y z roll pitch yaw"]: the positioning experiment's setting instead
+// (issue 5, KITTI: "no worse than PCL against the ground truth"). The scans are tracked in order
+// from the first true pose perturbed (default 1 m, 5 deg), each predicted by constant velocity
+// from the last two estimates (the first motion from the truth, as `ndtkit localize --init gt`
+// does): ndtkit's Localizer (D2D 1/2/4 m source cells and P2D, the `ndtkit localize` path) and
+// PCL's NDT in the same loop. Rows add ate_pos_m / ate_rot_deg against the sequence's poses,
+// and the per-scan errors (err_m, err_deg, err_xyz_m in the true lidar frame).
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/ndt.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -38,26 +51,94 @@ double ms_since(Clock::time_point t0) {
 struct Series {
   std::string method;
   std::vector<double> ms, err_m, err_deg;
+  std::vector<std::array<double, 3>> err_xyz;  ///< in the true lidar frame, m
   nlohmann::json summary() const {
     const auto q = [](const std::vector<double>& v, double p) { return eval::percentile(v, p); };
+    const auto rms = [](const std::vector<double>& v) {
+      double s = 0.0;
+      for (const double x : v) s += x * x;
+      return v.empty() ? 0.0 : std::sqrt(s / double(v.size()));
+    };
     return {{"method", method},      {"scans", ms.size()},          {"median_ms", q(ms, 0.5)},
             {"p95_ms", q(ms, 0.95)}, {"max_err_m", q(err_m, 1.0)},  {"median_err_m", q(err_m, 0.5)},
-            {"max_err_deg", q(err_deg, 1.0)}};
+            {"max_err_deg", q(err_deg, 1.0)}, {"ate_pos_m", rms(err_m)}, {"ate_rot_deg", rms(err_deg)}};
   }
   void add(double t, const Eigen::Isometry3d& est, const Eigen::Isometry3d& gt) {
     ms.push_back(t);
     const Eigen::Isometry3d e = gt.inverse() * est;
     err_m.push_back(e.translation().norm());
+    err_xyz.push_back({e.translation().x(), e.translation().y(), e.translation().z()});
     err_deg.push_back(lie::deg(lie::rotation_angle(e.linear())));
   }
 };
 
+Eigen::Isometry3d parse_pose(const std::string& text) {
+  std::istringstream in(text);
+  double v[6];
+  for (double& x : v)
+    if (!(in >> x)) throw std::invalid_argument("--init-perturb: expected \"x y z roll pitch yaw\" (m, deg)");
+  return lie::pose_from_xyzrpy(v[0], v[1], v[2], lie::rad(v[3]), lie::rad(v[4]), lie::rad(v[5]));
+}
+
+/// Labels of moving classes dropped, as both paths see the scan.
+PointCloud static_points(const PointCloud& scan) {
+  std::vector<std::uint8_t> keep(scan.size(), 1);
+  if (scan.has_labels())
+    for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
+  return select(scan, keep);
+}
+
+/// --track: ndtkit's Localizer and PCL's NDT tracking the same scans from the same start.
+std::vector<Series> track(const NdtTarget& target, pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
+                          const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+                          const Eigen::Isometry3d& perturb, int threads) {
+  const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(frames.front()) * perturb;
+  const Eigen::Isometry3d motion0 = seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
+  const auto stamp = [&](std::size_t f) { return seq.time(f).value_or(0.1 * double(f)); };
+  std::vector<Series> out;
+  RegistrationSettings rs;
+  rs.num_threads = threads;
+  for (const double cell : {1.0, 2.0, 4.0, 0.0}) {  // 0: P2D
+    localization::LocalizerConfig lc;
+    lc.method = cell > 0.0 ? "d2d" : "p2d";
+    SourceConfig sc;
+    if (cell > 0.0) sc.cell_size_m = cell;
+    localization::Localizer loc(target, lc, rs, sc, map::NdtMapConfig{});
+    loc.reset(T0, stamp(frames[0]), motion0, stamp(frames[1]) - stamp(frames[0]));
+    Series s{cell > 0.0 ? "ndtkit_d2d_" + std::to_string(int(cell)) + "m" : "ndtkit_p2d"};
+    for (const auto f : frames) {
+      const auto est = loc.step(seq.scan(f), stamp(f));
+      s.add(est.time_ms, est.T_map_lidar, seq.T_lidar0_lidar(f));
+    }
+    out.push_back(s);
+  }
+  Series p{"pcl_ndt_1m"};
+  Eigen::Isometry3d T = T0, motion = motion0, prev = T0 * motion0.inverse();
+  for (const auto f : frames) {
+    const Eigen::Isometry3d guess = f == frames.front() ? T0 : prev * motion;
+    const auto pts = prepare_p2d_source(static_points(seq.scan(f)), SourceConfig{});
+    auto src = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    for (const auto& q : pts) src->push_back(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())));
+    ndt.setInputSource(src);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    const auto t0 = Clock::now();
+    ndt.align(aligned, guess.matrix().cast<float>());
+    T = Eigen::Isometry3d(ndt.getFinalTransformation().cast<double>());
+    T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+    p.add(ms_since(t0), T, seq.T_lidar0_lidar(f));
+    if (f != frames.front()) motion = prev.inverse() * T;
+    prev = T;
+  }
+  out.push_back(p);
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10";
+  std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10", init_perturb = "1 0 0 0 0 5";
   int threads = 2;
-  bool json = false;
+  bool json = false, tracking = false, same_map_points = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
@@ -67,10 +148,14 @@ int main(int argc, char** argv) {
     else if (a == "--frames" && has) frames = argv[++i];
     else if (a == "--threads" && has) threads = std::atoi(argv[++i]);
     else if (a == "--json") json = true;
+    else if (a == "--track") tracking = true;
+    else if (a == "--same-map-points") same_map_points = true;
+    else if (a == "--init-perturb" && has) init_perturb = argv[++i];
     else {
       std::fprintf(stderr,
                    "usage: %s --map-sequence DIR --sequence DIR [--map-frames A:B[:S]] "
-                   "[--frames A:B[:S]] [--threads N] [--json]\n", argv[0]);
+                   "[--frames A:B[:S]] [--threads N] [--track [--init-perturb \"x y z r p y\"]] [--same-map-points] [--json]\n",
+                   argv[0]);
       return 2;
     }
   }
@@ -93,6 +178,16 @@ int main(int argc, char** argv) {
       }
       for (const auto& p : voxel_downsample(all, 0.1).xyz) pcl_map->push_back({p.x(), p.y(), p.z()});
     }
+    // --same-map-points: ndtkit's target from the points PCL gets (0.1 m voxels of all map scans
+    // together) instead of every point of the map scans. On maps whose poses disagree with the
+    // scans (KITTI's poses.txt) the two weight the scans' offset copies of a surface differently.
+    std::optional<NdtTarget> dense;
+    if (same_map_points) {
+      map::NdtMap dm(map::NdtMapConfig{}, "map");
+      for (const auto& p : *pcl_map) dm.insert_point(Eigen::Vector3d(p.x, p.y, p.z), 0.0);
+      dense.emplace(make_target(dm));
+    }
+    const NdtTarget& target_used = dense ? *dense : target;
     pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
     ndt.setResolution(1.0);
     ndt.setStepSize(0.1);
@@ -101,15 +196,18 @@ int main(int argc, char** argv) {
     ndt.setInputTarget(pcl_map);
     RegistrationSettings s;
     s.num_threads = threads;
-    Series d2d{"ndtkit_d2d_2m"}, p2d{"ndtkit_p2d"}, pcl{"pcl_ndt_1m"};
+    std::vector<Series> series;
+    const auto fr = io::parse_frame_range(frames, seq.size());
+    if (tracking) {
+      if (fr.size() < 2) throw std::invalid_argument("--track needs at least two frames");
+      series = track(target_used, ndt, seq, fr, parse_pose(init_perturb), threads);
+    } else {
+      series = {Series{"ndtkit_d2d_2m"}, Series{"ndtkit_p2d"}, Series{"pcl_ndt_1m"}};
+    }
+    Series &d2d = series[0], &p2d = series[1], &pcl = series.back();
     const SourceConfig sc;
-    for (const auto f : io::parse_frame_range(frames, seq.size())) {
-      PointCloud scan = seq.scan(f);
-      std::vector<std::uint8_t> keep(scan.size(), 1);
-      if (scan.has_labels())
-        for (std::size_t i = 0; i < scan.size(); ++i)
-          keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
-      scan = select(scan, keep);
+    for (const auto f : tracking ? std::vector<std::size_t>{} : fr) {
+      PointCloud scan = static_points(seq.scan(f));
       const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
       if (scan.has_time() && f + 1 < seq.size()) {
         scan = deskewed(scan, gt.inverse() * seq.T_lidar0_lidar(f + 1), 0.1);
@@ -118,11 +216,11 @@ int main(int argc, char** argv) {
           gt * lie::pose_from_xyzrpy(0.25, -0.15, 0.05, 0.0, 0.0, lie::rad(1.0));
       auto t0 = Clock::now();
       const auto cells = prepare_d2d_source(scan, sc, map::NdtMapConfig{});
-      const auto rd = align_d2d(target, cells, init, s);
+      const auto rd = align_d2d(target_used, cells, init, s);
       d2d.add(ms_since(t0), rd.T_target_source, gt);
       t0 = Clock::now();
       const auto pts = prepare_p2d_source(scan, sc);
-      const auto rp = align_p2d(target, pts, init, s);
+      const auto rp = align_p2d(target_used, pts, init, s);
       p2d.add(ms_since(t0), rp.T_target_source, gt);
       auto src = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
       for (const auto& p : pts) src->push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
@@ -135,22 +233,28 @@ int main(int argc, char** argv) {
     nlohmann::json rows = nlohmann::json::array();
     const double pcl_median = pcl.summary()["median_ms"].get<double>();
     FILE* table = json ? stderr : stdout;
-    std::fprintf(table, "map %zu cells (PCL: %zu points); %zu scans; %d threads for ndtkit, PCL single\n",
-                 target.size(), pcl_map->size(), d2d.ms.size(), threads);
-    std::fprintf(table, "%-16s %10s %10s %12s %12s %14s\n", "method", "median_ms", "p95_ms",
-                 "max_err_m", "max_err_deg", "pcl_median/ours");
-    for (const Series* r : {&d2d, &p2d, &pcl}) {
-      nlohmann::json j = r->summary();
+    std::fprintf(table, "map %zu cells (PCL: %zu points); %zu scans; %d threads for ndtkit, PCL single; %s\n",
+                 target_used.size(), pcl_map->size(), pcl.ms.size(), threads,
+                 tracking ? ("tracked from a start perturbed by \"" + init_perturb + "\"").c_str()
+                          : "each scan from its true pose perturbed by 0.3 m / 1 deg");
+    std::fprintf(table, "%-16s %10s %10s %12s %12s %10s %12s %14s\n", "method", "median_ms", "p95_ms",
+                 "max_err_m", "max_err_deg", "ate_m", "ate_deg", "pcl_median/ours");
+    for (const Series& r : series) {
+      nlohmann::json j = r.summary();
       j["pcl_speedup"] = pcl_median / j["median_ms"].get<double>();
-      std::fprintf(table, "%-16s %10.2f %10.2f %12.3f %12.3f %14.1f\n", r->method.c_str(),
+      std::fprintf(table, "%-16s %10.2f %10.2f %12.3f %12.3f %10.3f %12.3f %14.1f\n", r.method.c_str(),
                    j["median_ms"].get<double>(), j["p95_ms"].get<double>(),
                    j["max_err_m"].get<double>(), j["max_err_deg"].get<double>(),
-                   j["pcl_speedup"].get<double>());
+                   j["ate_pos_m"].get<double>(), j["ate_rot_deg"].get<double>(), j["pcl_speedup"].get<double>());
+      j["err_m"] = r.err_m;
+      j["err_deg"] = r.err_deg;
+      j["err_xyz_m"] = r.err_xyz;
       rows.push_back(j);
     }
     if (json) {
-      std::cout << nlohmann::json{{"map_sequence", map_seq_dir}, {"sequence", seq_dir},
-                                  {"threads", threads}, {"rows", rows}}
+      std::cout << nlohmann::json{{"map_sequence", map_seq_dir}, {"sequence", seq_dir}, {"threads", threads},
+                                  {"mode", tracking ? "track" : "single"}, {"init_perturb", init_perturb},
+                                  {"rows", rows}}
                        .dump(2)
                 << "\n";
     }

@@ -84,6 +84,8 @@ georef:
   graph_max_iterations: 100  # pose graph solver iterations
   loop_closures: true  # search and verify loop closures
   heading_time_constant_s: 5  # GNSS/INS: heading filter time constant, s
+  gnss_deskew_window_s: 0.5  # deskew from GNSS: velocity central-difference half window, s
+  gnss_deskew_max_sigma_mps: 0  # deskew from GNSS only where the velocity's sigma is below this, m/s (0 = never)
 ndtom:
   resolution_m: 0.4  # voxel edge, m (map update: the map's cell size)
   max_points: 10000  # adaptation cap M of seed 003 Eq. 3, points

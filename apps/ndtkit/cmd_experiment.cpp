@@ -295,11 +295,9 @@ void run(const ExperimentOptions& o) {
     // so the same experiment is repeated with maps and reference from our lidar odometry
     // (georef::run_odometry, the poses `ndtkit georef` writes) over all scans.
     const auto t0 = Clock::now();
-    odometry::KissIcpConfig oc = cfg.georef.odometry;
-    oc.num_threads = cfg.georef.num_threads;
     io::Trajectory lidar;
     lidar.frame = "lidar0";
-    for (const auto& f : georef::run_odometry(map_seq, {}, {}, oc)) lidar.poses.push_back(f.T_odom_lidar);
+    for (const auto& f : georef::run_odometry(map_seq, {}, {}, cfg.georef)) lidar.poses.push_back(f.T_odom_lidar);
     for (std::size_t k = 0; k < lidar.size(); ++k) lidar.stamps.push_back(map_seq.time(k).value_or(0.1 * double(k)));
     const fs::path ref_file = out / "reference" / "lidar_odometry.tum";
     fs::create_directories(ref_file.parent_path());

@@ -135,7 +135,7 @@ void run_odometry(const OdometryOptions& o) {
     poses = run_local_odometry(seq, imu, gnss, lc, per_scan, ms, progress);
     for (std::size_t k = 0; k < poses.size(); ++k) stamps.push_back(seq.time(k).value_or(0.1 * double(k)));
   } else {
-    frames = georef::run_odometry(seq, imu, gnss, oc, progress);
+    frames = georef::run_odometry(seq, imu, gnss, cfg.georef, progress);
   }
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const auto& f = frames[k];

@@ -123,6 +123,9 @@ void visit(georef::GeorefConfig& c, V& v) {
   v("graph_max_iterations", c.graph.max_iterations, "pose graph solver iterations");
   v("loop_closures", c.loop_closures, "search and verify loop closures");
   v("heading_time_constant_s", c.gnss_ins.heading_time_constant_s, "GNSS/INS: heading filter time constant, s");
+  v("gnss_deskew_window_s", c.gnss_deskew.window_s, "deskew from GNSS: velocity central-difference half window, s");
+  v("gnss_deskew_max_sigma_mps", c.gnss_deskew.max_sigma_mps,
+    "deskew from GNSS only where the velocity's sigma is below this, m/s (0 = never)");
 }
 
 template <typename V>

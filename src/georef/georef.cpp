@@ -70,8 +70,14 @@ std::vector<RelativeEdge> loop_edges(const std::vector<LoopCandidate>& loops, co
 
 }  // namespace
 
+void GnssDeskewConfig::validate() const {
+  if (!(window_s > 0.0)) throw ConfigError("georef.gnss_deskew.window_s must be > 0");
+  if (!(max_sigma_mps >= 0.0)) throw ConfigError("georef.gnss_deskew.max_sigma_mps must be >= 0");
+}
+
 void GeorefConfig::validate() const {
   odometry.validate();
+  gnss_deskew.validate();
   loops.validate();
   graph.validate();
   if (!(odometry_covariance_scale > 0.0)) throw ConfigError("georef.odometry_covariance_scale must be > 0");
@@ -95,19 +101,43 @@ const GeorefVariant& GeorefResult::best() const {
   throw InvalidArgument("georef result holds no trajectory");
 }
 
+std::vector<std::optional<Eigen::Vector3d>> gnss_sweep_translations(
+    const std::vector<double>& stamps, double sweep_period_s, const std::vector<io::GnssFix>& gnss,
+    const std::vector<io::ImuSample>& imu, const GnssDeskewConfig& cfg, const GnssInsConfig& gi_cfg) {
+  cfg.validate();
+  std::vector<std::optional<Eigen::Vector3d>> out(stamps.size());
+  if (gnss.empty() || stamps.empty() || cfg.max_sigma_mps == 0.0) return out;
+  // The GNSS/INS attitude at each sweep start turns the world velocity into the lidar frame.
+  const GnssInsTrajectory gi = gnss_ins_trajectory(stamps, gnss, imu, gi_cfg);
+  for (std::size_t k = 0; k < stamps.size(); ++k) {
+    const auto v = gnss_velocity(gnss, stamps[k] + 0.5 * sweep_period_s, cfg.window_s, gi_cfg.max_gap_s);
+    if (v && v->sigma_mps <= cfg.max_sigma_mps)
+      out[k] = gi.T_world_lidar[k].linear().transpose() * v->v_world * sweep_period_s;
+  }
+  return out;
+}
+
 std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
                                                   const std::vector<io::ImuSample>& imu,
                                                   const std::vector<io::GnssFix>& gnss,
-                                                  const odometry::KissIcpConfig& config,
+                                                  const GeorefConfig& georef_config,
                                                   const map::Progress& progress) {
+  georef_config.validate();
+  odometry::KissIcpConfig config = georef_config.odometry;
+  config.num_threads = georef_config.num_threads;
   odometry::KissIcp odo(config);
   std::vector<odometry::OdometryFrame> frames;
   const std::size_t n = seq.size();
-  const auto stamp = [&](std::size_t k) { return seq.time(k).value_or(config.sweep_period_s * double(k)); };
+  const double T = config.sweep_period_s;
+  const auto stamp = [&](std::size_t k) { return seq.time(k).value_or(T * double(k)); };
   std::optional<Eigen::Vector3d> initial_velocity;
+  std::vector<std::optional<Eigen::Vector3d>> gnss_sweep(n);
   if (!gnss.empty() && n > 1) {
     const std::vector<double> first{stamp(0), stamp(1)};
-    initial_velocity = initial_velocity_of(gnss_ins_trajectory(first, gnss, imu), first);
+    initial_velocity = initial_velocity_of(gnss_ins_trajectory(first, gnss, imu, georef_config.gnss_ins), first);
+    std::vector<double> stamps(n);
+    for (std::size_t k = 0; k < n; ++k) stamps[k] = stamp(k);
+    gnss_sweep = gnss_sweep_translations(stamps, T, gnss, imu, georef_config.gnss_deskew, georef_config.gnss_ins);
   }
   for (std::size_t k = 0; k < n; ++k) {
     std::optional<odometry::MotionPrior> prior;
@@ -131,6 +161,10 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
         prior->T_start_end.linear() = profile.back();
       }
       if (prior) prior->sweep_rotations = std::move(profile);
+    }
+    if (const auto& t_sweep = gnss_sweep[k]) {
+      if (!prior) prior = odometry::MotionPrior{k == 0 ? Eigen::Isometry3d::Identity() : cv, cv, {}};
+      prior->T_start_end.translation() = *t_sweep;
     }
     frames.push_back(odo.register_frame(seq.scan(k), prior));
     if (progress) progress(k + 1, n);
@@ -168,7 +202,7 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
   }
   // 2. Odometry (deskewed by its constant-velocity prediction, gyro-aided where there is one).
   auto t0 = std::chrono::steady_clock::now();
-  r.odometry = run_odometry(seq, imu, gnss, cfg.odometry, progress);
+  r.odometry = run_odometry(seq, imu, gnss, cfg, progress);
   r.odometry_ms = ms_since(t0);
   std::vector<Eigen::Isometry3d> odom;
   for (const auto& f : r.odometry) odom.push_back(f.T_odom_lidar);

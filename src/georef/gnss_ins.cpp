@@ -107,6 +107,16 @@ GnssInsTrajectory gnss_ins_trajectory(const std::vector<double>& stamps,
   return out;
 }
 
+std::optional<GnssVelocity> gnss_velocity(const std::vector<io::GnssFix>& fixes, double t,
+                                          double window_s, double max_gap_s) {
+  if (!(window_s > 0.0)) throw InvalidArgument("gnss_velocity: window_s must be > 0");
+  const auto a = io::interpolate_fix(fixes, t - window_s, max_gap_s);
+  const auto b = io::interpolate_fix(fixes, t + window_s, max_gap_s);
+  if (!a || !b) return std::nullopt;
+  return GnssVelocity{(b->position - a->position) / (2.0 * window_s),
+                      std::hypot(a->sigma_m, b->sigma_m) / (2.0 * window_s)};
+}
+
 std::optional<Eigen::Vector3d> initial_velocity_of(const GnssInsTrajectory& traj,
                                                 const std::vector<double>& stamps) {
   const auto& T = traj.T_world_lidar;

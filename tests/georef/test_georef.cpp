@@ -185,6 +185,55 @@ TEST(GnssIns, PositionsInterpolatedHeadingFromTheTrackAndGapsBridged) {
   EXPECT_THROW(gnss_ins_trajectory(stamps, {}, {}), InvalidArgument);
 }
 
+TEST(GnssDeskew, VelocityIsTheCentralDifferenceWithItsSigma) {
+  std::vector<io::GnssFix> fixes;
+  for (int i = 0; i <= 40; ++i) {
+    const double t = 0.1 * i;  // constant acceleration: 5 m/s at t = 0, 2 m/s^2
+    fixes.push_back({t, Eigen::Vector3d(5.0 * t + t * t, -1.0 * t, 3.0), 0.02});
+  }
+  const auto v = gnss_velocity(fixes, 2.0, 0.5, 1.0);
+  ASSERT_TRUE(v);
+  EXPECT_LT((v->v_world - Eigen::Vector3d(9.0, -1.0, 0.0)).norm(), 1e-9);  // exact at the centre
+  EXPECT_NEAR(v->sigma_mps, std::sqrt(2.0) * 0.02, 1e-12);
+  EXPECT_FALSE(gnss_velocity(fixes, 3.8, 0.5, 1.0));  // the window leaves the data
+  EXPECT_THROW(gnss_velocity(fixes, 2.0, 0.0, 1.0), InvalidArgument);
+}
+
+// On a simulated drive, PPK fixes give each sweep's translation in its start's lidar frame to
+// within a few millimetres of the truth; online GNSS (sigma 0.5 m) is too noisy and is not used.
+TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
+  const auto dir = test::temp_dir("gnss_deskew");
+  const sim::Scenario sc = short_suburban(3.0);
+  sim::write_drive(sc, 0, dir, 2);
+  const io::KittiSequence seq(dir);
+  const auto imu = io::read_imu(dir / "imu.txt");
+  const auto& truth = seq.lidar_poses();
+  std::vector<double> stamps;
+  for (std::size_t k = 0; k < seq.size(); ++k) stamps.push_back(*seq.time(k));
+  GnssDeskewConfig cfg;
+  cfg.max_sigma_mps = 0.1;  // on (the default is off)
+  const auto ppk = gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, cfg);
+  ASSERT_EQ(ppk.size(), seq.size());
+  std::size_t used = 0;
+  double worst = 0.0;
+  for (std::size_t k = 0; k + 1 < seq.size(); ++k) {
+    if (!ppk[k]) continue;
+    ++used;
+    const Eigen::Vector3d t_true = (truth[k].inverse() * truth[k + 1]).translation();
+    ASSERT_GT(t_true.norm(), 0.3);  // the vehicle moves
+    worst = std::max(worst, (*ppk[k] - t_true).norm());
+  }
+  EXPECT_GE(used, seq.size() / 2);  // all but the ends of the data (the velocity window)
+  EXPECT_LT(worst, 0.02);
+  const auto online = gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_online.txt"), imu, cfg);
+  for (const auto& t : online) EXPECT_FALSE(t);
+  GnssDeskewConfig off;
+  off.max_sigma_mps = 0.0;
+  for (const auto& t : gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, off))
+    EXPECT_FALSE(t);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(LoopCandidates, NearestEarlierScanWithinRadiusAndTimeGap) {
   std::vector<Eigen::Vector3d> pos;
   std::vector<double> stamps;

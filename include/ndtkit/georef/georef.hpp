@@ -19,8 +19,23 @@
 
 namespace ndtkit::georef {
 
+/// Motion compensation from GNSS/INS (issue 6, "from GNSS/INS where present"): each sweep's
+/// translation is the GNSS velocity at mid-sweep, rotated into the sweep start's lidar frame by
+/// the GNSS/INS attitude; where the fixes are missing or too noisy, the odometry's constant
+/// velocity. The rotation over the sweep stays the gyro's (or constant velocity without one).
+struct GnssDeskewConfig {
+  double window_s = 0.5;       ///< half window of the velocity's central difference, s
+  /// A velocity with a larger 1-sigma is not used, m/s (PPK: about 0.03; online GNSS: about
+  /// 0.7). 0 = never deskew from GNSS, the default: on the simulated PPK drive (GNSS positions
+  /// and a gyro, no full INS) the odometry's constant velocity deskews better (docs/georef.md,
+  /// measured with 0.1).
+  double max_sigma_mps = 0.0;
+  void validate() const;  ///< throws ConfigError naming the field
+};
+
 struct GeorefConfig {
   odometry::KissIcpConfig odometry;
+  GnssDeskewConfig gnss_deskew;
   GnssInsConfig gnss_ins;
   LoopClosureConfig loops;
   PoseGraphConfig graph;
@@ -62,15 +77,24 @@ struct GeorefResult {
   const GeorefVariant* find(const std::string& name) const;
 };
 
+/// Each sweep's translation in its start's lidar frame from GNSS (GnssDeskewConfig), one per
+/// stamp (sweep start); empty where the fixes are missing or too noisy, or without fixes.
+std::vector<std::optional<Eigen::Vector3d>> gnss_sweep_translations(
+    const std::vector<double>& stamps, double sweep_period_s, const std::vector<io::GnssFix>& gnss,
+    const std::vector<io::ImuSample>& imu, const GnssDeskewConfig& config,
+    const GnssInsConfig& gnss_ins = {});
+
 /// The odometry of every scan of `seq`, gyro-aided when `imu` is not empty (rotation prediction
 /// and deskew from the gyro, translation from constant velocity). With `gnss` fixes, the first
-/// two GNSS/INS poses give the first motion; without them the drive is assumed to start at rest,
+/// two GNSS/INS poses give the first motion, and the deskew's translation comes from the GNSS
+/// velocity where `gnss_deskew` allows it; without them the drive is assumed to start at rest,
 /// and one that starts fast may stick at zero motion (on flat ground the beam rings of
-/// consecutive scans match best unmoved).
+/// consecutive scans match best unmoved). Uses config.odometry with config.num_threads, and
+/// config.gnss_ins and config.gnss_deskew.
 std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
                                                   const std::vector<io::ImuSample>& imu,
                                                   const std::vector<io::GnssFix>& gnss,
-                                                  const odometry::KissIcpConfig& config,
+                                                  const GeorefConfig& config,
                                                   const map::Progress& progress = {});
 
 /// Runs the chain on every scan of `seq`. `gnss` (positions of the lidar, world frame) and `imu`

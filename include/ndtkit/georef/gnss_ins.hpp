@@ -31,6 +31,18 @@ GnssInsTrajectory gnss_ins_trajectory(const std::vector<double>& stamps,
                                       const std::vector<io::ImuSample>& imu,
                                       const GnssInsConfig& config = {});
 
+/// The lidar's velocity in the world frame at time t, by a central difference of the fixes
+/// interpolated at t - window_s and t + window_s (exact under constant acceleration), and its
+/// 1-sigma per axis from the fixes' sigmas: sqrt(s_a^2 + s_b^2) / (2 window_s).
+struct GnssVelocity {
+  Eigen::Vector3d v_world = Eigen::Vector3d::Zero();  ///< m/s
+  double sigma_mps = 0.0;
+};
+
+/// Empty where either end of the window has no fix (a gap over max_gap_s, or outside the data).
+std::optional<GnssVelocity> gnss_velocity(const std::vector<io::GnssFix>& fixes, double t,
+                                          double window_s, double max_gap_s);
+
 /// Velocity at the first stamp in that pose's own frame (m/s): the first two poses' displacement.
 /// Empty with fewer than two stamps.
 std::optional<Eigen::Vector3d> initial_velocity_of(const GnssInsTrajectory& traj,

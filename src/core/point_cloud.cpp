@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 #include <tsl/robin_map.h>
 
+#include <algorithm>
+
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/core/voxel_key.hpp"
@@ -65,11 +67,28 @@ PointCloud select(const PointCloud& cloud, const std::vector<std::uint8_t>& keep
 PointCloud deskewed(const PointCloud& cloud, const Isometry3d& T_start_end, double period_s) {
   if (!cloud.has_time()) return cloud;
   if (!(period_s > 0.0)) throw InvalidArgument("deskewed: period must be > 0");
+  // T_start_point = exp(u xi) at sweep fraction u. One exponential per point was most of the
+  // localizer's time on 200 k-point scans; the exponential is tabulated at kSteps + 1 fractions
+  // instead and the point mapped by both neighbouring poses, blended linearly. Between two
+  // entries the pose moves by 1/kSteps of the sweep, so the blend is off by about
+  // r (theta / kSteps)^2 / 8: 1e-7 m at 100 m for a 0.1 rad sweep (tested against the exact map).
+  // Times outside the sweep take the exact exponential.
+  constexpr int kSteps = 1024;
   const lie::Vec6 xi = lie::se3_log(T_start_end);
+  std::vector<Isometry3d> table(kSteps + 1);
+  for (int k = 0; k <= kSteps; ++k) table[k] = lie::se3_exp(xi * (double(k) / kSteps));
   PointCloud out = cloud;
+  const double scale = kSteps / period_s;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Isometry3d T = lie::se3_exp(xi * (cloud.time[i] / period_s));  // T_start_point
-    out.xyz[i] = (T * cloud.xyz[i].cast<double>()).cast<float>();
+    const double u = cloud.time[i] * scale;  // in table steps
+    const Eigen::Vector3d p = cloud.xyz[i].cast<double>();
+    if (u >= 0.0 && u <= kSteps) {
+      const int k = std::min(static_cast<int>(u), kSteps - 1);
+      const double a = u - k;
+      out.xyz[i] = ((1.0 - a) * (table[k] * p) + a * (table[k + 1] * p)).cast<float>();
+    } else {  // a time outside the sweep (clock jitter): the exact map
+      out.xyz[i] = (lie::se3_exp(xi * (cloud.time[i] / period_s)) * p).cast<float>();
+    }
     out.time[i] = 0.0f;
   }
   return out;

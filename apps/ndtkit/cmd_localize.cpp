@@ -39,10 +39,13 @@ std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFi
 /// vehicle (map/tiles.hpp). The window follows the vehicle: once it is `reload_m` from the
 /// window's centre the next window is built on a worker thread and swapped in when ready, so a
 /// scan waits only if the vehicle outruns it (twice `reload_m`: counted as a stall).
+/// Each target's neighbour index for `warm` is built where the target is (at start-up, on the
+/// worker thread), not lazily in the first scan registered on it: for a 35 000-cell map that is
+/// about 0.1 s on the localizer's thread otherwise.
 class MapWindow {
  public:
-  MapWindow(const std::string& path, double radius_m, double reload_m)
-      : radius_m_(radius_m), reload_m_(reload_m) {
+  MapWindow(const std::string& path, double radius_m, double reload_m, registration::Neighbourhood warm)
+      : radius_m_(radius_m), reload_m_(reload_m), warm_(warm) {
     if (map::is_tile_directory(path)) {
       if (!(reload_m < radius_m)) {
         throw InvalidArgument(fmt::format("--tile-reload ({} m) must be below --tile-radius ({} m): "
@@ -56,6 +59,7 @@ class MapWindow {
       type_ = m.info.type;
       frame_ = m.info.frame;
       current_ = std::make_shared<const registration::NdtTarget>(registration::make_target(m));
+      current_->neighbours(warm_);
     }
   }
   bool tiled() const { return tiles_.has_value(); }
@@ -100,9 +104,12 @@ class MapWindow {
   std::shared_ptr<const registration::NdtTarget> load(const Eigen::Vector2d& c) {
     const map::MapFileContent m = tiles_->load_around(c, radius_m_);
     max_cells_ = std::max<std::size_t>(max_cells_.load(), m.cells.size());
-    return std::make_shared<const registration::NdtTarget>(registration::make_target(m));
+    auto target = std::make_shared<const registration::NdtTarget>(registration::make_target(m));
+    target->neighbours(warm_);
+    return target;
   }
   double radius_m_, reload_m_;
+  registration::Neighbourhood warm_;
   std::optional<map::MapTiles> tiles_;
   map::MapType type_ = map::MapType::ndt;
   std::string frame_;
@@ -119,7 +126,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   config::Config cfg = load(o.common);
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
   cfg.validate();
-  MapWindow window(o.map, o.tile_radius_m, o.tile_reload_m);
+  MapWindow window(o.map, o.tile_radius_m, o.tile_reload_m,
+                   o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood);
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
     cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (seed 001 §3.3.2)
     spdlog::info("EA-NDT map: class-matched D2D ({})", registration::to_string(cfg.registration.class_match));

@@ -206,6 +206,8 @@ nlohmann::json position(const MapSet& set, const nlohmann::json& maps, const fs:
       row["estimate"] = lo.output;
       row["median_ms"] = s["median_ms"];
       row["p95_ms"] = s["p95_ms"];
+      row["first_ms"] = s["first_ms"];
+      row["p95_tracking_ms"] = s["p95_tracking_ms"];
       row["registered"] = s["ok"];
       row["recovered"] = s["recovered"];
       spdlog::info("[positioning] {}: success {:.1f} %, ATE {:.3f} m / {:.3f} deg, median {:.1f} ms",

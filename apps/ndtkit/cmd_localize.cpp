@@ -221,11 +221,16 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   io::write_tum(o.output, traj);
   const auto pct = [&](double q) { return eval::percentile(times, q); };
+  // The first scan corrects the initial pose (a wider, coarse-to-fine search): tracking is
+  // judged on the scans after it too.
+  const std::vector<double> tracking(times.begin() + std::min<std::size_t>(1, times.size()), times.end());
   const nlohmann::json report{{"map", o.map}, {"sequence", o.sequence}, {"method", o.method},
                               {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},
                               {"scans", frames.size()}, {"ok", ok}, {"recovered", recovered},
                               {"degenerate", degenerate}, {"median_ms", pct(0.5)},
-                              {"p95_ms", pct(0.95)}, {"tiles", window.stats()}, {"per_scan", scans}};
+                              {"p95_ms", pct(0.95)}, {"first_ms", times.empty() ? 0.0 : times.front()},
+                              {"p95_tracking_ms", tracking.empty() ? 0.0 : eval::percentile(tracking, 0.95)},
+                              {"tiles", window.stats()}, {"per_scan", scans}};
   if (!o.report.empty()) io::write_file_atomic(o.report, report.dump(2) + "\n");
   spdlog::info("{} of {} scans registered ({} after recovery), median {:.1f} ms, p95 {:.1f} ms -> {}",
                ok, frames.size(), recovered, pct(0.5), pct(0.95), o.output);

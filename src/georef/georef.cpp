@@ -71,8 +71,8 @@ std::vector<RelativeEdge> loop_edges(const std::vector<LoopCandidate>& loops, co
 }  // namespace
 
 void GnssDeskewConfig::validate() const {
-  if (!(window_s > 0.0)) throw ConfigError("georef.gnss_deskew.window_s must be > 0");
-  if (!(max_sigma_mps >= 0.0)) throw ConfigError("georef.gnss_deskew.max_sigma_mps must be >= 0");
+  if (!(window_s > 0.0)) throw ConfigError("georef.gnss_deskew_window_s must be > 0");
+  if (!(max_sigma_mps >= 0.0)) throw ConfigError("georef.gnss_deskew_max_sigma_mps must be >= 0");
 }
 
 void GeorefConfig::validate() const {

@@ -221,8 +221,9 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   io::write_tum(o.output, traj);
   const auto pct = [&](double q) { return eval::percentile(times, q); };
-  // The first scan corrects the initial pose (a wider, coarse-to-fine search): tracking is
-  // judged on the scans after it too.
+  // The first scan corrects the initial pose (wider bounds and, for D2D with source cells larger
+  // than the map's, a first stage with map-sized ones): tracking is judged on the scans after it
+  // too.
   const std::vector<double> tracking(times.begin() + std::min<std::size_t>(1, times.size()), times.end());
   const nlohmann::json report{{"map", o.map}, {"sequence", o.sequence}, {"method", o.method},
                               {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},

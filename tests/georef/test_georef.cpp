@@ -53,6 +53,13 @@ sim::Scenario short_suburban(double duration_s) {
   return sc;
 }
 
+/// Drive 0 of short_suburban(duration_s), written into a fresh temporary directory.
+std::filesystem::path write_short_drive(const char* name, double duration_s) {
+  const auto dir = test::temp_dir(name);
+  sim::write_drive(short_suburban(duration_s), 0, dir, 2);
+  return dir;
+}
+
 }  // namespace
 
 TEST(PoseGraph, LoopClosureRemovesOdometryDrift) {
@@ -202,9 +209,7 @@ TEST(GnssDeskew, VelocityIsTheCentralDifferenceWithItsSigma) {
 // On a simulated drive, PPK fixes give each sweep's translation in its start's lidar frame to
 // within a few millimetres of the truth; online GNSS (sigma 0.5 m) is too noisy and is not used.
 TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
-  const auto dir = test::temp_dir("gnss_deskew");
-  const sim::Scenario sc = short_suburban(3.0);
-  sim::write_drive(sc, 0, dir, 2);
+  const auto dir = write_short_drive("gnss_deskew", 3.0);
   const io::KittiSequence seq(dir);
   const auto imu = io::read_imu(dir / "imu.txt");
   const auto& truth = seq.lidar_poses();
@@ -283,9 +288,7 @@ TEST(MapQuality, PlaneVarianceIsTheNoiseAndNoiseRaisesTheEntropies) {
 // truth, a loop verified between two scans of the same street, and the true poses' cloud the
 // crispest (a sanity check of the metric).
 TEST(Georef, SimulatedDriveChainAndEntropySanity) {
-  const auto dir = test::temp_dir("georef");
-  const sim::Scenario sc = short_suburban(4.0);
-  sim::write_drive(sc, 0, dir, 2);
+  const auto dir = write_short_drive("georef", 4.0);
   const io::KittiSequence seq(dir);
   const auto gnss = io::read_gnss(dir / "gnss_ppk.txt");
   const auto imu = io::read_imu(dir / "imu.txt");

@@ -91,13 +91,11 @@ PointCloud static_points(const PointCloud& scan) {
 /// --track: ndtkit's Localizer and PCL's NDT tracking the same scans from the same start.
 std::vector<Series> track(const NdtTarget& target, pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
                           const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
-                          const Eigen::Isometry3d& perturb, int threads) {
+                          const Eigen::Isometry3d& perturb, const RegistrationSettings& rs) {
   const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(frames.front()) * perturb;
   const Eigen::Isometry3d motion0 = seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
   const auto stamp = [&](std::size_t f) { return seq.time(f).value_or(0.1 * double(f)); };
   std::vector<Series> out;
-  RegistrationSettings rs;
-  rs.num_threads = threads;
   for (const double cell : {1.0, 2.0, 4.0, 0.0}) {  // 0: P2D
     localization::LocalizerConfig lc;
     lc.method = cell > 0.0 ? "d2d" : "p2d";
@@ -138,6 +136,7 @@ std::vector<Series> track(const NdtTarget& target, pcl::NormalDistributionsTrans
 int main(int argc, char** argv) {
   std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10", init_perturb = "1 0 0 0 0 5";
   int threads = 2;
+  double sample_voxel_m = map::NdtMapConfig{}.sample_voxel_m;
   bool json = false, tracking = false, same_map_points = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -150,11 +149,12 @@ int main(int argc, char** argv) {
     else if (a == "--json") json = true;
     else if (a == "--track") tracking = true;
     else if (a == "--same-map-points") same_map_points = true;
+    else if (a == "--sample-voxel" && has) sample_voxel_m = std::atof(argv[++i]);
     else if (a == "--init-perturb" && has) init_perturb = argv[++i];
     else {
       std::fprintf(stderr,
                    "usage: %s --map-sequence DIR --sequence DIR [--map-frames A:B[:S]] "
-                   "[--frames A:B[:S]] [--threads N] [--track [--init-perturb \"x y z r p y\"]] [--same-map-points] [--json]\n",
+                   "[--frames A:B[:S]] [--threads N] [--track [--init-perturb \"x y z r p y\"]] [--same-map-points] [--sample-voxel M] [--json]\n",
                    argv[0]);
       return 2;
     }
@@ -167,7 +167,10 @@ int main(int argc, char** argv) {
     const io::KittiSequence mseq(map_seq_dir), seq(seq_dir);
     const auto mframes = io::parse_frame_range(map_frames, mseq.size());
     // The same map data for both: ndtkit's 1 m NDT map, and its points (0.1 m voxels) for PCL.
-    const map::NdtMap m = map::build_ndt_map(mseq, mframes, map::NdtMapConfig{}, 0.5, threads);
+    map::NdtMapConfig mc;
+    mc.sample_voxel_m = sample_voxel_m;  // --sample-voxel: one map sample per voxel (0 = off)
+    mc.validate();
+    const map::NdtMap m = map::build_ndt_map(mseq, mframes, mc, 0.5, threads);
     const NdtTarget target = make_target(m);
     auto pcl_map = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
     {
@@ -200,7 +203,7 @@ int main(int argc, char** argv) {
     const auto fr = io::parse_frame_range(frames, seq.size());
     if (tracking) {
       if (fr.size() < 2) throw std::invalid_argument("--track needs at least two frames");
-      series = track(target_used, ndt, seq, fr, parse_pose(init_perturb), threads);
+      series = track(target_used, ndt, seq, fr, parse_pose(init_perturb), s);
     } else {
       series = {Series{"ndtkit_d2d_2m"}, Series{"ndtkit_p2d"}, Series{"pcl_ndt_1m"}};
     }
@@ -254,6 +257,7 @@ int main(int argc, char** argv) {
     if (json) {
       std::cout << nlohmann::json{{"map_sequence", map_seq_dir}, {"sequence", seq_dir}, {"threads", threads},
                                   {"mode", tracking ? "track" : "single"}, {"init_perturb", init_perturb},
+                                  {"sample_voxel_m", sample_voxel_m},
                                   {"rows", rows}}
                        .dump(2)
                 << "\n";

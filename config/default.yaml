@@ -2,6 +2,7 @@ map:
   cell_size_m: 1  # NDT map voxel edge length, metres
   min_points_per_cell: 5  # cells with fewer points are not Gaussians
   min_eigen_ratio: 0.01  # covariance eigenvalue floor relative to the largest (Magnusson 2009)
+  sample_voxel_m: 0  # map builds: one sample per voxel of this edge over all scans, metres (0 = off)
 source:
   voxel_m: 0.1  # averaging voxel filter of P2D source points, metres (0 = off)
   cell_size_m: 2  # D2D source NDT cell size, metres

@@ -24,6 +24,8 @@ void visit(map::NdtMapConfig& c, V& v) {
   v("min_points_per_cell", c.min_points_per_cell, "cells with fewer points are not Gaussians");
   v("min_eigen_ratio", c.min_eigen_ratio,
     "covariance eigenvalue floor relative to the largest (Magnusson 2009)");
+  v("sample_voxel_m", c.sample_voxel_m,
+    "map builds: one sample per voxel of this edge over all scans, metres (0 = off)");
 }
 template <typename V>
 void visit(SourceConfig& c, V& v) {

@@ -20,6 +20,10 @@ void NdtMapConfig::validate() const {
   if (!(min_eigen_ratio > 0.0 && min_eigen_ratio <= 1.0)) {
     throw ConfigError(fmt::format("min_eigen_ratio: must be in (0, 1], got {}", min_eigen_ratio));
   }
+  if (!(sample_voxel_m >= 0.0) || !std::isfinite(sample_voxel_m)) {
+    throw ConfigError(fmt::format("sample_voxel_m: must be 0 (off) or a positive number, got {}",
+                                  sample_voxel_m));
+  }
 }
 
 NdtMap::NdtMap(NdtMapConfig config, std::string frame)

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -6,6 +7,9 @@
 #include <random>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/map/build.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/map/tiles.hpp"
@@ -39,6 +43,30 @@ PointCloud cloud_of(const std::vector<Eigen::Vector3d>& pts) {
 std::vector<char> io_bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   return std::vector<char>(std::istreambuf_iterator<char>(in), {});
+}
+
+/// A square patch of (n x n) points at height z over x in [10.05, 10.95], y in [0.05, 0.95]:
+/// inside one 1 m cell, 10 m ahead of a sensor at the origin.
+PointCloud patch(int n, double z) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double u = n > 1 ? double(i) / (n - 1) : 0.5, v = n > 1 ? double(j) / (n - 1) : 0.5;
+      pts.emplace_back(10.05 + 0.9 * u, 0.05 + 0.9 * v, z);
+    }
+  return cloud_of(pts);
+}
+
+/// A sequence of scans all taken from the origin (identity poses).
+io::KittiSequence write_sequence(const std::string& name, const std::vector<PointCloud>& scans) {
+  const auto dir = ndtkit::test::temp_dir(name);
+  std::filesystem::create_directories(dir / "velodyne");
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    io::write_kitti_bin(dir / "velodyne" / fmt::format("{:06d}.bin", i), scans[i]);
+  }
+  io::write_kitti_poses(dir / "poses.txt", std::vector<Eigen::Isometry3d>(scans.size(), Eigen::Isometry3d::Identity()));
+  io::write_file_atomic(dir / "calib.txt", std::string_view("Tr: 1 0 0 0 0 1 0 0 0 0 1 0\n"));
+  return io::KittiSequence(dir);
 }
 
 }  // namespace
@@ -157,6 +185,14 @@ TEST(NdtMap, ConfigValidationNamesField) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("cell_size_m"), std::string::npos);
   }
+  NdtMapConfig d;
+  d.sample_voxel_m = -0.1;
+  try {
+    d.validate();
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("sample_voxel_m"), std::string::npos);
+  }
 }
 
 class MapFileTest : public ::testing::Test {
@@ -267,4 +303,30 @@ TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
   }
   std::ofstream(tdir / "tiles.yaml", std::ios::trunc) << "format: something-else\n";
   EXPECT_THROW(MapTiles{tdir}, FormatError);
+}
+
+TEST(NdtMap, SampledBuildWeighsScansByAreaNotByPointCount) {
+  // Two copies of one square metre of surface 0.3 m apart (poses that disagree with the scans):
+  // a dense scan (100 x 100 points) and a sparse one (10 x 10, one point per 10 cm voxel). Then
+  // the dense scan again.
+  const io::KittiSequence seq =
+      write_sequence("sampled_build", {patch(100, 0.02), patch(10, 0.32), patch(100, 0.02)});
+  NdtMapConfig every, sampled;
+  every.sample_voxel_m = 0.0;
+  sampled.sample_voxel_m = 0.1;
+  const NdtMap a = build_ndt_map(seq, {0, 1, 2}, every, 0.5, 2);
+  const NdtMap b = build_ndt_map(seq, {0, 1, 2}, sampled, 0.5, 2);
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  // Every point: the dense copy outweighs the sparse one 200 : 1.
+  EXPECT_EQ(a.cells()[0].count, 20100u);
+  EXPECT_NEAR(a.cells()[0].mean.z(), 0.02 + 0.3 * 100.0 / 20100.0, 1e-6);
+  // Sampled: each copy is 100 samples of 10 cm, and seeing a surface again adds nothing.
+  EXPECT_EQ(b.cells()[0].count, 200u);
+  EXPECT_NEAR(b.cells()[0].mean.z(), 0.17, 1e-6);
+  EXPECT_NEAR(b.cells()[0].mean.x(), 10.5, 1e-6);
+  // The same map for any thread count.
+  const NdtMap b1 = build_ndt_map(seq, {0, 1, 2}, sampled, 0.5, 1);
+  EXPECT_EQ(b1.cells()[0].count, b.cells()[0].count);
+  EXPECT_EQ(b1.cells()[0].mean, b.cells()[0].mean);
 }

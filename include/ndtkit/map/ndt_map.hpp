@@ -19,6 +19,11 @@ struct NdtMapConfig {
   double cell_size_m = 1.0;              ///< voxel edge length, metres (> 0)
   std::uint32_t min_points_per_cell = 5;  ///< cells with fewer points are not used as Gaussians
   double min_eigen_ratio = 0.01;         ///< eigenvalue floor relative to the largest (Magnusson)
+  /// Maps built from a scan sequence (build_ndt_map of a sequence): the surface is sampled once
+  /// per voxel of this edge, metres, over all scans together (the first scan to see a voxel gives
+  /// its points' mean), so a cell weighs surfaces by area, not by how often or how close the
+  /// drive passed them (0 = off: every point counts).
+  double sample_voxel_m = 0.0;
   void validate() const;                 ///< throws ConfigError naming the bad field
 };
 

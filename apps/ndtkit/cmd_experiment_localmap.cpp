@@ -137,11 +137,7 @@ void run_localmap(const LocalMapOptions& o) {
       // The first two scans get the true motion (a GNSS velocity: the car is already at speed).
       std::optional<Eigen::Isometry3d> start;
       if (k < 2) start = drive.pose(0.0).inverse() * drive.pose(period);
-      const auto with_gyro = [&](const Eigen::Isometry3d& cv) {
-        Eigen::Isometry3d T = cv;
-        T.linear() = io::integrate_gyro(imu, stamp - period, stamp);
-        return T;
-      };
+      const io::GyroMotion gyro = imu.empty() ? io::GyroMotion{} : io::gyro_motion(imu, stamp - period, stamp, period);
       // Each variant runs alone, so its timing is not shared with another.
       for (Variant& v : variants) {
         const auto t0 = Clock::now();
@@ -150,9 +146,8 @@ void run_localmap(const LocalMapOptions& o) {
         if (v.ndt) {
           std::optional<Eigen::Isometry3d> prior = start, sweep;
           if (!prior && !imu.empty()) {
-            prior = with_gyro(v.ndt->prediction());
-            sweep = prior;
-            sweep->linear() = io::integrate_gyro(imu, stamp, stamp + period);  // this sweep's turn
+            prior = gyro.prev_curr(v.ndt->prediction());
+            sweep = gyro.sweep(v.ndt->prediction());  // this sweep's turn
           }
           const localmap::LocalOdometryStep st = v.ndt->step(s.cloud, prior, sweep);
           T = st.T_odom_lidar;
@@ -164,9 +159,7 @@ void run_localmap(const LocalMapOptions& o) {
             mp->T_prev_curr = *start;
             mp->T_start_end = *start;
           } else if (!imu.empty()) {
-            mp = odometry::gyro_prior(v.icp->prediction(),
-                                      io::integrate_gyro(imu, stamp - period, stamp),
-                                      io::integrate_gyro(imu, stamp, stamp + period));
+            mp = odometry::gyro_prior(v.icp->prediction(), gyro.R_prev_curr, gyro.R_sweep);
           }
           T = v.icp->register_frame(s.cloud, mp).T_odom_lidar;
         }

@@ -95,10 +95,9 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::KittiSequence& seq,
     if (k <= 1 && v0) cv.translation() = *v0 * lc.period_s;
     if (k <= 1 && v0) prior = cv;
     if (!imu.empty() && k > 0) {
-      cv.linear() = io::integrate_gyro(imu, stamp(k - 1), stamp(k));
-      prior = cv;
-      sweep = cv;
-      sweep->linear() = io::integrate_gyro(imu, stamp(k), stamp(k) + lc.period_s);
+      const io::GyroMotion g = io::gyro_motion(imu, stamp(k - 1), stamp(k), lc.period_s);
+      prior = g.prev_curr(cv);
+      sweep = g.sweep(cv);
     }
     const localmap::LocalOdometryStep st = odo.step(seq.scan(k), prior, sweep);
     poses.push_back(st.T_odom_lidar);

@@ -193,7 +193,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     const double t = stamp_of(f);
     std::optional<localization::GyroMotion> gm;
     if (!gyro.empty() && k > 0) {
-      gm = localization::GyroMotion{io::integrate_gyro(gyro, prev_t, t), io::integrate_gyro(gyro, t, t + 0.1)};
+      gm = io::gyro_motion(gyro, prev_t, t, 0.1);
     }
     const auto est = loc.step(seq.scan(f), t, fix_at(fixes, t), gm);
     if (auto next = window.poll(est.T_map_lidar.translation())) loc.set_map(std::move(next));

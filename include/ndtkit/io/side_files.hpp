@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <optional>
 #include <vector>
@@ -40,5 +41,27 @@ std::optional<GnssFix> interpolate_fix(const std::vector<GnssFix>& fixes, double
 
 /// Rotation from t0 to t1 in the body frame, integrating the gyro as piecewise-constant rates.
 Eigen::Matrix3d integrate_gyro(const std::vector<ImuSample>& imu, double t0, double t1);
+
+/// Rotations measured by a gyro in the lidar frame for a scan at `stamp` after one at
+/// `prev_stamp`: from the previous stamp to this one, and over this scan's sweep. They replace
+/// the constant-velocity rotation in a prediction and in the deskew; the translation stays
+/// constant-velocity.
+struct GyroMotion {
+  Eigen::Matrix3d R_prev_curr = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R_sweep = Eigen::Matrix3d::Identity();
+  /// `motion` (e.g. the constant-velocity one) with its rotation replaced by R_prev_curr / R_sweep.
+  Eigen::Isometry3d prev_curr(Eigen::Isometry3d motion) const {
+    motion.linear() = R_prev_curr;
+    return motion;
+  }
+  Eigen::Isometry3d sweep(Eigen::Isometry3d motion) const {
+    motion.linear() = R_sweep;
+    return motion;
+  }
+};
+
+/// integrate_gyro over [prev_stamp, stamp] and [stamp, stamp + sweep_period_s].
+GyroMotion gyro_motion(const std::vector<ImuSample>& imu, double prev_stamp, double stamp,
+                       double sweep_period_s);
 
 }  // namespace ndtkit::io

@@ -12,6 +12,7 @@
 #include "ndtkit/core/motion.hpp"
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/filters/weather.hpp"
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/registration/types.hpp"
@@ -60,13 +61,9 @@ struct ScanEstimate {
   registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
 };
 
-/// Rotations measured by a gyro in the lidar frame (integrated angular rate): from the previous
-/// scan's stamp to this one, and over this scan's sweep. They replace the constant-velocity
-/// rotation in the prediction and in the deskew; the translation stays constant-velocity.
-struct GyroMotion {
-  Eigen::Matrix3d R_prev_curr = Eigen::Matrix3d::Identity();
-  Eigen::Matrix3d R_sweep = Eigen::Matrix3d::Identity();
-};
+/// The gyro's rotations for a scan (io/side_files.hpp): they replace the constant-velocity
+/// rotation in the prediction and in the deskew.
+using GyroMotion = io::GyroMotion;
 
 class Localizer {
  public:

@@ -31,7 +31,7 @@ ndtkit_target_options(ndtkit_bench_localization)
 
 find_package(CLI11 REQUIRED)
 add_executable(ndtkit_bench_odometry bench_odometry.cpp)
-target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io ndtkit::eval CLI11::CLI11
+target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io ndtkit::eval ndtkit::config CLI11::CLI11
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_odometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_odometry)

@@ -16,6 +16,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "ndtkit/config/config.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/kitti.hpp"
@@ -43,9 +44,13 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   double vcorr = 0.0;
   app.add_option("--vertical-correction", vcorr, "odometry.vertical_correction_deg for every run, deg");
+  std::string config_path;
+  app.add_option("--config", config_path, "YAML configuration: its odometry: section for every run");
   app.add_flag("--json", json, "JSON on stdout");
   CLI11_PARSE(app, argc, argv);
   try {
+    const odometry::KissIcpConfig base =
+        config_path.empty() ? odometry::KissIcpConfig{} : config::load_config(config_path).georef.odometry;
     const io::KittiSequence seq(sequence);
     std::vector<PointCloud> scans;
     std::size_t points = 0;
@@ -58,9 +63,9 @@ int main(int argc, char** argv) {
     for (const int threads : {1, 2}) {
       std::vector<double> total, pre, reg;
       for (int r = 0; r < repeat; ++r) {
-        odometry::KissIcpConfig cfg;
+        odometry::KissIcpConfig cfg = base;
         cfg.num_threads = threads;
-        cfg.vertical_correction_deg = vcorr;
+        if (vcorr != 0.0) cfg.vertical_correction_deg = vcorr;
         odometry::KissIcp odo(cfg);
         for (const auto& s : scans) {
           const auto f = odo.register_frame(s);
@@ -75,7 +80,7 @@ int main(int argc, char** argv) {
     }
     // The peer: PCL GICP of the last scan directly to the first, from the sequence's ground truth
     // (from identity GICP stops in a local minimum 11 m short).
-    odometry::KissIcpConfig dc;
+    odometry::KissIcpConfig dc;  // the direct references keep the defaults
     dc.vertical_correction_deg = vcorr;
     dc.max_iterations = 200;
     dc.num_threads = 2;

@@ -7,6 +7,7 @@
 #include <tsl/robin_map.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -75,27 +76,34 @@ Clusters euclidean_clusters(std::span<const Eigen::Vector3d> pos,
   UnionFind uf(g.cell_keys.size());
   const double d2 = distance_m * distance_m;
   constexpr int reach = 2;  // ceil(sqrt(3)): cells farther apart cannot hold a joined pair
+  // Each unordered pair of cells once: only the offsets after (0, 0, 0) in lexicographic order
+  // (62 of the 124), and not (+-2, +-2, +-2), whose boxes are a full distance_m apart.
+  std::vector<VoxelCoord> offsets;
+  for (int dx = -reach; dx <= reach; ++dx)
+    for (int dy = -reach; dy <= reach; ++dy)
+      for (int dz = -reach; dz <= reach; ++dz) {
+        const bool after = dx > 0 || (dx == 0 && (dy > 0 || (dy == 0 && dz > 0)));
+        const bool corner = std::abs(dx) == reach && std::abs(dy) == reach && std::abs(dz) == reach;
+        if (after && !corner) offsets.emplace_back(dx, dy, dz);
+      }
   for (std::uint32_t c = 0; c < g.cell_keys.size(); ++c) {
     const VoxelCoord vc = unpack_voxel(g.cell_keys[c]);
-    for (int dx = -reach; dx <= reach; ++dx)
-      for (int dy = -reach; dy <= reach; ++dy)
-        for (int dz = -reach; dz <= reach; ++dz) {
-          const VoxelCoord nc = vc + VoxelCoord(dx, dy, dz);
-          const auto it = g.index.find(pack_voxel(nc));
-          if (it == g.index.end() || it->second <= c) continue;  // each pair once
-          const std::uint32_t o = it->second;
-          if (uf.find(static_cast<int>(c)) == uf.find(static_cast<int>(o))) continue;
-          bool joined = false;
-          for (std::uint32_t a = g.ranges[c].first; a < g.ranges[c].second && !joined; ++a) {
-            for (std::uint32_t b = g.ranges[o].first; b < g.ranges[o].second; ++b) {
-              if ((pos[g.order[a]] - pos[g.order[b]]).squaredNorm() <= d2) {
-                joined = true;
-                break;
-              }
-            }
+    for (const VoxelCoord& off : offsets) {
+      const auto it = g.index.find(pack_voxel(vc + off));
+      if (it == g.index.end()) continue;
+      const std::uint32_t o = it->second;
+      if (uf.find(static_cast<int>(c)) == uf.find(static_cast<int>(o))) continue;
+      bool joined = false;
+      for (std::uint32_t a = g.ranges[c].first; a < g.ranges[c].second && !joined; ++a) {
+        for (std::uint32_t b = g.ranges[o].first; b < g.ranges[o].second; ++b) {
+          if ((pos[g.order[a]] - pos[g.order[b]]).squaredNorm() <= d2) {
+            joined = true;
+            break;
           }
-          if (joined) uf.unite(static_cast<int>(c), static_cast<int>(o));
         }
+      }
+      if (joined) uf.unite(static_cast<int>(c), static_cast<int>(o));
+    }
   }
   std::vector<std::uint32_t> cell_of(pos.size());
   for (std::uint32_t c = 0; c < g.ranges.size(); ++c)

@@ -39,7 +39,6 @@ struct Grid {
   std::vector<std::uint32_t> order;
   std::vector<std::uint64_t> cell_keys;              // per cell
   std::vector<std::pair<std::uint32_t, std::uint32_t>> ranges;  // per cell, into order
-  tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index;  // key -> cell
 };
 
 Grid make_grid(std::span<const Eigen::Vector3d> pos, double cell) {
@@ -54,7 +53,6 @@ Grid make_grid(std::span<const Eigen::Vector3d> pos, double cell) {
   for (std::uint32_t i = 0; i < g.order.size();) {
     std::uint32_t j = i;
     while (j < g.order.size() && key[g.order[j]] == key[g.order[i]]) ++j;
-    g.index.emplace(key[g.order[i]], static_cast<std::uint32_t>(g.cell_keys.size()));
     g.cell_keys.push_back(key[g.order[i]]);
     g.ranges.emplace_back(i, j);
     i = j;
@@ -76,33 +74,46 @@ Clusters euclidean_clusters(std::span<const Eigen::Vector3d> pos,
   UnionFind uf(g.cell_keys.size());
   const double d2 = distance_m * distance_m;
   constexpr int reach = 2;  // ceil(sqrt(3)): cells farther apart cannot hold a joined pair
-  // Each unordered pair of cells once: only the offsets after (0, 0, 0) in lexicographic order
-  // (62 of the 124), and not (+-2, +-2, +-2), whose boxes are a full distance_m apart.
-  std::vector<VoxelCoord> offsets;
-  for (int dx = -reach; dx <= reach; ++dx)
+  // Each unordered pair of cells once, the later one in key order (keys sort by z, then y, then
+  // x): rows (dy, dz) after (0, 0), each a run of keys dx = -2..2, plus dx = 1..2 in row (0, 0).
+  // Cells sort by key, so each row's first candidate only moves forward as c does: a sweep with
+  // one cursor per row instead of a hash lookup per neighbour.
+  struct Row {
+    int dy, dz, dx_min;
+    std::size_t cursor = 0;
+  };
+  std::vector<Row> rows;
+  for (int dz = 0; dz <= reach; ++dz)
     for (int dy = -reach; dy <= reach; ++dy)
-      for (int dz = -reach; dz <= reach; ++dz) {
-        const bool after = dx > 0 || (dx == 0 && (dy > 0 || (dy == 0 && dz > 0)));
-        const bool corner = std::abs(dx) == reach && std::abs(dy) == reach && std::abs(dz) == reach;
-        if (after && !corner) offsets.emplace_back(dx, dy, dz);
-      }
-  for (std::uint32_t c = 0; c < g.cell_keys.size(); ++c) {
+      if (dz > 0 || dy >= 0) rows.push_back({dy, dz, dz == 0 && dy == 0 ? 1 : -reach});
+  const std::size_t cells = g.cell_keys.size();
+  for (std::uint32_t c = 0; c < cells; ++c) {
     const VoxelCoord vc = unpack_voxel(g.cell_keys[c]);
-    for (const VoxelCoord& off : offsets) {
-      const auto it = g.index.find(pack_voxel(vc + off));
-      if (it == g.index.end()) continue;
-      const std::uint32_t o = it->second;
-      if (uf.find(static_cast<int>(c)) == uf.find(static_cast<int>(o))) continue;
-      bool joined = false;
-      for (std::uint32_t a = g.ranges[c].first; a < g.ranges[c].second && !joined; ++a) {
-        for (std::uint32_t b = g.ranges[o].first; b < g.ranges[o].second; ++b) {
-          if ((pos[g.order[a]] - pos[g.order[b]]).squaredNorm() <= d2) {
-            joined = true;
-            break;
+    for (Row& r : rows) {
+      const std::uint64_t lo = pack_voxel(vc + VoxelCoord(r.dx_min, r.dy, r.dz));
+      const std::uint64_t hi = pack_voxel(vc + VoxelCoord(reach, r.dy, r.dz));
+      if (hi < lo) continue;  // the row wraps the key range (coordinates at the grid's edge)
+      if (r.cursor > 0 && g.cell_keys[r.cursor - 1] >= lo) {  // not monotone there: search
+        r.cursor = static_cast<std::size_t>(
+            std::lower_bound(g.cell_keys.begin(), g.cell_keys.end(), lo) - g.cell_keys.begin());
+      }
+      while (r.cursor < cells && g.cell_keys[r.cursor] < lo) ++r.cursor;
+      for (std::size_t o = r.cursor; o < cells && g.cell_keys[o] <= hi; ++o) {
+        const VoxelCoord d = unpack_voxel(g.cell_keys[o]) - vc;
+        // (+-2, +-2, +-2): the two boxes are a full distance_m apart.
+        if (std::abs(d.x()) == reach && std::abs(d.y()) == reach && std::abs(d.z()) == reach) continue;
+        if (uf.find(static_cast<int>(c)) == uf.find(static_cast<int>(o))) continue;
+        bool joined = false;
+        for (std::uint32_t a = g.ranges[c].first; a < g.ranges[c].second && !joined; ++a) {
+          for (std::uint32_t b = g.ranges[o].first; b < g.ranges[o].second; ++b) {
+            if ((pos[g.order[a]] - pos[g.order[b]]).squaredNorm() <= d2) {
+              joined = true;
+              break;
+            }
           }
         }
+        if (joined) uf.unite(static_cast<int>(c), static_cast<int>(o));
       }
-      if (joined) uf.unite(static_cast<int>(c), static_cast<int>(o));
     }
   }
   std::vector<std::uint32_t> cell_of(pos.size());

@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ndtkit/core/allocator.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
 #include "ndtkit/map/build.hpp"
@@ -108,6 +109,7 @@ nlohmann::json labeller_agreement(const io::KittiSequence& seq,
 }  // namespace
 
 int main(int argc, char** argv) {
+  ndtkit::retain_freed_memory();  // as the ndtkit program does
   std::string sequence, frames_spec = "0::2", held_spec = "1::2", variant, out_path;
   std::string variants = "ndt@1,ndt@1.5,ndt@2,ea@1,ea@1.5,ea-geometric@1";
   int threads = 2;

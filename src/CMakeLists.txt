@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 ndtkit_module(core
-  SOURCES core/point_cloud.cpp
+  SOURCES core/point_cloud.cpp core/allocator.cpp
   DEPS Eigen3::Eigen fmt::fmt tsl::robin_map)
 
 find_package(PNG REQUIRED)

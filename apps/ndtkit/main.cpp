@@ -4,9 +4,11 @@
 #include <spdlog/spdlog.h>
 
 #include "common.hpp"
+#include "ndtkit/core/allocator.hpp"
 #include "ndtkit/core/error.hpp"
 
 int main(int argc, char** argv) {
+  ndtkit::retain_freed_memory();
   // The program's one logger, on stderr so that --json output on stdout stays clean.
   spdlog::set_default_logger(spdlog::stderr_color_mt("ndtkit"));
   spdlog::set_pattern("[%H:%M:%S.%e] %^%l%$ %v");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <tuple>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eandt/build.hpp"
@@ -123,38 +124,43 @@ TEST(LabelVector, PackUnpackAndSimilarity) {
 }
 
 TEST(Cluster, EuclideanClustersEqualBruteForceComponents) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(0.0, 6.0);
-  std::vector<Eigen::Vector3d> p(600);
-  for (auto& x : p) x = {u(rng), u(rng), 0.3 * u(rng)};
-  const double d = 0.35;
-  const Clusters c = euclidean_clusters(p, {}, d, 1);
-  // Brute force: same cluster iff connected by a chain of pairs within d.
-  std::vector<int> comp(p.size(), -1);
-  int n = 0;
-  for (std::size_t s = 0; s < p.size(); ++s) {
-    if (comp[s] >= 0) continue;
-    std::vector<std::size_t> stack{s};
-    comp[s] = n;
-    while (!stack.empty()) {
-      const std::size_t i = stack.back();
-      stack.pop_back();
-      for (std::size_t j = 0; j < p.size(); ++j) {
-        if (comp[j] < 0 && (p[i] - p[j]).norm() <= d) {
-          comp[j] = n;
-          stack.push_back(j);
+  // A flat slab at positive coordinates, and a full 3-D cloud around the origin (negative
+  // coordinates, neighbours in every row of the sweep).
+  for (const auto& [lo, hi, z_scale, n] :
+       {std::tuple{0.0, 6.0, 0.3, 600}, std::tuple{-2.5, 2.5, 1.0, 900}}) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(lo, hi);
+    std::vector<Eigen::Vector3d> p(static_cast<std::size_t>(n));
+    for (auto& x : p) x = {u(rng), u(rng), z_scale * u(rng)};
+    const double d = 0.35;
+    const Clusters c = euclidean_clusters(p, {}, d, 1);
+    // Brute force: same cluster iff connected by a chain of pairs within d.
+    std::vector<int> comp(p.size(), -1);
+    int count = 0;
+    for (std::size_t s = 0; s < p.size(); ++s) {
+      if (comp[s] >= 0) continue;
+      std::vector<std::size_t> stack{s};
+      comp[s] = count;
+      while (!stack.empty()) {
+        const std::size_t i = stack.back();
+        stack.pop_back();
+        for (std::size_t j = 0; j < p.size(); ++j) {
+          if (comp[j] < 0 && (p[i] - p[j]).norm() <= d) {
+            comp[j] = count;
+            stack.push_back(j);
+          }
         }
       }
+      ++count;
     }
-    ++n;
+    EXPECT_EQ(c.count, count);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = i + 1; j < p.size(); ++j)
+        ASSERT_EQ(c.id[i] == c.id[j], comp[i] == comp[j]) << lo << ": " << i << " " << j;
+    // Minimum weight drops small clusters and numbers the rest densely.
+    const Clusters big = euclidean_clusters(p, {}, d, 20);
+    for (const int id : big.id) EXPECT_LT(id, big.count);
   }
-  EXPECT_EQ(c.count, n);
-  for (std::size_t i = 0; i < p.size(); ++i)
-    for (std::size_t j = i + 1; j < p.size(); ++j)
-      ASSERT_EQ(c.id[i] == c.id[j], comp[i] == comp[j]) << i << " " << j;
-  // Minimum weight drops small clusters and numbers the rest densely.
-  const Clusters big = euclidean_clusters(p, {}, d, 20);
-  for (const int id : big.id) EXPECT_LT(id, big.count);
 }
 
 TEST(Cluster, KMeansAssignsEveryElementToItsNearestCentre) {

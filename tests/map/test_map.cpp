@@ -177,22 +177,20 @@ TEST(NdtMap, MergeTransformedMovesGaussiansRigidly) {
 }
 
 TEST(NdtMap, ConfigValidationNamesField) {
+  const auto expect_names = [](const NdtMapConfig& c, const std::string& field) {
+    try {
+      c.validate();
+      ADD_FAILURE() << field << ": no ConfigError";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
   NdtMapConfig c;
   c.cell_size_m = -1;
-  try {
-    c.validate();
-    FAIL();
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("cell_size_m"), std::string::npos);
-  }
+  expect_names(c, "cell_size_m");
   NdtMapConfig d;
   d.sample_voxel_m = -0.1;
-  try {
-    d.validate();
-    FAIL();
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("sample_voxel_m"), std::string::npos);
-  }
+  expect_names(d, "sample_voxel_m");
 }
 
 class MapFileTest : public ::testing::Test {

@@ -8,12 +8,13 @@ cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
 if [[ ${1:-} == --sanitize ]]; then
   bash scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNDTKIT_SANITIZE=ON \
-    -DNDTKIT_BUILD_BENCH=OFF -DNDTKIT_BUILD_APPS=OFF
+    -DNDTKIT_BUILD_TESTS=ON -DNDTKIT_BUILD_BENCH=OFF -DNDTKIT_BUILD_APPS=OFF
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
-  ctest --test-dir build-asan --output-on-failure -j 2
+  ctest --test-dir build-asan --output-on-failure --no-tests=error -j 2
 else
-  bash scripts/build.sh build
-  ctest --test-dir build --output-on-failure -j 2
+  # Options named: build/ may hold run_main.sh's configuration, which leaves the tests out.
+  bash scripts/build.sh build -DNDTKIT_BUILD_TESTS=ON -DNDTKIT_BUILD_APPS=ON -DNDTKIT_BUILD_BENCH=ON
+  ctest --test-dir build --output-on-failure --no-tests=error -j 2
   # The CLI end to end: the demo and a map round trip.
   ./build/apps/ndtkit config dump > /dev/null
   ./build/apps/ndtkit demo --out build/ci-demo --scans 9 > /dev/null

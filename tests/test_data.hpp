@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <system_error>
 #include <unistd.h>
 
 namespace ndtkit::test {
@@ -23,13 +24,29 @@ inline std::filesystem::path data_dir() {
   if (::ndtkit::test::data_dir().empty() || !std::filesystem::exists(var))            \
   GTEST_SKIP() << "real data not found (set NDTKIT_DATA): " << (rel)
 
-/// A fresh temporary directory for one test.
-inline std::filesystem::path temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() /
-                 ("ndtkit_test_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
+/// A fresh temporary directory for one test, removed with everything in it when the object goes
+/// out of scope (also when an assertion returns early), so test runs leave nothing in /tmp.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& name)
+      : path_(std::filesystem::temp_directory_path() /
+              ("ndtkit_test_" + name + "_" + std::to_string(::getpid()))) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;  // a destructor must not throw; a leftover directory is harmless
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  const std::filesystem::path& path() const { return path_; }
+  operator const std::filesystem::path&() const { return path_; }  // NOLINT: used as a path
+  std::filesystem::path operator/(const std::filesystem::path& rel) const { return path_ / rel; }
+
+ private:
+  std::filesystem::path path_;
+};
 
 }  // namespace ndtkit::test

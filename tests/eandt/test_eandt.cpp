@@ -341,7 +341,7 @@ TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
     ASSERT_EQ(a.cells[i].stats.mean, b.cells[i].stats.mean);
     ASSERT_EQ(a.cells[i].label, b.cells[i].label);
   }
-  const auto dir = test::temp_dir("eandt_roundtrip");
+  const test::TempDir dir("eandt_roundtrip");
   save_ea_ndt_map(dir / "m.ndtmap", a);
   const map::MapFileContent back = map::read_map_file(dir / "m.ndtmap");
   EXPECT_EQ(back.info.type, map::MapType::ea_ndt);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <random>
 
 #include "ndtkit/core/error.hpp"
@@ -54,9 +55,9 @@ sim::Scenario short_suburban(double duration_s) {
 }
 
 /// Drive 0 of short_suburban(duration_s), written into a fresh temporary directory.
-std::filesystem::path write_short_drive(const char* name, double duration_s) {
-  const auto dir = test::temp_dir(name);
-  sim::write_drive(short_suburban(duration_s), 0, dir, 2);
+std::unique_ptr<test::TempDir> write_short_drive(const char* name, double duration_s) {
+  auto dir = std::make_unique<test::TempDir>(name);
+  sim::write_drive(short_suburban(duration_s), 0, *dir, 2);
   return dir;
 }
 
@@ -209,7 +210,8 @@ TEST(GnssDeskew, VelocityIsTheCentralDifferenceWithItsSigma) {
 // On a simulated drive, PPK fixes give each sweep's translation in its start's lidar frame to
 // within a few millimetres of the truth; online GNSS (sigma 0.5 m) is too noisy and is not used.
 TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
-  const auto dir = write_short_drive("gnss_deskew", 3.0);
+  const auto tmp = write_short_drive("gnss_deskew", 3.0);
+  const std::filesystem::path& dir = *tmp;
   const io::KittiSequence seq(dir);
   const auto imu = io::read_imu(dir / "imu.txt");
   const auto& truth = seq.lidar_poses();
@@ -236,7 +238,6 @@ TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
   off.max_sigma_mps = 0.0;
   for (const auto& t : gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, off))
     EXPECT_FALSE(t);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(LoopCandidates, NearestEarlierScanWithinRadiusAndTimeGap) {
@@ -288,7 +289,8 @@ TEST(MapQuality, PlaneVarianceIsTheNoiseAndNoiseRaisesTheEntropies) {
 // truth, a loop verified between two scans of the same street, and the true poses' cloud the
 // crispest (a sanity check of the metric).
 TEST(Georef, SimulatedDriveChainAndEntropySanity) {
-  const auto dir = write_short_drive("georef", 4.0);
+  const auto tmp = write_short_drive("georef", 4.0);
+  const std::filesystem::path& dir = *tmp;
   const io::KittiSequence seq(dir);
   const auto gnss = io::read_gnss(dir / "gnss_ppk.txt");
   const auto imu = io::read_imu(dir / "imu.txt");
@@ -325,5 +327,4 @@ TEST(Georef, SimulatedDriveChainAndEntropySanity) {
   const double e_truth = score(truth);
   EXPECT_LT(e_truth, score(r.find("gnss_ins")->poses));
   EXPECT_LT(e_truth, score(r.find("graph_gnss")->poses));
-  std::filesystem::remove_all(dir);
 }

@@ -45,7 +45,7 @@ std::string error_of(Fn&& fn) {
 }  // namespace
 
 TEST(Kitti, BinRoundTripAndNonFiniteDrop) {
-  const fs::path d = ndtkit::test::temp_dir("kitti_bin");
+  const ndtkit::test::TempDir d("kitti_bin");
   PointCloud c = sample_cloud(false);
   c.xyz[5].x() = std::numeric_limits<float>::quiet_NaN();
   c.xyz[7].z() = std::numeric_limits<float>::infinity();
@@ -59,7 +59,7 @@ TEST(Kitti, BinRoundTripAndNonFiniteDrop) {
 }
 
 TEST(Kitti, TruncatedBinAndLabelMismatchAreErrors) {
-  const fs::path d = ndtkit::test::temp_dir("kitti_bad");
+  const ndtkit::test::TempDir d("kitti_bad");
   const float v[5] = {1, 2, 3, 4, 5};
   write_raw(d / "t.bin", v, sizeof(v));
   const std::string msg = error_of([&] { read_kitti_bin(d / "t.bin"); });
@@ -77,7 +77,7 @@ TEST(Kitti, TruncatedBinAndLabelMismatchAreErrors) {
 }
 
 TEST(Kitti, PosesCalibAndFrameRange) {
-  const fs::path d = ndtkit::test::temp_dir("kitti_poses");
+  const ndtkit::test::TempDir d("kitti_poses");
   std::vector<Eigen::Isometry3d> P = {Eigen::Isometry3d::Identity(),
                                       lie::pose_from_xyzrpy(1.0 / 3.0, 2, 3, 0.1, 0.2, 0.3)};
   write_kitti_poses(d / "poses.txt", P);
@@ -96,7 +96,7 @@ TEST(Kitti, PosesCalibAndFrameRange) {
 }
 
 TEST(Kitti, ReplacedLidarPoses) {
-  const fs::path d = ndtkit::test::temp_dir("kitti_set_poses");
+  const ndtkit::test::TempDir d("kitti_set_poses");
   fs::create_directories(d / "velodyne");
   write_kitti_bin(d / "velodyne" / "000000.bin", sample_cloud(false));
   write_kitti_bin(d / "velodyne" / "000001.bin", sample_cloud(false));
@@ -132,7 +132,7 @@ TEST(Kitti, RealSequenceLidarPoses) {
 }
 
 TEST(CloudFile, PcdAllEncodingsRoundTrip) {
-  const fs::path d = ndtkit::test::temp_dir("pcd");
+  const ndtkit::test::TempDir d("pcd");
   const PointCloud c = sample_cloud(true);
   for (const auto enc : {PcdEncoding::ascii, PcdEncoding::binary, PcdEncoding::binary_compressed}) {
     const fs::path p = d / ("c" + std::to_string(static_cast<int>(enc)) + ".pcd");
@@ -149,7 +149,7 @@ TEST(CloudFile, PcdAllEncodingsRoundTrip) {
 }
 
 TEST(CloudFile, UnknownFieldsAreReportedAndBadFilesRefused) {
-  const fs::path d = ndtkit::test::temp_dir("pcd_bad");
+  const ndtkit::test::TempDir d("pcd_bad");
   std::ofstream(d / "u.pcd") << "VERSION 0.7\nFIELDS x y z curvature\nSIZE 4 4 4 4\nTYPE F F F F\n"
                                 "COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
                                 "POINTS 2\nDATA ascii\n1 2 3 0.5\nnan 0 0 1\n";
@@ -184,7 +184,7 @@ TEST(CloudFile, RealScanPairPcdAndPlyAgree) {
 }
 
 TEST(Trajectory, TumRoundTripFullPrecisionAndErrors) {
-  const fs::path d = ndtkit::test::temp_dir("tum");
+  const ndtkit::test::TempDir d("tum");
   Trajectory t;
   for (int i = 0; i < 10; ++i) {
     t.stamps.push_back(1.6e9 + i / 3.0);

@@ -65,7 +65,7 @@ TEST(Deskew, MatchesTheExactExponentialAtEveryTime) {
 // changed) is positioned scan after scan from a perturbed start.
 TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
   const sim::Scenario sc = small_highway();
-  const auto dir = ndtkit::test::temp_dir("localize");
+  const ndtkit::test::TempDir dir("localize");
   sim::write_drive(sc, 0, dir / "feb", 2);
   sim::write_drive(sc, 1, dir / "jun", 2);
   const io::KittiSequence feb(dir / "feb"), jun(dir / "jun");
@@ -101,7 +101,7 @@ TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
   // The scenario's VLS-128; the wrong minimum needs the map of the road ahead (5 s of drive 1).
   sc.drives[0].duration_s = 5.0;
   sc.drives[1].duration_s = 0.3;
-  const auto dir = ndtkit::test::temp_dir("localize_d2d4");
+  const ndtkit::test::TempDir dir("localize_d2d4");
   sim::write_drive(sc, 0, dir / "feb", 2);
   sim::write_drive(sc, 1, dir / "jun", 2);
   const io::KittiSequence feb(dir / "feb"), jun(dir / "jun");

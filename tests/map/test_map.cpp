@@ -57,9 +57,8 @@ PointCloud patch(int n, double z) {
   return cloud_of(pts);
 }
 
-/// A sequence of scans all taken from the origin (identity poses).
-io::KittiSequence write_sequence(const std::string& name, const std::vector<PointCloud>& scans) {
-  const auto dir = ndtkit::test::temp_dir(name);
+/// A sequence of scans all taken from the origin (identity poses), written into dir.
+io::KittiSequence write_sequence(const std::filesystem::path& dir, const std::vector<PointCloud>& scans) {
   std::filesystem::create_directories(dir / "velodyne");
   for (std::size_t i = 0; i < scans.size(); ++i) {
     io::write_kitti_bin(dir / "velodyne" / fmt::format("{:06d}.bin", i), scans[i]);
@@ -196,13 +195,13 @@ TEST(NdtMap, ConfigValidationNamesField) {
 class MapFileTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir = ndtkit::test::temp_dir("mapfile");
     NdtMapConfig cfg;
     map = std::make_unique<NdtMap>(build_ndt_map(cloud_of(random_points(20000, 3, 20.0)), cfg));
     path = dir / "m.ndtmap";
     save_ndt_map(path, *map);
   }
-  std::filesystem::path dir, path;
+  const ndtkit::test::TempDir dir{"mapfile"};
+  std::filesystem::path path;
   std::unique_ptr<NdtMap> map;
 };
 
@@ -307,8 +306,8 @@ TEST(NdtMap, SampledBuildWeighsScansByAreaNotByPointCount) {
   // Two copies of one square metre of surface 0.3 m apart (poses that disagree with the scans):
   // a dense scan (100 x 100 points) and a sparse one (10 x 10, one point per 10 cm voxel). Then
   // the dense scan again.
-  const io::KittiSequence seq =
-      write_sequence("sampled_build", {patch(100, 0.02), patch(10, 0.32), patch(100, 0.02)});
+  const ndtkit::test::TempDir dir("sampled_build");
+  const io::KittiSequence seq = write_sequence(dir, {patch(100, 0.02), patch(10, 0.32), patch(100, 0.02)});
   NdtMapConfig every, sampled;
   every.sample_voxel_m = 0.0;
   sampled.sample_voxel_m = 0.1;

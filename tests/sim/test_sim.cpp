@@ -255,7 +255,7 @@ TEST(Imu, MeasuresGravityAndTheTurnRate) {
 
 TEST(Drive, OutputIsByteIdenticalForAnyThreadCountAndReadable) {
   const Scenario sc = small_scenario();
-  const auto d1 = ndtkit::test::temp_dir("drive1"), d2 = ndtkit::test::temp_dir("drive2");
+  const ndtkit::test::TempDir d1("drive1"), d2("drive2");
   const DriveReport r1 = write_drive(sc, 1, d1, 1);
   write_drive(sc, 1, d2, 2);
   ASSERT_EQ(r1.scans, 3u);
@@ -289,7 +289,7 @@ TEST(Drive, SecondDriveChangesTheScene) {
 }
 
 TEST(Scenario, ErrorsNameTheKey) {
-  const auto dir = ndtkit::test::temp_dir("scenario");
+  const ndtkit::test::TempDir dir("scenario");
   const auto expect = [&](const std::string& yaml, const std::string& key) {
     std::ofstream(dir / "s.yaml") << yaml;
     try {

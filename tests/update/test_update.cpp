@@ -13,6 +13,7 @@
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/update/map_update.hpp"
+#include "test_data.hpp"
 
 using namespace ndtkit;
 namespace fs = std::filesystem;
@@ -97,8 +98,7 @@ bool inside(const Eigen::Vector3d& p, const Box& b, double margin) {
 }  // namespace
 
 TEST(MapUpdate, RemovesDemolishedAddsBuiltAndIgnoresTheMovingCar) {
-  const fs::path root = fs::temp_directory_path() / fmt::format("ndtkit_update_{}", ::getpid());
-  fs::remove_all(root);
+  const test::TempDir root("update");
   write_sequence(root / "old", 40, false);
   write_sequence(root / "new", 40, true);
   const io::KittiSequence old_seq(root / "old"), new_seq(root / "new");
@@ -114,7 +114,6 @@ TEST(MapUpdate, RemovesDemolishedAddsBuiltAndIgnoresTheMovingCar) {
   update::MapUpdateReport rep;
   map::ScanFilter filter;
   const map::MapFileContent updated = update::update_map(old, new_seq, frames, cfg, filter, &rep);
-  fs::remove_all(root);
 
   std::size_t demolished_before = 0, demolished_after = 0, built_after = 0, car = 0, far_after = 0;
   for (const auto& c : old.cells)

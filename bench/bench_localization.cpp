@@ -31,6 +31,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ndtkit/core/allocator.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/localization/localizer.hpp"
@@ -71,6 +72,9 @@ struct Series {
     err_deg.push_back(lie::deg(lie::rotation_angle(e.linear())));
   }
 };
+
+/// The single-registration mode's start: each scan's true pose perturbed by this (m, deg).
+constexpr const char* kSinglePerturb = "0.25 -0.15 0.05 0 0 1";
 
 Eigen::Isometry3d parse_pose(const std::string& text) {
   std::istringstream in(text);
@@ -134,6 +138,7 @@ std::vector<Series> track(const NdtTarget& target, pcl::NormalDistributionsTrans
 }  // namespace
 
 int main(int argc, char** argv) {
+  ndtkit::retain_freed_memory();  // as the ndtkit program does
   std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10", init_perturb = "1 0 0 0 0 5";
   int threads = 2;
   double sample_voxel_m = map::NdtMapConfig{}.sample_voxel_m;
@@ -209,14 +214,14 @@ int main(int argc, char** argv) {
     }
     Series &d2d = series[0], &p2d = series[1], &pcl = series.back();
     const SourceConfig sc;
+    const Eigen::Isometry3d single_perturb = parse_pose(kSinglePerturb);
     for (const auto f : tracking ? std::vector<std::size_t>{} : fr) {
       PointCloud scan = static_points(seq.scan(f));
       const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
       if (scan.has_time() && f + 1 < seq.size()) {
         scan = deskewed(scan, gt.inverse() * seq.T_lidar0_lidar(f + 1), 0.1);
       }
-      const Eigen::Isometry3d init =
-          gt * lie::pose_from_xyzrpy(0.25, -0.15, 0.05, 0.0, 0.0, lie::rad(1.0));
+      const Eigen::Isometry3d init = gt * single_perturb;
       auto t0 = Clock::now();
       const auto cells = prepare_d2d_source(scan, sc, map::NdtMapConfig{});
       const auto rd = align_d2d(target_used, cells, init, s);
@@ -256,7 +261,7 @@ int main(int argc, char** argv) {
     }
     if (json) {
       std::cout << nlohmann::json{{"map_sequence", map_seq_dir}, {"sequence", seq_dir}, {"threads", threads},
-                                  {"mode", tracking ? "track" : "single"}, {"init_perturb", init_perturb},
+                                  {"mode", tracking ? "track" : "single"}, {"init_perturb", tracking ? init_perturb : kSinglePerturb},
                                   {"sample_voxel_m", sample_voxel_m},
                                   {"rows", rows}}
                        .dump(2)

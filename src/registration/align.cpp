@@ -102,7 +102,18 @@ RegistrationResult optimise(const Eval& eval, const Eigen::Isometry3d& T_init,
         break;
       }
       // A short accepted step only means convergence if it was the full Newton step (checked at
-      // the top of the next iteration); a step shortened by the radius or the line search is not.
+      // the top of the next iteration); a step shortened by the radius or the line search is not,
+      // with one exception. Near the minimum the cost is only piecewise smooth (cells change
+      // neighbours), and the Newton step points across a jump: the line search then accepts
+      // sub-tolerance fractions of it, iteration after iteration, and the pose crawls by
+      // hundredths of a millimetre (measured: 8-10 such iterations on KITTI scans, 40 % of the
+      // evaluations). An accepted step below the tolerance, shortened by the line search, of a
+      // Newton step within 20x the tolerance, is a minimum at the tolerance's scale.
+      if (step < 1.0 && is_small(step * d, s) && is_small(0.05 * newton, s)) {
+        res.reason = StopReason::converged;
+        res.iterations = it + 1;
+        break;
+      }
       if (step < 1.0) {
         radius = std::max(radius * std::max(step, 0.05), 0.01);
       } else if (clamped) {

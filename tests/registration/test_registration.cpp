@@ -8,6 +8,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/ndt_cost.hpp"
@@ -295,4 +296,38 @@ TEST(RegistrationRealData, KittiScanToScanAgainstGroundTruth) {
       EXPECT_LT(p.T_target_source.translation().norm(), T_gt.translation().norm());
     }
   }
+}
+
+// Scan-to-map D2D on KITTI (odd scans on the even-scan map, as ndtkit_bench_localization does).
+// Near the minimum the cost is piecewise smooth, and before the stop rule for sub-tolerance
+// line-search steps the optimiser crawled there for up to 10 iterations. The rule must cut that without moving the answer: it is checked against a run with
+// ten times tighter tolerances and a larger iteration budget.
+TEST(RegistrationRealData, KittiScanToMapStopsAtTheToleranceScale) {
+  NDTKIT_REQUIRE_DATA(dir, "kitti00_first16");
+  const io::KittiSequence seq(dir);
+  const SourceConfig sc;
+  map::NdtMapConfig mc;
+  const NdtTarget target = make_target(map::build_ndt_map(seq, {0, 2, 4, 6, 8, 10, 12, 14}, mc, sc.min_range_m, 2));
+  SourceConfig sc2 = sc;
+  sc2.cell_size_m = 2.0;
+  RegistrationSettings s;
+  s.num_threads = 2;
+  RegistrationSettings tight = s;
+  tight.translation_tolerance_m *= 0.1;
+  tight.rotation_tolerance_rad *= 0.1;
+  tight.max_iterations = 100;
+  int evaluations = 0;
+  for (const std::size_t f : {1u, 3u, 5u, 7u}) {
+    const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
+    const Eigen::Isometry3d init = gt * lie::pose_from_xyzrpy(0.25, -0.15, 0.05, 0.0, 0.0, lie::rad(1.0));
+    const auto cells = prepare_d2d_source(seq.scan(f), sc2, mc);
+    const auto r = align_d2d(target, cells, init, s);
+    const auto ref = align_d2d(target, cells, init, tight);
+    EXPECT_TRUE(r.converged) << f << " " << to_string(r.reason);
+    evaluations += r.evaluations;
+    const Errors e = errors(ref.T_target_source, r.T_target_source);
+    EXPECT_LT(e.t_m, 0.005) << f;
+    EXPECT_LT(e.r_deg, 0.02) << f;
+  }
+  EXPECT_LE(evaluations, 70);  // 86 for these four scans before the rule, 56 with it
 }

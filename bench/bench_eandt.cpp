@@ -35,7 +35,9 @@ double peak_rss_mb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
-/// Builds one variant (ndt@S, ea@S or ea-geometric@S), writes it to `out`, prints JSON.
+/// Builds one variant (ndt@S, ndt-all@S, ea@S or ea-geometric@S), writes it to `out`, prints
+/// JSON. ndt-all keeps the points of transient classes (vehicles, people, outliers such as snow
+/// returns): the voxel NDT map that a mapper without semantics builds from the same scans.
 int build_variant(const std::string& variant, const io::KittiSequence& seq,
                   const std::vector<std::size_t>& frames, int threads, const fs::path& out) {
   const auto at = variant.find('@');
@@ -43,10 +45,11 @@ int build_variant(const std::string& variant, const io::KittiSequence& seq,
   const double cell = std::stod(variant.substr(at + 1));
   const auto t0 = std::chrono::steady_clock::now();
   map::BuildReport rep;
-  if (kind == "ndt") {
+  if (kind == "ndt" || kind == "ndt-all") {
     map::NdtMapConfig c;
     c.cell_size_m = cell;
-    map::save_ndt_map(out, map::build_ndt_map(seq, frames, c, 0.5, threads, &rep));
+    const map::ScanFilter filter{.min_range_m = 0.5, .drop_transient = kind == "ndt"};
+    map::save_ndt_map(out, map::build_ndt_map(seq, frames, c, filter, threads, &rep));
   } else {
     eandt::EaNdtConfig c;
     c.cell_size_m = cell;
@@ -111,7 +114,7 @@ nlohmann::json labeller_agreement(const io::KittiSequence& seq,
 int main(int argc, char** argv) {
   ndtkit::retain_freed_memory();  // as the ndtkit program does
   std::string sequence, frames_spec = "0::2", held_spec = "1::2", variant, out_path;
-  std::string variants = "ndt@1,ndt@1.5,ndt@2,ea@1,ea@1.5,ea-geometric@1";
+  std::string variants = "ndt@1,ndt-all@1,ndt@1.5,ndt@2,ea@1,ea@1.5,ea-geometric@1";
   int threads = 2;
   bool json = false;
   for (int i = 1; i < argc; ++i) {
@@ -154,16 +157,15 @@ int main(int argc, char** argv) {
       }
     }
     nlohmann::json rows = nlohmann::json::array();
-    double ndt1_bytes = 0.0;
+    double ndt1_bytes = 0.0, ndt_all1_bytes = 0.0;
     FILE* table = json ? stderr : stdout;  // with --json, stdout holds only the JSON
-    std::fprintf(table, "%-18s %7s %9s %7s %8s %9s %8s %9s %9s %8s\n", "variant", "cells", "bytes", "share",
-                "build_s", "Mpts/s", "rss_MB", "loglik", "ll_cov", "cover%");
     std::size_t start = 0;
     while (start < variants.size()) {
       const std::size_t comma = variants.find(',', start);
       const std::string v = variants.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
       start = comma == std::string::npos ? variants.size() : comma + 1;
-      if (v.rfind("ea@", 0) == 0 && !seq.has_labels()) continue;
+      // Without labels there are no true labels, and nothing transient to keep.
+      if ((v.rfind("ea@", 0) == 0 || v.rfind("ndt-all@", 0) == 0) && !seq.has_labels()) continue;
       const fs::path file = dir / (v + ".ndtmap");
       nlohmann::json r = run_child(argv[0], "--sequence '" + sequence + "' --frames " + frames_spec +
                                                 " --threads " + std::to_string(threads) +
@@ -177,21 +179,30 @@ int main(int argc, char** argv) {
       const double ent = eval::point_cloud_entropy(eval::sample_map(target, 50000, 1), ec);
       const double bytes = static_cast<double>(content.info.file_bytes);
       if (v == "ndt@1") ndt1_bytes = bytes;
+      if (v == "ndt-all@1") ndt_all1_bytes = bytes;
       r["variant"] = v;
       r["cells"] = content.info.cells;
       r["bytes"] = bytes;
       r["size_eq8_bytes"] = content.info.cells * content.info.cell_bytes;
-      r["size_share_of_ndt"] = ndt1_bytes > 0 ? bytes / ndt1_bytes : 0.0;
       r["mean_log_likelihood"] = ll.mean_log_likelihood;
       r["mean_log_likelihood_covered"] = ll.mean_log_likelihood_covered;
       r["coverage"] = ll.coverage;
       r["resampled_entropy"] = ent;
-      std::fprintf(table, "%-18s %7zu %9.0f %6.1f%% %8.2f %9.2f %8.0f %9.3f %9.3f %8.2f\n", v.c_str(),
-                  static_cast<std::size_t>(content.info.cells), bytes,
-                  100.0 * r["size_share_of_ndt"].get<double>(), r["build_s"].get<double>(),
-                  r["points_per_s"].get<double>() / 1e6, r["peak_rss_mb"].get<double>(),
-                  ll.mean_log_likelihood, ll.mean_log_likelihood_covered, 100.0 * ll.coverage);
       rows.push_back(r);
+    }
+    // Shares of the NDT 1 m map (transient classes dropped) and of ndt-all@1 (every point).
+    std::fprintf(table, "%-18s %7s %9s %7s %9s %8s %9s %8s %9s %9s %8s\n", "variant", "cells", "bytes", "share",
+                "share_all", "build_s", "Mpts/s", "rss_MB", "loglik", "ll_cov", "cover%");
+    for (auto& r : rows) {
+      const double bytes = r["bytes"].get<double>();
+      r["size_share_of_ndt"] = ndt1_bytes > 0 ? bytes / ndt1_bytes : 0.0;
+      r["size_share_of_ndt_all"] = ndt_all1_bytes > 0 ? bytes / ndt_all1_bytes : 0.0;
+      std::fprintf(table, "%-18s %7zu %9.0f %6.1f%% %8.1f%% %8.2f %9.2f %8.0f %9.3f %9.3f %8.2f\n",
+                  r["variant"].get<std::string>().c_str(), r["cells"].get<std::size_t>(), bytes,
+                  100.0 * r["size_share_of_ndt"].get<double>(), 100.0 * r["size_share_of_ndt_all"].get<double>(),
+                  r["build_s"].get<double>(), r["points_per_s"].get<double>() / 1e6, r["peak_rss_mb"].get<double>(),
+                  r["mean_log_likelihood"].get<double>(), r["mean_log_likelihood_covered"].get<double>(),
+                  100.0 * r["coverage"].get<double>());
     }
     nlohmann::json result{{"sequence", sequence},
                           {"map_frames", frames_spec},

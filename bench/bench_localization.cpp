@@ -175,7 +175,7 @@ int main(int argc, char** argv) {
     map::NdtMapConfig mc;
     mc.sample_voxel_m = sample_voxel_m;  // --sample-voxel: one map sample per voxel (0 = off)
     mc.validate();
-    const map::NdtMap m = map::build_ndt_map(mseq, mframes, mc, 0.5, threads);
+    const map::NdtMap m = map::build_ndt_map(mseq, mframes, mc, {.min_range_m = 0.5}, threads);
     const NdtTarget target = make_target(m);
     auto pcl_map = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
     {
@@ -204,6 +204,10 @@ int main(int argc, char** argv) {
     ndt.setInputTarget(pcl_map);
     RegistrationSettings s;
     s.num_threads = threads;
+    // The targets' neighbour indexes are built when a map is loaded (as `ndtkit localize` does),
+    // like PCL's voxel grid in setInputTarget(): outside the timed calls for both.
+    target_used.neighbours(s.d2d_neighbourhood);
+    target_used.neighbours(s.neighbourhood);
     std::vector<Series> series;
     const auto fr = io::parse_frame_range(frames, seq.size());
     if (tracking) {

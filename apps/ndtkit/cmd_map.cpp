@@ -108,7 +108,7 @@ void run_build(const BuildOptions& o) {
   if (ea) {
     extra = build_ea(o, cfg, seq, frames, rep);
   } else {
-    const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, cfg.source.min_range_m,
+    const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, {.min_range_m = cfg.source.min_range_m},
                                              cfg.registration.num_threads, &rep, progress_logger());
     map::save_ndt_map(o.output, m);
   }

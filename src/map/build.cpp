@@ -89,13 +89,11 @@ class SampleMask {
 }  // namespace
 
 NdtMap build_ndt_map(const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
-                     const NdtMapConfig& config, double min_range_m, int num_threads,
-                     BuildReport* report, const Progress& progress, double sweep_period_s) {
+                     const NdtMapConfig& config, const ScanFilter& scan_filter, int num_threads,
+                     BuildReport* report, const Progress& progress) {
   config.validate();
   NdtMap map(config, "lidar0");
-  ScanFilter filter;
-  filter.min_range_m = min_range_m;
-  filter.sweep_period_s = sweep_period_s;
+  ScanFilter filter = scan_filter;
   filter.keep_labels = false;
   if (config.sample_voxel_m > 0.0) {
     // Each scan is averaged into sample voxels in parallel; in frame order, a sample enters the

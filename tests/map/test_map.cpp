@@ -57,11 +57,15 @@ PointCloud patch(int n, double z) {
   return cloud_of(pts);
 }
 
-/// A sequence of scans all taken from the origin (identity poses), written into dir.
+/// A sequence of scans all taken from the origin (identity poses), written into dir, with
+/// labels when the scans have them.
 io::KittiSequence write_sequence(const std::filesystem::path& dir, const std::vector<PointCloud>& scans) {
   std::filesystem::create_directories(dir / "velodyne");
   for (std::size_t i = 0; i < scans.size(); ++i) {
     io::write_kitti_bin(dir / "velodyne" / fmt::format("{:06d}.bin", i), scans[i]);
+    if (!scans[i].has_labels()) continue;
+    std::filesystem::create_directories(dir / "labels");
+    io::write_labels(dir / "labels" / fmt::format("{:06d}.label", i), scans[i].label);
   }
   io::write_kitti_poses(dir / "poses.txt", std::vector<Eigen::Isometry3d>(scans.size(), Eigen::Isometry3d::Identity()));
   io::write_file_atomic(dir / "calib.txt", std::string_view("Tr: 1 0 0 0 0 1 0 0 0 0 1 0\n"));
@@ -311,8 +315,8 @@ TEST(NdtMap, SampledBuildWeighsScansByAreaNotByPointCount) {
   NdtMapConfig every, sampled;
   every.sample_voxel_m = 0.0;
   sampled.sample_voxel_m = 0.1;
-  const NdtMap a = build_ndt_map(seq, {0, 1, 2}, every, 0.5, 2);
-  const NdtMap b = build_ndt_map(seq, {0, 1, 2}, sampled, 0.5, 2);
+  const NdtMap a = build_ndt_map(seq, {0, 1, 2}, every, {.min_range_m = 0.5}, 2);
+  const NdtMap b = build_ndt_map(seq, {0, 1, 2}, sampled, {.min_range_m = 0.5}, 2);
   ASSERT_EQ(a.size(), 1u);
   ASSERT_EQ(b.size(), 1u);
   // Every point: the dense copy outweighs the sparse one 200 : 1.
@@ -323,7 +327,27 @@ TEST(NdtMap, SampledBuildWeighsScansByAreaNotByPointCount) {
   EXPECT_NEAR(b.cells()[0].mean.z(), 0.17, 1e-6);
   EXPECT_NEAR(b.cells()[0].mean.x(), 10.5, 1e-6);
   // The same map for any thread count.
-  const NdtMap b1 = build_ndt_map(seq, {0, 1, 2}, sampled, 0.5, 1);
+  const NdtMap b1 = build_ndt_map(seq, {0, 1, 2}, sampled, {.min_range_m = 0.5}, 1);
   EXPECT_EQ(b1.cells()[0].count, b.cells()[0].count);
   EXPECT_EQ(b1.cells()[0].mean, b.cells()[0].mean);
+}
+
+TEST(NdtMap, SequenceBuildDropsTransientClassesUnlessAskedToKeepThem) {
+  // One labelled scan: a road patch (40) and, 2 m further, a car patch (10).
+  PointCloud scan = patch(10, 0.02);
+  scan.label.assign(scan.size(), 40);
+  PointCloud car = patch(10, 0.02);
+  car.label.assign(car.size(), 10);
+  for (std::size_t i = 0; i < car.size(); ++i) {
+    scan.push_back_from(car, i);
+    scan.xyz.back().x() += 2.0f;
+  }
+  const ndtkit::test::TempDir dir("transient_build");
+  const io::KittiSequence seq = write_sequence(dir, {scan});
+  ASSERT_TRUE(seq.has_labels());
+  const NdtMap dropped = build_ndt_map(seq, {0}, NdtMapConfig{}, {.min_range_m = 0.5}, 1);
+  const NdtMap kept = build_ndt_map(seq, {0}, NdtMapConfig{}, {.min_range_m = 0.5, .drop_transient = false}, 1);
+  ASSERT_EQ(dropped.size(), 1u);
+  EXPECT_NEAR(dropped.cells()[0].mean.x(), 10.5, 1e-6);
+  EXPECT_EQ(kept.size(), 2u);
 }

@@ -307,7 +307,7 @@ TEST(RegistrationRealData, KittiScanToMapStopsAtTheToleranceScale) {
   const io::KittiSequence seq(dir);
   const SourceConfig sc;
   map::NdtMapConfig mc;
-  const NdtTarget target = make_target(map::build_ndt_map(seq, {0, 2, 4, 6, 8, 10, 12, 14}, mc, sc.min_range_m, 2));
+  const NdtTarget target = make_target(map::build_ndt_map(seq, {0, 2, 4, 6, 8, 10, 12, 14}, mc, {.min_range_m = sc.min_range_m}, 2));
   SourceConfig sc2 = sc;
   sc2.cell_size_m = 2.0;
   RegistrationSettings s;

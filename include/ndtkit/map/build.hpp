@@ -12,12 +12,12 @@
 namespace ndtkit::map {
 
 /// Inserts the selected scans of `seq` with their lidar poses (map frame = first lidar frame),
-/// loaded and filtered as load_map_scan does (min_range_m, sweep_period_s, transient classes
-/// dropped). Scans are voxelised in parallel (num_threads) and merged in frame order, so the map
-/// is the same for any thread count.
+/// loaded and filtered as load_map_scan does with `filter` (range gate, motion compensation,
+/// transient classes dropped unless filter.drop_transient is false; labels are not kept). Scans
+/// are voxelised in parallel (num_threads) and merged in frame order, so the map is the same for
+/// any thread count.
 NdtMap build_ndt_map(const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
-                     const NdtMapConfig& config, double min_range_m, int num_threads,
-                     BuildReport* report = nullptr, const Progress& progress = {},
-                     double sweep_period_s = 0.1);
+                     const NdtMapConfig& config, const ScanFilter& filter, int num_threads,
+                     BuildReport* report = nullptr, const Progress& progress = {});
 
 }  // namespace ndtkit::map

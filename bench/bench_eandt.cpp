@@ -191,18 +191,21 @@ int main(int argc, char** argv) {
       rows.push_back(r);
     }
     // Shares of the NDT 1 m map (transient classes dropped) and of ndt-all@1 (every point).
-    std::fprintf(table, "%-18s %7s %9s %7s %9s %8s %9s %8s %9s %9s %8s\n", "variant", "cells", "bytes", "share",
-                "share_all", "build_s", "Mpts/s", "rss_MB", "loglik", "ll_cov", "cover%");
+    std::fprintf(table, "%-18s %7s %9s %7s %9s %8s %9s %8s %9s %9s %8s\n", "variant", "cells",
+                 "bytes", "share", "share_all", "build_s", "Mpts/s", "rss_MB", "loglik", "ll_cov",
+                 "cover%");
     for (auto& r : rows) {
       const double bytes = r["bytes"].get<double>();
       r["size_share_of_ndt"] = ndt1_bytes > 0 ? bytes / ndt1_bytes : 0.0;
       r["size_share_of_ndt_all"] = ndt_all1_bytes > 0 ? bytes / ndt_all1_bytes : 0.0;
       std::fprintf(table, "%-18s %7zu %9.0f %6.1f%% %8.1f%% %8.2f %9.2f %8.0f %9.3f %9.3f %8.2f\n",
-                  r["variant"].get<std::string>().c_str(), r["cells"].get<std::size_t>(), bytes,
-                  100.0 * r["size_share_of_ndt"].get<double>(), 100.0 * r["size_share_of_ndt_all"].get<double>(),
-                  r["build_s"].get<double>(), r["points_per_s"].get<double>() / 1e6, r["peak_rss_mb"].get<double>(),
-                  r["mean_log_likelihood"].get<double>(), r["mean_log_likelihood_covered"].get<double>(),
-                  100.0 * r["coverage"].get<double>());
+                   r["variant"].get<std::string>().c_str(), r["cells"].get<std::size_t>(), bytes,
+                   100.0 * r["size_share_of_ndt"].get<double>(),
+                   100.0 * r["size_share_of_ndt_all"].get<double>(), r["build_s"].get<double>(),
+                   r["points_per_s"].get<double>() / 1e6, r["peak_rss_mb"].get<double>(),
+                   r["mean_log_likelihood"].get<double>(),
+                   r["mean_log_likelihood_covered"].get<double>(),
+                   100.0 * r["coverage"].get<double>());
     }
     nlohmann::json result{{"sequence", sequence},
                           {"map_frames", frames_spec},

@@ -25,10 +25,10 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <nlohmann/json.hpp>
 #include <string>
 
 #include "ndtkit/core/allocator.hpp"
@@ -264,8 +264,11 @@ int main(int argc, char** argv) {
       rows.push_back(j);
     }
     if (json) {
-      std::cout << nlohmann::json{{"map_sequence", map_seq_dir}, {"sequence", seq_dir}, {"threads", threads},
-                                  {"mode", tracking ? "track" : "single"}, {"init_perturb", tracking ? init_perturb : kSinglePerturb},
+      std::cout << nlohmann::json{{"map_sequence", map_seq_dir},
+                                  {"sequence", seq_dir},
+                                  {"threads", threads},
+                                  {"mode", tracking ? "track" : "single"},
+                                  {"init_perturb", tracking ? init_perturb : kSinglePerturb},
                                   {"sample_voxel_m", sample_voxel_m},
                                   {"rows", rows}}
                        .dump(2)

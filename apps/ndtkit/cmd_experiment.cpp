@@ -150,8 +150,9 @@ nlohmann::json build_maps(const MapSet& set, const io::KittiSequence& seq,
   auto t0 = Clock::now();
   map::NdtMapConfig mc = cfg.map;
   mc.cell_size_m = 1.0;
-  map::save_ndt_map(ndt_path, map::build_ndt_map(seq, frames, mc, {.min_range_m = cfg.source.min_range_m},
-                                                 cfg.registration.num_threads));
+  map::save_ndt_map(ndt_path,
+                    map::build_ndt_map(seq, frames, mc, {.min_range_m = cfg.source.min_range_m},
+                                       cfg.registration.num_threads));
   spdlog::info("[maps] NDT 1 m{}: {:.1f} s", set.suffix, since(t0));
   t0 = Clock::now();
   eandt::EaNdtConfig ec = cfg.eandt;

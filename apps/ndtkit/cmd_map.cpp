@@ -108,8 +108,9 @@ void run_build(const BuildOptions& o) {
   if (ea) {
     extra = build_ea(o, cfg, seq, frames, rep);
   } else {
-    const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, {.min_range_m = cfg.source.min_range_m},
-                                             cfg.registration.num_threads, &rep, progress_logger());
+    const map::NdtMap m =
+        map::build_ndt_map(seq, frames, cfg.map, {.min_range_m = cfg.source.min_range_m},
+                           cfg.registration.num_threads, &rep, progress_logger());
     map::save_ndt_map(o.output, m);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

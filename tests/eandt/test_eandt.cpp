@@ -413,8 +413,8 @@ TEST(EaNdtRealData, KittiMapIsSmallLabelledAndPositionsAScan) {
   EaNdtReport rep;
   const EaNdtMap m = build_ea_ndt(v, cfg, 2, &rep);
   const map::MapFileContent ea = to_map_file_content(m);
-  const map::MapFileContent ndt =
-      map::to_map_file_content(map::build_ndt_map(seq, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2));
+  const map::MapFileContent ndt = map::to_map_file_content(
+      map::build_ndt_map(seq, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2));
   const double share = static_cast<double>(ea.cells.size() * 48) / (ndt.cells.size() * 44);
   // Measured 34.6 % (2275 of 7181 cells; 40.8 % before planes needed one cell's area); the
   // bound leaves room for RANSAC seeds, not for a regression to the smaller planes.

@@ -73,7 +73,8 @@ TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
   std::vector<std::size_t> frames(feb.size());
   for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
   map::BuildReport rep;
-  const map::NdtMap m = map::build_ndt_map(feb, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2, &rep);
+  const map::NdtMap m =
+      map::build_ndt_map(feb, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2, &rep);
   EXPECT_LT(rep.points_used, rep.points_in);  // snow returns were dropped from the map
   const registration::NdtTarget target = registration::make_target(m);
   localization::LocalizerConfig lc;
@@ -109,7 +110,8 @@ TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
   for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
   map::NdtMapConfig mc;
   mc.cell_size_m = 1.0;
-  const registration::NdtTarget target = registration::make_target(map::build_ndt_map(feb, frames, mc, {.min_range_m = 0.5}, 2));
+  const registration::NdtTarget target =
+      registration::make_target(map::build_ndt_map(feb, frames, mc, {.min_range_m = 0.5}, 2));
   registration::SourceConfig source;
   source.cell_size_m = 4.0;
   localization::Localizer loc(target, {}, {}, source, mc);

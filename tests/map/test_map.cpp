@@ -59,7 +59,8 @@ PointCloud patch(int n, double z) {
 
 /// A sequence of scans all taken from the origin (identity poses), written into dir, with
 /// labels when the scans have them.
-io::KittiSequence write_sequence(const std::filesystem::path& dir, const std::vector<PointCloud>& scans) {
+io::KittiSequence write_sequence(const std::filesystem::path& dir,
+                                 const std::vector<PointCloud>& scans) {
   std::filesystem::create_directories(dir / "velodyne");
   for (std::size_t i = 0; i < scans.size(); ++i) {
     io::write_kitti_bin(dir / "velodyne" / fmt::format("{:06d}.bin", i), scans[i]);
@@ -311,7 +312,8 @@ TEST(NdtMap, SampledBuildWeighsScansByAreaNotByPointCount) {
   // a dense scan (100 x 100 points) and a sparse one (10 x 10, one point per 10 cm voxel). Then
   // the dense scan again.
   const ndtkit::test::TempDir dir("sampled_build");
-  const io::KittiSequence seq = write_sequence(dir, {patch(100, 0.02), patch(10, 0.32), patch(100, 0.02)});
+  const io::KittiSequence seq =
+      write_sequence(dir, {patch(100, 0.02), patch(10, 0.32), patch(100, 0.02)});
   NdtMapConfig every, sampled;
   every.sample_voxel_m = 0.0;
   sampled.sample_voxel_m = 0.1;
@@ -346,7 +348,8 @@ TEST(NdtMap, SequenceBuildDropsTransientClassesUnlessAskedToKeepThem) {
   const io::KittiSequence seq = write_sequence(dir, {scan});
   ASSERT_TRUE(seq.has_labels());
   const NdtMap dropped = build_ndt_map(seq, {0}, NdtMapConfig{}, {.min_range_m = 0.5}, 1);
-  const NdtMap kept = build_ndt_map(seq, {0}, NdtMapConfig{}, {.min_range_m = 0.5, .drop_transient = false}, 1);
+  const NdtMap kept =
+      build_ndt_map(seq, {0}, NdtMapConfig{}, {.min_range_m = 0.5, .drop_transient = false}, 1);
   ASSERT_EQ(dropped.size(), 1u);
   EXPECT_NEAR(dropped.cells()[0].mean.x(), 10.5, 1e-6);
   EXPECT_EQ(kept.size(), 2u);

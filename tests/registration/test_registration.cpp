@@ -300,14 +300,16 @@ TEST(RegistrationRealData, KittiScanToScanAgainstGroundTruth) {
 
 // Scan-to-map D2D on KITTI (odd scans on the even-scan map, as ndtkit_bench_localization does).
 // Near the minimum the cost is piecewise smooth, and before the stop rule for sub-tolerance
-// line-search steps the optimiser crawled there for up to 10 iterations. The rule must cut that without moving the answer: it is checked against a run with
-// ten times tighter tolerances and a larger iteration budget.
+// line-search steps the optimiser crawled there for up to 10 iterations. The rule must cut that
+// without moving the answer: it is checked against a run with ten times tighter tolerances and a
+// larger iteration budget.
 TEST(RegistrationRealData, KittiScanToMapStopsAtTheToleranceScale) {
   NDTKIT_REQUIRE_DATA(dir, "kitti00_first16");
   const io::KittiSequence seq(dir);
   const SourceConfig sc;
-  map::NdtMapConfig mc;
-  const NdtTarget target = make_target(map::build_ndt_map(seq, {0, 2, 4, 6, 8, 10, 12, 14}, mc, {.min_range_m = sc.min_range_m}, 2));
+  const map::NdtMapConfig mc;
+  const NdtTarget target = make_target(
+      map::build_ndt_map(seq, {0, 2, 4, 6, 8, 10, 12, 14}, mc, {.min_range_m = sc.min_range_m}, 2));
   SourceConfig sc2 = sc;
   sc2.cell_size_m = 2.0;
   RegistrationSettings s;
@@ -319,7 +321,8 @@ TEST(RegistrationRealData, KittiScanToMapStopsAtTheToleranceScale) {
   int evaluations = 0;
   for (const std::size_t f : {1u, 3u, 5u, 7u}) {
     const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
-    const Eigen::Isometry3d init = gt * lie::pose_from_xyzrpy(0.25, -0.15, 0.05, 0.0, 0.0, lie::rad(1.0));
+    const Eigen::Isometry3d init =
+        gt * lie::pose_from_xyzrpy(0.25, -0.15, 0.05, 0.0, 0.0, lie::rad(1.0));
     const auto cells = prepare_d2d_source(seq.scan(f), sc2, mc);
     const auto r = align_d2d(target, cells, init, s);
     const auto ref = align_d2d(target, cells, init, tight);

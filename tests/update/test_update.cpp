@@ -3,7 +3,6 @@
 // between the drives, a wall that is built, and a car that drives past during the new drive.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>

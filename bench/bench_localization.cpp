@@ -93,7 +93,8 @@ PointCloud static_points(const PointCloud& scan) {
 }
 
 /// --track: ndtkit's Localizer and PCL's NDT tracking the same scans from the same start.
-std::vector<Series> track(const NdtTarget& target, pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
+std::vector<Series> track(const NdtTarget& target,
+                          pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
                           const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
                           const Eigen::Isometry3d& perturb, const RegistrationSettings& rs) {
   const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(frames.front()) * perturb;
@@ -154,12 +155,14 @@ int main(int argc, char** argv) {
     else if (a == "--json") json = true;
     else if (a == "--track") tracking = true;
     else if (a == "--same-map-points") same_map_points = true;
-    else if (a == "--sample-voxel" && has) sample_voxel_m = std::atof(argv[++i]);
+    else if (a == "--sample-voxel" && has)
+      sample_voxel_m = std::atof(argv[++i]);
     else if (a == "--init-perturb" && has) init_perturb = argv[++i];
     else {
       std::fprintf(stderr,
                    "usage: %s --map-sequence DIR --sequence DIR [--map-frames A:B[:S]] "
-                   "[--frames A:B[:S]] [--threads N] [--track [--init-perturb \"x y z r p y\"]] [--same-map-points] [--sample-voxel M] [--json]\n",
+                   "[--frames A:B[:S]] [--threads N] [--track [--init-perturb \"x y z r p y\"]] "
+                   "[--same-map-points] [--sample-voxel M] [--json]\n",
                    argv[0]);
       return 2;
     }

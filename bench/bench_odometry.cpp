@@ -4,11 +4,10 @@
 // the last scan's pose against a direct registration of the last scan to the first by PCL's GICP
 // (the peer, started from the ground truth), run in the same process.
 //   ndtkit_bench_odometry --sequence DIR [--repeat N] [--json]
+#include <fmt/format.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/gicp.h>
-
-#include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -45,12 +44,14 @@ int main(int argc, char** argv) {
   double vcorr = 0.0;
   app.add_option("--vertical-correction", vcorr, "odometry.vertical_correction_deg for every run, deg");
   std::string config_path;
-  app.add_option("--config", config_path, "YAML configuration: its odometry: section for every run");
+  app.add_option("--config", config_path,
+                 "YAML configuration: its odometry: section for every run");
   app.add_flag("--json", json, "JSON on stdout");
   CLI11_PARSE(app, argc, argv);
   try {
-    const odometry::KissIcpConfig base =
-        config_path.empty() ? odometry::KissIcpConfig{} : config::load_config(config_path).georef.odometry;
+    const odometry::KissIcpConfig base = config_path.empty()
+                                             ? odometry::KissIcpConfig{}
+                                             : config::load_config(config_path).georef.odometry;
     const io::KittiSequence seq(sequence);
     std::vector<PointCloud> scans;
     std::size_t points = 0;

@@ -137,7 +137,8 @@ void run_localmap(const LocalMapOptions& o) {
       // The first two scans get the true motion (a GNSS velocity: the car is already at speed).
       std::optional<Eigen::Isometry3d> start;
       if (k < 2) start = drive.pose(0.0).inverse() * drive.pose(period);
-      const io::GyroMotion gyro = imu.empty() ? io::GyroMotion{} : io::gyro_motion(imu, stamp - period, stamp, period);
+      const io::GyroMotion gyro =
+          imu.empty() ? io::GyroMotion{} : io::gyro_motion(imu, stamp - period, stamp, period);
       // Each variant runs alone, so its timing is not shared with another.
       for (Variant& v : variants) {
         const auto t0 = Clock::now();

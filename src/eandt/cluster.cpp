@@ -7,8 +7,8 @@
 #include <tsl/robin_map.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 
@@ -101,7 +101,8 @@ Clusters euclidean_clusters(std::span<const Eigen::Vector3d> pos,
       for (std::size_t o = r.cursor; o < cells && g.cell_keys[o] <= hi; ++o) {
         const VoxelCoord d = unpack_voxel(g.cell_keys[o]) - vc;
         // (+-2, +-2, +-2): the two boxes are a full distance_m apart.
-        if (std::abs(d.x()) == reach && std::abs(d.y()) == reach && std::abs(d.z()) == reach) continue;
+        if (std::abs(d.x()) == reach && std::abs(d.y()) == reach && std::abs(d.z()) == reach)
+          continue;
         if (uf.find(static_cast<int>(c)) == uf.find(static_cast<int>(o))) continue;
         bool joined = false;
         for (std::uint32_t a = g.ranges[c].first; a < g.ranges[c].second && !joined; ++a) {

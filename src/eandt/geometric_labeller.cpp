@@ -3,6 +3,7 @@
 #include "ndtkit/eandt/geometric_labeller.hpp"
 
 #include <tsl/robin_map.h>
+#include <tsl/robin_set.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -135,23 +136,21 @@ std::vector<std::uint16_t> label_geometric(std::span<const map::CellStats> stats
   for (std::size_t k = 0; k < rest.size(); ++k) {
     if (!pole[k]) feature[pack_voxel(voxel_coord(rp[k], inv_f))].merge(stats[rest[k]]);
   }
-  // One decision per feature cell (its voxels share it): 1 planar, 0 scattered.
-  tsl::robin_map<std::uint64_t, std::uint8_t, VoxelKeyHash> planar;
-  planar.reserve(feature.size());
+  // One decision per feature cell (its voxels share it): the keys of the planar ones.
+  tsl::robin_set<std::uint64_t, VoxelKeyHash> planar;
   for (const auto& [key, f] : feature) {
     if (f.count < 5) continue;
     const Eigen::Vector3d ev =
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(f.covariance(), Eigen::EigenvaluesOnly)
             .eigenvalues();
-    planar.emplace(key, ev(0) < cfg.planar_ratio * ev(1) ? 1 : 0);
+    if (ev(0) < cfg.planar_ratio * ev(1)) planar.insert(key);
   }
   for (std::size_t k = 0; k < rest.size(); ++k) {
     if (pole[k]) {
       cls[rest[k]] = kGeoPole;
       continue;
     }
-    const auto it = planar.find(pack_voxel(voxel_coord(rp[k], inv_f)));
-    if (it != planar.end() && it->second) cls[rest[k]] = kGeoPlanar;
+    if (planar.contains(pack_voxel(voxel_coord(rp[k], inv_f)))) cls[rest[k]] = kGeoPlanar;
   }
   return cls;
 }

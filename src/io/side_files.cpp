@@ -106,7 +106,8 @@ Eigen::Matrix3d integrate_gyro(const std::vector<ImuSample>& imu, double t0, dou
 
 GyroMotion gyro_motion(const std::vector<ImuSample>& imu, double prev_stamp, double stamp,
                        double sweep_period_s) {
-  return {integrate_gyro(imu, prev_stamp, stamp), integrate_gyro(imu, stamp, stamp + sweep_period_s)};
+  return {integrate_gyro(imu, prev_stamp, stamp),
+          integrate_gyro(imu, stamp, stamp + sweep_period_s)};
 }
 
 }  // namespace ndtkit::io

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/map/build.hpp"
 
-#include <cmath>
-
 #include <tsl/robin_map.h>
+
+#include <cmath>
 
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/core/voxel_key.hpp"

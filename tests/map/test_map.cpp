@@ -68,7 +68,8 @@ io::KittiSequence write_sequence(const std::filesystem::path& dir,
     std::filesystem::create_directories(dir / "labels");
     io::write_labels(dir / "labels" / fmt::format("{:06d}.label", i), scans[i].label);
   }
-  io::write_kitti_poses(dir / "poses.txt", std::vector<Eigen::Isometry3d>(scans.size(), Eigen::Isometry3d::Identity()));
+  io::write_kitti_poses(dir / "poses.txt", std::vector<Eigen::Isometry3d>(
+                                               scans.size(), Eigen::Isometry3d::Identity()));
   io::write_file_atomic(dir / "calib.txt", std::string_view("Tr: 1 0 0 0 0 1 0 0 0 0 1 0\n"));
   return io::KittiSequence(dir);
 }

@@ -54,8 +54,8 @@ double ms_since(Clock::time_point t0) {
 
 struct Series {
   std::string method;
-  std::vector<double> ms, err_m, err_deg;
-  std::vector<std::array<double, 3>> err_xyz;  ///< in the true lidar frame, m
+  std::vector<double> ms{}, err_m{}, err_deg{};
+  std::vector<std::array<double, 3>> err_xyz{};  ///< in the true lidar frame, m
   /// `tracking`: also first_ms (the start's correction) and p95_tracking_ms (the scans after it),
   /// as `ndtkit localize` reports them.
   nlohmann::json summary(bool tracking) const {
@@ -236,7 +236,8 @@ int main(int argc, char** argv) {
       series = {Series{"ndtkit_d2d_2m"}, Series{"ndtkit_p2d"}, Series{"ndtkit_start_d2d_2m"},
                 Series{"pcl_ndt_1m"}};
     }
-    Series &d2d = series[0], &p2d = series[1], &pcl = series.back();
+    // The single mode's rows; --track fills its own five and skips the loop below.
+    Series &d2d = series[0], &p2d = series[1], &start = series[2], &pcl = series.back();
     const SourceConfig sc;
     const Eigen::Isometry3d single_perturb = parse_pose(kSinglePerturb);
     for (const auto f : tracking ? std::vector<std::size_t>{} : fr) {
@@ -255,7 +256,7 @@ int main(int argc, char** argv) {
         const std::size_t g = f + 1 < seq.size() ? f + 1 : f;
         loc.reset(init, 0.0, gt.inverse() * seq.T_lidar0_lidar(g), 0.1);
         const auto est = loc.step(seq.scan(f), 0.0);
-        series[2].add(est.time_ms, est.T_map_lidar, gt);
+        start.add(est.time_ms, est.T_map_lidar, gt);
       }
       t0 = Clock::now();
       const auto pts = prepare_p2d_source(scan, sc);

@@ -22,6 +22,33 @@ sim::Scenario small_highway() {
   return sc;
 }
 
+std::filesystem::path written_drive(const sim::Scenario& sc, std::size_t drive,
+                                    const std::filesystem::path& dir) {
+  sim::write_drive(sc, drive, dir, 2);
+  return dir;
+}
+
+std::vector<std::size_t> all_frames(const io::KittiSequence& seq) {
+  std::vector<std::size_t> frames(seq.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
+  return frames;
+}
+
+/// The scenario's drive 1 ("feb") and drive 2 ("jun") written to a temporary folder, and the
+/// 1 m NDT target built from every scan of drive 1 with its true poses.
+struct TwoDrives {
+  TwoDrives(const sim::Scenario& sc, const std::string& name)
+      : dir(name),
+        feb(written_drive(sc, 0, dir / "feb")),
+        jun(written_drive(sc, 1, dir / "jun")),
+        target(registration::make_target(map::build_ndt_map(
+            feb, all_frames(feb), map::NdtMapConfig{}, {.min_range_m = 0.5}, 2, &report))) {}
+
+  ndtkit::test::TempDir dir;
+  io::KittiSequence feb, jun;
+  map::BuildReport report;  // of the map build; declared before `target`, which fills it
+  registration::NdtTarget target;
+};
 }  // namespace
 
 TEST(Deskew, UndoesConstantVelocityMotion) {
@@ -65,22 +92,13 @@ TEST(Deskew, MatchesTheExactExponentialAtEveryTime) {
 // Drive 1 (snow) builds the map with its true poses; drive 2 (rain, wet road, other lane, scene
 // changed) is positioned scan after scan from a perturbed start.
 TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
-  const sim::Scenario sc = small_highway();
-  const ndtkit::test::TempDir dir("localize");
-  sim::write_drive(sc, 0, dir / "feb", 2);
-  sim::write_drive(sc, 1, dir / "jun", 2);
-  const io::KittiSequence feb(dir / "feb"), jun(dir / "jun");
+  const TwoDrives d(small_highway(), "localize");
+  const io::KittiSequence& jun = d.jun;
   ASSERT_TRUE(jun.has_point_times());
-  std::vector<std::size_t> frames(feb.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
-  map::BuildReport rep;
-  const map::NdtMap m =
-      map::build_ndt_map(feb, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2, &rep);
-  EXPECT_LT(rep.points_used, rep.points_in);  // snow returns were dropped from the map
-  const registration::NdtTarget target = registration::make_target(m);
+  EXPECT_LT(d.report.points_used, d.report.points_in);  // snow returns were dropped from the map
   localization::LocalizerConfig lc;
   lc.method = "p2d";
-  localization::Localizer loc(target, lc, {}, {}, {});
+  localization::Localizer loc(d.target, lc, {}, {}, {});
   const Eigen::Isometry3d start = jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.3, 0.2, 0, 0, 0, lie::rad(1.0));
   loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
   double sse = 0.0;
@@ -103,19 +121,11 @@ TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
   // The scenario's VLS-128; the wrong minimum needs the map of the road ahead (5 s of drive 1).
   sc.drives[0].duration_s = 5.0;
   sc.drives[1].duration_s = 0.3;
-  const ndtkit::test::TempDir dir("localize_d2d4");
-  sim::write_drive(sc, 0, dir / "feb", 2);
-  sim::write_drive(sc, 1, dir / "jun", 2);
-  const io::KittiSequence feb(dir / "feb"), jun(dir / "jun");
-  std::vector<std::size_t> frames(feb.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
-  map::NdtMapConfig mc;
-  mc.cell_size_m = 1.0;
-  const registration::NdtTarget target =
-      registration::make_target(map::build_ndt_map(feb, frames, mc, {.min_range_m = 0.5}, 2));
+  const TwoDrives d(sc, "localize_d2d4");
+  const io::KittiSequence& jun = d.jun;
   registration::SourceConfig source;
   source.cell_size_m = 4.0;
-  localization::Localizer loc(target, {}, {}, source, mc);
+  localization::Localizer loc(d.target, {}, {}, source, {});
   const Eigen::Isometry3d start = jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.5, 0.3, 0, 0, 0, lie::rad(2.0));
   loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
   for (std::size_t k = 0; k < jun.size(); ++k) {
@@ -134,14 +144,8 @@ TEST(Localizer, FirstScanFromAStartAlongTheRoadFindsTheRoad) {
   sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
   sc.drives[0].duration_s = 4.0;
   sc.drives[1].duration_s = 0.2;
-  const ndtkit::test::TempDir dir("localize_first");
-  sim::write_drive(sc, 0, dir / "feb", 2);
-  sim::write_drive(sc, 1, dir / "jun", 2);
-  const io::KittiSequence feb(dir / "feb"), jun(dir / "jun");
-  std::vector<std::size_t> frames(feb.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
-  const registration::NdtTarget target = registration::make_target(
-      map::build_ndt_map(feb, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2));
+  const TwoDrives d(sc, "localize_first");
+  const io::KittiSequence& jun = d.jun;
   const Eigen::Isometry3d T0 = jun.T_lidar0_lidar(0);
   const Eigen::Isometry3d motion = T0.inverse() * jun.T_lidar0_lidar(1);
   for (const double cell : {1.0, 2.0, 4.0}) {
@@ -149,7 +153,7 @@ TEST(Localizer, FirstScanFromAStartAlongTheRoadFindsTheRoad) {
     source.cell_size_m = cell;
     for (const auto& [x, y, yaw] : {std::array{1.0, 0.5, 5.0}, std::array{2.0, 0.0, -5.0},
                                     std::array{1.0, -0.5, -5.0}, std::array{2.0, 0.5, -5.0}}) {
-      localization::Localizer loc(target, {}, {}, source, {});
+      localization::Localizer loc(d.target, {}, {}, source, {});
       loc.reset(T0 * lie::pose_from_xyzrpy(x, y, 0, 0, 0, lie::rad(yaw)), 0.0, motion, 0.1);
       const auto est = loc.step(jun.scan(0), *jun.time(0));
       EXPECT_TRUE(est.ok) << est.status;

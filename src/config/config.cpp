@@ -43,6 +43,8 @@ void visit(registration::RegistrationSettings& c, V& v) {
   v("outlier_ratio", c.outlier_ratio, "expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)");
   v("neighbourhood", c.neighbourhood, "P2D: target leaves visited per point: 1, 7 or 27");
   v("d2d_neighbourhood", c.d2d_neighbourhood, "D2D: target leaves visited per cell: 1, 7 or 27");
+  v("d2d_best_match", c.d2d_best_match,
+    "D2D: each source cell scored against its best visited target cell only");
   v("class_match", c.class_match, "D2D on labelled cells: off, hard or soft");
   v("max_step_m", c.max_step_m, "longest translation of one step, metres");
   v("max_step_rad", c.max_step_rad, "longest rotation of one step, radians");

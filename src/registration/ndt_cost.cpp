@@ -147,6 +147,10 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
     const map::LabelVector ls = map::unpack_label_vector(source[i].label);
     const bool gated = settings.class_match != ClassMatch::off && ls.class_a != 0;
+    // The best match: the largest w exp(-d2 s / 2) (d1 < 0, so the lowest cost term).
+    const Gaussian* best = nullptr;
+    double best_value = 0.0, best_w = 0.0;
+    Eigen::Matrix3d best_B;
     near.for_each(x, [&](const Gaussian& g) {
       double w = 1.0;
       if (gated && g.label != 0) {
@@ -159,8 +163,21 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
         }
       }
       const Eigen::Matrix3d B = (C + g.cov).inverse();
-      accumulate_d2d_term(q, C, x - g.mean, B, k, w, derivatives, acc);
+      if (!settings.d2d_best_match) {
+        accumulate_d2d_term(q, C, x - g.mean, B, k, w, derivatives, acc);
+        return;
+      }
+      const Eigen::Vector3d e = x - g.mean;
+      const double value = w * std::exp(-0.5 * k.d2 * e.dot(B * e));
+      if (value > best_value) {
+        best = &g;
+        best_value = value;
+        best_w = w;
+        best_B = B;
+      }
     });
+    if (best != nullptr)
+      accumulate_d2d_term(q, C, x - best->mean, best_B, k, best_w, derivatives, acc);
   });
 }
 

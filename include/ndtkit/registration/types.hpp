@@ -32,6 +32,12 @@ struct RegistrationSettings {
   /// leaves, and 27 leaves widen its basin (1 m / 10 deg starts on the real pair; 7 leaves fail
   /// one in ten).
   Neighbourhood d2d_neighbourhood = Neighbourhood::k27;
+  /// D2D: score each source cell against its best-matching visited target cell only, instead of
+  /// the sum over all of them. The sum rewards a source cell for landing where target cells are
+  /// dense: on the simulated highway, 4 m guard-rail cells (lines) moved 0.6 m down onto the road
+  /// (many flat cells, two layers where the road lies on a voxel boundary) scored 2.5x their true
+  /// match, and the cost's minimum moved 0.6 m below the road (docs/registration.md).
+  bool d2d_best_match = false;
   /// D2D: how labelled source cells are matched with labelled target cells.
   ClassMatch class_match = ClassMatch::hard;
   /// Longest translation of one Newton step, metres; longer steps are scaled down.

@@ -158,6 +158,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   localization::LocalizerConfig lc;
   lc.method = o.method;
   lc.weather_filter = o.weather_filter == "dror";
+  lc.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);
   localization::Localizer loc(*target, lc, cfg.registration, cfg.source, cfg.map);
   loc.set_map(target);
   const auto stamp_of = [&](std::size_t f) { return seq.time(f).value_or(0.1 * f); };
@@ -255,6 +256,9 @@ void register_localize(CLI::App& app) {
   cmd->add_option("--weather-filter", o->weather_filter,
                   "none, or dror: drop snow and rain returns before registering")
       ->check(CLI::IsMember({"none", "dror"}));
+  cmd->add_option("--d2d-match", o->d2d_match,
+                  "D2D from the prediction: a source cell's terms combined by sum, best or soft")
+      ->check(CLI::IsMember({"sum", "best", "soft"}));
   cmd->add_option("--imu", o->imu, "auto: use the sequence's imu.txt gyro for the rotation "
                   "prediction when present; none: constant velocity only")
       ->check(CLI::IsMember({"auto", "none"}));

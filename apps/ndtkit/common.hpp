@@ -52,6 +52,7 @@ struct LocalizeOptions {
   std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
   std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
   std::string imu = "auto";
+  std::string d2d_match = "soft";  ///< LocalizerConfig::fine_d2d_match
   PosesOption poses;  ///< reference poses for --init gt (default: the sequence's poses.txt)
   double source_cell = 0.0;
   double tile_radius_m = 100.0, tile_reload_m = 25.0;  ///< tiled maps (seed 002 §7: +-100 m)

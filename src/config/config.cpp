@@ -43,8 +43,7 @@ void visit(registration::RegistrationSettings& c, V& v) {
   v("outlier_ratio", c.outlier_ratio, "expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)");
   v("neighbourhood", c.neighbourhood, "P2D: target leaves visited per point: 1, 7 or 27");
   v("d2d_neighbourhood", c.d2d_neighbourhood, "D2D: target leaves visited per cell: 1, 7 or 27");
-  v("d2d_best_match", c.d2d_best_match,
-    "D2D: each source cell scored against its best visited target cell only");
+  v("d2d_match", c.d2d_match, "D2D: a source cell's terms combined: sum, best or soft");
   v("class_match", c.class_match, "D2D on labelled cells: off, hard or soft");
   v("max_step_m", c.max_step_m, "longest translation of one step, metres");
   v("max_step_rad", c.max_step_rad, "longest rotation of one step, radians");
@@ -205,6 +204,12 @@ struct Loader {
       field = r == "off" ? registration::ClassMatch::off
               : r == "hard" ? registration::ClassMatch::hard
                             : registration::ClassMatch::soft;
+    } else if constexpr (std::is_same_v<T, registration::D2dMatch>) {
+      try {
+        field = registration::d2d_match_from_string(convert<std::string>(n, key));
+      } catch (const ConfigError& e) {
+        throw ConfigError(prefix + "." + e.what());
+      }
     } else if constexpr (std::is_same_v<T, eandt::AlphaReading>) {
       const std::string r = convert<std::string>(n, key);
       if (r != "max_angle" && r != "pcl_weight") {
@@ -254,7 +259,8 @@ struct Dumper {
   void operator()(const char* name, T& field, const char* doc) {
     if constexpr (std::is_same_v<T, Neighbourhood>) {
       out << fmt::format("  {}: {}  # {}\n", name, static_cast<int>(field), doc);
-    } else if constexpr (std::is_same_v<T, registration::ClassMatch>) {
+    } else if constexpr (std::is_same_v<T, registration::ClassMatch> ||
+                         std::is_same_v<T, registration::D2dMatch>) {
       out << fmt::format("  {}: {}  # {}\n", name, registration::to_string(field), doc);
     } else if constexpr (std::is_same_v<T, eandt::AlphaReading>) {
       out << fmt::format("  {}: {}  # {}\n", name,

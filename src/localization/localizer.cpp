@@ -74,6 +74,8 @@ RegistrationResult Localizer::align(const PointCloud& scan, const Eigen::Isometr
   if (wide) {  // recovery: the widest lookup and more iterations
     s.neighbourhood = s.d2d_neighbourhood = registration::Neighbourhood::k27;
     s.max_iterations *= 2;
+  } else {
+    s.d2d_match = cfg_.fine_d2d_match;
   }
   if (cfg_.method == "p2d") {
     return registration::align_p2d(*map_, registration::prepare_p2d_source(scan, source_), init, s);
@@ -92,8 +94,10 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   //   the road for the whole drive; 1 m cells found the road.
   // So the finest fit of the scan to the map (P2D, or D2D with source cells of the map's own
   // size) runs twice: from the initial pose and from where coarse D2D cells (kCoarseFactor x the
-  // map's) take it. Both ends are minima of the same cost and the lower one wins. Configured D2D
-  // cells of another size are then aligned from there.
+  // map's) take it. Both ends are minima of the same (summed) cost and the lower one wins. D2D
+  // with the configured cells then aligns from there, its terms combined as in tracking
+  // (fine_d2d_match; with soft in the two finest fits, 1 of the 12 starts of the test
+  // FirstScanFromAStartAlongTheRoadFindsTheRoad ended 0.93 m along the road).
   constexpr double kCoarseFactor = 4.0;
   using registration::align_d2d;
   const auto cells_of = [&](double size) {
@@ -121,8 +125,12 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
     // score = -cost at the end: higher is better; without correspondences it is 0, the worst
     if (other.num_correspondences > 0 && other.score > best.score) best = std::move(other);
   }
-  if (!p2d && source_.cell_size_m != leaf) {
-    best = align_d2d(*map_, cells_of(source_.cell_size_m), best.T_target_source, settings_);
+  if (!p2d) {  // the configured cells, combined as in tracking, from the better end
+    registration::RegistrationSettings fine = settings_;
+    fine.d2d_match = cfg_.fine_d2d_match;
+    const bool same = source_.cell_size_m == leaf;
+    best =
+        align_d2d(*map_, same ? cells : cells_of(source_.cell_size_m), best.T_target_source, fine);
     ms += best.time_ms;
   }
   best.time_ms = ms;

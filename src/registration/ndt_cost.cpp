@@ -5,7 +5,9 @@
 #include <tbb/parallel_reduce.h>
 
 #include <Eigen/LU>
+#include <array>
 #include <cmath>
+#include <vector>
 
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/map/label_vector.hpp"
@@ -17,21 +19,13 @@ constexpr std::size_t kGrain = 128;
 /// exp(-x) below e^-40 adds nothing in double precision relative to typical scores.
 constexpr double kMaxExponent = 40.0;
 
-/// Adds one Gaussian-pair term (the header's formulas) to `acc`.
+/// Adds the gradient and the upper Hessian of one Gaussian-pair term of value f (its weight
+/// included) to `acc` (the header's formulas), at b = B e; returns grad s = (2 b, 2 r x b).
 /// q: rotated source mean relative to the sensor position, C: rotated source covariance,
-/// e: transformed mean - mu_target, B: inverse of the combined covariance.
-inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
-                               const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
-                               const GaussConstants& k, double weight, bool derivatives,
-                               CostEvaluation& acc) {
-  const Eigen::Vector3d b = B * e;
-  const double s = e.dot(b);
-  const double x = 0.5 * k.d2 * s;
-  if (!(x < kMaxExponent)) return;
-  const double f = weight * k.d1 * std::exp(-x);
-  acc.cost += f;
-  ++acc.correspondences;
-  if (!derivatives) return;
+/// B: inverse of the combined covariance.
+inline Vector6d add_d2d_derivatives(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
+                                    const Eigen::Vector3d& b, const Eigen::Matrix3d& B,
+                                    const GaussConstants& k, double f, CostEvaluation& acc) {
   const Eigen::Vector3d r = q - C * b;
   Vector6d gs;
   gs.head<3>() = 2.0 * b;
@@ -49,11 +43,113 @@ inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d&
   const double c = -0.5 * k.d2;
   acc.gradient += a * gs;
   Matrix6d& H = acc.hessian;
-  // Only the upper triangle is accumulated; finish_hessian() mirrors it.
+  // Only the upper triangle is accumulated; reduce() mirrors it.
   H.topLeftCorner<3, 3>().noalias() += a * (2.0 * B + c * gs.head<3>() * gs.head<3>().transpose());
   H.topRightCorner<3, 3>().noalias() += a * (2.0 * BWr + c * gs.head<3>() * gs.tail<3>().transpose());
   H.bottomRightCorner<3, 3>().noalias() += a * (Hrr + c * gs.tail<3>() * gs.tail<3>().transpose());
+  return gs;
 }
+
+/// One Gaussian-pair term, e = transformed mean - mu_target: its value w d1 exp(-d2 s / 2) at
+/// b = B e, or nothing (false) when it is below double precision.
+inline bool d2d_term_value(const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
+                           const GaussConstants& k, double weight, Eigen::Vector3d& b, double& f) {
+  b = B * e;
+  const double x = 0.5 * k.d2 * e.dot(b);
+  if (!(x < kMaxExponent)) return false;
+  f = weight * k.d1 * std::exp(-x);
+  return true;
+}
+
+/// Adds one Gaussian-pair term (value and, if asked, derivatives) to `acc`.
+inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
+                                const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
+                                const GaussConstants& k, double weight, bool derivatives,
+                                CostEvaluation& acc) {
+  Eigen::Vector3d b;
+  double f;
+  if (!d2d_term_value(e, B, k, weight, b, f)) return;
+  acc.cost += f;
+  ++acc.correspondences;
+  if (derivatives) add_d2d_derivatives(q, C, b, B, k, f, acc);
+}
+
+/// One D2D source cell's terms against its visited target cells, combined as D2dMatch::best
+/// (the lowest term) or D2dMatch::soft (c = S2 / S1 with S1 = sum f_j, S2 = sum f_j^2).
+/// Soft derivatives, from those of the terms (g_j, H_j; G1 = sum g_j):
+///     grad c = sum a_j g_j,  a_j = (2 f_j - c) / S1
+///     H c    = sum a_j H_j + (2 sum g_j g_j^T - G1 grad c^T - grad c G1^T) / S1
+/// (derived here; a test checks them against central differences). A term's derivatives are
+/// linear in its value, so sum a_j g_j and sum a_j H_j take one add_d2d_derivatives per term
+/// with value a_j f_j, once c is known: the terms are kept until then.
+class CellTerms {
+ public:
+  void offer(const Eigen::Vector3d& e, const Eigen::Matrix3d& B, const GaussConstants& k, double w,
+             bool best_only) {
+    Term t;
+    if (!d2d_term_value(e, B, k, w, t.b, t.f)) return;
+    t.B = B;
+    if (best_only) {
+      if (n_ == 0 || t.f < local_[0].f) local_[0] = t;
+      n_ = 1;
+    } else if (n_ < local_.size()) {
+      local_[n_++] = t;
+    } else {
+      overflow_.push_back(t);
+      ++n_;
+    }
+  }
+  void finish_best(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
+                   bool derivatives, CostEvaluation& acc) const {
+    if (n_ == 0) return;
+    acc.cost += local_[0].f;
+    ++acc.correspondences;
+    if (derivatives) add_d2d_derivatives(q, C, local_[0].b, local_[0].B, k, local_[0].f, acc);
+  }
+  void finish_soft(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
+                   bool derivatives, CostEvaluation& acc) const {
+    double s1 = 0.0, s2 = 0.0;
+    for (std::size_t j = 0; j < n_; ++j) {
+      s1 += term(j).f;
+      s2 += term(j).f * term(j).f;
+    }
+    if (n_ == 0 || !(s1 < 0.0)) return;
+    const double c = s2 / s1;
+    acc.cost += c;
+    acc.correspondences += n_;
+    if (!derivatives) return;
+    CostEvaluation scaled;  // gradient sum a_j g_j, Hessian sum a_j H_j
+    Vector6d g1 = Vector6d::Zero();
+    Matrix6d gg = Matrix6d::Zero();
+    for (std::size_t j = 0; j < n_; ++j) {
+      const Term& t = term(j);
+      const Vector6d gs =
+          add_d2d_derivatives(q, C, t.b, t.B, k, (2.0 * t.f - c) / s1 * t.f, scaled);
+      const Vector6d g = (-0.5 * k.d2 * t.f) * gs;  // g_j = df/ds grad s
+      g1 += g;
+      gg.selfadjointView<Eigen::Upper>().rankUpdate(g);
+    }
+    const Vector6d& grad = scaled.gradient;
+    acc.gradient += grad;
+    // Upper triangles only: reduce() mirrors the sum.
+    acc.hessian += scaled.hessian;
+    acc.hessian.noalias() += (2.0 * gg - g1 * grad.transpose() - grad * g1.transpose()) / s1;
+  }
+
+ private:
+  struct Term {
+    Eigen::Vector3d b;  // B e
+    Eigen::Matrix3d B;
+    double f;  // the term's value, weight included
+  };
+  const Term& term(std::size_t j) const {
+    return j < local_.size() ? local_[j] : overflow_[j - local_.size()];
+  }
+
+  std::array<Term, 32> local_;  // left uninitialised: only the first n_ are read
+  std::vector<Term> overflow_;  // EA-NDT leaves can hold several cells each
+  std::size_t n_ = 0;
+};
 
 /// The P2D case of accumulate_term (C = 0, r = q) written out entry by entry: the hot loop of
 /// P2D registration. Same formulas as the header; M = P hat(q), QM = hat(q) M.
@@ -147,10 +243,7 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
     const map::LabelVector ls = map::unpack_label_vector(source[i].label);
     const bool gated = settings.class_match != ClassMatch::off && ls.class_a != 0;
-    // The best match: the largest w exp(-d2 s / 2) (d1 < 0, so the lowest cost term).
-    const Gaussian* best = nullptr;
-    double best_value = 0.0, best_w = 0.0;
-    Eigen::Matrix3d best_B;
+    CellTerms cell;
     near.for_each(x, [&](const Gaussian& g) {
       double w = 1.0;
       if (gated && g.label != 0) {
@@ -163,21 +256,20 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
         }
       }
       const Eigen::Matrix3d B = (C + g.cov).inverse();
-      if (!settings.d2d_best_match) {
-        accumulate_d2d_term(q, C, x - g.mean, B, k, w, derivatives, acc);
-        return;
-      }
-      const Eigen::Vector3d e = x - g.mean;
-      const double value = w * std::exp(-0.5 * k.d2 * e.dot(B * e));
-      if (value > best_value) {
-        best = &g;
-        best_value = value;
-        best_w = w;
-        best_B = B;
+      switch (settings.d2d_match) {
+        case D2dMatch::sum:
+          accumulate_d2d_term(q, C, x - g.mean, B, k, w, derivatives, acc);
+          return;
+        case D2dMatch::best:
+          cell.offer(x - g.mean, B, k, w, true);
+          return;
+        case D2dMatch::soft:
+          cell.offer(x - g.mean, B, k, w, false);
+          return;
       }
     });
-    if (best != nullptr)
-      accumulate_d2d_term(q, C, x - best->mean, best_B, k, best_w, derivatives, acc);
+    if (settings.d2d_match == D2dMatch::best) cell.finish_best(q, C, k, derivatives, acc);
+    if (settings.d2d_match == D2dMatch::soft) cell.finish_soft(q, C, k, derivatives, acc);
   });
 }
 

@@ -50,6 +50,25 @@ const char* to_string(ClassMatch m) {
   return "soft";
 }
 
+const char* to_string(D2dMatch m) {
+  switch (m) {
+    case D2dMatch::sum:
+      return "sum";
+    case D2dMatch::best:
+      return "best";
+    case D2dMatch::soft:
+      break;
+  }
+  return "soft";
+}
+
+D2dMatch d2d_match_from_string(const std::string& s) {
+  if (s == "sum") return D2dMatch::sum;
+  if (s == "best") return D2dMatch::best;
+  if (s == "soft") return D2dMatch::soft;
+  throw ConfigError(fmt::format("d2d_match: must be sum, best or soft, got {}", s));
+}
+
 const char* to_string(StopReason r) {
   switch (r) {
     case StopReason::converged: return "converged";

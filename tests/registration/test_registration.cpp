@@ -128,27 +128,30 @@ TEST(NdtCost, SoftClassMatchedD2dDerivativesMatchCentralDifferences) {
             std::abs(evaluate_d2d(labelled, p.cells, p.T, off, false).cost));
 }
 
-TEST(NdtCost, BestMatchD2dDerivativesMatchCentralDifferences) {
+TEST(NdtCost, BestAndSoftMatchD2dDerivativesMatchCentralDifferences) {
   const FdProblem p = make_fd_problem();
-  RegistrationSettings s;
-  s.d2d_best_match = true;
-  check_derivatives(
-      [&](const Eigen::Isometry3d& T, bool d) { return evaluate_d2d(*p.target, p.cells, T, s, d); },
-      p.T);
-  // One term per source cell at most, and not the sum's value.
-  RegistrationSettings sum = s;
-  sum.d2d_best_match = false;
-  EXPECT_LE(evaluate_d2d(*p.target, p.cells, p.T, s, false).correspondences, p.cells.size());
-  EXPECT_GT(evaluate_d2d(*p.target, p.cells, p.T, s, false).cost,
-            evaluate_d2d(*p.target, p.cells, p.T, sum, false).cost);
+  RegistrationSettings sum;
+  const CostEvaluation summed = evaluate_d2d(*p.target, p.cells, p.T, sum, false);
+  for (const D2dMatch m : {D2dMatch::best, D2dMatch::soft}) {
+    SCOPED_TRACE(to_string(m));
+    RegistrationSettings s;
+    s.d2d_match = m;
+    check_derivatives([&](const Eigen::Isometry3d& T,
+                          bool d) { return evaluate_d2d(*p.target, p.cells, T, s, d); },
+                      p.T);
+    // Neither is the sum: one term per cell, or a mean of the terms, scores less.
+    const CostEvaluation c = evaluate_d2d(*p.target, p.cells, p.T, s, false);
+    EXPECT_GT(c.cost, summed.cost);
+    EXPECT_LT(c.cost, 0.0);
+  }
 }
 
 // The simulated highway's failure in miniature (docs/registration.md): a road of flat 1 m cells in
 // two layers (it lies on a leaf boundary) and guard rails of line cells 0.6 m above it on both
 // sides. The scan's 4 m cells: rail segments (lines) and one road cell. Summed over the 27 visited
-// leaves, the rail lines score higher lying in the dense road than on the rail, and the cost
-// prefers the scan 0.6 m low; scored against their best leaf only, the truth wins.
-TEST(NdtCost, BestMatchD2dIsNotDrawnToDenseTargetCells) {
+// leaves, the rail lines score higher lying in the dense road than on the rails, and the cost
+// prefers the scan 0.6 m low; with the best or the soft match, the truth wins.
+TEST(NdtCost, BestAndSoftMatchD2dAreNotDrawnToDenseTargetCells) {
   const auto cell = [](double x, double y, double z, const Eigen::Vector3d& var) {
     Gaussian g;
     EXPECT_TRUE(make_gaussian({x, y, z}, var.asDiagonal(), 0.0, 50, 0, g));
@@ -159,8 +162,7 @@ TEST(NdtCost, BestMatchD2dIsNotDrawnToDenseTargetCells) {
     for (double y = -3.5; y < 4.0; y += 1.0) {
       for (const double z : {-0.02, 0.02}) target.push_back(cell(x, y, z, {0.083, 0.083, 0.001}));
     }
-    for (const double y : {-3.5, 3.5})
-      target.push_back(cell(x, y, 0.6, {0.083, 0.001, 0.001}));  // rails
+    for (const double y : {-3.5, 3.5}) target.push_back(cell(x, y, 0.6, {0.083, 0.001, 0.001}));
   }
   const NdtTarget map(target, 1.0);
   std::vector<Gaussian> scan;
@@ -168,20 +170,23 @@ TEST(NdtCost, BestMatchD2dIsNotDrawnToDenseTargetCells) {
     for (const double y : {-3.5, 3.5}) scan.push_back(cell(x, y, 0.6, {1.33, 0.013, 0.013}));
   }
   scan.push_back(cell(0.0, 0.0, 0.0, {1.33, 1.33, 0.013}));
+  const Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
   const Eigen::Isometry3d low = lie::pose_from_xyzrpy(0, 0, -0.6, 0, 0, 0);
   RegistrationSettings s;
-  const double sum_truth = evaluate_d2d(map, scan, Eigen::Isometry3d::Identity(), s, false).cost;
-  const double sum_low = evaluate_d2d(map, scan, low, s, false).cost;
-  EXPECT_LT(sum_low, sum_truth);  // the bias of the sum (lower cost is better)
-  s.d2d_best_match = true;
-  const double best_truth = evaluate_d2d(map, scan, Eigen::Isometry3d::Identity(), s, false).cost;
-  const double best_low = evaluate_d2d(map, scan, low, s, false).cost;
-  EXPECT_LT(best_truth, best_low);
-  // Registered from 0.15 m low, the best-match cost settles on the road (along x, the scene
-  // does not constrain the pose).
-  const RegistrationResult r = align_d2d(map, scan, lie::pose_from_xyzrpy(0, 0, -0.15, 0, 0, 0), s);
-  EXPECT_LT(std::abs(r.T_target_source.translation().z()), 0.02)
-      << r.T_target_source.translation().transpose();
+  EXPECT_LT(evaluate_d2d(map, scan, low, s, false).cost,
+            evaluate_d2d(map, scan, truth, s, false).cost);  // the sum's bias (lower is better)
+  for (const D2dMatch m : {D2dMatch::best, D2dMatch::soft}) {
+    SCOPED_TRACE(to_string(m));
+    s.d2d_match = m;
+    EXPECT_LT(evaluate_d2d(map, scan, truth, s, false).cost,
+              evaluate_d2d(map, scan, low, s, false).cost);
+    // Registered from 0.15 m low, the cost settles on the road (along x the scene does not
+    // constrain the pose).
+    const RegistrationResult r =
+        align_d2d(map, scan, lie::pose_from_xyzrpy(0, 0, -0.15, 0, 0, 0), s);
+    EXPECT_LT(std::abs(r.T_target_source.translation().z()), 0.02)
+        << r.T_target_source.translation().transpose();
+  }
 }
 
 TEST(Registration, HardClassMatchIgnoresCellsOfOtherClasses) {

@@ -37,6 +37,11 @@ struct LocalizerConfig {
   double sweep_period_s = 0.1;            ///< lidar revolution time (for deskewing)
   /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = no smoothing).
   double velocity_gain = 0.5;
+  /// How a D2D source cell's terms combine in the fine fits: every scan from its prediction, and
+  /// the first scan's fits after its coarse stage. soft is density-invariant
+  /// (registration::D2dMatch, docs/registration.md). The first scan's coarse stage and recovery
+  /// keep registration.d2d_match, whose default sum has the wider basin.
+  registration::D2dMatch fine_d2d_match = registration::D2dMatch::soft;
   void validate() const;                  ///< throws ConfigError naming the field
 };
 

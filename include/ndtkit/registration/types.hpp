@@ -18,6 +18,18 @@ enum class Neighbourhood { k1 = 1, k7 = 7, k27 = 27 };
 enum class ClassMatch { off = 0, hard = 1, soft = 2 };
 const char* to_string(ClassMatch m);
 
+/// How the terms f_j of one D2D source cell against its visited target cells combine:
+/// sum: sum f_j (Stoyanov et al. 2012); best: the lowest f_j only; soft: sum f_j^2 / sum f_j, a
+/// mean of the terms weighted by themselves. The sum rewards a source cell for lying where
+/// target cells are dense: on the simulated highway, 4 m guard-rail cells (lines) moved 0.6 m
+/// down onto the road (many flat cells, two layers where the road lies on a leaf boundary)
+/// scored 2.5x their true match, and the cost's minimum moved 0.6 m below the road. best and
+/// soft score n equal terms as one (docs/registration.md).
+enum class D2dMatch { sum = 0, best = 1, soft = 2 };
+const char* to_string(D2dMatch m);
+/// Parses "sum", "best" or "soft"; ConfigError otherwise.
+D2dMatch d2d_match_from_string(const std::string& s);
+
 struct RegistrationSettings {
   int max_iterations = 35;
   /// Converged when one accepted Newton step moves less than BOTH tolerances. These compare the
@@ -32,12 +44,8 @@ struct RegistrationSettings {
   /// leaves, and 27 leaves widen its basin (1 m / 10 deg starts on the real pair; 7 leaves fail
   /// one in ten).
   Neighbourhood d2d_neighbourhood = Neighbourhood::k27;
-  /// D2D: score each source cell against its best-matching visited target cell only, instead of
-  /// the sum over all of them. The sum rewards a source cell for landing where target cells are
-  /// dense: on the simulated highway, 4 m guard-rail cells (lines) moved 0.6 m down onto the road
-  /// (many flat cells, two layers where the road lies on a voxel boundary) scored 2.5x their true
-  /// match, and the cost's minimum moved 0.6 m below the road (docs/registration.md).
-  bool d2d_best_match = false;
+  /// D2D: how the terms of one source cell's visited target cells combine (D2dMatch).
+  D2dMatch d2d_match = D2dMatch::sum;
   /// D2D: how labelled source cells are matched with labelled target cells.
   ClassMatch class_match = ClassMatch::hard;
   /// Longest translation of one Newton step, metres; longer steps are scaled down.

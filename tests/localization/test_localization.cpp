@@ -28,12 +28,6 @@ std::filesystem::path written_drive(const sim::Scenario& sc, std::size_t drive,
   return dir;
 }
 
-std::vector<std::size_t> all_frames(const io::KittiSequence& seq) {
-  std::vector<std::size_t> frames(seq.size());
-  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
-  return frames;
-}
-
 /// The scenario's drive 1 ("feb") and drive 2 ("jun") written to a temporary folder, and the
 /// 1 m NDT target built from every scan of drive 1 with its true poses.
 struct TwoDrives {
@@ -41,14 +35,16 @@ struct TwoDrives {
       : dir(name),
         feb(written_drive(sc, 0, dir / "feb")),
         jun(written_drive(sc, 1, dir / "jun")),
-        target(registration::make_target(map::build_ndt_map(
-            feb, all_frames(feb), map::NdtMapConfig{}, {.min_range_m = 0.5}, 2, &report))) {}
+        target(registration::make_target(
+            map::build_ndt_map(feb, io::parse_frame_range("0:", feb.size()), map::NdtMapConfig{},
+                               {.min_range_m = 0.5}, 2, &report))) {}
 
   ndtkit::test::TempDir dir;
   io::KittiSequence feb, jun;
   map::BuildReport report;  // of the map build; declared before `target`, which fills it
   registration::NdtTarget target;
 };
+
 }  // namespace
 
 TEST(Deskew, UndoesConstantVelocityMotion) {

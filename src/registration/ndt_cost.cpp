@@ -61,14 +61,10 @@ inline bool d2d_term_value(const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
   return true;
 }
 
-/// Adds one Gaussian-pair term (value and, if asked, derivatives) to `acc`.
-inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
-                                const Eigen::Vector3d& e, const Eigen::Matrix3d& B,
-                                const GaussConstants& k, double weight, bool derivatives,
-                                CostEvaluation& acc) {
-  Eigen::Vector3d b;
-  double f;
-  if (!d2d_term_value(e, B, k, weight, b, f)) return;
+/// Adds one Gaussian-pair term of value f at b = B e (and, if asked, its derivatives) to `acc`.
+inline void add_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
+                         const Eigen::Vector3d& b, const Eigen::Matrix3d& B,
+                         const GaussConstants& k, double f, bool derivatives, CostEvaluation& acc) {
   acc.cost += f;
   ++acc.correspondences;
   if (derivatives) add_d2d_derivatives(q, C, b, B, k, f, acc);
@@ -82,8 +78,15 @@ inline void accumulate_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d&
 /// (derived here; a test checks them against central differences). A term's derivatives are
 /// linear in its value, so sum a_j g_j and sum a_j H_j take one add_d2d_derivatives per term
 /// with value a_j f_j, once c is known: the terms are kept until then.
+///
+/// One CellTerms serves every source cell of a reduce() chunk (clear() between cells), so the
+/// overflow buffer of a cell with more than 32 terms is allocated once per chunk, not per cell.
 class CellTerms {
  public:
+  void clear() {
+    n_ = 0;
+    overflow_.clear();
+  }
   void offer(const Eigen::Vector3d& e, const Eigen::Matrix3d& B, const GaussConstants& k, double w,
              bool best_only) {
     Term t;
@@ -101,10 +104,7 @@ class CellTerms {
   }
   void finish_best(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
                    bool derivatives, CostEvaluation& acc) const {
-    if (n_ == 0) return;
-    acc.cost += local_[0].f;
-    ++acc.correspondences;
-    if (derivatives) add_d2d_derivatives(q, C, local_[0].b, local_[0].B, k, local_[0].f, acc);
+    if (n_ > 0) add_d2d_term(q, C, local_[0].b, local_[0].B, k, local_[0].f, derivatives, acc);
   }
   void finish_soft(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
                    bool derivatives, CostEvaluation& acc) const {
@@ -195,14 +195,19 @@ inline void add(CostEvaluation& a, const CostEvaluation& b) {
   a.correspondences += b.correspondences;
 }
 
-/// Deterministic parallel sum over [0, n): the split tree does not depend on the thread count,
-/// so the result is bitwise identical for any number of threads.
-template <typename Body>
+/// No per-chunk scratch (P2D).
+struct NoScratch {};
+
+/// Deterministic parallel sum over [0, n) of body(i, acc, scratch): the split tree does not
+/// depend on the thread count, so the result is bitwise identical for any number of threads.
+/// Each chunk gets its own default-constructed Scratch, reused for all of the chunk's items.
+template <typename Scratch, typename Body>
 CostEvaluation reduce(std::size_t n, const Body& body) {
   CostEvaluation out = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, n, kGrain), CostEvaluation{},
       [&](const tbb::blocked_range<std::size_t>& range, CostEvaluation acc) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) body(i, acc);
+        Scratch scratch;
+        for (std::size_t i = range.begin(); i != range.end(); ++i) body(i, acc, scratch);
         return acc;
       },
       [](CostEvaluation a, const CostEvaluation& b) {
@@ -223,7 +228,7 @@ CostEvaluation evaluate_p2d(const NdtTarget& target, std::span<const Eigen::Vect
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d t = T.translation();
   const NeighbourView near = target.neighbours(settings.neighbourhood);
-  return reduce(points.size(), [&](std::size_t i, CostEvaluation& acc) {
+  return reduce<NoScratch>(points.size(), [&](std::size_t i, CostEvaluation& acc, NoScratch&) {
     const Eigen::Vector3d q = R * points[i];  // relative to the sensor position t
     const Eigen::Vector3d x = q + t;
     near.for_each(x, [&](const Gaussian& g) { accumulate_p2d_term(q, x - g.mean, g, k, derivatives, acc); });
@@ -237,13 +242,13 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d t = T.translation();
   const NeighbourView near = target.neighbours(settings.d2d_neighbourhood);
-  return reduce(source.size(), [&](std::size_t i, CostEvaluation& acc) {
+  return reduce<CellTerms>(source.size(), [&](std::size_t i, CostEvaluation& acc, CellTerms& cell) {
     const Eigen::Vector3d q = R * source[i].mean;  // relative to the sensor position t
     const Eigen::Vector3d x = q + t;
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
     const map::LabelVector ls = map::unpack_label_vector(source[i].label);
     const bool gated = settings.class_match != ClassMatch::off && ls.class_a != 0;
-    CellTerms cell;
+    cell.clear();
     near.for_each(x, [&](const Gaussian& g) {
       double w = 1.0;
       if (gated && g.label != 0) {
@@ -257,9 +262,13 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
       }
       const Eigen::Matrix3d B = (C + g.cov).inverse();
       switch (settings.d2d_match) {
-        case D2dMatch::sum:
-          accumulate_d2d_term(q, C, x - g.mean, B, k, w, derivatives, acc);
+        case D2dMatch::sum: {
+          Eigen::Vector3d b;
+          double f;
+          if (d2d_term_value(x - g.mean, B, k, w, b, f))
+            add_d2d_term(q, C, b, B, k, f, derivatives, acc);
           return;
+        }
         case D2dMatch::best:
           cell.offer(x - g.mean, B, k, w, true);
           return;

@@ -2,8 +2,9 @@
 // ndtkit_bench_odometry: time per scan of the KISS-ICP-style odometry (odometry/kiss_icp.hpp) at
 // 1 and 2 threads on scans held in memory (file reading excluded), and its end-to-end accuracy:
 // the last scan's pose against a direct registration of the last scan to the first by PCL's GICP
-// (the peer, started from the ground truth), run in the same process.
-//   ndtkit_bench_odometry --sequence DIR [--repeat N] [--json]
+// (the peer, started from the ground truth), run in the same process, and how far the last pose
+// moves when only the order of each scan's points changes (--orders N).
+//   ndtkit_bench_odometry --sequence DIR [--repeat N] [--orders N] [--json]
 #include <fmt/format.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -14,6 +15,8 @@
 #include <chrono>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <numeric>
+#include <random>
 
 #include "ndtkit/config/config.hpp"
 #include "ndtkit/core/lie.hpp"
@@ -31,6 +34,23 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& p
   return out;
 }
 
+/// The scan with its points in a shuffled order (the same points; seeded, deterministic).
+PointCloud shuffled(const PointCloud& scan, std::mt19937& rng) {
+  std::vector<std::uint8_t> all(scan.size(), 1);
+  PointCloud out = select(scan, all);
+  std::vector<std::size_t> idx(scan.size());
+  std::iota(idx.begin(), idx.end(), std::size_t{0});
+  std::shuffle(idx.begin(), idx.end(), rng);
+  for (std::size_t i = 0; i < idx.size(); ++i) {
+    out.xyz[i] = scan.xyz[idx[i]];
+    out.intensity[i] = scan.intensity[idx[i]];
+    if (!scan.label.empty()) out.label[i] = scan.label[idx[i]];
+    if (!scan.time.empty()) out.time[i] = scan.time[idx[i]];
+    if (!scan.ring.empty()) out.ring[i] = scan.ring[idx[i]];
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -43,6 +63,11 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   double vcorr = 0.0;
   app.add_option("--vertical-correction", vcorr, "odometry.vertical_correction_deg for every run, deg");
+  int orders = 0;
+  app.add_option("--orders", orders,
+                 "extra odometry runs, each on the scans with their points shuffled (seeds 1..N): "
+                 "the spread of the last pose against the references")
+      ->check(CLI::NonNegativeNumber);
   std::string config_path;
   app.add_option("--config", config_path,
                  "YAML configuration: its odometry: section for every run");
@@ -90,13 +115,19 @@ int main(int argc, char** argv) {
     const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
     gicp.setInputSource(to_pcl(odometry::preprocess(scans.back(), dc, {I, {}, 0.0}, 0.25)));
     gicp.setInputTarget(to_pcl(odometry::preprocess(scans.front(), dc, {I, {}, 0.0}, 0.25)));
-    gicp.setMaxCorrespondenceDistance(2.0);
     gicp.setMaximumIterations(100);
     gicp.setTransformationEpsilon(1e-8);
     pcl::PointCloud<pcl::PointXYZ> aligned;
     Eigen::Matrix4f guess = Eigen::Matrix4f::Identity();
     if (seq.has_poses()) guess = seq.T_lidar0_lidar(seq.size() - 1).matrix().cast<float>();
-    gicp.align(aligned, guess);
+    // Two stages: 2 m correspondences bring it in from the ground truth's 1.2 m error, then
+    // 0.5 m. With 2 m alone it ended 4-5 cm longer than point-to-plane ICP, PCL's NDT and the
+    // dense ICP below, which agree within 2 cm (docs/BENCHMARK.md).
+    for (const double d : {2.0, 0.5}) {
+      gicp.setMaxCorrespondenceDistance(d);
+      gicp.align(aligned, guess);
+      guess = gicp.getFinalTransformation();
+    }
     const double gicp_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     Eigen::Isometry3d direct(gicp.getFinalTransformation().cast<double>());
     const Eigen::Isometry3d diff = direct.inverse() * last;
@@ -109,26 +140,56 @@ int main(int argc, char** argv) {
     for (const double sigma : {0.5, 0.2, 0.1}) icp = odometry::align_points(src, dense, icp, sigma, dc).T;
     const Eigen::Isometry3d diff_icp = icp.inverse() * last;
     const Eigen::Isometry3d refs = icp.inverse() * direct;
-    const nlohmann::json j{{"sequence", sequence}, {"scans", scans.size()},
-                           {"mean_points_per_scan", points / std::max<std::size_t>(1, scans.size())},
-                           {"rows", rows},
-                           {"end_travel_m", last.translation().norm()},
-                           {"direct_travel_m", direct.translation().norm()},
-                           {"T_direct", [&] {
-                              nlohmann::json m = nlohmann::json::array();
-                              for (int r = 0; r < 4; ++r)
-                                for (int c = 0; c < 4; ++c) m.push_back(direct.matrix()(r, c));
-                              return m;
-                            }()},
-                           {"end_vs_direct_m", diff.translation().norm()},
-                           {"end_vs_direct_deg", lie::deg(lie::rotation_angle(diff.linear()))},
-                           {"pcl_gicp_direct_converged", gicp.hasConverged()},
-                           {"direct_icp_travel_m", icp.translation().norm()},
-                           {"end_vs_direct_icp_m", diff_icp.translation().norm()},
-                           {"end_vs_direct_icp_deg", lie::deg(lie::rotation_angle(diff_icp.linear()))},
-                           {"gicp_vs_icp_m", refs.translation().norm()},
-                           {"gicp_vs_icp_deg", lie::deg(lie::rotation_angle(refs.linear()))},
-                           {"pcl_gicp_direct_ms", gicp_ms}};
+    // The same odometry on the same points in other orders: the first point per voxel that
+    // both downsamplings keep changes, and so does the last pose.
+    nlohmann::json order_rows = nlohmann::json::array();
+    double order_max_m = 0.0, order_max_deg = 0.0;
+    for (int seed = 1; seed <= orders; ++seed) {
+      std::mt19937 rng(static_cast<std::uint32_t>(seed));
+      odometry::KissIcpConfig cfg = base;
+      cfg.num_threads = 2;
+      if (vcorr != 0.0) cfg.vertical_correction_deg = vcorr;
+      odometry::KissIcp odo(cfg);
+      for (const auto& s : scans) odo.register_frame(shuffled(s, rng));
+      const Eigen::Isometry3d e = odo.poses().back();
+      const Eigen::Isometry3d d_icp = icp.inverse() * e, d_gicp = direct.inverse() * e,
+                              d_base = last.inverse() * e;
+      order_max_m = std::max(order_max_m, d_base.translation().norm());
+      order_max_deg = std::max(order_max_deg, lie::deg(lie::rotation_angle(d_base.linear())));
+      order_rows.push_back(
+          {{"seed", seed},
+           {"end_travel_m", e.translation().norm()},
+           {"end_vs_direct_icp_m", d_icp.translation().norm()},
+           {"end_vs_direct_icp_deg", lie::deg(lie::rotation_angle(d_icp.linear()))},
+           {"end_vs_direct_m", d_gicp.translation().norm()},
+           {"end_vs_direct_deg", lie::deg(lie::rotation_angle(d_gicp.linear()))}});
+    }
+    const nlohmann::json j{
+        {"sequence", sequence},
+        {"scans", scans.size()},
+        {"point_orders", order_rows},
+        {"point_order_max_shift_m", order_max_m},
+        {"point_order_max_shift_deg", order_max_deg},
+        {"mean_points_per_scan", points / std::max<std::size_t>(1, scans.size())},
+        {"rows", rows},
+        {"end_travel_m", last.translation().norm()},
+        {"direct_travel_m", direct.translation().norm()},
+        {"T_direct",
+         [&] {
+           nlohmann::json m = nlohmann::json::array();
+           for (int r = 0; r < 4; ++r)
+             for (int c = 0; c < 4; ++c) m.push_back(direct.matrix()(r, c));
+           return m;
+         }()},
+        {"end_vs_direct_m", diff.translation().norm()},
+        {"end_vs_direct_deg", lie::deg(lie::rotation_angle(diff.linear()))},
+        {"pcl_gicp_direct_converged", gicp.hasConverged()},
+        {"direct_icp_travel_m", icp.translation().norm()},
+        {"end_vs_direct_icp_m", diff_icp.translation().norm()},
+        {"end_vs_direct_icp_deg", lie::deg(lie::rotation_angle(diff_icp.linear()))},
+        {"gicp_vs_icp_m", refs.translation().norm()},
+        {"gicp_vs_icp_deg", lie::deg(lie::rotation_angle(refs.linear()))},
+        {"pcl_gicp_direct_ms", gicp_ms}};
     if (json) {
       std::cout << j.dump(2) << "\n";
     } else {
@@ -137,6 +198,13 @@ int main(int argc, char** argv) {
                                  r["threads"].get<int>(), r["median_ms"].get<double>(), r["p95_ms"].get<double>());
       std::cout << fmt::format("end vs direct GICP registration: {:.3f} m, {:.3f} deg\n",
                                j["end_vs_direct_m"].get<double>(), j["end_vs_direct_deg"].get<double>());
+      std::cout << fmt::format("end vs direct dense ICP: {:.3f} m, {:.3f} deg\n",
+                               j["end_vs_direct_icp_m"].get<double>(),
+                               j["end_vs_direct_icp_deg"].get<double>());
+      if (orders > 0)
+        std::cout << fmt::format(
+            "{} shuffled point orders move the last pose by up to {:.3f} m, {:.3f} deg\n", orders,
+            order_max_m, order_max_deg);
     }
   } catch (const std::exception& e) {
     std::cerr << "ndtkit_bench_odometry: " << e.what() << "\n";

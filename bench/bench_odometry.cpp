@@ -36,8 +36,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& p
 
 /// The scan with its points in a shuffled order (the same points; seeded, deterministic).
 PointCloud shuffled(const PointCloud& scan, std::mt19937& rng) {
-  std::vector<std::uint8_t> all(scan.size(), 1);
-  PointCloud out = select(scan, all);
+  PointCloud out = scan;
   std::vector<std::size_t> idx(scan.size());
   std::iota(idx.begin(), idx.end(), std::size_t{0});
   std::shuffle(idx.begin(), idx.end(), rng);

@@ -2,34 +2,34 @@
 # Benchmarks compare against the real peer (PCL's NDT) in the same process.
 find_package(PCL 1.12 REQUIRED COMPONENTS common io registration filters)
 find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
 add_executable(ndtkit_bench_registration bench_registration.cpp)
-target_link_libraries(ndtkit_bench_registration PRIVATE ndtkit::registration ndtkit::io
+target_link_libraries(ndtkit_bench_registration PRIVATE CLI11::CLI11 ndtkit::registration ndtkit::io
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_registration)
 
 add_executable(ndtkit_bench_sim bench_sim.cpp)
-target_link_libraries(ndtkit_bench_sim PRIVATE ndtkit::sim nlohmann_json::nlohmann_json)
+target_link_libraries(ndtkit_bench_sim PRIVATE CLI11::CLI11 ndtkit::sim nlohmann_json::nlohmann_json)
 target_compile_definitions(ndtkit_bench_sim PRIVATE
   NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
 ndtkit_target_options(ndtkit_bench_sim)
 
 add_executable(ndtkit_bench_eandt bench_eandt.cpp)
-target_link_libraries(ndtkit_bench_eandt PRIVATE ndtkit::eandt ndtkit::eval ndtkit::registration
+target_link_libraries(ndtkit_bench_eandt PRIVATE CLI11::CLI11 ndtkit::eandt ndtkit::eval ndtkit::registration
   nlohmann_json::nlohmann_json)
 ndtkit_target_options(ndtkit_bench_eandt)
 
 add_executable(ndtkit_bench_weather bench_weather.cpp)
-target_link_libraries(ndtkit_bench_weather PRIVATE ndtkit::filters ndtkit::io ndtkit::eval nlohmann_json::nlohmann_json)
+target_link_libraries(ndtkit_bench_weather PRIVATE CLI11::CLI11 ndtkit::filters ndtkit::io ndtkit::eval nlohmann_json::nlohmann_json)
 ndtkit_target_options(ndtkit_bench_weather)
 
 add_executable(ndtkit_bench_localization bench_localization.cpp)
-target_link_libraries(ndtkit_bench_localization PRIVATE ndtkit::localization ndtkit::registration ndtkit::map ndtkit::eval
+target_link_libraries(ndtkit_bench_localization PRIVATE CLI11::CLI11 ndtkit::localization ndtkit::registration ndtkit::map ndtkit::eval
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_localization SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_localization)
 
-find_package(CLI11 REQUIRED)
 add_executable(ndtkit_bench_odometry bench_odometry.cpp)
 target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io ndtkit::eval ndtkit::config CLI11::CLI11
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})

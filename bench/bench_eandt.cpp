@@ -8,10 +8,10 @@
 // agreement with the true labels per group (points).
 #include <sys/resource.h>
 
+#include <CLI/CLI.hpp>
 #include <array>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -117,28 +117,18 @@ int main(int argc, char** argv) {
   std::string variants = "ndt@1,ndt-all@1,ndt@1.5,ndt@2,ea@1,ea@1.5,ea-geometric@1";
   int threads = 2;
   bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool has = i + 1 < argc;
-    if (a == "--sequence" && has) sequence = argv[++i];
-    else if (a == "--frames" && has) frames_spec = argv[++i];
-    else if (a == "--held-out" && has) held_spec = argv[++i];
-    else if (a == "--threads" && has) threads = std::atoi(argv[++i]);
-    else if (a == "--variants" && has) variants = argv[++i];
-    else if (a == "--variant" && has) variant = argv[++i];  // internal: child process
-    else if (a == "--out" && has) out_path = argv[++i];      // internal
-    else if (a == "--json") json = true;
-    else {
-      std::fprintf(stderr,
-                   "usage: %s --sequence DIR [--frames 0::2] [--held-out 1::2] [--threads N] "
-                   "[--variants ndt@1,ea@1,...] [--json]\n", argv[0]);
-      return 2;
-    }
-  }
-  if (sequence.empty()) {
-    std::fprintf(stderr, "%s: --sequence is required\n", argv[0]);
-    return 2;
-  }
+  CLI::App app("ndtkit_bench_eandt: EA-NDT and NDT maps, each built in its own process");
+  app.add_option("--sequence", sequence, "sequence (SemanticKITTI layout)")->required();
+  app.add_option("--frames", frames_spec, "map scans, A:B[:STEP]");
+  app.add_option("--held-out", held_spec, "held-out scans for descriptivity, A:B[:STEP]");
+  app.add_option("--threads", threads, "threads")->check(CLI::PositiveNumber);
+  app.add_option("--variants", variants,
+                 "comma-separated variants: ndt@S, ndt-all@S, ea@S, ea-geometric@S");
+  app.add_option("--variant", variant, "internal: build this one variant (child process)")
+      ->group("");
+  app.add_option("--out", out_path, "internal: the child's map file")->group("");
+  app.add_flag("--json", json, "JSON on stdout");
+  CLI11_PARSE(app, argc, argv);
   try {
     const io::KittiSequence seq(sequence);
     const auto frames = io::parse_frame_range(frames_spec, seq.size());

@@ -23,6 +23,7 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/ndt.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -160,33 +161,20 @@ int main(int argc, char** argv) {
   int threads = 2;
   double sample_voxel_m = map::NdtMapConfig{}.sample_voxel_m;
   bool json = false, tracking = false, same_map_points = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool has = i + 1 < argc;
-    if (a == "--map-sequence" && has) map_seq_dir = argv[++i];
-    else if (a == "--sequence" && has) seq_dir = argv[++i];
-    else if (a == "--map-frames" && has) map_frames = argv[++i];
-    else if (a == "--frames" && has) frames = argv[++i];
-    else if (a == "--threads" && has) threads = std::atoi(argv[++i]);
-    else if (a == "--json") json = true;
-    else if (a == "--track") tracking = true;
-    else if (a == "--same-map-points") same_map_points = true;
-    else if (a == "--sample-voxel" && has)
-      sample_voxel_m = std::atof(argv[++i]);
-    else if (a == "--init-perturb" && has) init_perturb = argv[++i];
-    else {
-      std::fprintf(stderr,
-                   "usage: %s --map-sequence DIR --sequence DIR [--map-frames A:B[:S]] "
-                   "[--frames A:B[:S]] [--threads N] [--track [--init-perturb \"x y z r p y\"]] "
-                   "[--same-map-points] [--sample-voxel M] [--json]\n",
-                   argv[0]);
-      return 2;
-    }
-  }
-  if (map_seq_dir.empty() || seq_dir.empty()) {
-    std::fprintf(stderr, "%s: --map-sequence and --sequence are required\n", argv[0]);
-    return 2;
-  }
+  CLI::App app("ndtkit_bench_localization: scan-to-map registration against PCL's NDT");
+  app.add_option("--map-sequence", map_seq_dir, "sequence whose scans build the map")->required();
+  app.add_option("--sequence", seq_dir, "sequence whose scans are localised")->required();
+  app.add_option("--map-frames", map_frames, "map scans, A:B[:STEP]");
+  app.add_option("--frames", frames, "localised scans, A:B[:STEP]");
+  app.add_option("--threads", threads, "threads")->check(CLI::PositiveNumber);
+  app.add_flag("--track", tracking, "localise scan after scan as ndtkit localize does");
+  app.add_option("--init-perturb", init_perturb,
+                 "--track: first-scan perturbation \"x y z roll pitch yaw\" (m, deg)");
+  app.add_flag("--same-map-points", same_map_points, "ndtkit's map from the points PCL gets");
+  app.add_option("--sample-voxel", sample_voxel_m, "map sampling voxel, m")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--json", json, "JSON on stdout");
+  CLI11_PARSE(app, argc, argv);
   try {
     const io::KittiSequence mseq(map_seq_dir), seq(seq_dir);
     const auto mframes = io::parse_frame_range(map_frames, mseq.size());

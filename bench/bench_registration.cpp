@@ -5,9 +5,9 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/ndt.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -48,12 +48,11 @@ int main(int argc, char** argv) {
   std::string data = "../shared/data";
   int draws = 5;
   bool json = false;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
-    else if (!std::strcmp(argv[i], "--draws") && i + 1 < argc) draws = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--json")) json = true;
-    else { std::fprintf(stderr, "usage: %s [--data DIR] [--draws N] [--json]\n", argv[0]); return 2; }
-  }
+  CLI::App app("ndtkit_bench_registration: the real scan pair against PCL's NDT");
+  app.add_option("--data", data, "data folder holding scanpair_velodyne_pcd/");
+  app.add_option("--draws", draws, "perturbed starts per setting")->check(CLI::PositiveNumber);
+  app.add_flag("--json", json, "JSON on stdout");
+  CLI11_PARSE(app, argc, argv);
   const std::string dir = data + "/scanpair_velodyne_pcd";
   PointCloud tgt, src;
   Eigen::Matrix4d M;
@@ -148,17 +147,18 @@ int main(int argc, char** argv) {
     record(row("pcl_ndt_1m", name, 1), Eigen::Isometry3d(ndt.getFinalTransformation().cast<double>()), ms);
   }
   nlohmann::json out = nlohmann::json::array();
-  std::printf("source %zu points / %zu cells, target %zu cells; %d draws per start\n", pts.size(),
-              cells.size(), target.size(), draws);
-  std::printf("%-27s %-10s %3s %10s %11s %12s %12s %12s %12s\n", "method", "start", "thr",
-              "median_ms", "max_err_cm", "max_err_deg", "ref2_err_cm", "ref2_err_deg",
-              "pcl_ms/ours");
+  FILE* table = json ? stderr : stdout;  // with --json, stdout holds only the JSON
+  std::fprintf(table, "source %zu points / %zu cells, target %zu cells; %d draws per start\n",
+               pts.size(), cells.size(), target.size(), draws);
+  std::fprintf(table, "%-27s %-10s %3s %10s %11s %12s %12s %12s %12s\n", "method", "start", "thr",
+               "median_ms", "max_err_cm", "max_err_deg", "ref2_err_cm", "ref2_err_deg",
+               "pcl_ms/ours");
   for (const Row& r : rows) {
     const double pcl = median(row("pcl_ndt_1m", r.start, 1).ms);
     const double ratio = pcl / median(r.ms);
-    std::printf("%-27s %-10s %3d %10.2f %11.2f %12.3f %12.2f %12.3f %12.1f\n", r.method.c_str(),
-                r.start.c_str(), r.threads, median(r.ms), 100 * maxv(r.t_err), maxv(r.r_err),
-                100 * maxv(r.t_err2), maxv(r.r_err2), ratio);
+    std::fprintf(table, "%-27s %-10s %3d %10.2f %11.2f %12.3f %12.2f %12.3f %12.1f\n",
+                 r.method.c_str(), r.start.c_str(), r.threads, median(r.ms), 100 * maxv(r.t_err),
+                 maxv(r.r_err), 100 * maxv(r.t_err2), maxv(r.r_err2), ratio);
     out.push_back({{"method", r.method}, {"start", r.start}, {"threads", r.threads},
                    {"median_ms", median(r.ms)}, {"max_err_m", maxv(r.t_err)},
                    {"max_err_deg", maxv(r.r_err)}, {"median_err_m", median(r.t_err)},

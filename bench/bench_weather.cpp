@@ -4,6 +4,7 @@
 //   ndtkit_bench_weather --sequence DIR [--frames A:B[:STEP]] [--json]
 // Prints true_kept_pct (surface returns kept), spurious_removed_pct (precipitation returns
 // removed), both within max_range_m and overall, and the time per scan.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
@@ -20,20 +21,11 @@ int main(int argc, char** argv) {
   std::string sequence, frames = "0:";
   bool json = false;
   filters::DrorConfig cfg;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--sequence" && i + 1 < argc) sequence = argv[++i];
-    else if (a == "--frames" && i + 1 < argc) frames = argv[++i];
-    else if (a == "--json") json = true;
-    else {
-      std::fprintf(stderr, "usage: %s --sequence DIR [--frames A:B[:STEP]] [--json]\n", argv[0]);
-      return 2;
-    }
-  }
-  if (sequence.empty()) {
-    std::fprintf(stderr, "%s: --sequence is required\n", argv[0]);
-    return 2;
-  }
+  CLI::App app("ndtkit_bench_weather: DROR on a labelled drive");
+  app.add_option("--sequence", sequence, "labelled sequence")->required();
+  app.add_option("--frames", frames, "scans, A:B[:STEP]");
+  app.add_flag("--json", json, "JSON on stdout");
+  CLI11_PARSE(app, argc, argv);
   try {
     const io::KittiSequence seq(sequence);
     if (!seq.has_labels()) throw std::runtime_error(sequence + ": needs labels/ to score the filter");

@@ -334,16 +334,38 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
   return m;
 }
 
-SemanticVoxels relabel_geometric(const SemanticVoxels& voxels, const GeometricLabellerConfig& geo) {
-  std::vector<std::uint64_t> keys;
-  std::vector<map::CellStats> stats;
-  for (const auto& [cls, cv] : voxels.classes()) {
-    keys.insert(keys.end(), cv.keys.begin(), cv.keys.end());
-    stats.insert(stats.end(), cv.stats.begin(), cv.stats.end());
-  }
-  const std::vector<std::uint16_t> labels = label_geometric(stats, geo);
+SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerConfig& geo) {
+  auto& classes = voxels.mutable_classes();
   SemanticVoxels out(voxels.voxel_size());
-  for (std::size_t i = 0; i < keys.size(); ++i) out.add(labels[i], keys[i], stats[i]);
+  if (classes.size() > 1) {  // a key may stand in several classes: merge through the index
+    std::vector<std::uint64_t> keys;
+    std::vector<map::CellStats> stats;
+    for (const auto& [cls, cv] : classes) {
+      keys.insert(keys.end(), cv.keys.begin(), cv.keys.end());
+      stats.insert(stats.end(), cv.stats.begin(), cv.stats.end());
+    }
+    const std::vector<std::uint16_t> labels = label_geometric(stats, geo);
+    for (std::size_t i = 0; i < keys.size(); ++i) out.add(labels[i], keys[i], stats[i]);
+    return out;
+  }
+  if (classes.empty()) return out;
+  // One class (unlabelled scans, as Labeller::geometric aggregates them): its keys are unique,
+  // so each voxel moves straight into its new class, in order; add() rebuilds an index lazily.
+  ClassVoxels& in = classes.begin()->second;
+  const std::vector<std::uint16_t> labels = label_geometric(in.stats, geo);
+  std::map<std::uint16_t, std::size_t> counts;
+  for (const std::uint16_t l : labels) ++counts[l];
+  std::vector<ClassVoxels*> dst(std::size_t{1} << 16, nullptr);
+  for (const auto& [l, n] : counts) {
+    ClassVoxels& c = out.mutable_classes()[l];
+    c.keys.reserve(n);
+    c.stats.reserve(n);
+    dst[l] = &c;
+  }
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    dst[labels[i]]->keys.push_back(in.keys[i]);
+    dst[labels[i]]->stats.push_back(in.stats[i]);
+  }
   return out;
 }
 
@@ -369,7 +391,7 @@ SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
       [&](const PointCloud& cloud) { return acc.prepare(cloud); },
       [&](VoxelAccumulator::Prepared&& p) { acc.insert(p); }, report, progress);
   SemanticVoxels all = acc.take();
-  if (labeller == Labeller::geometric) return relabel_geometric(all, geo);
+  if (labeller == Labeller::geometric) return relabel_geometric(std::move(all), geo);
   return all;
 }
 

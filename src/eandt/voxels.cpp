@@ -157,10 +157,22 @@ void VoxelAccumulator::insert(const Prepared& p) {
 
 SemanticVoxels VoxelAccumulator::take() {
   SemanticVoxels out(voxel_m_);
+  std::map<std::uint16_t, std::size_t> total;  // voxels per class over all shards
+  for (const auto& shard : shards_) {
+    for (const auto& [cls, cv] : shard.classes()) total[cls] += cv.keys.size();
+  }
   for (auto& shard : shards_) {
     for (auto& [cls, cv] : shard.mutable_classes()) {
       ClassVoxels& dst = out.mutable_classes()[cls];
-      // Keys are disjoint across shards; the index is rebuilt lazily by ClassVoxels::add.
+      // Keys are disjoint across shards; the index is rebuilt lazily by ClassVoxels::add. The
+      // first shard of a class is moved, not copied, and the rest appended once reserved.
+      if (dst.keys.empty()) {
+        dst.keys = std::move(cv.keys);
+        dst.stats = std::move(cv.stats);
+        dst.keys.reserve(total[cls]);
+        dst.stats.reserve(total[cls]);
+        continue;
+      }
       dst.keys.insert(dst.keys.end(), cv.keys.begin(), cv.keys.end());
       dst.stats.insert(dst.stats.end(), cv.stats.begin(), cv.stats.end());
     }

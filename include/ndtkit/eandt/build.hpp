@@ -85,7 +85,8 @@ SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
                                const GeometricLabellerConfig& geo = {});
 
 /// All voxels of every class relabelled by label_geometric (what Labeller::geometric does).
-SemanticVoxels relabel_geometric(const SemanticVoxels& voxels, const GeometricLabellerConfig& geo);
+/// Voxels of one key in several classes are merged when they get the same label.
+SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerConfig& geo);
 
 /// Map file content (type ea_ndt, 48-byte cells; cells below min_points dropped).
 map::MapFileContent to_map_file_content(const EaNdtMap& m);

@@ -385,6 +385,33 @@ TEST_F(SimulatedScene, GeometricLabellerFindsGroundPolesAndWalls) {
   EXPECT_GT(static_cast<double>(wall_ok) / wall, 0.9);
 }
 
+TEST_F(SimulatedScene, RelabellingOneClassEqualsRelabellingSeveral) {
+  // The scene's voxels as one unlabelled class (moved straight into their new classes) and the
+  // same voxels, in the same order, split into two classes with disjoint keys (merged through
+  // the index) get the same classes with the same voxels and statistics.
+  SemanticVoxels one(voxels_->voxel_size());
+  for (const auto& [c, cv] : voxels_->classes()) {
+    for (std::size_t i = 0; i < cv.keys.size(); ++i) one.add(0, cv.keys[i], cv.stats[i]);
+  }
+  const ClassVoxels& all = one.classes().at(0);
+  SemanticVoxels two(voxels_->voxel_size());
+  for (std::size_t i = 0; i < all.keys.size(); ++i)
+    two.add(i < all.keys.size() / 2 ? 1 : 2, all.keys[i], all.stats[i]);
+  const SemanticVoxels a = relabel_geometric(std::move(two), {});
+  const SemanticVoxels b = relabel_geometric(std::move(one), {});
+  ASSERT_EQ(a.classes().size(), b.classes().size());
+  ASSERT_GE(a.classes().size(), 3u);
+  for (const auto& [c, ca] : a.classes()) {
+    ASSERT_TRUE(b.classes().contains(c)) << c;
+    const ClassVoxels& cb = b.classes().at(c);
+    ASSERT_EQ(ca.keys, cb.keys) << c;
+    for (std::size_t i = 0; i < ca.keys.size(); ++i) {
+      EXPECT_EQ(ca.stats[i].count, cb.stats[i].count);
+      EXPECT_EQ(ca.stats[i].mean, cb.stats[i].mean);
+    }
+  }
+}
+
 TEST(EaNdtConfig, BadValuesNameTheField) {
   EaNdtConfig c;
   c.cell_size_m = 0.0;

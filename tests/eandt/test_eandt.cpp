@@ -81,7 +81,7 @@ SemanticVoxels scan_scene(const Scene& s, double voxel_m, std::vector<PointCloud
   lidar.columns = 1200;
   SemanticVoxels v(voxel_m);
   std::mt19937_64 rng(7);
-  for (const Eigen::Vector3d p : {Eigen::Vector3d(0, 0, 1.8), Eigen::Vector3d(3, -2, 1.8),
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 1.8), Eigen::Vector3d(3, -2, 1.8),
                                   Eigen::Vector3d(-3, 3, 1.8), Eigen::Vector3d(0, -5, 1.8)}) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = p;

@@ -82,7 +82,7 @@ SemanticVoxels scan_scene(const Scene& s, double voxel_m, std::vector<PointCloud
   SemanticVoxels v(voxel_m);
   std::mt19937_64 rng(7);
   for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 1.8), Eigen::Vector3d(3, -2, 1.8),
-                                  Eigen::Vector3d(-3, 3, 1.8), Eigen::Vector3d(0, -5, 1.8)}) {
+                                   Eigen::Vector3d(-3, 3, 1.8), Eigen::Vector3d(0, -5, 1.8)}) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = p;
     const PointCloud c = sim::simulate_sweep(rc, s.world, nullptr, nullptr,

@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
     if (seq.has_poses()) guess = seq.T_lidar0_lidar(seq.size() - 1).matrix().cast<float>();
     // Two stages: 2 m correspondences bring it in from the ground truth's 1.2 m error, then
     // 0.5 m. With 2 m alone it ended 4-5 cm longer than point-to-plane ICP, PCL's NDT and the
-    // dense ICP below, which agree within 2 cm (docs/BENCHMARK.md).
+    // dense ICP below, whose travel spans 3 cm (docs/BENCHMARK.md).
     for (const double d : {2.0, 0.5}) {
       gicp.setMaxCorrespondenceDistance(d);
       gicp.align(aligned, guess);

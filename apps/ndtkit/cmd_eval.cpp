@@ -26,6 +26,12 @@ io::Trajectory read(const std::string& path, const std::string& format, const st
   return format == "tum" ? io::read_tum(path) : io::read_kitti_trajectory(path, times);
 }
 
+/// [x, y, z]: with the reference lidar frame's x forward, along-track, lateral and height (or
+/// roll, pitch and yaw).
+nlohmann::json axes(const Eigen::Vector3d& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
+
 void run(const EvalOptions& o) {
   const io::Trajectory gt = read(o.gt, o.gt_format.empty() ? o.format : o.gt_format, o.gt_times);
   const io::Trajectory est = read(o.est, o.est_format.empty() ? o.format : o.est_format, o.est_times);
@@ -42,6 +48,10 @@ void run(const EvalOptions& o) {
                    {"ate_rot_deg", pos.ate_rot_deg},
                    {"ate_pos_success_m", pos.ate_pos_success_m},
                    {"ate_rot_success_deg", pos.ate_rot_success_deg},
+                   {"rms_pos_axes_m", axes(pos.rms_pos_axes_m)},
+                   {"mean_pos_axes_m", axes(pos.mean_pos_axes_m)},
+                   {"rms_rot_axes_deg", axes(pos.rms_rot_axes_deg)},
+                   {"mean_rot_axes_deg", axes(pos.mean_rot_axes_deg)},
                    {"align", o.align},
                    {"ape_translation_m", to_json(ape)},
                    {"rpe_translation_m", to_json(rpe)},
@@ -52,10 +62,14 @@ void run(const EvalOptions& o) {
   }
   std::cout << fmt::format(
       "scans {}  success {:.1f} %  ATE {:.4f} m / {:.4f} deg  (successful: {:.4f} m / {:.4f} deg)\n"
+      "per axis (reference lidar frame), RMS: x/y/z {:.4f} {:.4f} {:.4f} m, roll/pitch/yaw {:.4f} "
+      "{:.4f} {:.4f} deg\n"
       "APE translation: rmse {:.6f} mean {:.6f} median {:.6f} max {:.6f} m\n"
       "RPE translation ({} m): rmse {:.6f} mean {:.6f} median {:.6f} max {:.6f} m ({} pairs)\n",
       pos.scans, pos.success_pct, pos.ate_pos_m, pos.ate_rot_deg, pos.ate_pos_success_m,
-      pos.ate_rot_success_deg, ape.rmse, ape.mean, ape.median, ape.max, o.rpe_delta_m, rpe.rmse,
+      pos.ate_rot_success_deg, pos.rms_pos_axes_m.x(), pos.rms_pos_axes_m.y(),
+      pos.rms_pos_axes_m.z(), pos.rms_rot_axes_deg.x(), pos.rms_rot_axes_deg.y(),
+      pos.rms_rot_axes_deg.z(), ape.rmse, ape.mean, ape.median, ape.max, o.rpe_delta_m, rpe.rmse,
       rpe.mean, rpe.median, rpe.max, rpe.count);
 }
 

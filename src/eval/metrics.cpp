@@ -166,6 +166,11 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
     r.pos_err_m.push_back(pe);
     r.rot_err_deg.push_back(re);
     r.err_t.push_back(E.translation());
+    r.err_rotvec_deg.push_back(lie::deg(1.0) * lie::so3_log(E.linear()));
+    r.rms_pos_axes_m += E.translation().cwiseAbs2();
+    r.mean_pos_axes_m += E.translation();
+    r.rms_rot_axes_deg += r.err_rotvec_deg.back().cwiseAbs2();
+    r.mean_rot_axes_deg += r.err_rotvec_deg.back();
     sp += pe * pe;
     sr += re * re;
     if (pe < threshold) {
@@ -180,6 +185,10 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
   r.ate_rot_deg = std::sqrt(sr / n);  // Eq. 7
   r.ate_pos_success_m = std::sqrt(sps / ns);
   r.ate_rot_success_deg = std::sqrt(srs / ns);
+  r.rms_pos_axes_m = (r.rms_pos_axes_m / n).cwiseSqrt();
+  r.mean_pos_axes_m /= n;
+  r.rms_rot_axes_deg = (r.rms_rot_axes_deg / n).cwiseSqrt();
+  r.mean_rot_axes_deg /= n;
   return r;
 }
 

@@ -68,6 +68,24 @@ TEST(Eval, PositioningEquationsAndSuccess) {
   EXPECT_NEAR(r.ate_pos_success_m, 0.1, 1e-12);
   EXPECT_NEAR(r.ate_pos_m, std::sqrt((9 * 0.01 + 4.0) / 10), 1e-12);
   EXPECT_NEAR(r.ate_rot_deg, 0.5, 1e-9);
+  // Per axis of the reference lidar frame: the whole error is along x and about z (yaw).
+  EXPECT_NEAR(r.rms_pos_axes_m.x(), r.ate_pos_m, 1e-12);
+  EXPECT_NEAR(r.mean_pos_axes_m.x(), (9 * 0.1 + 2.0) / 10, 1e-12);
+  EXPECT_NEAR(r.rms_pos_axes_m.tail<2>().norm(), 0.0, 1e-12);
+  EXPECT_NEAR(r.rms_rot_axes_deg.z(), 0.5, 1e-9);
+  EXPECT_NEAR(r.mean_rot_axes_deg.z(), 0.5, 1e-9);
+  EXPECT_NEAR(r.rms_rot_axes_deg.head<2>().norm(), 0.0, 1e-9);
+  // A roll error of the estimate shows up as roll, whatever the reference's heading.
+  PosePairs roll = p;
+  for (std::size_t i = 0; i < roll.est.size(); ++i) {
+    roll.est[i] =
+        roll.ref[i] * lie::pose_from_xyzrpy(0, 0.05, 0, lie::rad(i % 2 ? 0.2 : -0.2), 0, 0);
+  }
+  const PositioningReport rr = evaluate_positioning(roll);
+  EXPECT_NEAR(rr.rms_rot_axes_deg.x(), 0.2, 1e-9);
+  EXPECT_NEAR(rr.mean_rot_axes_deg.x(), 0.0, 1e-9);
+  EXPECT_NEAR(rr.rms_rot_axes_deg.tail<2>().norm(), 0.0, 1e-9);
+  EXPECT_NEAR(rr.mean_pos_axes_m.y(), 0.05, 1e-12);
   // A known map-to-reference offset is removed by Eq. 2.
   const Eigen::Isometry3d T_ref_map = lie::pose_from_xyzrpy(5, 5, 0, 0, 0, 0.3);
   PosePairs q = p;

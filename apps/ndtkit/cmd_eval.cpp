@@ -26,12 +26,6 @@ io::Trajectory read(const std::string& path, const std::string& format, const st
   return format == "tum" ? io::read_tum(path) : io::read_kitti_trajectory(path, times);
 }
 
-/// [x, y, z]: with the reference lidar frame's x forward, along-track, lateral and height (or
-/// roll, pitch and yaw).
-nlohmann::json axes(const Eigen::Vector3d& v) {
-  return nlohmann::json::array({v.x(), v.y(), v.z()});
-}
-
 void run(const EvalOptions& o) {
   const io::Trajectory gt = read(o.gt, o.gt_format.empty() ? o.format : o.gt_format, o.gt_times);
   const io::Trajectory est = read(o.est, o.est_format.empty() ? o.format : o.est_format, o.est_times);
@@ -48,10 +42,10 @@ void run(const EvalOptions& o) {
                    {"ate_rot_deg", pos.ate_rot_deg},
                    {"ate_pos_success_m", pos.ate_pos_success_m},
                    {"ate_rot_success_deg", pos.ate_rot_success_deg},
-                   {"rms_pos_axes_m", axes(pos.rms_pos_axes_m)},
-                   {"mean_pos_axes_m", axes(pos.mean_pos_axes_m)},
-                   {"rms_rot_axes_deg", axes(pos.rms_rot_axes_deg)},
-                   {"mean_rot_axes_deg", axes(pos.mean_rot_axes_deg)},
+                   {"rms_pos_axes_m", app::to_json(pos.rms_pos_axes_m)},
+                   {"mean_pos_axes_m", app::to_json(pos.mean_pos_axes_m)},
+                   {"rms_rot_axes_deg", app::to_json(pos.rms_rot_axes_deg)},
+                   {"mean_rot_axes_deg", app::to_json(pos.mean_rot_axes_deg)},
                    {"align", o.align},
                    {"ape_translation_m", to_json(ape)},
                    {"rpe_translation_m", to_json(rpe)},

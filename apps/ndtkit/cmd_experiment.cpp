@@ -76,11 +76,11 @@ nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, boo
   const auto xyz = [](const Eigen::Vector3d& a) {
     return nlohmann::json::array({a.x(), a.y(), a.z()});
   };
-  j["rms_pos_axes_m"] = xyz(r.rms_pos_axes_m);  // along-track, lateral, height (ndtkit eval)
-  j["mean_pos_axes_m"] = xyz(r.mean_pos_axes_m);
+  j["rms_pos_axes_m"] = to_json(r.rms_pos_axes_m);  // along-track, lateral, height (ndtkit eval)
+  j["mean_pos_axes_m"] = to_json(r.mean_pos_axes_m);
   if (rotation) {
-    j["rms_rot_axes_deg"] = xyz(r.rms_rot_axes_deg);  // roll, pitch, yaw
-    j["mean_rot_axes_deg"] = xyz(r.mean_rot_axes_deg);
+    j["rms_rot_axes_deg"] = to_json(r.rms_rot_axes_deg);  // roll, pitch, yaw
+    j["mean_rot_axes_deg"] = to_json(r.mean_rot_axes_deg);
   }
   j["horizontal_error_m"] = {{"median", hs.median}, {"max", hs.max}};
   j["height_error_m"] = {{"median", vs.median}, {"max", vs.max}};

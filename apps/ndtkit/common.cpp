@@ -64,6 +64,10 @@ nlohmann::json to_json(const Eigen::Isometry3d& T) {
   return j;
 }
 
+nlohmann::json to_json(const Eigen::Vector3d& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
+
 nlohmann::json to_json(const registration::RegistrationResult& r) {
   nlohmann::json H = nlohmann::json::array();
   for (int i = 0; i < 6; ++i)

@@ -33,6 +33,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0);
 void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result, bool print_json);
 
 nlohmann::json to_json(const Eigen::Isometry3d& T);  ///< 16 numbers, row-major
+nlohmann::json to_json(const Eigen::Vector3d& v);    ///< [x, y, z]
 nlohmann::json to_json(const registration::RegistrationResult& r);
 /// --poses FILE [--poses-format tum|kitti]: lidar poses of every scan that replace a sequence's
 /// poses.txt (e.g. OUT/poses.tum of `ndtkit georef`). KITTI-format files here hold lidar poses,

@@ -73,9 +73,6 @@ nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, boo
     v.push_back(std::abs(r.err_t[i].z()));
   }
   const auto hs = eval::statistics(h), vs = eval::statistics(v);
-  const auto xyz = [](const Eigen::Vector3d& a) {
-    return nlohmann::json::array({a.x(), a.y(), a.z()});
-  };
   j["rms_pos_axes_m"] = to_json(r.rms_pos_axes_m);  // along-track, lateral, height (ndtkit eval)
   j["mean_pos_axes_m"] = to_json(r.mean_pos_axes_m);
   if (rotation) {

@@ -336,35 +336,36 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
 
 SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerConfig& geo) {
   auto& classes = voxels.mutable_classes();
-  SemanticVoxels out(voxels.voxel_size());
-  if (classes.size() > 1) {  // a key may stand in several classes: merge through the index
-    std::vector<std::uint64_t> keys;
-    std::vector<map::CellStats> stats;
-    for (const auto& [cls, cv] : classes) {
-      keys.insert(keys.end(), cv.keys.begin(), cv.keys.end());
-      stats.insert(stats.end(), cv.stats.begin(), cv.stats.end());
+  // Keys are unique within a class, not across classes. One class (unlabelled scans, as
+  // Labeller::geometric aggregates them) is moved, not copied.
+  const bool unique_keys = classes.size() <= 1;
+  ClassVoxels all;
+  for (auto& [cls, cv] : classes) {
+    if (unique_keys) {
+      all = std::move(cv);
+      break;
     }
-    const std::vector<std::uint16_t> labels = label_geometric(stats, geo);
-    for (std::size_t i = 0; i < keys.size(); ++i) out.add(labels[i], keys[i], stats[i]);
+    all.keys.insert(all.keys.end(), cv.keys.begin(), cv.keys.end());
+    all.stats.insert(all.stats.end(), cv.stats.begin(), cv.stats.end());
+  }
+  const std::vector<std::uint16_t> labels = label_geometric(all.stats, geo);
+  SemanticVoxels out(voxels.voxel_size());
+  if (!unique_keys) {  // a key in several classes: merged through the index when labels agree
+    for (std::size_t i = 0; i < labels.size(); ++i) out.add(labels[i], all.keys[i], all.stats[i]);
     return out;
   }
-  if (classes.empty()) return out;
-  // One class (unlabelled scans, as Labeller::geometric aggregates them): its keys are unique,
-  // so each voxel moves straight into its new class, in order; add() rebuilds an index lazily.
-  ClassVoxels& in = classes.begin()->second;
-  const std::vector<std::uint16_t> labels = label_geometric(in.stats, geo);
+  // Unique keys move straight into their new classes, in order (add() rebuilds the index lazily).
   std::map<std::uint16_t, std::size_t> counts;
   for (const std::uint16_t l : labels) ++counts[l];
-  std::vector<ClassVoxels*> dst(std::size_t{1} << 16, nullptr);
   for (const auto& [l, n] : counts) {
     ClassVoxels& c = out.mutable_classes()[l];
     c.keys.reserve(n);
     c.stats.reserve(n);
-    dst[l] = &c;
   }
   for (std::size_t i = 0; i < labels.size(); ++i) {
-    dst[labels[i]]->keys.push_back(in.keys[i]);
-    dst[labels[i]]->stats.push_back(in.stats[i]);
+    ClassVoxels& c = out.mutable_classes().find(labels[i])->second;
+    c.keys.push_back(all.keys[i]);
+    c.stats.push_back(all.stats[i]);
   }
   return out;
 }

@@ -79,20 +79,23 @@ inline void add_d2d_term(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
 /// linear in its value, so sum a_j g_j and sum a_j H_j take one add_d2d_derivatives per term
 /// with value a_j f_j, once c is known: the terms are kept until then.
 ///
-/// One CellTerms serves every source cell of a reduce() chunk (clear() between cells), so the
+/// One CellTerms serves every source cell of a reduce() chunk (start() before each cell), so the
 /// overflow buffer of a cell with more than 32 terms is allocated once per chunk, not per cell.
+/// D2dMatch::sum needs no CellTerms: each term goes straight into the sum.
 class CellTerms {
  public:
-  void clear() {
+  /// A new source cell whose terms combine as `match` (best or soft).
+  void start(D2dMatch match) {
+    best_ = match == D2dMatch::best;
     n_ = 0;
     overflow_.clear();
   }
-  void offer(const Eigen::Vector3d& e, const Eigen::Matrix3d& B, const GaussConstants& k, double w,
-             bool best_only) {
+  void offer(const Eigen::Vector3d& e, const Eigen::Matrix3d& B, const GaussConstants& k,
+             double w) {
     Term t;
     if (!d2d_term_value(e, B, k, w, t.b, t.f)) return;
     t.B = B;
-    if (best_only) {
+    if (best_) {
       if (n_ == 0 || t.f < local_[0].f) local_[0] = t;
       n_ = 1;
     } else if (n_ < local_.size()) {
@@ -102,10 +105,17 @@ class CellTerms {
       ++n_;
     }
   }
-  void finish_best(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
-                   bool derivatives, CostEvaluation& acc) const {
-    if (n_ > 0) add_d2d_term(q, C, local_[0].b, local_[0].B, k, local_[0].f, derivatives, acc);
+  /// Adds the cell's combined term (and, if asked, its derivatives) to `acc`.
+  void finish(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
+              bool derivatives, CostEvaluation& acc) const {
+    if (best_) {
+      if (n_ > 0) add_d2d_term(q, C, local_[0].b, local_[0].B, k, local_[0].f, derivatives, acc);
+    } else {
+      finish_soft(q, C, k, derivatives, acc);
+    }
   }
+
+ private:
   void finish_soft(const Eigen::Vector3d& q, const Eigen::Matrix3d& C, const GaussConstants& k,
                    bool derivatives, CostEvaluation& acc) const {
     double s1 = 0.0, s2 = 0.0;
@@ -136,7 +146,6 @@ class CellTerms {
     acc.hessian.noalias() += (2.0 * gg - g1 * grad.transpose() - grad * g1.transpose()) / s1;
   }
 
- private:
   struct Term {
     Eigen::Vector3d b;  // B e
     Eigen::Matrix3d B;
@@ -149,6 +158,7 @@ class CellTerms {
   std::array<Term, 32> local_;  // left uninitialised: only the first n_ are read
   std::vector<Term> overflow_;  // EA-NDT leaves can hold several cells each
   std::size_t n_ = 0;
+  bool best_ = false;
 };
 
 /// The P2D case of accumulate_term (C = 0, r = q) written out entry by entry: the hot loop of
@@ -248,7 +258,8 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
     const Eigen::Matrix3d C = R * source[i].cov * R.transpose();
     const map::LabelVector ls = map::unpack_label_vector(source[i].label);
     const bool gated = settings.class_match != ClassMatch::off && ls.class_a != 0;
-    cell.clear();
+    const bool combined = settings.d2d_match != D2dMatch::sum;
+    if (combined) cell.start(settings.d2d_match);
     near.for_each(x, [&](const Gaussian& g) {
       double w = 1.0;
       if (gated && g.label != 0) {
@@ -261,24 +272,16 @@ CostEvaluation evaluate_d2d(const NdtTarget& target, std::span<const Gaussian> s
         }
       }
       const Eigen::Matrix3d B = (C + g.cov).inverse();
-      switch (settings.d2d_match) {
-        case D2dMatch::sum: {
-          Eigen::Vector3d b;
-          double f;
-          if (d2d_term_value(x - g.mean, B, k, w, b, f))
-            add_d2d_term(q, C, b, B, k, f, derivatives, acc);
-          return;
-        }
-        case D2dMatch::best:
-          cell.offer(x - g.mean, B, k, w, true);
-          return;
-        case D2dMatch::soft:
-          cell.offer(x - g.mean, B, k, w, false);
-          return;
+      if (combined) {
+        cell.offer(x - g.mean, B, k, w);
+        return;
       }
+      Eigen::Vector3d b;
+      double f;
+      if (d2d_term_value(x - g.mean, B, k, w, b, f))
+        add_d2d_term(q, C, b, B, k, f, derivatives, acc);
     });
-    if (settings.d2d_match == D2dMatch::best) cell.finish_best(q, C, k, derivatives, acc);
-    if (settings.d2d_match == D2dMatch::soft) cell.finish_soft(q, C, k, derivatives, acc);
+    if (combined) cell.finish(q, C, k, derivatives, acc);
   });
 }
 

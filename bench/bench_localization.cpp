@@ -9,7 +9,9 @@
 // Times include source preparation for ndtkit (voxel filter / source NDT) and only align() for
 // PCL, which is given ndtkit's 0.1 m voxel-filtered points. Row ndtkit_start_d2d_2m is the
 // Localizer's first scan after a start from the same pose (two starts, docs/registration.md):
-// the whole step on the raw scan, with its own deskew and dynamic-class filter.
+// the whole step on the raw scan, with its own deskew and dynamic-class filter. Row
+// ndtkit_d2d_4m_2m is one registration coarse to fine (align_d2d_coarse_to_fine): 4 m source
+// cells, then 2 m combined softly, as the Localizer's fine fits combine them.
 //
 // --track [--init-perturb "x y z roll pitch yaw"]: the positioning experiment's setting instead
 // (issue 5, KITTI: "no worse than PCL against the ground truth"). The scans are tracked in order
@@ -222,10 +224,13 @@ int main(int argc, char** argv) {
       series = track(target_used, ndt, seq, fr, parse_pose(init_perturb), s);
     } else {
       series = {Series{"ndtkit_d2d_2m"}, Series{"ndtkit_p2d"}, Series{"ndtkit_start_d2d_2m"},
-                Series{"pcl_ndt_1m"}};
+                Series{"ndtkit_d2d_4m_2m"}, Series{"pcl_ndt_1m"}};
     }
     // The single mode's rows; --track fills its own five and skips the loop below.
     Series &d2d = series[0], &p2d = series[1], &start = series[2], &pcl = series.back();
+    Series& c2f = series[3];
+    RegistrationSettings soft = s;  // the fine stage combines terms as the Localizer's fine fits
+    soft.d2d_match = D2dMatch::soft;
     const SourceConfig sc;
     const Eigen::Isometry3d single_perturb = parse_pose(kSinglePerturb);
     for (const auto f : tracking ? std::vector<std::size_t>{} : fr) {
@@ -239,6 +244,10 @@ int main(int argc, char** argv) {
       const auto cells = prepare_d2d_source(scan, sc, map::NdtMapConfig{});
       const auto rd = align_d2d(target_used, cells, init, s);
       d2d.add(ms_since(t0), rd.T_target_source, gt);
+      t0 = Clock::now();  // 4 m source cells summed, then 2 m soft, from the same start
+      const auto rc =
+          align_d2d_coarse_to_fine(target_used, scan, sc, map::NdtMapConfig{}, init, soft, 4.0);
+      c2f.add(ms_since(t0), rc.T_target_source, gt);
       {  // the Localizer's first scan from the same start (align_first), on the raw scan
         localization::Localizer loc(target_used, {}, s, sc, map::NdtMapConfig{});
         const std::size_t g = f + 1 < seq.size() ? f + 1 : f;

@@ -18,6 +18,7 @@ struct RegisterOptions {
   CommonOptions common;
   std::string target, source, method = "p2d", init = "0 0 0 0 0 0";
   double target_cell = 0.0, source_cell = 0.0;
+  double coarse_cell = 0.0;  ///< D2D: coarse stage's source cell size, m (0 = one stage)
   int neighbourhood = 0;
 };
 
@@ -55,8 +56,8 @@ void run(const RegisterOptions& o) {
     const auto pts = registration::prepare_p2d_source(scan, cfg.source);
     r = registration::align_p2d(target, pts, T_init, cfg.registration);
   } else {
-    const auto cells = registration::prepare_d2d_source(scan, cfg.source, cfg.map);
-    r = registration::align_d2d(target, cells, T_init, cfg.registration);
+    r = registration::align_d2d_coarse_to_fine(target, scan, cfg.source, cfg.map, T_init,
+                                               cfg.registration, o.coarse_cell);
   }
   const Eigen::Vector3d t = r.T_target_source.translation();
   spdlog::info("{}: {} after {} iterations ({:.1f} ms), t = [{:.4f} {:.4f} {:.4f}] m", o.method,
@@ -66,6 +67,8 @@ void run(const RegisterOptions& o) {
     j["method"] = o.method;
     j["target_cell_m"] = target.leaf_size();
     j["source_cell_m"] = o.method == "d2d" ? cfg.source.cell_size_m : 0.0;
+    j["coarse_cell_m"] =
+        o.method == "d2d" && o.coarse_cell > cfg.source.cell_size_m ? o.coarse_cell : 0.0;
     j["target_cells"] = target.size();
     std::cout << j.dump(2) << "\n";
   }
@@ -82,6 +85,10 @@ void register_register(CLI::App& app) {
   cmd->add_option("--method", o->method, "p2d or d2d")->check(CLI::IsMember({"p2d", "d2d"}));
   cmd->add_option("--target-cell", o->target_cell, "target NDT cell size, m (default: config)");
   cmd->add_option("--source-cell", o->source_cell, "D2D source cell size, m (default: config)");
+  cmd->add_option("--coarse-cell", o->coarse_cell,
+                  "D2D from a rough start: source cells of this size first (their terms summed), "
+                  "then --source-cell's, m (default 0: one stage)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--neighbourhood", o->neighbourhood, "target leaves per query for this method: 1, 7 or 27")
       ->check(CLI::IsMember({1, 7, 27}));
   cmd->add_option("--init", o->init,

@@ -193,6 +193,30 @@ std::vector<Eigen::Vector3d> to_points(const PointCloud& cloud) {
   return out;
 }
 
+RegistrationResult align_d2d_coarse_to_fine(const NdtTarget& target, const PointCloud& scan,
+                                            const SourceConfig& source,
+                                            const map::NdtMapConfig& cells,
+                                            const Eigen::Isometry3d& init,
+                                            const RegistrationSettings& settings,
+                                            double coarse_cell_m) {
+  Eigen::Isometry3d start = init;
+  RegistrationResult coarse;
+  if (coarse_cell_m > source.cell_size_m) {
+    SourceConfig c = source;
+    c.cell_size_m = coarse_cell_m;
+    RegistrationSettings s = settings;
+    s.d2d_match = D2dMatch::sum;
+    coarse = align_d2d(target, prepare_d2d_source(scan, c, cells), init, s);
+    if (coarse.reason != StopReason::no_correspondences) start = coarse.T_target_source;
+  }
+  RegistrationResult r =
+      align_d2d(target, prepare_d2d_source(scan, source, cells), start, settings);
+  r.iterations += coarse.iterations;
+  r.evaluations += coarse.evaluations;
+  r.time_ms += coarse.time_ms;
+  return r;
+}
+
 GatedRegistration align_d2d_gated(const NdtTarget& target, const PointCloud& scan,
                                   const Eigen::Isometry3d& predicted, const SourceConfig& source,
                                   const map::NdtMapConfig& cells,

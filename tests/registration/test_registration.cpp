@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <array>
 #include <fstream>
 #include <random>
 
@@ -286,6 +287,51 @@ TEST(Registration, DeterministicAcrossThreadCounts) {
   const Errors e = errors(T_w_b, a.T_target_source);
   EXPECT_LT(e.t_m, 0.02);
   EXPECT_LT(e.r_deg, 0.1);
+}
+
+// D2D from starts 1-2 m along the simulated suburban road and 5 deg off, on a map of five scans
+// of the static world: coarse 4 m source cells take every start into the basin of the 2 m fit.
+TEST(Registration, CoarseToFineD2dFromStartsAlongTheRoad) {
+  const sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
+  const sim::World world = sim::generate_static_world(sc, 0);
+  const sim::Raycaster rc(world);
+  const sim::LidarModel lidar = sim::LidarModel::hdl64();
+  const auto scan = [&](const Eigen::Isometry3d& T) {
+    std::mt19937_64 rng(1);
+    return sim::simulate_sweep(
+        rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, sim::Weather{}, rng);
+  };
+  const auto pose = [&](double t) {
+    return sim::vehicle_pose(sc.route(), sc.drives[0].profile, t);
+  };
+  map::NdtMap m{map::NdtMapConfig{}};
+  for (const double t : {2.0, 2.5, 3.0, 3.5, 4.0}) m.insert(scan(pose(t)), pose(t));
+  const NdtTarget target = make_target(m);
+  const Eigen::Isometry3d T_gt = pose(3.15);
+  const PointCloud source = scan(T_gt);
+  SourceConfig sc2;
+  sc2.cell_size_m = 2.0;
+  const map::NdtMapConfig cells;
+  RegistrationSettings s;
+  s.num_threads = 2;
+  int single_off = 0;
+  for (const auto& [x, y, yaw] : {std::array{1.0, 0.5, 5.0}, std::array{2.0, 0.0, -5.0},
+                                  std::array{-1.5, -0.5, 5.0}, std::array{1.5, 0.5, -5.0}}) {
+    const Eigen::Isometry3d init = T_gt * lie::pose_from_xyzrpy(x, y, 0, 0, 0, lie::rad(yaw));
+    const auto one = align_d2d(target, prepare_d2d_source(source, sc2, cells), init, s);
+    const auto two = align_d2d_coarse_to_fine(target, source, sc2, cells, init, s, 4.0);
+    single_off += errors(T_gt, one.T_target_source).t_m > 0.1;
+    const Errors e = errors(T_gt, two.T_target_source);
+    EXPECT_LT(e.t_m, 0.05) << x << " " << y << " " << yaw;
+    EXPECT_LT(e.r_deg, 0.1) << x << " " << y << " " << yaw;
+    EXPECT_GT(two.iterations, 0);
+    // With no coarser cells it is exactly one align_d2d.
+    const auto same = align_d2d_coarse_to_fine(target, source, sc2, cells, init, s, 2.0);
+    EXPECT_EQ(same.T_target_source.matrix(), one.T_target_source.matrix());
+    EXPECT_EQ(same.iterations, one.iterations);
+  }
+  // Measured: 3 of the 4 starts end 0.1 m or more off with 2 m cells alone.
+  EXPECT_GE(single_off, 1) << "no start needs the coarse stage any more: choose wider starts";
 }
 
 TEST(Registration, EmptyTargetReportsNoCorrespondences) {

@@ -27,6 +27,20 @@ RegistrationResult align_d2d(const NdtTarget& target, std::span<const Gaussian> 
                              const Eigen::Isometry3d& T_target_source_init,
                              const RegistrationSettings& settings = {});
 
+/// D2D of a scan (lidar frame) from a rough start, coarse to fine with seed 001's asymmetric
+/// cells: source cells of coarse_cell_m first, their terms summed (D2dMatch::sum, the widest
+/// basin), then `source`'s cells with `settings` from where the coarse stage ends (from `init` if
+/// it found no correspondence). With coarse_cell_m <= source.cell_size_m it is one align_d2d.
+/// Iterations, evaluations and registration time are summed over both stages.
+/// Measured on 52 simulated scans from 0.3 m / 1 deg (docs/BENCHMARK.md): 4 m then 2 m ends
+/// every scan within 2 cm; 2 m cells alone leave 7 of them 0.17-0.89 m along the road.
+RegistrationResult align_d2d_coarse_to_fine(const NdtTarget& target, const PointCloud& scan,
+                                            const SourceConfig& source,
+                                            const map::NdtMapConfig& cells,
+                                            const Eigen::Isometry3d& init,
+                                            const RegistrationSettings& settings,
+                                            double coarse_cell_m);
+
 /// D2D of a scan (lidar frame) to `target` from the prediction, as scan-by-scan estimators use it:
 /// the scan's source NDT (prepare_d2d_source with `cells`), align_d2d, and a gate. The result is
 /// `rejected`, and T is the prediction, when the target or the source is empty or the estimate

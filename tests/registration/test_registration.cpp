@@ -257,24 +257,34 @@ Eigen::Isometry3d read_matrix4(const std::filesystem::path& p) {
   return Eigen::Isometry3d(M);
 }
 
+/// The suburban scenario's static world, scanned by an HDL-64 from still poses (noise seed 1).
+struct SuburbanWorld {
+  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
+  sim::World world = sim::generate_static_world(sc, 0);
+  sim::Raycaster rc{world};
+  sim::LidarModel lidar = sim::LidarModel::hdl64();
+  PointCloud scan(const Eigen::Isometry3d& T_world_lidar) const {
+    std::mt19937_64 rng(1);
+    return sim::simulate_sweep(
+        rc, world, nullptr, nullptr, [&](double) { return T_world_lidar; }, 0.0, lidar,
+        sim::Weather{}, rng);
+  }
+  /// The vehicle's pose on drive 1 at time t, s.
+  Eigen::Isometry3d pose(double t) const {
+    return sim::vehicle_pose(sc.route(), sc.drives[0].profile, t);
+  }
+};
+
 }  // namespace
 
 TEST(Registration, DeterministicAcrossThreadCounts) {
-  const sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
-  const sim::World world = sim::generate_static_world(sc, 0);
-  const sim::Raycaster rc(world);
-  const sim::LidarModel lidar = sim::LidarModel::hdl64();
-  const auto scan = [&](const Eigen::Isometry3d& T) {
-    std::mt19937_64 rng(1);
-    return sim::simulate_sweep(rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar,
-                               sim::Weather{}, rng);
-  };
-  const Eigen::Isometry3d T_w_a = sim::vehicle_pose(sc.route(), sc.drives[0].profile, 3.0);
-  const Eigen::Isometry3d T_w_b = sim::vehicle_pose(sc.route(), sc.drives[0].profile, 3.15);
+  const SuburbanWorld w;
+  const Eigen::Isometry3d T_w_a = w.pose(3.0);
+  const Eigen::Isometry3d T_w_b = w.pose(3.15);
   map::NdtMap m{map::NdtMapConfig{}};
-  m.insert(scan(T_w_a), T_w_a);
+  m.insert(w.scan(T_w_a), T_w_a);
   const NdtTarget target = make_target(m);
-  const auto pts = prepare_p2d_source(scan(T_w_b), SourceConfig{});
+  const auto pts = prepare_p2d_source(w.scan(T_w_b), SourceConfig{});
   RegistrationSettings s1, s2;
   s2.num_threads = 2;
   Eigen::Isometry3d init = T_w_b;
@@ -292,23 +302,12 @@ TEST(Registration, DeterministicAcrossThreadCounts) {
 // D2D from starts 1-2 m along the simulated suburban road and 5 deg off, on a map of five scans
 // of the static world: coarse 4 m source cells take every start into the basin of the 2 m fit.
 TEST(Registration, CoarseToFineD2dFromStartsAlongTheRoad) {
-  const sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
-  const sim::World world = sim::generate_static_world(sc, 0);
-  const sim::Raycaster rc(world);
-  const sim::LidarModel lidar = sim::LidarModel::hdl64();
-  const auto scan = [&](const Eigen::Isometry3d& T) {
-    std::mt19937_64 rng(1);
-    return sim::simulate_sweep(
-        rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, sim::Weather{}, rng);
-  };
-  const auto pose = [&](double t) {
-    return sim::vehicle_pose(sc.route(), sc.drives[0].profile, t);
-  };
+  const SuburbanWorld w;
   map::NdtMap m{map::NdtMapConfig{}};
-  for (const double t : {2.0, 2.5, 3.0, 3.5, 4.0}) m.insert(scan(pose(t)), pose(t));
+  for (const double t : {2.0, 2.5, 3.0, 3.5, 4.0}) m.insert(w.scan(w.pose(t)), w.pose(t));
   const NdtTarget target = make_target(m);
-  const Eigen::Isometry3d T_gt = pose(3.15);
-  const PointCloud source = scan(T_gt);
+  const Eigen::Isometry3d T_gt = w.pose(3.15);
+  const PointCloud source = w.scan(T_gt);
   SourceConfig sc2;
   sc2.cell_size_m = 2.0;
   const map::NdtMapConfig cells;

@@ -159,3 +159,31 @@ TEST(Localizer, FirstScanFromAStartAlongTheRoadFindsTheRoad) {
     }
   }
 }
+
+// A scan taken 3 m further along the road than the prediction says (a skipped stretch of drive),
+// with a GNSS fix 0.75 m off the truth: the fit from the prediction either moves it by more than
+// max_correction_m (rejected) or is re-seeded, and the recovery from the fix with the widest
+// search positions it. (Without the fix the widest search from the prediction stopped 2.6 m
+// along the road and was accepted there: docs/registration.md, "Known limits".)
+TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
+  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
+  sc.drives[0].duration_s = 6.0;
+  sc.drives[1].duration_s = 1.0;
+  const TwoDrives d(sc, "localize_recover");
+  const io::KittiSequence& jun = d.jun;
+  const auto at = [&](std::size_t k) { return jun.T_lidar0_lidar(k); };
+  std::size_t far = 2;  // the first scan 3 m or more ahead of scan 2
+  while (far + 1 < jun.size() && (at(far).translation() - at(2).translation()).norm() < 3.0) ++far;
+  ASSERT_GE((at(far).translation() - at(2).translation()).norm(), 3.0) << "drive 2 too short";
+  localization::Localizer loc(d.target, {}, {}, {}, {});
+  loc.reset(at(0), *jun.time(0), at(0).inverse() * at(1), 0.1);
+  for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(jun.scan(k), *jun.time(k)).ok) << k;
+  // Scan `far` arrives where scan 2 was due.
+  const localization::GnssObservation fix{at(far).translation() + Eigen::Vector3d(0.6, -0.4, 0.2),
+                                          1.0};
+  const auto est = loc.step(jun.scan(far), *jun.time(2), fix);
+  EXPECT_TRUE(est.ok) << est.status;
+  EXPECT_TRUE(est.recovered) << est.status;
+  const Eigen::Vector3d e = (at(far).inverse() * est.T_map_lidar).translation();
+  EXPECT_LT(e.norm(), 0.1) << e.transpose();
+}

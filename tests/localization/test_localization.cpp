@@ -22,6 +22,14 @@ sim::Scenario small_highway() {
   return sc;
 }
 
+/// The scenario config/scenarios/NAME.yaml with drive 1 lasting map_s and drive 2 pos_s, s.
+sim::Scenario shortened(const std::string& name, double map_s, double pos_s) {
+  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/" + name + ".yaml");
+  sc.drives[0].duration_s = map_s;
+  sc.drives[1].duration_s = pos_s;
+  return sc;
+}
+
 std::filesystem::path written_drive(const sim::Scenario& sc, std::size_t drive,
                                     const std::filesystem::path& dir) {
   sim::write_drive(sc, drive, dir, 2);
@@ -113,11 +121,8 @@ TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
 // alone settled 0.6 m below the road on the full highway drive. The first scan's finest fit (map-
 // sized source cells) runs from the start as one of Localizer::align_first's two starts.
 TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
-  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/highway.yaml");
   // The scenario's VLS-128; the wrong minimum needs the map of the road ahead (5 s of drive 1).
-  sc.drives[0].duration_s = 5.0;
-  sc.drives[1].duration_s = 0.3;
-  const TwoDrives d(sc, "localize_d2d4");
+  const TwoDrives d(shortened("highway", 5.0, 0.3), "localize_d2d4");
   const io::KittiSequence& jun = d.jun;
   registration::SourceConfig source;
   source.cell_size_m = 4.0;
@@ -137,10 +142,7 @@ TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
 // cells, 11 with 2 m and 3 with 4 m (measured; 6 / 4 / 2 with align_first). Below: the starts
 // where 1 m and 2 m cells alone both ended off, and 4 m cells in one of them.
 TEST(Localizer, FirstScanFromAStartAlongTheRoadFindsTheRoad) {
-  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
-  sc.drives[0].duration_s = 4.0;
-  sc.drives[1].duration_s = 0.2;
-  const TwoDrives d(sc, "localize_first");
+  const TwoDrives d(shortened("suburban", 4.0, 0.2), "localize_first");
   const io::KittiSequence& jun = d.jun;
   const Eigen::Isometry3d T0 = jun.T_lidar0_lidar(0);
   const Eigen::Isometry3d motion = T0.inverse() * jun.T_lidar0_lidar(1);
@@ -166,10 +168,7 @@ TEST(Localizer, FirstScanFromAStartAlongTheRoadFindsTheRoad) {
 // search positions it. (Without the fix the widest search from the prediction stopped 2.6 m
 // along the road and was accepted there: docs/registration.md, "Known limits".)
 TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
-  sim::Scenario sc = sim::load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
-  sc.drives[0].duration_s = 6.0;
-  sc.drives[1].duration_s = 1.0;
-  const TwoDrives d(sc, "localize_recover");
+  const TwoDrives d(shortened("suburban", 6.0, 1.0), "localize_recover");
   const io::KittiSequence& jun = d.jun;
   const auto at = [&](std::size_t k) { return jun.T_lidar0_lidar(k); };
   std::size_t far = 2;  // the first scan 3 m or more ahead of scan 2

@@ -159,6 +159,8 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
   PositioningReport r;
   r.scans = p.ref.size();
   double sp = 0, sr = 0, sps = 0, srs = 0;
+  // Per-axis sums: of t_err and its squares (m), of the rotation vector and its squares (deg).
+  Eigen::Vector3d st = Eigen::Vector3d::Zero(), st2 = st, sv = st, sv2 = st;
   for (std::size_t i = 0; i < p.ref.size(); ++i) {
     const Eigen::Isometry3d E = p.ref[i].inverse() * T_ref_map * p.est[i];  // Eq. 2
     const double pe = E.translation().norm();                              // Eq. 3
@@ -166,11 +168,11 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
     r.pos_err_m.push_back(pe);
     r.rot_err_deg.push_back(re);
     r.err_t.push_back(E.translation());
-    r.err_rotvec_deg.push_back(lie::deg(1.0) * lie::so3_log(E.linear()));
-    r.rms_pos_axes_m += E.translation().cwiseAbs2();
-    r.mean_pos_axes_m += E.translation();
-    r.rms_rot_axes_deg += r.err_rotvec_deg.back().cwiseAbs2();
-    r.mean_rot_axes_deg += r.err_rotvec_deg.back();
+    const Eigen::Vector3d rotvec_deg = lie::deg(1.0) * lie::so3_log(E.linear());
+    st += E.translation();
+    st2 += E.translation().cwiseAbs2();
+    sv += rotvec_deg;
+    sv2 += rotvec_deg.cwiseAbs2();
     sp += pe * pe;
     sr += re * re;
     if (pe < threshold) {
@@ -185,10 +187,10 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
   r.ate_rot_deg = std::sqrt(sr / n);  // Eq. 7
   r.ate_pos_success_m = std::sqrt(sps / ns);
   r.ate_rot_success_deg = std::sqrt(srs / ns);
-  r.rms_pos_axes_m = (r.rms_pos_axes_m / n).cwiseSqrt();
-  r.mean_pos_axes_m /= n;
-  r.rms_rot_axes_deg = (r.rms_rot_axes_deg / n).cwiseSqrt();
-  r.mean_rot_axes_deg /= n;
+  r.rms_pos_axes_m = (st2 / n).cwiseSqrt();
+  r.mean_pos_axes_m = st / n;
+  r.rms_rot_axes_deg = (sv2 / n).cwiseSqrt();
+  r.mean_rot_axes_deg = sv / n;
   return r;
 }
 

@@ -59,11 +59,9 @@ struct PositioningReport {
   double ate_pos_success_m = 0.0, ate_rot_success_deg = 0.0;  ///< over successful scans
   std::vector<double> pos_err_m, rot_err_deg;                 ///< Eq. 3-4 per scan
   std::vector<Eigen::Vector3d> err_t;                         ///< t_err per scan, reference frame
-  /// R_err per scan as a rotation vector (about x, y, z of the reference lidar frame; with x
-  /// forward, roll, pitch, yaw), deg.
-  std::vector<Eigen::Vector3d> err_rotvec_deg;
-  /// Per axis over all scans: RMS and mean of t_err (m) and of the rotation vector (deg), which
-  /// split an error into along-track, lateral and height, and into roll, pitch and yaw.
+  /// Per axis over all scans: RMS and mean of t_err (m) and of R_err's rotation vector (deg),
+  /// about x, y, z of the reference lidar frame. With x forward they split an error into
+  /// along-track, lateral and height, and into roll, pitch and yaw.
   Eigen::Vector3d rms_pos_axes_m = Eigen::Vector3d::Zero(),
                   mean_pos_axes_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d rms_rot_axes_deg = Eigen::Vector3d::Zero(),

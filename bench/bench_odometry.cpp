@@ -36,18 +36,22 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& p
 
 /// The scan with its points in a shuffled order (the same points; seeded, deterministic).
 PointCloud shuffled(const PointCloud& scan, std::mt19937& rng) {
-  PointCloud out = scan;
   std::vector<std::size_t> idx(scan.size());
   std::iota(idx.begin(), idx.end(), std::size_t{0});
   std::shuffle(idx.begin(), idx.end(), rng);
-  for (std::size_t i = 0; i < idx.size(); ++i) {
-    out.xyz[i] = scan.xyz[idx[i]];
-    out.intensity[i] = scan.intensity[idx[i]];
-    if (!scan.label.empty()) out.label[i] = scan.label[idx[i]];
-    if (!scan.time.empty()) out.time[i] = scan.time[idx[i]];
-    if (!scan.ring.empty()) out.ring[i] = scan.ring[idx[i]];
-  }
+  PointCloud out;
+  out.frame = scan.frame;
+  out.reserve(scan.size(), scan.has_labels(), scan.has_time(), scan.has_ring());
+  for (const std::size_t i : idx) out.push_back_from(scan, i);
   return out;
+}
+
+/// How far `T_est` is from `T_ref`, per axis of the reference's frame: translation (m) and
+/// rotation vector (deg) of T_ref^-1 T_est.
+nlohmann::json per_axis(const Eigen::Isometry3d& T_ref, const Eigen::Isometry3d& T_est) {
+  const Eigen::Isometry3d d = T_ref.inverse() * T_est;
+  const Eigen::Vector3d t = d.translation(), r = lie::so3_log(d.linear()) * lie::deg(1.0);
+  return {{"xyz_m", {t.x(), t.y(), t.z()}}, {"rotvec_deg", {r.x(), r.y(), r.z()}}};
 }
 
 }  // namespace
@@ -160,6 +164,7 @@ int main(int argc, char** argv) {
            {"end_travel_m", e.translation().norm()},
            {"end_vs_direct_icp_m", d_icp.translation().norm()},
            {"end_vs_direct_icp_deg", lie::deg(lie::rotation_angle(d_icp.linear()))},
+           {"end_vs_direct_icp_axes", per_axis(icp, e)},
            {"end_vs_direct_m", d_gicp.translation().norm()},
            {"end_vs_direct_deg", lie::deg(lie::rotation_angle(d_gicp.linear()))}});
     }
@@ -186,6 +191,7 @@ int main(int argc, char** argv) {
         {"direct_icp_travel_m", icp.translation().norm()},
         {"end_vs_direct_icp_m", diff_icp.translation().norm()},
         {"end_vs_direct_icp_deg", lie::deg(lie::rotation_angle(diff_icp.linear()))},
+        {"end_vs_direct_icp_axes", per_axis(icp, last)},
         {"gicp_vs_icp_m", refs.translation().norm()},
         {"gicp_vs_icp_deg", lie::deg(lie::rotation_angle(refs.linear()))},
         {"pcl_gicp_direct_ms", gicp_ms}};

@@ -155,6 +155,56 @@ std::vector<Series> track(const NdtTarget& target,
   return out;
 }
 
+/// Single mode: every scan registered on its own from its true pose perturbed by kSinglePerturb,
+/// by ndtkit's paths and PCL's NDT.
+std::vector<Series> single(const NdtTarget& target,
+                           pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
+                           const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+                           const RegistrationSettings& s) {
+  Series d2d{"ndtkit_d2d_2m"}, p2d{"ndtkit_p2d"}, start{"ndtkit_start_d2d_2m"},
+      c2f{"ndtkit_d2d_4m_2m"}, pcl{"pcl_ndt_1m"};
+  RegistrationSettings soft = s;  // the fine stage combines terms as the Localizer's fine fits
+  soft.d2d_match = D2dMatch::soft;
+  const SourceConfig sc;
+  const Eigen::Isometry3d single_perturb = parse_pose(kSinglePerturb);
+  for (const auto f : frames) {
+    PointCloud scan = static_points(seq.scan(f));
+    const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
+    if (scan.has_time() && f + 1 < seq.size()) {
+      scan = deskewed(scan, gt.inverse() * seq.T_lidar0_lidar(f + 1), 0.1);
+    }
+    const Eigen::Isometry3d init = gt * single_perturb;
+    auto t0 = Clock::now();
+    const auto cells = prepare_d2d_source(scan, sc, map::NdtMapConfig{});
+    const auto rd = align_d2d(target, cells, init, s);
+    d2d.add(ms_since(t0), rd.T_target_source, gt);
+    t0 = Clock::now();  // 4 m source cells summed, then 2 m soft, from the same start
+    const auto rc =
+        align_d2d_coarse_to_fine(target, scan, sc, map::NdtMapConfig{}, init, soft, 4.0);
+    c2f.add(ms_since(t0), rc.T_target_source, gt);
+    {  // the Localizer's first scan from the same start (align_first), on the raw scan
+      localization::Localizer loc(target, {}, s, sc, map::NdtMapConfig{});
+      const std::size_t g = f + 1 < seq.size() ? f + 1 : f;
+      loc.reset(init, 0.0, gt.inverse() * seq.T_lidar0_lidar(g), 0.1);
+      const auto est = loc.step(seq.scan(f), 0.0);
+      start.add(est.time_ms, est.T_map_lidar, gt);
+    }
+    t0 = Clock::now();
+    const auto pts = prepare_p2d_source(scan, sc);
+    const auto rp = align_p2d(target, pts, init, s);
+    p2d.add(ms_since(t0), rp.T_target_source, gt);
+    auto src = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    for (const auto& p : pts)
+      src->push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
+    ndt.setInputSource(src);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    t0 = Clock::now();
+    ndt.align(aligned, init.matrix().cast<float>());
+    pcl.add(ms_since(t0), Eigen::Isometry3d(ndt.getFinalTransformation().cast<double>()), gt);
+  }
+  return {d2d, p2d, start, c2f, pcl};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -223,50 +273,9 @@ int main(int argc, char** argv) {
       if (fr.size() < 2) throw std::invalid_argument("--track needs at least two frames");
       series = track(target_used, ndt, seq, fr, parse_pose(init_perturb), s);
     } else {
-      series = {Series{"ndtkit_d2d_2m"}, Series{"ndtkit_p2d"}, Series{"ndtkit_start_d2d_2m"},
-                Series{"ndtkit_d2d_4m_2m"}, Series{"pcl_ndt_1m"}};
+      series = single(target_used, ndt, seq, fr, s);
     }
-    // The single mode's rows; --track fills its own five and skips the loop below.
-    Series &d2d = series[0], &p2d = series[1], &start = series[2], &pcl = series.back();
-    Series& c2f = series[3];
-    RegistrationSettings soft = s;  // the fine stage combines terms as the Localizer's fine fits
-    soft.d2d_match = D2dMatch::soft;
-    const SourceConfig sc;
-    const Eigen::Isometry3d single_perturb = parse_pose(kSinglePerturb);
-    for (const auto f : tracking ? std::vector<std::size_t>{} : fr) {
-      PointCloud scan = static_points(seq.scan(f));
-      const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
-      if (scan.has_time() && f + 1 < seq.size()) {
-        scan = deskewed(scan, gt.inverse() * seq.T_lidar0_lidar(f + 1), 0.1);
-      }
-      const Eigen::Isometry3d init = gt * single_perturb;
-      auto t0 = Clock::now();
-      const auto cells = prepare_d2d_source(scan, sc, map::NdtMapConfig{});
-      const auto rd = align_d2d(target_used, cells, init, s);
-      d2d.add(ms_since(t0), rd.T_target_source, gt);
-      t0 = Clock::now();  // 4 m source cells summed, then 2 m soft, from the same start
-      const auto rc =
-          align_d2d_coarse_to_fine(target_used, scan, sc, map::NdtMapConfig{}, init, soft, 4.0);
-      c2f.add(ms_since(t0), rc.T_target_source, gt);
-      {  // the Localizer's first scan from the same start (align_first), on the raw scan
-        localization::Localizer loc(target_used, {}, s, sc, map::NdtMapConfig{});
-        const std::size_t g = f + 1 < seq.size() ? f + 1 : f;
-        loc.reset(init, 0.0, gt.inverse() * seq.T_lidar0_lidar(g), 0.1);
-        const auto est = loc.step(seq.scan(f), 0.0);
-        start.add(est.time_ms, est.T_map_lidar, gt);
-      }
-      t0 = Clock::now();
-      const auto pts = prepare_p2d_source(scan, sc);
-      const auto rp = align_p2d(target_used, pts, init, s);
-      p2d.add(ms_since(t0), rp.T_target_source, gt);
-      auto src = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-      for (const auto& p : pts) src->push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
-      ndt.setInputSource(src);
-      pcl::PointCloud<pcl::PointXYZ> aligned;
-      t0 = Clock::now();
-      ndt.align(aligned, init.matrix().cast<float>());
-      pcl.add(ms_since(t0), Eigen::Isometry3d(ndt.getFinalTransformation().cast<double>()), gt);
-    }
+    const Series& pcl = series.back();  // PCL's row is the last in both modes
     nlohmann::json rows = nlohmann::json::array();
     const double pcl_median = pcl.summary(tracking)["median_ms"].get<double>();
     FILE* table = json ? stderr : stdout;

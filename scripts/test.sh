@@ -23,7 +23,9 @@ else
   ./build/apps/ndtkit map build --sequence build/ci-sim/february --cell-size 1 -o build/ci-sim/f.ndtmap > /dev/null
   ./build/apps/ndtkit map build --type ea-ndt --sequence build/ci-sim/february \
     -o build/ci-sim/f-ea.ndtmap --dump build/ci-sim/stages --json > /dev/null
-  ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json | grep -q '"type": "ea-ndt"'
+  ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json > build/ci-sim/f-ea.json
+  grep -q '"type": "ea-ndt"' build/ci-sim/f-ea.json
+  grep -q '"cells_per_class"' build/ci-sim/f-ea.json
   test -s build/ci-sim/stages/cells.ply
   ./build/apps/ndtkit map score --map build/ci-sim/f-ea.ndtmap --sequence build/ci-sim/june \
     --frames 0: --json > /dev/null
@@ -47,7 +49,8 @@ else
   ./build/apps/ndtkit sim --scenario suburban --duration 2 --lidar hdl64 -o build/ci-geo > /dev/null
   ./build/apps/ndtkit georef --sequence build/ci-geo/february -o build/ci-geo/out --no-cloud \
     --scan-stride 5 --json | grep -q '"best": "graph_gnss"'
-  test -s build/ci-geo/out/poses.tum && test -s build/ci-geo/out/table2.md
+  test -s build/ci-geo/out/poses.tum
+  test -s build/ci-geo/out/table2.md
   ./build/apps/ndtkit entropy --sequence build/ci-geo/february --poses build/ci-geo/out/poses.tum \
     --scan-stride 5 --json | grep -q '"mme"'
   ./build/apps/ndtkit map build --sequence build/ci-geo/february --poses build/ci-geo/out/poses.tum \
@@ -62,7 +65,8 @@ else
       --out build/ci-kitti-pos --json > build/ci-kitti-pos.json
     grep -q '"lidar_odometry"' build/ci-kitti-pos.json
     /usr/bin/python3 scripts/plot_positioning.py build/ci-kitti-pos/results.json > /dev/null
-    test -s build/ci-kitti-pos/fig6_boxplots.png && test -s build/ci-kitti-pos/error_over_distance.png
+    test -s build/ci-kitti-pos/fig6_boxplots.png
+    test -s build/ci-kitti-pos/error_over_distance.png
   fi
   if [[ -d $data/trajectories ]]; then
     ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \

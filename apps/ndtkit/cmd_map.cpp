@@ -3,21 +3,23 @@
 
 #include <chrono>
 #include <filesystem>
-#include <memory>
 #include <iostream>
+#include <map>
+#include <memory>
 
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
-#include "ndtkit/registration/target.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/map/build.hpp"
+#include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/tiles.hpp"
+#include "ndtkit/registration/target.hpp"
 #include "ndtkit/update/map_update.hpp"
-#include "ndtkit/io/atomic_file.hpp"
 
 namespace ndtkit::app {
 namespace {
@@ -140,18 +142,27 @@ void run_build(const BuildOptions& o) {
 }
 
 void run_info(const std::string& path, bool json) {
-  const map::MapFileInfo info = map::read_map_file(path).info;
-  const nlohmann::json j{{"map", path},
-                         {"type", map::to_string(info.type)},
-                         {"version", info.version},
-                         {"frame", info.frame},
-                         {"cells", info.cells},
-                         {"cell_bytes", info.cell_bytes},
-                         {"bytes", info.file_bytes},
-                         {"size_eq8_bytes", info.cells * info.cell_bytes},
-                         {"cell_size_m", info.cell_size_m},
-                         {"min_points_per_cell", info.min_points_per_cell},
-                         {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}};
+  const map::MapFileContent content = map::read_map_file(path);
+  const map::MapFileInfo& info = content.info;
+  nlohmann::json j{{"map", path},
+                   {"type", map::to_string(info.type)},
+                   {"version", info.version},
+                   {"frame", info.frame},
+                   {"cells", info.cells},
+                   {"cell_bytes", info.cell_bytes},
+                   {"bytes", info.file_bytes},
+                   {"size_eq8_bytes", info.cells * info.cell_bytes},
+                   {"cell_size_m", info.cell_size_m},
+                   {"min_points_per_cell", info.min_points_per_cell},
+                   {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}};
+  if (info.type == map::MapType::ea_ndt) {
+    // Cells by the top class of their label vector (SemanticKITTI id as the key; "0": none).
+    std::map<int, std::uint64_t> per_class;
+    for (const auto& c : content.cells) ++per_class[map::unpack_label_vector(c.label).top()];
+    nlohmann::json by = nlohmann::json::object();
+    for (const auto& [id, n] : per_class) by[std::to_string(id)] = n;
+    j["cells_per_class"] = by;
+  }
   if (json) {
     std::cout << j.dump(2) << "\n";
   } else {

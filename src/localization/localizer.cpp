@@ -183,16 +183,16 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     return std::string();
   };
   RegistrationResult r = first ? align_first(scan, predicted) : align(scan, predicted, false);
+  est.registration_ms += r.time_ms;
   std::string why = judge(r, predicted);
   if (!why.empty()) {
     // Recovery: from the GNSS fix when there is one, with the widest search.
     Eigen::Isometry3d seed = predicted;
     if (gnss) seed.translation() = gnss->position;
-    const RegistrationResult r2 = align(scan, seed, true);
-    const std::string why2 = judge(r2, seed);
-    est.registration_ms += r.time_ms;
-    if (why2.empty()) {
-      r = r2;
+    RegistrationResult r2 = align(scan, seed, true);
+    est.registration_ms += r2.time_ms;
+    if (judge(r2, seed).empty()) {
+      r = std::move(r2);
       why.clear();
       est.recovered = true;
     }
@@ -200,7 +200,6 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   est.iterations = r.iterations;
   est.score = r.score;
   est.correspondence_ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
-  est.registration_ms += r.time_ms;
   if (why.empty()) {
     est.ok = true;
     est.status = est.recovered ? "recovered" : "ok";
@@ -215,7 +214,9 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     est.status = "failed: " + why;
     est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
   }
-  if (steps_ >= 1 && est.ok) {  // a failed scan keeps the last good velocity
+  // A failed scan keeps the last good velocity; so does a recovered one, whose pose does not
+  // follow from the last by the vehicle's motion.
+  if (steps_ >= 1 && est.ok && !est.recovered) {
     velocity_.update(T_.inverse() * est.T_map_lidar);  // smoothed on se(3) (core/motion.hpp)
     const double dt = stamp - stamp_;
     if (dt > 0.0) period_ = dt;

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <random>
+#include <tuple>
 
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/kitti.hpp"
@@ -185,4 +186,44 @@ TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
   EXPECT_TRUE(est.recovered) << est.status;
   const Eigen::Vector3d e = (at(far).inverse() * est.T_map_lidar).translation();
   EXPECT_LT(e.norm(), 0.1) << e.transpose();
+}
+
+// A scan fed 3 m ahead of its prediction without a GNSS fix can be accepted metres off along the
+// road (docs/registration.md, "Known limits"). Tracking must come back with the scans after it,
+// which have fixes: on the suburban street the fits find the road again by themselves (within
+// 0.1 m from the fifth scan on); on the highway the next fit moves too far, is rejected and
+// recovers from the fix (from the second scan on). A recovered pose does not update the velocity:
+// when it did, the recovery's 3 m jump entered the prediction and the highway took 9 scans, up to
+// 1.5 m off, to settle.
+TEST(Localizer, ComesBackAfterAFitAcceptedOffAlongTheRoad) {
+  for (const auto& [name, map_s, back] :
+       {std::tuple<const char*, double, std::size_t>{"suburban", 4.0, 4}, {"highway", 6.0, 1}}) {
+    SCOPED_TRACE(name);
+    const TwoDrives d(shortened(name, map_s, 2.5), std::string("localize_back_") + name);
+    const io::KittiSequence& jun = d.jun;
+    const auto at = [&](std::size_t k) { return jun.T_lidar0_lidar(k); };
+    std::size_t far = 2;
+    while (far + 1 < jun.size() && (at(far).translation() - at(2).translation()).norm() < 3.0)
+      ++far;
+    ASSERT_GE(jun.size(), far + 12) << "drive 2 too short";
+    localization::Localizer loc(d.target, {}, {}, {}, {});
+    loc.reset(at(0), *jun.time(0), at(0).inverse() * at(1), 0.1);
+    for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(jun.scan(k), *jun.time(k)).ok) << k;
+    const auto error = [&](const localization::ScanEstimate& e, std::size_t k) {
+      return (at(k).inverse() * e.T_map_lidar).translation().norm();
+    };
+    // Scan `far` arrives where scan 2 was due, without a fix; the scans after it follow on.
+    const auto bad = loc.step(jun.scan(far), *jun.time(2));
+    ASSERT_GT(error(bad, far), 1.0) << "premise: the fit was not accepted off the road";
+    std::vector<double> errors;
+    for (std::size_t k = far + 1; k < far + 12; ++k) {
+      const localization::GnssObservation fix{at(k).translation() + Eigen::Vector3d(0.3, -0.2, 0.1),
+                                              0.3};
+      const auto est = loc.step(jun.scan(k), *jun.time(2) + 0.1 * double(k - far), fix);
+      EXPECT_TRUE(est.ok) << k << ": " << est.status;
+      errors.push_back(error(est, k));
+    }
+    for (std::size_t i = back; i < errors.size(); ++i)
+      EXPECT_LT(errors[i], 0.1) << "scan " << i + 1 << " after";
+  }
 }

@@ -191,7 +191,7 @@ TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
 // A scan fed 3 m ahead of its prediction without a GNSS fix can be accepted metres off along the
 // road (docs/registration.md, "Known limits"). Tracking must come back with the scans after it,
 // which have fixes: on the suburban street the fits find the road again by themselves (within
-// 0.1 m from the fifth scan on); on the highway the next fit moves too far, is rejected and
+// 0.1 m from the fifth scan on); on the highway the next fit is rejected and
 // recovers from the fix (from the second scan on). A recovered pose does not update the velocity:
 // when it did, the recovery's 3 m jump entered the prediction and the highway took 9 scans, up to
 // 1.5 m off, to settle.

@@ -90,6 +90,17 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
           {"time_cells_s", er.time_cells_s}};
 }
 
+/// A map file's name, type and size keys (seed 001 Eq. 8 and on disk), as `map build` and
+/// `map info` print them.
+nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) {
+  return {{"map", path},
+          {"type", map::to_string(info.type)},
+          {"cells", info.cells},
+          {"cell_bytes", info.cell_bytes},
+          {"bytes", info.file_bytes},
+          {"size_eq8_bytes", info.cells * info.cell_bytes},
+          {"cell_size_m", info.cell_size_m}};
+}
 void run_build(const BuildOptions& o) {
   config::Config cfg = load(o.common);
   if (o.cell_size > 0.0) {
@@ -123,19 +134,13 @@ void run_build(const BuildOptions& o) {
   spdlog::info("wrote {}: {} cells, {} B ({:.1f} s, {:.2f} M points/s)", o.output, info.cells,
                info.file_bytes, secs, rep.points_in / secs / 1e6);
   if (o.common.json) {
-    nlohmann::json j{{"map", o.output},
-                     {"type", map::to_string(info.type)},
-                     {"cells", info.cells},
-                     {"cell_bytes", info.cell_bytes},
-                     {"bytes", info.file_bytes},
-                     {"size_eq8_bytes", info.cells * info.cell_bytes},
-                     {"cell_size_m", info.cell_size_m},
-                     {"scans", rep.scans},
-                     {"points_in", rep.points_in},
-                     {"points_used", rep.points_used},
-                     {"dropped_non_finite", rep.dropped_non_finite},
-                     {"time_s", secs},
-                     {"points_per_s", rep.points_in / secs}};
+    nlohmann::json j = size_json(o.output, info);
+    j.update({{"scans", rep.scans},
+              {"points_in", rep.points_in},
+              {"points_used", rep.points_used},
+              {"dropped_non_finite", rep.dropped_non_finite},
+              {"time_s", secs},
+              {"points_per_s", rep.points_in / secs}});
     j.update(extra);
     std::cout << j.dump(2) << "\n";
   }
@@ -144,17 +149,11 @@ void run_build(const BuildOptions& o) {
 void run_info(const std::string& path, bool json) {
   const map::MapFileContent content = map::read_map_file(path);
   const map::MapFileInfo& info = content.info;
-  nlohmann::json j{{"map", path},
-                   {"type", map::to_string(info.type)},
-                   {"version", info.version},
-                   {"frame", info.frame},
-                   {"cells", info.cells},
-                   {"cell_bytes", info.cell_bytes},
-                   {"bytes", info.file_bytes},
-                   {"size_eq8_bytes", info.cells * info.cell_bytes},
-                   {"cell_size_m", info.cell_size_m},
-                   {"min_points_per_cell", info.min_points_per_cell},
-                   {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}};
+  nlohmann::json j = size_json(path, info);
+  j.update({{"version", info.version},
+            {"frame", info.frame},
+            {"min_points_per_cell", info.min_points_per_cell},
+            {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}});
   if (info.type == map::MapType::ea_ndt) {
     // Cells by the top class of their label vector (SemanticKITTI id as the key; "0": none).
     std::map<int, std::uint64_t> per_class;

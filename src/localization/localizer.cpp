@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <vector>
@@ -31,6 +32,10 @@ void LocalizerConfig::validate() const {
   if (!(init_max_correction_m > 0.0) || !(init_max_rotation_correction_deg > 0.0)) {
     throw ConfigError("localization.init_max_correction_m / _rotation_correction_deg: must be > 0");
   }
+  if (!(min_score_ratio >= 0.0 && min_score_ratio < 1.0)) {
+    throw ConfigError("localization.min_score_ratio: must be in [0, 1)");
+  }
+  if (score_window < 1) throw ConfigError("localization.score_window: must be >= 1");
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
   if (weather_filter) dror.validate();
@@ -56,6 +61,7 @@ void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
   // prediction lands there.
   velocity_ = SmoothedVelocity(cfg_.velocity_gain);
   if (motion_per_scan) velocity_.update(*motion_per_scan);
+  scores_.clear();
   period_ = scan_period_s;
   T_ = motion_per_scan ? T_map_lidar * motion_per_scan->inverse() : T_map_lidar;
   stamp_ = motion_per_scan ? stamp - scan_period_s : stamp;
@@ -137,6 +143,32 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   return best;
 }
 
+std::string judge_fit(const RegistrationResult& r, const Eigen::Isometry3d& from,
+                      const JudgeBounds& b) {
+  if (r.reason == registration::StopReason::no_correspondences) return "no correspondences";
+  const double ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
+  if (ratio < b.min_correspondence_ratio) return fmt::format("correspondence ratio {:.2f}", ratio);
+  // Conditioning: at a minimum of the cost its Hessian is positive definite.
+  const double lowest =
+      Eigen::SelfAdjointEigenSolver<registration::Matrix6d>(r.H, Eigen::EigenvaluesOnly)
+          .eigenvalues()
+          .minCoeff();
+  if (!(lowest > 0.0)) return "Hessian not positive definite";
+  if (b.score_reference > 0.0 && r.score < b.min_score_ratio * b.score_reference) {
+    return fmt::format("score {:.0f}, {:.2f} of the recent median", r.score,
+                       r.score / b.score_reference);
+  }
+  const double jump = (r.T_target_source.translation() - from.translation()).norm();
+  if (b.max_correction_m > 0.0 && jump > b.max_correction_m)
+    return fmt::format("correction {:.2f} m", jump);
+  const double turn =
+      lie::deg(lie::rotation_angle(from.linear().transpose() * r.T_target_source.linear()));
+  if (b.max_rotation_correction_deg > 0.0 && turn > b.max_rotation_correction_deg) {
+    return fmt::format("rotation correction {:.2f} deg", turn);
+  }
+  return {};
+}
+
 ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
                              const std::optional<GnssObservation>& gnss,
                              const std::optional<GyroMotion>& gyro) {
@@ -169,29 +201,33 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   const double max_jump = first ? cfg_.init_max_correction_m : cfg_.max_correction_m;
   const double max_turn =
       first ? cfg_.init_max_rotation_correction_deg : cfg_.max_rotation_correction_deg;
-  const auto judge = [&](const RegistrationResult& r, const Eigen::Isometry3d& from) {
-    const double ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
-    const double jump = (r.T_target_source.translation() - from.translation()).norm();
-    if (r.reason == registration::StopReason::no_correspondences) return std::string("no correspondences");
-    if (ratio < cfg_.min_correspondence_ratio) return fmt::format("correspondence ratio {:.2f}", ratio);
-    if (moving && jump > max_jump) return fmt::format("correction {:.2f} m", jump);
-    const double turn =
-        lie::deg(lie::rotation_angle(from.linear().transpose() * r.T_target_source.linear()));
-    if (moving && turn > max_turn) {
-      return fmt::format("rotation correction {:.2f} deg", turn);
-    }
-    return std::string();
+  // The score's reference: the median of the recent tracked fits (0 = none yet).
+  const double score_ref = [&] {
+    if (scores_.empty() || !(cfg_.min_score_ratio > 0.0)) return 0.0;
+    std::vector<double> v(scores_.begin(), scores_.end());
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  }();
+  // `tracked`: the fit from the prediction, whose score compares with the recent ones.
+  const auto judge = [&](const RegistrationResult& r, const Eigen::Isometry3d& from, bool tracked) {
+    JudgeBounds b;
+    b.min_correspondence_ratio = cfg_.min_correspondence_ratio;
+    b.max_correction_m = moving ? max_jump : 0.0;
+    b.max_rotation_correction_deg = moving ? max_turn : 0.0;
+    b.score_reference = tracked ? score_ref : 0.0;
+    b.min_score_ratio = cfg_.min_score_ratio;
+    return judge_fit(r, from, b);
   };
   RegistrationResult r = first ? align_first(scan, predicted) : align(scan, predicted, false);
   est.registration_ms += r.time_ms;
-  std::string why = judge(r, predicted);
+  std::string why = judge(r, predicted, !first);
   if (!why.empty()) {
     // Recovery: from the GNSS fix when there is one, with the widest search.
     Eigen::Isometry3d seed = predicted;
     if (gnss) seed.translation() = gnss->position;
     RegistrationResult r2 = align(scan, seed, true);
     est.registration_ms += r2.time_ms;
-    if (judge(r2, seed).empty()) {
+    if (judge(r2, seed, false).empty()) {
       r = std::move(r2);
       why.clear();
       est.recovered = true;
@@ -205,8 +241,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     est.status = est.recovered ? "recovered" : "ok";
     est.T_map_lidar = r.T_target_source;
     // Covariance from the Hessian of the cost (its inverse), and degeneracy of the translation.
-    Eigen::SelfAdjointEigenSolver<registration::Matrix6d> es(r.H);
-    if (es.eigenvalues().minCoeff() > 0.0) est.covariance = r.H.inverse();
+    est.covariance = r.H.inverse();  // positive definite: judged
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> et(r.H.topLeftCorner<3, 3>());
     const Eigen::Vector3d ev = et.eigenvalues().cwiseAbs();
     est.degenerate = ev.minCoeff() < cfg_.degenerate_ratio * ev.maxCoeff();
@@ -216,6 +251,10 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   }
   // A failed scan keeps the last good velocity; so does a recovered one, whose pose does not
   // follow from the last by the vehicle's motion.
+  if (est.ok && !first && !est.recovered) {
+    scores_.push_back(r.score);
+    if (scores_.size() > static_cast<std::size_t>(cfg_.score_window)) scores_.pop_front();
+  }
   if (steps_ >= 1 && est.ok && !est.recovered) {
     velocity_.update(T_.inverse() * est.T_map_lidar);  // smoothed on se(3) (core/motion.hpp)
     const double dt = stamp - stamp_;

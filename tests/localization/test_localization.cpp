@@ -56,6 +56,50 @@ struct TwoDrives {
 
 }  // namespace
 
+// Each reason the localizer rejects a fit for, one at a time, from a fit that passes.
+TEST(Judge, AcceptsAGoodFitAndNamesEachReason) {
+  const Eigen::Isometry3d from = lie::pose_from_xyzrpy(5.0, 2.0, 0.0, 0.0, 0.0, 0.3);
+  registration::RegistrationResult good;
+  good.reason = registration::StopReason::converged;
+  good.T_target_source = from * lie::pose_from_xyzrpy(0.1, -0.05, 0.0, 0.0, 0.0, lie::rad(0.5));
+  good.num_source = 100;
+  good.num_correspondences = 400;
+  good.score = 90.0;
+  good.H = registration::Matrix6d::Identity() * 10.0;
+  localization::JudgeBounds b;
+  b.max_correction_m = 2.0;
+  b.max_rotation_correction_deg = 6.0;
+  b.score_reference = 120.0;
+  EXPECT_EQ(localization::judge_fit(good, from, b), "");
+  const auto why = [&](const registration::RegistrationResult& r) {
+    return localization::judge_fit(r, from, b);
+  };
+  auto r = good;
+  r.reason = registration::StopReason::no_correspondences;
+  EXPECT_EQ(why(r), "no correspondences");
+  r = good;
+  r.num_correspondences = 20;
+  EXPECT_NE(why(r).find("correspondence ratio 0.20"), std::string::npos) << why(r);
+  r = good;
+  r.H(4, 4) = -1.0;  // a saddle: not a minimum
+  EXPECT_EQ(why(r), "Hessian not positive definite");
+  r.H(4, 4) = 0.0;  // flat along one direction
+  EXPECT_EQ(why(r), "Hessian not positive definite");
+  r = good;
+  r.score = 50.0;  // 0.42 of the recent median
+  EXPECT_NE(why(r).find("score 50, 0.42"), std::string::npos) << why(r);
+  b.score_reference = 0.0;  // no recent scores: not compared
+  EXPECT_EQ(why(r), "");
+  r = good;
+  r.T_target_source = from * lie::pose_from_xyzrpy(2.5, 0.0, 0.0, 0.0, 0.0, 0.0);
+  EXPECT_NE(why(r).find("correction 2.50 m"), std::string::npos) << why(r);
+  b.max_correction_m = 0.0;  // unbounded (the first scan's start is not a prediction)
+  EXPECT_EQ(why(r), "");
+  r = good;
+  r.T_target_source = from * lie::pose_from_xyzrpy(0.0, 0.0, 0.0, 0.0, 0.0, lie::rad(8.0));
+  EXPECT_NE(why(r).find("rotation correction 8.00 deg"), std::string::npos) << why(r);
+}
+
 TEST(Deskew, UndoesConstantVelocityMotion) {
   PointCloud c;
   c.xyz = {Vec3f(10, 0, 0), Vec3f(10, 0, 0)};

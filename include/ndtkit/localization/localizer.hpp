@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -27,6 +28,12 @@ struct LocalizerConfig {
   filters::DrorConfig dror;
   bool deskew = true;                     ///< undo motion distortion with the predicted motion
   double min_correspondence_ratio = 0.3;  ///< below: failed (fraction of source elements matched)
+  /// A tracked scan's fit scoring below this share of the median score of the last score_window
+  /// tracked scans: failed (0 = off). Normal drives stay above 0.73 (docs/registration.md); a
+  /// fit into the wrong place scores far less. The first scan and recoveries are not compared:
+  /// their fits combine terms differently.
+  double min_score_ratio = 0.5;
+  int score_window = 10;
   double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed
   double max_rotation_correction_deg = 6.0;  ///< a larger turn away from the prediction: failed
   /// The first scan after reset() corrects the initial pose: its bounds (m, deg).
@@ -70,6 +77,21 @@ struct ScanEstimate {
 /// rotation in the prediction and in the deskew.
 using GyroMotion = io::GyroMotion;
 
+/// What a registration result must meet to be accepted (Localizer's judgement).
+struct JudgeBounds {
+  double min_correspondence_ratio = 0.3;     ///< matched terms per source element
+  double max_correction_m = 0.0;             ///< largest move from the start, m; 0 = unbounded
+  double max_rotation_correction_deg = 0.0;  ///< largest turn from the start, deg; 0 = unbounded
+  double score_reference = 0.0;              ///< recent scores' median to compare with; 0 = none
+  double min_score_ratio = 0.5;              ///< share of score_reference the score must reach
+};
+
+/// Why `r`, started from `from`, is not accepted; empty if it is. In order: no correspondences,
+/// the correspondence ratio, a Hessian that is not positive definite (the fit did not end in a
+/// minimum), the score against the reference, the translation and rotation corrections.
+std::string judge_fit(const registration::RegistrationResult& r, const Eigen::Isometry3d& from,
+                      const JudgeBounds& bounds);
+
 class Localizer {
  public:
   Localizer(const registration::NdtTarget& map, LocalizerConfig config,
@@ -107,6 +129,7 @@ class Localizer {
   SmoothedVelocity velocity_;  ///< T_prev^-1 T_cur per scan
   double stamp_ = 0.0, period_ = 0.1;
   int steps_ = 0;               ///< scans positioned since reset()
+  std::deque<double> scores_;   ///< scores of the last score_window accepted tracking fits
 };
 
 

@@ -101,6 +101,7 @@ nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) 
           {"size_eq8_bytes", info.cells * info.cell_bytes},
           {"cell_size_m", info.cell_size_m}};
 }
+
 void run_build(const BuildOptions& o) {
   config::Config cfg = load(o.common);
   if (o.cell_size > 0.0) {

@@ -249,13 +249,12 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     est.status = "failed: " + why;
     est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
   }
-  // A failed scan keeps the last good velocity; so does a recovered one, whose pose does not
-  // follow from the last by the vehicle's motion.
+  // A tracked scan updates the velocity and the recent scores. A failed scan keeps the last
+  // good velocity; so does a recovered one, whose pose does not follow from the last by the
+  // vehicle's motion.
   if (est.ok && !first && !est.recovered) {
     scores_.push_back(r.score);
     if (scores_.size() > static_cast<std::size_t>(cfg_.score_window)) scores_.pop_front();
-  }
-  if (steps_ >= 1 && est.ok && !est.recovered) {
     velocity_.update(T_.inverse() * est.T_map_lidar);  // smoothed on se(3) (core/motion.hpp)
     const double dt = stamp - stamp_;
     if (dt > 0.0) period_ = dt;

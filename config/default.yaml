@@ -15,6 +15,7 @@ registration:
   outlier_ratio: 0.55  # expected outlier fraction, (0, 1) (Magnusson Eq. 6.8)
   neighbourhood: 7  # P2D: target leaves visited per point: 1, 7 or 27
   d2d_neighbourhood: 27  # D2D: target leaves visited per cell: 1, 7 or 27
+  d2d_match: sum  # D2D: a source cell's terms combined: sum, best or soft
   class_match: hard  # D2D on labelled cells: off, hard or soft
   max_step_m: 1  # longest translation of one step, metres
   max_step_rad: 0.1  # longest rotation of one step, radians
@@ -118,3 +119,22 @@ localmap:
   velocity_gain: 0.5  # weight of the newest motion in the smoothed velocity, (0, 1]
   max_correction_m: 2  # registrations moving the prediction further are rejected, m
   max_correction_deg: 10  # ... or rotating it further, deg
+localization:
+  drop_dynamic: true  # labelled scans: drop vehicles, people, moving-* and outliers
+  deskew: true  # undo the motion distortion with the predicted motion
+  sweep_period_s: 0.1  # lidar revolution time (deskew), s
+  velocity_gain: 0.5  # weight of the newest motion in the smoothed velocity, (0, 1]
+  min_correspondence_ratio: 0.3  # judgement: matched terms per source element at least
+  min_score_ratio: 0.5  # judgement: a tracked fit scores at least this share of the recent median (0 = off)
+  score_window: 10  # judgement: tracked scans in that median
+  max_correction_m: 2  # judgement: largest move of the prediction, m
+  max_rotation_correction_deg: 6  # judgement: largest turn of the prediction, deg
+  init_max_correction_m: 5  # judgement, first scan: largest move of the start, m
+  init_max_rotation_correction_deg: 15  # judgement, first scan: largest turn of the start, deg
+  gnss_gate_m: 5  # a prediction this far from the GNSS fix is re-seeded from it, m
+  degenerate_ratio: 0.001  # degenerate flag: translation Hessian eigenvalue ratio below this
+  dror_azimuth_resolution_deg: 0.2  # weather filter (DROR): the lidar's horizontal step, deg
+  dror_radius_multiplier: 3  # weather filter: search radius = this x range x step
+  dror_min_radius_m: 0.04  # weather filter: search radius floor, m
+  dror_min_neighbours: 3  # weather filter: fewer neighbours in the radius is an outlier
+  dror_max_range_m: 30  # weather filter: only returns closer than this are tested, m

@@ -66,13 +66,13 @@ ndtkit_module(localmap
   SOURCES localmap/sliding_window.cpp localmap/keyframe_submaps.cpp localmap/local_odometry.cpp
   DEPS ndtkit::core ndtkit::map ndtkit::registration)
 
-ndtkit_module(config
-  SOURCES config/config.cpp
-  DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef ndtkit::update
-       ndtkit::localmap
-  PRIVATE_DEPS yaml-cpp)
-
 ndtkit_module(localization
   SOURCES localization/localizer.cpp
   DEPS ndtkit::registration ndtkit::filters)
+
+ndtkit_module(config
+  SOURCES config/config.cpp
+  DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef ndtkit::update
+       ndtkit::localmap ndtkit::localization
+  PRIVATE_DEPS yaml-cpp)
 

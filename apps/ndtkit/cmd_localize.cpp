@@ -155,7 +155,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     spdlog::info("localizing {} on {} ({} cells{})", o.sequence, o.map, target->size(),
                  window.tiled() ? fmt::format(" within {:.0f} m", o.tile_radius_m) : "");
   }
-  localization::LocalizerConfig lc;
+  localization::LocalizerConfig lc = cfg.localization;  // YAML localization:, then the flags
   lc.method = o.method;
   lc.weather_filter = o.weather_filter == "dror";
   lc.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);

@@ -171,6 +171,40 @@ void visit(localmap::LocalOdometryConfig& c, V& v) {
   v("max_correction_deg", c.max_correction_deg, "... or rotating it further, deg");
 }
 
+template <typename V>
+void visit(localization::LocalizerConfig& c, V& v) {
+  v("drop_dynamic", c.drop_dynamic, "labelled scans: drop vehicles, people, moving-* and outliers");
+  v("deskew", c.deskew, "undo the motion distortion with the predicted motion");
+  v("sweep_period_s", c.sweep_period_s, "lidar revolution time (deskew), s");
+  v("velocity_gain", c.velocity_gain,
+    "weight of the newest motion in the smoothed velocity, (0, 1]");
+  v("min_correspondence_ratio", c.min_correspondence_ratio,
+    "judgement: matched terms per source element at least");
+  v("min_score_ratio", c.min_score_ratio,
+    "judgement: a tracked fit scores at least this share of the recent median (0 = off)");
+  v("score_window", c.score_window, "judgement: tracked scans in that median");
+  v("max_correction_m", c.max_correction_m, "judgement: largest move of the prediction, m");
+  v("max_rotation_correction_deg", c.max_rotation_correction_deg,
+    "judgement: largest turn of the prediction, deg");
+  v("init_max_correction_m", c.init_max_correction_m,
+    "judgement, first scan: largest move of the start, m");
+  v("init_max_rotation_correction_deg", c.init_max_rotation_correction_deg,
+    "judgement, first scan: largest turn of the start, deg");
+  v("gnss_gate_m", c.gnss_gate_m,
+    "a prediction this far from the GNSS fix is re-seeded from it, m");
+  v("degenerate_ratio", c.degenerate_ratio,
+    "degenerate flag: translation Hessian eigenvalue ratio below this");
+  v("dror_azimuth_resolution_deg", c.dror.azimuth_resolution_deg,
+    "weather filter (DROR): the lidar's horizontal step, deg");
+  v("dror_radius_multiplier", c.dror.radius_multiplier,
+    "weather filter: search radius = this x range x step");
+  v("dror_min_radius_m", c.dror.min_radius_m, "weather filter: search radius floor, m");
+  v("dror_min_neighbours", c.dror.min_neighbours,
+    "weather filter: fewer neighbours in the radius is an outlier");
+  v("dror_max_range_m", c.dror.max_range_m,
+    "weather filter: only returns closer than this are tested, m");
+}
+
 template <typename T>
 T convert(const YAML::Node& node, const std::string& key) {
   try {
@@ -310,6 +344,12 @@ void Config::validate() const {
   ndtom.validate();   // names ndtom.
   update.validate();  // names update.
   with_prefix("localmap", [&] { localmap.validate(); });
+  localization.validate();  // names localization.
+  try {
+    localization.dror.validate();
+  } catch (const ConfigError& e) {
+    throw ConfigError(std::string("localization.dror_") + e.what());
+  }
 }
 
 localmap::LocalOdometryConfig local_odometry_config(const Config& cfg) {
@@ -334,7 +374,7 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
     const std::string key = kv.first.as<std::string>();
     if (key != "map" && key != "source" && key != "registration" && key != "eandt" &&
         key != "odometry" && key != "loops" && key != "georef" && key != "ndtom" &&
-        key != "update" && key != "localmap") {
+        key != "update" && key != "localmap" && key != "localization") {
       throw ConfigError(fmt::format("{}: unknown key", key));
     }
   }
@@ -349,6 +389,7 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
     load_section(root, "ndtom", cfg.ndtom);
     load_section(root, "update", cfg.update);
     load_section(root, "localmap", cfg.localmap);
+    load_section(root, "localization", cfg.localization);
     cfg.validate();
   } catch (const ConfigError& e) {
     throw ConfigError(fmt::format("{}: {}", origin, e.what()));
@@ -389,6 +430,8 @@ std::string dump_config(const Config& cfg_in) {
   visit(cfg.update, d);
   out << "localmap:\n";
   visit(cfg.localmap, d);
+  out << "localization:\n";
+  visit(cfg.localization, d);
   return out.str();
 }
 

@@ -36,6 +36,10 @@ TEST(Config, PartialOverrideKeepsDefaults) {
   config::apply_yaml("registration:\n  max_iterations: 7\n", c);
   EXPECT_EQ(c.registration.max_iterations, 7);
   EXPECT_EQ(c.map.cell_size_m, config::Config{}.map.cell_size_m);
+  config::apply_yaml("localization:\n  max_correction_m: 1.5\n  dror_max_range_m: 20\n", c);
+  EXPECT_EQ(c.localization.max_correction_m, 1.5);
+  EXPECT_EQ(c.localization.dror.max_range_m, 20.0);
+  EXPECT_EQ(c.localization.min_score_ratio, config::Config{}.localization.min_score_ratio);
 }
 
 TEST(Config, ErrorsNameTheKey) {
@@ -50,6 +54,12 @@ TEST(Config, ErrorsNameTheKey) {
   EXPECT_NE(error_of("map:\n  min_points_per_cell: -3\n").find("map.min_points_per_cell"),
             std::string::npos);
   EXPECT_NE(error_of("map: [1, 2").find("test.yaml"), std::string::npos);
+  EXPECT_NE(
+      error_of("localization:\n  min_score_ratio: 1.5\n").find("localization.min_score_ratio"),
+      std::string::npos);
+  EXPECT_NE(error_of("localization:\n  dror_min_neighbours: 0\n")
+                .find("localization.dror_min_neighbours"),
+            std::string::npos);
   EXPECT_THROW(config::load_config("/nonexistent/x.yaml"), IoError);
 }
 

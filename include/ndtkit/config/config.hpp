@@ -8,6 +8,7 @@
 
 #include "ndtkit/eandt/config.hpp"
 #include "ndtkit/georef/georef.hpp"
+#include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/localmap/local_odometry.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/ndtom/occupancy_map.hpp"
@@ -30,6 +31,9 @@ struct Config {
   /// Local NDT maps (seed 002); their cells, source and registration come from the sections
   /// map:, source: and registration: (local_odometry_config()).
   localmap::LocalOdometryConfig localmap;
+  /// Positioning on a map (`ndtkit localize`): the judgement, the prediction and the weather
+  /// filter. method, weather_filter and fine_d2d_match come from the command line.
+  localization::LocalizerConfig localization;
   void validate() const;
 };
 

@@ -29,9 +29,9 @@ struct LocalizerConfig {
   bool deskew = true;                     ///< undo motion distortion with the predicted motion
   double min_correspondence_ratio = 0.3;  ///< below: failed (fraction of source elements matched)
   /// A tracked scan's fit scoring below this share of the median score of the last score_window
-  /// tracked scans: failed (0 = off). Normal drives stay above 0.73 (docs/registration.md); a
-  /// fit into the wrong place scores far less. The first scan and recoveries are not compared:
-  /// their fits combine terms differently.
+  /// tracked scans: failed (0 = off). Normal drives stay above 0.73 (docs/registration.md); the
+  /// bound is for gross failures. The first scan and recoveries are not compared: their fits
+  /// combine terms differently.
   double min_score_ratio = 0.5;
   int score_window = 10;
   double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed

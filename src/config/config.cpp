@@ -344,12 +344,7 @@ void Config::validate() const {
   ndtom.validate();   // names ndtom.
   update.validate();  // names update.
   with_prefix("localmap", [&] { localmap.validate(); });
-  localization.validate();  // names localization.
-  try {
-    localization.dror.validate();
-  } catch (const ConfigError& e) {
-    throw ConfigError(std::string("localization.dror_") + e.what());
-  }
+  localization.validate();  // names localization. (and localization.dror_)
 }
 
 localmap::LocalOdometryConfig local_odometry_config(const Config& cfg) {

@@ -38,7 +38,11 @@ void LocalizerConfig::validate() const {
   if (score_window < 1) throw ConfigError("localization.score_window: must be >= 1");
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
-  if (weather_filter) dror.validate();
+  try {  // also when the filter is off: a configuration file may switch it on later
+    dror.validate();
+  } catch (const ConfigError& e) {
+    throw ConfigError(std::string("localization.dror_") + e.what());
+  }
   if (!(velocity_gain > 0.0 && velocity_gain <= 1.0)) {
     throw ConfigError("localization.velocity_gain: must be in (0, 1]");
   }

@@ -54,6 +54,21 @@ struct TwoDrives {
   registration::NdtTarget target;
 };
 
+/// The first scan of `seq` at least `m` metres from scan `from` (the last scan if none is).
+std::size_t scan_ahead(const io::KittiSequence& seq, std::size_t from, double m) {
+  std::size_t k = from;
+  const Eigen::Vector3d p = seq.T_lidar0_lidar(from).translation();
+  while (k + 1 < seq.size() && (seq.T_lidar0_lidar(k).translation() - p).norm() < m) ++k;
+  return k;
+}
+
+/// Starts `loc` at scan 0 of `seq` with its true first motion and tracks scans 0 and 1.
+void track_first_two(localization::Localizer& loc, const io::KittiSequence& seq) {
+  const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(0);
+  loc.reset(T0, *seq.time(0), T0.inverse() * seq.T_lidar0_lidar(1), 0.1);
+  for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(seq.scan(k), *seq.time(k)).ok) << k;
+}
+
 }  // namespace
 
 // Each reason the localizer rejects a fit for, one at a time, from a fit that passes.
@@ -216,12 +231,10 @@ TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
   const TwoDrives d(shortened("suburban", 6.0, 1.0), "localize_recover");
   const io::KittiSequence& jun = d.jun;
   const auto at = [&](std::size_t k) { return jun.T_lidar0_lidar(k); };
-  std::size_t far = 2;  // the first scan 3 m or more ahead of scan 2
-  while (far + 1 < jun.size() && (at(far).translation() - at(2).translation()).norm() < 3.0) ++far;
+  const std::size_t far = scan_ahead(jun, 2, 3.0);  // the first scan 3 m or more ahead of scan 2
   ASSERT_GE((at(far).translation() - at(2).translation()).norm(), 3.0) << "drive 2 too short";
   localization::Localizer loc(d.target, {}, {}, {}, {});
-  loc.reset(at(0), *jun.time(0), at(0).inverse() * at(1), 0.1);
-  for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(jun.scan(k), *jun.time(k)).ok) << k;
+  ASSERT_NO_FATAL_FAILURE(track_first_two(loc, jun));
   // Scan `far` arrives where scan 2 was due.
   const localization::GnssObservation fix{at(far).translation() + Eigen::Vector3d(0.6, -0.4, 0.2),
                                           1.0};
@@ -246,13 +259,10 @@ TEST(Localizer, ComesBackAfterAFitAcceptedOffAlongTheRoad) {
     const TwoDrives d(shortened(name, map_s, 2.5), std::string("localize_back_") + name);
     const io::KittiSequence& jun = d.jun;
     const auto at = [&](std::size_t k) { return jun.T_lidar0_lidar(k); };
-    std::size_t far = 2;
-    while (far + 1 < jun.size() && (at(far).translation() - at(2).translation()).norm() < 3.0)
-      ++far;
+    const std::size_t far = scan_ahead(jun, 2, 3.0);
     ASSERT_GE(jun.size(), far + 12) << "drive 2 too short";
     localization::Localizer loc(d.target, {}, {}, {}, {});
-    loc.reset(at(0), *jun.time(0), at(0).inverse() * at(1), 0.1);
-    for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(jun.scan(k), *jun.time(k)).ok) << k;
+    ASSERT_NO_FATAL_FAILURE(track_first_two(loc, jun));
     const auto error = [&](const localization::ScanEstimate& e, std::size_t k) {
       return (at(k).inverse() * e.T_map_lidar).translation().norm();
     };

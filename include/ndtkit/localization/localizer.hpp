@@ -79,11 +79,13 @@ using GyroMotion = io::GyroMotion;
 
 /// What a registration result must meet to be accepted (Localizer's judgement).
 struct JudgeBounds {
-  double min_correspondence_ratio = 0.3;     ///< matched terms per source element
+  /// matched terms per source element (the localizer's default)
+  double min_correspondence_ratio = LocalizerConfig{}.min_correspondence_ratio;
   double max_correction_m = 0.0;             ///< largest move from the start, m; 0 = unbounded
   double max_rotation_correction_deg = 0.0;  ///< largest turn from the start, deg; 0 = unbounded
   double score_reference = 0.0;              ///< recent scores' median to compare with; 0 = none
-  double min_score_ratio = 0.5;              ///< share of score_reference the score must reach
+  /// share of score_reference the score must reach (the localizer's default)
+  double min_score_ratio = LocalizerConfig{}.min_score_ratio;
 };
 
 /// Why `r`, started from `from`, is not accepted; empty if it is. In order: no correspondences,

@@ -108,10 +108,21 @@ bool blank(const std::string& s) {
   return std::all_of(s.begin(), s.end(), [](char c) { return std::isspace((unsigned char)c); });
 }
 
-Eigen::Isometry3d from_3x4(const double* v) {
+/// A row-major 3x4 [R|t]; `where` (file:line) names it when R is not a rotation. The
+/// tolerance matches read_tum's quaternion norm check; R is kept as written, not
+/// re-orthonormalised.
+Eigen::Isometry3d from_3x4(const double* v, const std::string& where) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 4; ++c) M(r, c) = v[4 * r + c];
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  const double off = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!(off <= 1e-3) || R.determinant() <= 0.0) {
+    throw FormatError(
+        fmt::format("{}: the 3x3 part is not a rotation (max |RᵀR − I| = {:.3g}, "
+                    "det = {:.3g})",
+                    where, off, R.determinant()));
+  }
   return Eigen::Isometry3d(M);
 }
 
@@ -130,7 +141,7 @@ std::vector<Eigen::Isometry3d> read_kitti_poses(const fs::path& path) {
     if (!std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
       throw FormatError(fmt::format("{}:{}: non-finite value in pose", path.string(), i + 1));
     }
-    poses.push_back(from_3x4(v.data()));
+    poses.push_back(from_3x4(v.data(), fmt::format("{}:{}", path.string(), i + 1)));
   }
   return poses;
 }
@@ -154,7 +165,7 @@ Eigen::Isometry3d read_kitti_calib_tr(const fs::path& path) {
     if (!detail::parse_doubles(std::string_view(line).substr(3), v) || v.size() != 12) {
       throw FormatError(fmt::format("{}: 'Tr:' needs 12 numbers", path.string()));
     }
-    return from_3x4(v.data());
+    return from_3x4(v.data(), fmt::format("{}: 'Tr:'", path.string()));
   }
   throw FormatError(fmt::format("{}: no 'Tr:' line (T_cam0_velo)", path.string()));
 }

@@ -47,10 +47,12 @@ auto first_after(const std::vector<T>& rows, double t) {
 }  // namespace
 
 std::vector<GnssFix> read_gnss(const fs::path& path) {
-  return read_rows<GnssFix>(path, "t x y z sigma", [](std::istringstream& ls, GnssFix& f) {
-    return static_cast<bool>(ls >> f.t >> f.position.x() >> f.position.y() >> f.position.z() >>
-                             f.sigma_m);
-  });
+  // A fix's weight in the pose graph is 1 / sigma^2: sigma must be a positive length.
+  return read_rows<GnssFix>(
+      path, "t x y z sigma (sigma > 0)", [](std::istringstream& ls, GnssFix& f) {
+        return ls >> f.t >> f.position.x() >> f.position.y() >> f.position.z() >> f.sigma_m &&
+               f.sigma_m > 0.0;
+      });
 }
 
 std::vector<ImuSample> read_imu(const fs::path& path) {

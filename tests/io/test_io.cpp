@@ -9,6 +9,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "test_data.hpp"
 
@@ -86,6 +87,14 @@ TEST(Kitti, PosesCalibAndFrameRange) {
   EXPECT_EQ(back[1].matrix(), P[1].matrix());  // full precision: bit-exact
   std::ofstream(d / "bad.txt") << "1 2 3\n";
   EXPECT_NE(error_of([&] { read_kitti_poses(d / "bad.txt"); }).find("bad.txt:1"), std::string::npos);
+  std::ofstream(d / "zero.txt") << "1 0 0 0 0 1 0 0 0 0 1 0\n0 0 0 1 0 0 0 2 0 0 0 3\n";
+  EXPECT_NE(error_of([&] {
+              read_kitti_poses(d / "zero.txt");
+            }).find("zero.txt:2: the 3x3 part is not a rotation"),
+            std::string::npos);
+  std::ofstream(d / "mirror.txt") << "-1 0 0 0 0 1 0 0 0 0 1 0\n";  // orthonormal, det -1
+  EXPECT_NE(error_of([&] { read_kitti_poses(d / "mirror.txt"); }).find("mirror.txt:1"),
+            std::string::npos);
   std::ofstream(d / "calib.txt") << "P0: 1 0 0 0 0 1 0 0 0 0 1 0\n";
   EXPECT_NE(error_of([&] { read_kitti_calib_tr(d / "calib.txt"); }).find("Tr"), std::string::npos);
   EXPECT_EQ(parse_frame_range("0:", 5), (std::vector<std::size_t>{0, 1, 2, 3, 4}));
@@ -212,4 +221,24 @@ TEST(Trajectory, RealTumAndKittiFiles) {
   const Trajectory k = read_kitti_trajectory(kitti, times);
   EXPECT_EQ(k.size(), 4541u);
   EXPECT_EQ(k.stamps.size(), 4541u);
+}
+
+TEST(SideFiles, GnssRowsAreCheckedAndNamed) {
+  const ndtkit::test::TempDir d("side");
+  EXPECT_TRUE(read_gnss(d / "missing.txt").empty());  // a sequence without GNSS
+  std::ofstream(d / "ok.txt") << "# t x y z sigma\n0 1 2 3 0.02\n0.1 1.5 2 3 0.02\n";
+  const auto fixes = read_gnss(d / "ok.txt");
+  ASSERT_EQ(fixes.size(), 2u);
+  EXPECT_EQ(fixes[1].position.x(), 1.5);
+  EXPECT_EQ(fixes[1].sigma_m, 0.02);
+  // A zero sigma would weigh the fix infinitely in the pose graph.
+  std::ofstream(d / "zero.txt") << "0 1 2 3 0.02\n0.1 1 2 3 0\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "zero.txt"); }).find("zero.txt:2"), std::string::npos);
+  std::ofstream(d / "neg.txt") << "0 1 2 3 -1\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "neg.txt"); }).find("sigma > 0"), std::string::npos);
+  std::ofstream(d / "back.txt") << "1 1 2 3 0.1\n0.5 1 2 3 0.1\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "back.txt"); }).find("time goes backwards"),
+            std::string::npos);
+  std::ofstream(d / "nan.txt") << "0 nan 2 3 0.1\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "nan.txt"); }).find("nan.txt:1"), std::string::npos);
 }

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "ndtkit/core/error.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/trajectory.hpp"
 
@@ -23,7 +24,9 @@ nlohmann::json to_json(const eval::ErrorStats& s) {
 }
 
 io::Trajectory read(const std::string& path, const std::string& format, const std::string& times) {
-  return format == "tum" ? io::read_tum(path) : io::read_kitti_trajectory(path, times);
+  io::Trajectory t = format == "tum" ? io::read_tum(path) : io::read_kitti_trajectory(path, times);
+  if (t.size() == 0) throw FormatError(fmt::format("{}: no poses", path));
+  return t;
 }
 
 void run(const EvalOptions& o) {

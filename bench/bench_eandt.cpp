@@ -35,14 +35,16 @@ double peak_rss_mb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
-/// Builds one variant (ndt@S, ndt-all@S, ea@S or ea-geometric@S), writes it to `out`, prints
-/// JSON. ndt-all keeps the points of transient classes (vehicles, people, outliers such as snow
-/// returns): the voxel NDT map that a mapper without semantics builds from the same scans.
+/// Builds one variant (ndt@S, ndt-all@S, ea@S or ea-geometric@S; an EA-NDT variant may end in
+/// :gG, ground cells of G m), writes it to `out`, prints JSON. ndt-all keeps the points of
+/// transient classes (vehicles, people, outliers such as snow returns): the voxel NDT map that a
+/// mapper without semantics builds from the same scans.
 int build_variant(const std::string& variant, const io::KittiSequence& seq,
                   const std::vector<std::size_t>& frames, int threads, const fs::path& out) {
   const auto at = variant.find('@');
   const std::string kind = variant.substr(0, at);
   const double cell = std::stod(variant.substr(at + 1));
+  const auto g = variant.find(":g", at);
   const auto t0 = std::chrono::steady_clock::now();
   map::BuildReport rep;
   if (kind == "ndt" || kind == "ndt-all") {
@@ -53,6 +55,7 @@ int build_variant(const std::string& variant, const io::KittiSequence& seq,
   } else {
     eandt::EaNdtConfig c;
     c.cell_size_m = cell;
+    if (g != std::string::npos) c.ground_cell_size_m = std::stod(variant.substr(g + 2));
     const auto labeller = kind == "ea" ? eandt::Labeller::truth : eandt::Labeller::geometric;
     const auto voxels = eandt::aggregate_scans(seq, frames, c, {}, labeller, threads, &rep);
     eandt::save_ea_ndt_map(out, eandt::build_ea_ndt(voxels, c, threads));
@@ -123,7 +126,8 @@ int main(int argc, char** argv) {
   app.add_option("--held-out", held_spec, "held-out scans for descriptivity, A:B[:STEP]");
   app.add_option("--threads", threads, "threads")->check(CLI::PositiveNumber);
   app.add_option("--variants", variants,
-                 "comma-separated variants: ndt@S, ndt-all@S, ea@S, ea-geometric@S");
+                 "comma-separated variants: ndt@S, ndt-all@S, ea@S, ea-geometric@S; ea variants "
+                 "may end in :gG (ground cells of G m)");
   app.add_option("--variant", variant, "internal: build this one variant (child process)")
       ->group("");
   app.add_option("--out", out_path, "internal: the child's map file")->group("");

@@ -25,6 +25,7 @@ registration:
   num_threads: 1  # threads per registration call
 eandt:
   cell_size_m: 1  # EA-NDT cell size: cells cover about its square of surface, m
+  ground_cell_size_m: 0  # cell size on ground primitives, m; 0 = cell_size_m
   voxel_m: 0.1  # averaging voxel grid before primitive extraction, metres
   cluster_distance_m: 0.3  # instance clustering distance d_o, metres
   cluster_min_points: 10  # instance minimum points n_p

@@ -56,6 +56,8 @@ void visit(registration::RegistrationSettings& c, V& v) {
 template <typename V>
 void visit(eandt::EaNdtConfig& c, V& v) {
   v("cell_size_m", c.cell_size_m, "EA-NDT cell size: cells cover about its square of surface, m");
+  v("ground_cell_size_m", c.ground_cell_size_m,
+    "cell size on ground primitives, m; 0 = cell_size_m");
   v("voxel_m", c.voxel_m, "averaging voxel grid before primitive extraction, metres");
   v("cluster_distance_m", c.cluster_distance_m, "instance clustering distance d_o, metres");
   v("cluster_min_points", c.cluster_min_points, "instance minimum points n_p");

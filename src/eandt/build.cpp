@@ -151,15 +151,15 @@ class InstanceModeller {
   void add_primitive(PrimitiveInfo p, const std::vector<std::uint32_t>& members) {
     p.semantic = in_.semantic;
     p.points = weight(members);
-    const double cell_area = cfg_.cell_size_m * cfg_.cell_size_m;
-    const int k = std::max(1, static_cast<int>(std::lround(p.area_m2 / cell_area)));
+    const double cell_m = cfg_.cell_size_for(in_.group);
+    const int k = std::max(1, static_cast<int>(std::lround(p.area_m2 / (cell_m * cell_m))));
     std::vector<Eigen::Vector3d> pos(members.size());
     std::vector<double> w(members.size());
     for (std::size_t i = 0; i < members.size(); ++i) {
       pos[i] = pts_.pos[members[i]];
       w[i] = pts_.weight[members[i]];
     }
-    const KMeans km = kmeans_pp(pos, w, k, cfg_.kmeans_iterations, cfg_.cell_size_m, rng_);
+    const KMeans km = kmeans_pp(pos, w, k, cfg_.kmeans_iterations, cell_m, rng_);
     std::vector<map::CellStats> cells(km.centres.size());
     for (std::size_t i = 0; i < members.size(); ++i) {
       cells[km.assignment[i]].merge(in_.voxels->stats[in_.members[members[i]]]);

@@ -37,6 +37,10 @@ void EaNdtConfig::validate() const {
     }
   };
   positive("cell_size_m", cell_size_m);
+  if (!(ground_cell_size_m >= 0.0) || !std::isfinite(ground_cell_size_m)) {
+    throw ConfigError(fmt::format("ground_cell_size_m: must be >= 0 (0 = cell_size_m), got {}",
+                                  ground_cell_size_m));
+  }
   positive("voxel_m", voxel_m);
   positive("cluster_distance_m", cluster_distance_m);
   positive("ground_cluster_distance_m", ground_cluster_distance_m);

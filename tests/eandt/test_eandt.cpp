@@ -354,6 +354,40 @@ TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
   }
 }
 
+TEST_F(SimulatedScene, GroundCellsOfTheirOwnSizeLeaveTheOtherCellsAlone) {
+  EaNdtConfig coarse;
+  coarse.ground_cell_size_m = 2.0;
+  const EaNdtMap a = build_ea_ndt(*voxels_, EaNdtConfig{}, 2);
+  const EaNdtMap b = build_ea_ndt(*voxels_, coarse, 2);
+  const auto split = [&](const EaNdtMap& m) {
+    std::vector<Eigen::Vector3d> other;
+    std::size_t ground = 0;
+    for (const EaCell& c : m.cells) {
+      const auto cls_a = map::unpack_label_vector(c.label).class_a;
+      if (EaNdtConfig{}.groups.group_of(cls_a) == Group::ground) {
+        ++ground;
+      } else {
+        other.push_back(c.stats.mean);
+      }
+    }
+    return std::make_pair(ground, other);
+  };
+  const auto [ground_a, other_a] = split(a);
+  const auto [ground_b, other_b] = split(b);
+  // k = observed area / cell area (seed 001 §3.2.4): a quarter of the ground cells, within
+  // rounding per primitive.
+  ASSERT_GT(ground_a, 100u);
+  EXPECT_NEAR(static_cast<double>(ground_b) / ground_a, 0.25, 0.05) << ground_a << " " << ground_b;
+  EXPECT_EQ(other_a, other_b);  // walls, fences and poles: the same cells
+  // Every ground cell still lies on the road plane.
+  for (const EaCell& c : b.cells) {
+    if (map::unpack_label_vector(c.label).class_a == cls::road)
+      EXPECT_LT(std::abs(c.stats.mean.z()), 0.1);
+  }
+  coarse.ground_cell_size_m = -1.0;
+  EXPECT_THROW(coarse.validate(), ConfigError);
+}
+
 TEST_F(SimulatedScene, GeometricLabellerFindsGroundPolesAndWalls) {
   // Relabel everything (car included) geometrically and compare with the truth per voxel.
   std::vector<map::CellStats> stats;

@@ -33,6 +33,12 @@ enum class AlphaReading : std::uint8_t { pcl_weight = 0, max_angle = 1 };
 struct EaNdtConfig {
   ClassGroups groups;
   double cell_size_m = 1.0;  ///< target cell edge: cells cover about cell_size^2 of surface, m
+  /// Cell edge on ground primitives; 0 = cell_size_m. Ours (the seed sizes every primitive's
+  /// cells alike): a flat ground cell holds the same plane whatever its extent (docs/eandt.md).
+  double ground_cell_size_m = 0.0;
+  double cell_size_for(Group g) const {
+    return g == Group::ground && ground_cell_size_m > 0.0 ? ground_cell_size_m : cell_size_m;
+  }
   double voxel_m = 0.1;      ///< averaging voxel grid before primitive extraction, m (§3.2.3)
   double cluster_distance_m = 0.30;         ///< d_o, instance clustering, non-ground, m
   std::uint32_t cluster_min_points = 10;    ///< n_p, non-ground

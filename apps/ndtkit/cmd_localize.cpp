@@ -55,6 +55,12 @@ class MapWindow {
       type_ = tiles_->info().type;
       frame_ = tiles_->info().frame;
     } else {
+      if (fs::is_directory(path)) {
+        throw IoError(
+            fmt::format("{}: a directory without tiles.yaml: neither a map file nor a "
+                        "tiled map (ndtkit map tile)",
+                        path));
+      }
       const map::MapFileContent m = map::read_map_file(path);  // NDT or EA-NDT
       type_ = m.info.type;
       frame_ = m.info.frame;

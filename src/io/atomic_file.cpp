@@ -53,6 +53,11 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view text)
 }
 
 std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path) {
+  // An ifstream opens a directory and reports a meaningless size: say what it is instead.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw IoError(fmt::format("{}: is a directory, not a file", path.string()));
+  }
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw IoError(fmt::format("{}: cannot open for reading", path.string()));
   const std::streamsize size = in.tellg();

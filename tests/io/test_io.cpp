@@ -75,6 +75,10 @@ TEST(Kitti, TruncatedBinAndLabelMismatchAreErrors) {
   EXPECT_THROW(read_kitti_bin(d / "missing.bin"), IoError);
   write_raw(d / "empty.bin", v, 0);
   EXPECT_TRUE(read_kitti_bin(d / "empty.bin").empty());
+  // A directory where a file belongs: an ifstream opens it; the reader must say what it is.
+  fs::create_directories(d / "dir.bin");
+  EXPECT_NE(error_of([&] { read_kitti_bin(d / "dir.bin"); }).find("dir.bin: is a directory"),
+            std::string::npos);
 }
 
 TEST(Kitti, PosesCalibAndFrameRange) {

@@ -340,7 +340,9 @@ void register_georef(CLI::App& app) {
     auto o = std::make_shared<OdometryOptions>();
     auto* cmd = app.add_subcommand("odometry", "KISS-ICP-style lidar odometry of a sequence");
     cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
-    cmd->add_option("-o,--output", o->output, "poses (TUM, frame lidar0)")->required();
+    cmd->add_option("-o,--output", o->output, "poses (TUM, frame lidar0)")
+        ->required()
+        ->check(output_file());
     cmd->add_flag("--quiet", o->quiet, "no progress lines");
     cmd->add_option("--report", o->report, "JSON report with per-scan statistics");
     cmd->add_option("--gnss", o->gnss, "GNSS side file for the initial velocity: ppk, online or none (at rest)")

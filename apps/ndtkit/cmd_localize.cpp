@@ -252,8 +252,10 @@ void register_localize(CLI::App& app) {
   auto* cmd = app.add_subcommand("localize", "position every scan of a sequence on an NDT map");
   cmd->add_option("--map", o->map, "NDT or EA-NDT map file (.ndtmap), or a tile directory")->required();
   cmd->add_option("--sequence", o->sequence, "sequence directory (SemanticKITTI layout)")->required();
-  cmd->add_option("-o,--output", o->output, "estimated trajectory (TUM, T_map_lidar)")->required();
-  cmd->add_option("--report", o->report, "per-scan report (JSON)");
+  cmd->add_option("-o,--output", o->output, "estimated trajectory (TUM, T_map_lidar)")
+      ->required()
+      ->check(output_file());
+  cmd->add_option("--report", o->report, "per-scan report (JSON)")->check(output_file());
   cmd->add_option("--frames", o->frames, "A:B[:STEP]");
   cmd->add_option("--method", o->method, "d2d or p2d")->check(CLI::IsMember({"d2d", "p2d"}));
   cmd->add_option("--source-cell", o->source_cell, "D2D source cell size, m");

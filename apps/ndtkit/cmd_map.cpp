@@ -331,7 +331,9 @@ void register_map(CLI::App& app) {
   build->add_option("--dump", bo->dump,
                     "EA-NDT: write the stage outputs (semantic, instances, primitives, cells) "
                     "as PLY into this directory");
-  build->add_option("-o,--output", bo->output, "map file to write")->required();
+  build->add_option("-o,--output", bo->output, "map file to write")
+      ->required()
+      ->check(output_file());
   add_poses_option(*build, bo->poses, "e.g. OUT/poses.tum of ndtkit georef");
   add_common(*build, bo->common);
   build->callback([bo] { run_build(*bo); });
@@ -356,7 +358,7 @@ void register_map(CLI::App& app) {
       "update", "fold a new drive into a map: remove what is gone, add new static structure");
   upd->add_option("--map", uo->map, "map file to update (NDT or EA-NDT)")->required();
   upd->add_option("--sequence", uo->sequence, "the new drive, posed in the map frame")->required();
-  upd->add_option("-o,--output", uo->output, "updated map file")->required();
+  upd->add_option("-o,--output", uo->output, "updated map file")->required()->check(output_file());
   upd->add_option("--frames", uo->frames, "A:B[:STEP] of the new drive (default: all)");
   upd->add_option("--report", uo->report, "change report (JSON)");
   upd->add_option("--png", uo->png, "top-down change image: kept grey, removed red, added green, changed orange");

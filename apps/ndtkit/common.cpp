@@ -12,6 +12,19 @@
 
 namespace ndtkit::app {
 
+CLI::Validator output_file() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        const std::filesystem::path p(s);
+        if (std::filesystem::is_directory(p)) return s + " is a folder, not a file";
+        const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : ".";
+        if (!std::filesystem::is_directory(dir))
+          return "folder " + dir.string() + " does not exist";
+        return {};
+      },
+      "FILE");
+}
+
 void add_common(CLI::App& cmd, CommonOptions& o) {
   cmd.add_option("--config", o.config_path, "YAML configuration (see 'ndtkit config dump')");
   cmd.add_flag("--json", o.json, "print machine-readable JSON on stdout");

@@ -26,6 +26,9 @@ void add_common(CLI::App& cmd, CommonOptions& o);
 /// --lidar vls128|hdl64 and --columns N of the experiments that simulate their own drives.
 void add_lidar_options(CLI::App& cmd, std::string& lidar, int& columns);
 config::Config load(const CommonOptions& o);
+/// CLI11 check of an output file, run when the command line is parsed, before any work: the path
+/// is not a folder and its folder exists.
+CLI::Validator output_file();
 
 /// Seconds since t0 (steady clock).
 double seconds_since(std::chrono::steady_clock::time_point t0);

@@ -22,7 +22,10 @@ void write_file_atomic(const std::filesystem::path& path, std::span<const std::u
   const std::filesystem::path tmp =
       path.string() + fmt::format(".tmp.{}", static_cast<long>(::getpid()));
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw IoError(fmt::format("{}: cannot create: {}", tmp.string(), errno_text()));
+  if (fd < 0) {
+    throw IoError(fmt::format("{}: cannot create its temporary file {}: {}", path.string(),
+                              tmp.string(), errno_text()));
+  }
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
@@ -44,6 +47,13 @@ void write_file_atomic(const std::filesystem::path& path, std::span<const std::u
     const std::string why = errno_text();
     ::unlink(tmp.c_str());
     throw IoError(fmt::format("{}: cannot rename temporary file into place: {}", path.string(), why));
+  }
+  // The rename is durable once the directory entry is: best effort, the file is already whole.
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
   }
 }
 

@@ -39,6 +39,19 @@ else
   ./build/apps/ndtkit localize --map build/ci-sim/tiles --sequence build/ci-sim/june --tile-radius 30 \
     --tile-reload 1 -o build/ci-sim/tiled.tum --json | grep -q '"reloads"'
   test -s build/ci-sim/change.png
+  # Bad input: an error naming the problem (before any work where it can), no crash.
+  expect_error() {  # expect_error TEXT COMMAND...: COMMAND must fail, not by a signal, printing TEXT
+    local rc=0
+    "${@:2}" > build/ci-bad.log 2>&1 || rc=$?
+    ((rc > 0 && rc < 128)) && grep -q "$1" build/ci-bad.log
+  }
+  expect_error "is a directory" ./build/apps/ndtkit map info build/ci-sim
+  expect_error "does not exist" ./build/apps/ndtkit map build --sequence build/ci-sim/february \
+    -o build/ci-missing/f.ndtmap
+  rm -rf build/ci-sim/no-gnss && mkdir -p build/ci-sim/no-gnss
+  cp -r build/ci-sim/june/{velodyne,poses.txt,times.txt,calib.txt} build/ci-sim/no-gnss/
+  expect_error "gnss_ppk.txt does not exist" ./build/apps/ndtkit odometry \
+    --sequence build/ci-sim/no-gnss --gnss ppk -o build/ci-sim/no-gnss.tum
   ./build/apps/ndtkit experiment localmap --scenario suburban --duration 1 --columns 360 \
     --out build/ci-localmap --json | grep -q '"ndt_keyframes"'
   if [[ -x build/bench/ndtkit_bench_occupancy ]]; then

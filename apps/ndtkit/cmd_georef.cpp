@@ -69,7 +69,7 @@ nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref, const std::ve
 struct OdometryOptions {
   CommonOptions common;
   std::string sequence, output, imu = "auto", report, gnss = "ppk", local_map = "none";
-  bool quiet = false;
+  bool quiet = false, gnss_named = false;
 };
 
 /// D2D odometry on a local NDT map (seed 002), with the same first motion (GNSS/INS) and gyro
@@ -121,8 +121,7 @@ void run_odometry(const OdometryOptions& o) {
   const auto progress = [&](std::size_t done, std::size_t total) {
     if (!o.quiet && !o.common.json && (done % 100 == 0 || done == total)) spdlog::info("  scan {}/{}", done, total);
   };
-  const auto gnss = o.gnss == "none" ? std::vector<io::GnssFix>{}
-                                     : io::read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
+  const auto gnss = sequence_gnss(o.sequence, o.gnss, o.gnss_named);
   std::vector<double> stamps, ms, iters, source;
   std::vector<Eigen::Isometry3d> poses;
   nlohmann::json per_scan = nlohmann::json::array();
@@ -183,7 +182,7 @@ void run_odometry(const OdometryOptions& o) {
 struct GeorefOptions {
   CommonOptions common;
   std::string sequence, out, gnss = "ppk";
-  bool no_entropy = false, no_cloud = false;
+  bool no_entropy = false, no_cloud = false, gnss_named = false;
   std::size_t entropy_stride = 10, entropy_queries = 200000;
   double entropy_range_m = 30.0, cloud_voxel_m = 0.1;
 };
@@ -209,7 +208,7 @@ void run_georef(const GeorefOptions& o) {
   const io::KittiSequence seq(o.sequence);
   const fs::path dir(o.sequence), out(o.out);
   fs::create_directories(out / "variants");
-  const auto gnss = o.gnss == "none" ? std::vector<io::GnssFix>{} : io::read_gnss(dir / ("gnss_" + o.gnss + ".txt"));
+  const auto gnss = sequence_gnss(o.sequence, o.gnss, o.gnss_named);
   const auto imu = io::read_imu(dir / "imu.txt");
   spdlog::info("georeferencing {} ({} scans, {} GNSS fixes, {} IMU samples)", o.sequence, seq.size(),
                gnss.size(), imu.size());
@@ -345,29 +344,37 @@ void register_georef(CLI::App& app) {
         ->check(output_file());
     cmd->add_flag("--quiet", o->quiet, "no progress lines");
     cmd->add_option("--report", o->report, "JSON report with per-scan statistics");
-    cmd->add_option("--gnss", o->gnss, "GNSS side file for the initial velocity: ppk, online or none (at rest)")
-        ->check(CLI::IsMember({"ppk", "online", "none"}));
+    CLI::Option* gnss =
+        cmd->add_option("--gnss", o->gnss,
+                        "GNSS side file for the initial velocity: ppk, online or none (at rest)")
+            ->check(CLI::IsMember({"ppk", "online", "none"}));
     cmd->add_option("--imu", o->imu, "auto: gyro-aided when the sequence has imu.txt; none")
         ->check(CLI::IsMember({"auto", "none"}));
     cmd->add_option("--local-map", o->local_map,
                     "none: KISS-ICP; sliding_window or keyframes: D2D-NDT on that local NDT map (docs/localmap.md)")
         ->check(CLI::IsMember({"none", "sliding_window", "keyframes"}));
     add_common(*cmd, o->common);
-    cmd->callback([o] { run_odometry(*o); });
+    cmd->callback([o, gnss] {
+      o->gnss_named = gnss->count() > 0;
+      run_odometry(*o);
+    });
   }
   {
     auto o = std::make_shared<GeorefOptions>();
     auto* cmd = app.add_subcommand("georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
     cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
     cmd->add_option("-o,--out", o->out, "output folder")->required();
-    cmd->add_option("--gnss", o->gnss, "GNSS side file: ppk, online or none")
-        ->check(CLI::IsMember({"ppk", "online", "none"}));
+    CLI::Option* gnss = cmd->add_option("--gnss", o->gnss, "GNSS side file: ppk, online or none")
+                            ->check(CLI::IsMember({"ppk", "online", "none"}));
     cmd->add_flag("--no-entropy", o->no_entropy, "skip Table 2's entropies");
     cmd->add_flag("--no-cloud", o->no_cloud, "do not write OUT/cloud.pcd");
     cmd->add_option("--cloud-voxel", o->cloud_voxel_m, "OUT/cloud.pcd voxel filter, m")->check(CLI::PositiveNumber);
     add_cloud_options(cmd, o->entropy_stride, o->entropy_range_m, o->entropy_queries);
     add_common(*cmd, o->common);
-    cmd->callback([o] { run_georef(*o); });
+    cmd->callback([o, gnss] {
+      o->gnss_named = gnss->count() > 0;
+      run_georef(*o);
+    });
   }
   {
     auto o = std::make_shared<EntropyOptions>();

@@ -141,8 +141,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   io::KittiSequence seq(o.sequence);
   apply_poses(o.poses, seq);
   const auto frames = io::parse_frame_range(o.frames, seq.size());
-  const std::vector<io::GnssFix> fixes =
-      o.gnss == "none" ? std::vector<io::GnssFix>{} : io::read_gnss(fs::path(o.sequence) / ("gnss_" + o.gnss + ".txt"));
+  const std::vector<io::GnssFix> fixes = sequence_gnss(o.sequence, o.gnss, o.gnss_named);
   Eigen::Isometry3d T0;
   if (o.init == "gt") {
     T0 = seq.T_lidar0_lidar(frames.front());
@@ -270,15 +269,17 @@ void register_localize(CLI::App& app) {
   cmd->add_option("--imu", o->imu, "auto: use the sequence's imu.txt gyro for the rotation "
                   "prediction when present; none: constant velocity only")
       ->check(CLI::IsMember({"auto", "none"}));
-  cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
-      ->check(CLI::IsMember({"online", "ppk", "none"}));
+  CLI::Option* gnss =
+      cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
+          ->check(CLI::IsMember({"online", "ppk", "none"}));
   add_poses_option(*cmd, o->poses, "the reference of --init gt");
   cmd->add_option("--tile-radius", o->tile_radius_m, "tiled map (--map DIR of ndtkit map tile): window radius, m")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--tile-reload", o->tile_reload_m, "tiled map: next window once this far from the centre, m")
       ->check(CLI::PositiveNumber);
   add_common(*cmd, o->common);
-  cmd->callback([o] {
+  cmd->callback([o, gnss] {
+    o->gnss_named = gnss->count() > 0;
     const nlohmann::json summary = run_localize(*o);
     if (o->common.json) std::cout << summary.dump(2) << "\n";
   });

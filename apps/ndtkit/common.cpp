@@ -12,6 +12,16 @@
 
 namespace ndtkit::app {
 
+std::vector<io::GnssFix> sequence_gnss(const std::string& sequence, const std::string& which,
+                                       bool named) {
+  if (which == "none") return {};
+  const std::filesystem::path file = std::filesystem::path(sequence) / ("gnss_" + which + ".txt");
+  if (named && !std::filesystem::exists(file)) {
+    throw IoError("--gnss " + which + ": " + file.string() + " does not exist");
+  }
+  return io::read_gnss(file);
+}
+
 CLI::Validator output_file() {
   return CLI::Validator(
       [](std::string& s) -> std::string {

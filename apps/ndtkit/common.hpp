@@ -4,14 +4,15 @@
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
-#include <nlohmann/json.hpp>
 #include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "ndtkit/config/config.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/registration/types.hpp"
 
 namespace ndtkit::app {
@@ -55,6 +56,7 @@ struct LocalizeOptions {
   CommonOptions common;
   std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
   std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
+  bool gnss_named = false;  ///< --gnss given: its file must exist (see sequence_gnss)
   std::string imu = "auto";
   std::string d2d_match = "soft";  ///< LocalizerConfig::fine_d2d_match
   PosesOption poses;  ///< reference poses for --init gt (default: the sequence's poses.txt)
@@ -62,6 +64,11 @@ struct LocalizeOptions {
   double tile_radius_m = 100.0, tile_reload_m = 25.0;  ///< tiled maps (seed 002 §7: +-100 m)
   bool quiet = false;  ///< no per-scan progress lines
 };
+/// The fixes of a sequence's GNSS side file DIR/gnss_WHICH.txt (`which`: ppk or online; none: no
+/// fixes). A sequence may have none (KITTI): then the list is empty, unless the user named the
+/// file (`named`, --gnss given), which makes its absence an error.
+std::vector<io::GnssFix> sequence_gnss(const std::string& sequence, const std::string& which,
+                                       bool named);
 /// A scenario name (config/scenarios/NAME.yaml, source tree or installed) or a YAML path.
 std::filesystem::path resolve_scenario(const std::string& name_or_path);
 

@@ -134,11 +134,19 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   cfg.validate();
   MapWindow window(o.map, o.tile_radius_m, o.tile_reload_m,
                    o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood);
+  io::KittiSequence seq(o.sequence);
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
     cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (seed 001 §3.3.2)
-    spdlog::info("EA-NDT map: class-matched D2D ({})", registration::to_string(cfg.registration.class_match));
+    if (seq.has_labels()) {
+      spdlog::info("EA-NDT map: class-matched D2D ({})",
+                   registration::to_string(cfg.registration.class_match));
+    } else {
+      spdlog::warn(
+          "EA-NDT map but {} has no labels/: unlabelled source cells match every map cell "
+          "(no class matching)",
+          o.sequence);
+    }
   }
-  io::KittiSequence seq(o.sequence);
   apply_poses(o.poses, seq);
   const auto frames = io::parse_frame_range(o.frames, seq.size());
   const std::vector<io::GnssFix> fixes = sequence_gnss(o.sequence, o.gnss, o.gnss_named);

@@ -48,6 +48,8 @@ else
   expect_error "is a directory" ./build/apps/ndtkit map info build/ci-sim
   expect_error "does not exist" ./build/apps/ndtkit map build --sequence build/ci-sim/february \
     -o build/ci-missing/f.ndtmap
+  expect_error "is a file, not a folder" ./build/apps/ndtkit map tile --map build/ci-sim/f.ndtmap \
+    -o build/ci-sim/f.ndtmap
   rm -rf build/ci-sim/no-gnss && mkdir -p build/ci-sim/no-gnss
   cp -r build/ci-sim/june/{velodyne,poses.txt,times.txt,calib.txt} build/ci-sim/no-gnss/
   expect_error "gnss_ppk.txt does not exist" ./build/apps/ndtkit odometry \

@@ -132,7 +132,7 @@ void run(const DemoOptions& o) {
 void register_demo(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
   auto* cmd = app.add_subcommand("demo", "simulated road: build a map, position scans on it");
-  cmd->add_option("--out", o->out, "output directory");
+  cmd->add_option("--out", o->out, "output directory")->check(output_dir());
   cmd->add_option("--scenario", o->scenario, "scenario YAML");
   cmd->add_option("--seed", o->seed, "scene seed");
   cmd->add_option("--scans", o->scans, "number of simulated scans (>= 2)")

@@ -370,7 +370,7 @@ void register_experiment(CLI::App& app) {
   pos->add_option("--source-cells", o->source_cells, "D2D source cell sizes, m (default 1 2 4)");
   pos->add_option("--init-perturb", o->init_perturb,
                   "start error \"x y z roll pitch yaw\" (default 0.5 0.3 0 0 0 2 sim, 1 0 0 0 0 5 KITTI)");
-  pos->add_option("--out", o->out, "output directory")->required();
+  pos->add_option("--out", o->out, "output directory")->required()->check(output_dir());
   add_common(*pos, o->common);
   pos->callback([o] { run(*o); });
   register_experiment_update(*exp);

@@ -249,7 +249,7 @@ void register_experiment_localmap(CLI::App& exp) {
                   "gyro: rotation prediction and deskew from the simulated gyro; none")
       ->check(CLI::IsMember({"gyro", "none"}));
   cmd->add_flag("--clear-weather", o->clear_weather, "drive without the scenario's weather");
-  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
   add_common(*cmd, o->common);
   cmd->callback([o] { run_localmap(*o); });
 }

@@ -264,7 +264,7 @@ void register_experiment_occupancy(CLI::App& exp) {
   cmd->add_option("--resolution", o->resolution, "NDT-OM voxel, m (default 0.4)");
   cmd->add_option("--clamps", o->clamps, "clamping limits (default 10 50 250 1250 6250)");
   cmd->add_option("--caps", o->caps, "values of M (default 100 1000 10000 100000)");
-  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
   add_common(*cmd, o->common);
   cmd->callback([o] { run_occupancy(*o); });
 }

@@ -236,7 +236,7 @@ void register_experiment_update(CLI::App& exp) {
   cmd->add_option("--data", o->data, "use these simulated drives (from `ndtkit sim`) instead of simulating");
   cmd->add_option("--duration", o->duration, "seconds of each drive (0 = the scenario's)");
   cmd->add_option("--source-cell", o->source_cell, "D2D source cell for positioning, m (default 2)");
-  cmd->add_option("--out", o->out, "output directory")->required();
+  cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
   add_common(*cmd, o->common);
   cmd->callback([o] { run_update_experiment(*o); });
 }

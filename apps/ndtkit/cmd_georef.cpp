@@ -363,7 +363,7 @@ void register_georef(CLI::App& app) {
     auto o = std::make_shared<GeorefOptions>();
     auto* cmd = app.add_subcommand("georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
     cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
-    cmd->add_option("-o,--out", o->out, "output folder")->required();
+    cmd->add_option("-o,--out", o->out, "output folder")->required()->check(output_dir());
     CLI::Option* gnss = cmd->add_option("--gnss", o->gnss, "GNSS side file: ppk, online or none")
                             ->check(CLI::IsMember({"ppk", "online", "none"}));
     cmd->add_flag("--no-entropy", o->no_entropy, "skip Table 2's entropies");

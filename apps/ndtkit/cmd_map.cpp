@@ -328,9 +328,11 @@ void register_map(CLI::App& app) {
                     "EA-NDT labels: truth (the scans' labels), geometric, or auto (truth when "
                     "the sequence has labels)")
       ->check(CLI::IsMember({"auto", "truth", "geometric"}));
-  build->add_option("--dump", bo->dump,
-                    "EA-NDT: write the stage outputs (semantic, instances, primitives, cells) "
-                    "as PLY into this directory");
+  build
+      ->add_option("--dump", bo->dump,
+                   "EA-NDT: write the stage outputs (semantic, instances, primitives, cells) "
+                   "as PLY into this directory")
+      ->check(output_dir());
   build->add_option("-o,--output", bo->output, "map file to write")
       ->required()
       ->check(output_file());
@@ -380,7 +382,9 @@ void register_map(CLI::App& app) {
   auto* tile = map_cmd->add_subcommand(
       "tile", "split a map into square ground tiles (DIR/tiles.yaml) for windowed loading");
   tile->add_option("--map", to->map, "map file (NDT or EA-NDT)")->required();
-  tile->add_option("-o,--output", to->output, "tile directory to write")->required();
+  tile->add_option("-o,--output", to->output, "tile directory to write")
+      ->required()
+      ->check(output_dir());
   tile->add_option("--tile-size", to->tile_size_m, "tile edge, m (default 100)")->check(CLI::PositiveNumber);
   tile->add_flag("--json", to->json, "print JSON");
   tile->callback([to] { run_tile(*to); });

@@ -89,7 +89,7 @@ void register_sim(CLI::App& app) {
   cmd->add_option("--scenario", o->scenario, "highway, suburban or a scenario YAML file");
   cmd->add_option("--seed", o->seed, "scene seed (default: the scenario's)")
       ->each([o](const std::string&) { o->seed_given = true; });
-  cmd->add_option("-o,--output", o->output, "output directory")->required();
+  cmd->add_option("-o,--output", o->output, "output directory")->required()->check(output_dir());
   cmd->add_option("--threads", o->threads, "threads")->check(CLI::PositiveNumber);
   cmd->add_option("--duration", o->duration, "override every drive's duration, s");
   cmd->add_option("--lidar", o->lidar, "override the lidar model")

@@ -35,6 +35,18 @@ CLI::Validator output_file() {
       "FILE");
 }
 
+CLI::Validator output_dir() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        const std::filesystem::path p(s);
+        if (std::filesystem::exists(p) && !std::filesystem::is_directory(p)) {
+          return s + " is a file, not a folder";
+        }
+        return {};
+      },
+      "DIR");
+}
+
 void add_common(CLI::App& cmd, CommonOptions& o) {
   cmd.add_option("--config", o.config_path, "YAML configuration (see 'ndtkit config dump')");
   cmd.add_flag("--json", o.json, "print machine-readable JSON on stdout");

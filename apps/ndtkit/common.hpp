@@ -30,6 +30,8 @@ config::Config load(const CommonOptions& o);
 /// CLI11 check of an output file, run when the command line is parsed, before any work: the path
 /// is not a folder and its folder exists.
 CLI::Validator output_file();
+/// The same for an output folder, created by the command: the path is not a file.
+CLI::Validator output_dir();
 
 /// Seconds since t0 (steady clock).
 double seconds_since(std::chrono::steady_clock::time_point t0);

@@ -35,8 +35,11 @@ NdtMap::NdtMap(NdtMapConfig config, std::string frame)
 CellStats& NdtMap::cell_at(const Eigen::Vector3d& p_map) {
   const VoxelCoord c = voxel_coord(p_map, inv_cell_);
   if (!voxel_in_range(c)) {
-    throw InvalidArgument(fmt::format("NDT map: point ({}, {}, {}) is outside the addressable grid",
-                                      p_map.x(), p_map.y(), p_map.z()));
+    // Keys pack 21 bits per axis (core/voxel_key.hpp): 2^20 cells either side of the origin.
+    throw InvalidArgument(fmt::format(
+        "NDT map: point ({}, {}, {}) is outside the addressable grid: cells of {} m reach "
+        "+-{:.6g} m from the map origin",
+        p_map.x(), p_map.y(), p_map.z(), config_.cell_size_m, config_.cell_size_m * (1 << 20)));
   }
   const std::uint64_t key = pack_voxel(c);
   auto [it, inserted] = index_.try_emplace(key, static_cast<std::uint32_t>(cells_.size()));

@@ -126,6 +126,17 @@ TEST(NdtMap, IncrementalEqualsBatchAndMergeEqualsInsert) {
   NdtMapConfig other = cfg;
   other.cell_size_m = 2.0;
   EXPECT_THROW(left.merge(NdtMap(other)), InvalidArgument);
+  // 21-bit keys: 0.1 m cells reach 2^20 * 0.1 m = 104 858 m; the error says so.
+  other.cell_size_m = 0.1;
+  NdtMap small(other);
+  small.insert_point({104857.0, 0.0, 0.0}, 0.0);
+  try {
+    small.insert_point({104858.0, 0.0, 0.0}, 0.0);
+    FAIL() << "a point outside the key space was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("cells of 0.1 m reach +-104858 m"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(NdtMap, SubtractUndoesMergeAndErasesEmptiedVoxels) {

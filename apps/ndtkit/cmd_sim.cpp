@@ -8,6 +8,7 @@
 
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/core/threads.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/sim/drive.hpp"
 #include "ndtkit/sim/scenario.hpp"
@@ -90,7 +91,7 @@ void register_sim(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "scene seed (default: the scenario's)")
       ->each([o](const std::string&) { o->seed_given = true; });
   cmd->add_option("-o,--output", o->output, "output directory")->required()->check(output_dir());
-  cmd->add_option("--threads", o->threads, "threads")->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", o->threads, "threads")->check(CLI::Range(1, kMaxThreads));
   cmd->add_option("--duration", o->duration, "override every drive's duration, s");
   cmd->add_option("--lidar", o->lidar, "override the lidar model")
       ->check(CLI::IsMember({"vls128", "hdl64"}));

@@ -1,14 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "common.hpp"
 
-#include "ndtkit/io/trajectory.hpp"
-
 #include <iostream>
 #include <sstream>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/core/threads.hpp"
 #include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/trajectory.hpp"
 
 namespace ndtkit::app {
 
@@ -51,7 +51,7 @@ void add_common(CLI::App& cmd, CommonOptions& o) {
   cmd.add_option("--config", o.config_path, "YAML configuration (see 'ndtkit config dump')");
   cmd.add_flag("--json", o.json, "print machine-readable JSON on stdout");
   cmd.add_option("--threads", o.threads, "threads (default: the configuration's num_threads)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, kMaxThreads));
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {

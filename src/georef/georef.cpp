@@ -8,6 +8,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/core/threads.hpp"
 #include "ndtkit/eval/metrics.hpp"
 
 namespace ndtkit::georef {
@@ -86,7 +87,9 @@ void GeorefConfig::validate() const {
   if (!(gnss_min_sigma_m > 0.0)) throw ConfigError("georef.gnss_min_sigma_m must be > 0");
   if (!(gnss_vertical_factor > 0.0)) throw ConfigError("georef.gnss_vertical_factor must be > 0");
   if (!(gyro_sigma_deg >= 0.0)) throw ConfigError("georef.gyro_sigma_deg must be >= 0");
-  if (num_threads < 1) throw ConfigError("georef.num_threads must be >= 1");
+  if (!valid_thread_count(num_threads)) {
+    throw ConfigError("georef.num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
+  }
 }
 
 const GeorefVariant* GeorefResult::find(const std::string& name) const {

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/core/threads.hpp"
 
 namespace ndtkit::georef {
 namespace {
@@ -71,7 +72,9 @@ void PoseGraphConfig::validate() const {
   if (!(gnss_huber_sigmas > 0.0)) throw ConfigError("georef.gnss_huber_sigmas must be > 0");
   if (!(loop_cauchy > 0.0)) throw ConfigError("georef.loop_cauchy must be > 0");
   if (max_iterations < 1) throw ConfigError("georef.graph_max_iterations must be >= 1");
-  if (num_threads < 1) throw ConfigError("georef.num_threads must be >= 1");
+  if (!valid_thread_count(num_threads)) {
+    throw ConfigError("georef.num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
+  }
 }
 
 PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initial,

@@ -6,12 +6,13 @@
 #include <tbb/task_arena.h>
 #include <tsl/robin_set.h>
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/core/threads.hpp"
 #include "ndtkit/map/scan_source.hpp"
 
 namespace ndtkit::odometry {
@@ -55,7 +56,9 @@ void KissIcpConfig::validate() const {
   if (max_iterations < 1) throw ConfigError("odometry.max_iterations must be >= 1");
   if (!(convergence > 0.0)) throw ConfigError("odometry.convergence must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("odometry.sweep_period_s must be > 0");
-  if (num_threads < 1) throw ConfigError("odometry.num_threads must be >= 1");
+  if (!valid_thread_count(num_threads)) {
+    throw ConfigError("odometry.num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
+  }
 }
 
 namespace {

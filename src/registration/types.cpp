@@ -7,6 +7,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/core/threads.hpp"
 
 namespace ndtkit::registration {
 
@@ -36,8 +37,9 @@ void RegistrationSettings::validate() const {
   if (coarse_stride < 1) {
     throw ConfigError(fmt::format("coarse_stride: must be >= 1, got {}", coarse_stride));
   }
-  if (num_threads < 1) {
-    throw ConfigError(fmt::format("num_threads: must be >= 1, got {}", num_threads));
+  if (!valid_thread_count(num_threads)) {
+    throw ConfigError(
+        fmt::format("num_threads: must be in [1, {}], got {}", kMaxThreads, num_threads));
   }
 }
 

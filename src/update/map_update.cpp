@@ -10,6 +10,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/core/threads.hpp"
 #include "ndtkit/io/png.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/ndtom/sensor_model.hpp"
@@ -42,7 +43,8 @@ void MapUpdateConfig::validate() const {
   if (!(add_logodds > 0)) bad("add_logodds", "must be > 0");
   if (!(min_static_s >= 0)) bad("min_static_s", "must be >= 0");
   if (!(changed_l2 >= 0 && changed_l2 <= 1)) bad("changed_l2", "must be in [0, 1]");
-  if (num_threads < 1) bad("num_threads", "must be >= 1");
+  if (!valid_thread_count(num_threads))
+    bad("num_threads", fmt::format("must be in [1, {}]", kMaxThreads).c_str());
 }
 
 map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSequence& seq,

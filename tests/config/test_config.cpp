@@ -3,6 +3,7 @@
 
 #include "ndtkit/config/config.hpp"
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/core/threads.hpp"
 
 using namespace ndtkit;
 
@@ -61,6 +62,21 @@ TEST(Config, ErrorsNameTheKey) {
                 .find("localization.dror_min_neighbours"),
             std::string::npos);
   EXPECT_THROW(config::load_config("/nonexistent/x.yaml"), IoError);
+  // 100 000 threads crashed inside TBB; every thread count is bounded (core/threads.hpp).
+  const std::string msg = error_of("registration:\n  num_threads: 100000\n");
+  EXPECT_NE(msg.find("registration.num_threads: must be in [1, 1024]"), std::string::npos) << msg;
+  // The other modules take their thread count from the command line (--threads).
+  odometry::KissIcpConfig odo;
+  georef::GeorefConfig geo;
+  update::MapUpdateConfig upd;
+  odo.num_threads = geo.num_threads = upd.num_threads = kMaxThreads + 1;
+  EXPECT_THROW(odo.validate(), ConfigError);
+  EXPECT_THROW(geo.validate(), ConfigError);
+  EXPECT_THROW(upd.validate(), ConfigError);
+  odo.num_threads = geo.num_threads = upd.num_threads = kMaxThreads;
+  EXPECT_NO_THROW(odo.validate());
+  EXPECT_NO_THROW(geo.validate());
+  EXPECT_NO_THROW(upd.validate());
 }
 
 TEST(Config, ShippedDefaultFileMatchesTheDefaults) {

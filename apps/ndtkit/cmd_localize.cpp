@@ -219,14 +219,23 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     degenerate += est.degenerate;
     times.push_back(est.time_ms);
     const Eigen::Vector3d p = est.T_map_lidar.translation();
-    scans.push_back({{"frame", f}, {"stamp", t}, {"status", est.status}, {"x", p.x()}, {"y", p.y()},
-                     {"z", p.z()}, {"iterations", est.iterations}, {"score", est.score},
+    scans.push_back({{"frame", f},
+                     {"stamp", t},
+                     {"status", est.status},
+                     {"rejected", est.rejected},
+                     {"x", p.x()},
+                     {"y", p.y()},
+                     {"z", p.z()},
+                     {"iterations", est.iterations},
+                     {"score", est.score},
                      {"correspondence_ratio", est.correspondence_ratio},
-                     {"degenerate", est.degenerate}, {"time_ms", est.time_ms},
+                     {"degenerate", est.degenerate},
+                     {"time_ms", est.time_ms},
                      {"registration_ms", est.registration_ms},
-                     {"sigma_xyz_m", {std::sqrt(std::max(0.0, est.covariance(0, 0))),
-                                      std::sqrt(std::max(0.0, est.covariance(1, 1))),
-                                      std::sqrt(std::max(0.0, est.covariance(2, 2)))}}});
+                     {"sigma_xyz_m",
+                      {std::sqrt(std::max(0.0, est.covariance(0, 0))),
+                       std::sqrt(std::max(0.0, est.covariance(1, 1))),
+                       std::sqrt(std::max(0.0, est.covariance(2, 2)))}}});
     const auto now = std::chrono::steady_clock::now();
     if (!o.quiet && (k + 1 == frames.size() || now - last > std::chrono::seconds(2))) {
       spdlog::info("  scan {}/{}: {}", k + 1, frames.size(), est.status);

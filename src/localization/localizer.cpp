@@ -225,6 +225,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   RegistrationResult r = first ? align_first(scan, predicted) : align(scan, predicted, false);
   est.registration_ms += r.time_ms;
   std::string why = judge(r, predicted, !first);
+  est.rejected = why;
   if (!why.empty()) {
     // Recovery: from the GNSS fix when there is one, with the widest search.
     Eigen::Isometry3d seed = predicted;

@@ -241,6 +241,7 @@ TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
   const auto est = loc.step(jun.scan(far), *jun.time(2), fix);
   EXPECT_TRUE(est.ok) << est.status;
   EXPECT_TRUE(est.recovered) << est.status;
+  EXPECT_FALSE(est.rejected.empty());  // the first fit's judgement, kept for the report
   const Eigen::Vector3d e = (at(far).inverse() * est.T_map_lidar).translation();
   EXPECT_LT(e.norm(), 0.1) << e.transpose();
 }

@@ -65,6 +65,7 @@ struct ScanEstimate {
   bool recovered = false;   ///< accepted only after a recovery attempt
   bool degenerate = false;  ///< weakly constrained direction (tunnel, open road)
   std::string status;       ///< "ok", "recovered", "failed: ..." (then the prediction is kept)
+  std::string rejected;     ///< why the first fit failed its judgement ("" if it passed)
   int iterations = 0;
   double score = 0.0, correspondence_ratio = 0.0;
   /// The whole step (filters, deskew, source preparation, registrations, judgement), ms.

@@ -58,13 +58,13 @@ struct LocalizeOptions {
   CommonOptions common;
   std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
   std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
-  bool gnss_named = false;  ///< --gnss given: its file must exist (see sequence_gnss)
   std::string imu = "auto";
   std::string d2d_match = "soft";  ///< LocalizerConfig::fine_d2d_match
   PosesOption poses;  ///< reference poses for --init gt (default: the sequence's poses.txt)
   double source_cell = 0.0;
   double tile_radius_m = 100.0, tile_reload_m = 25.0;  ///< tiled maps (seed 002 §7: +-100 m)
-  bool quiet = false;  ///< no per-scan progress lines
+  bool quiet = false;                                  ///< no per-scan progress lines
+  bool gnss_named = false;  ///< --gnss given: its file must exist (see sequence_gnss)
 };
 /// The fixes of a sequence's GNSS side file DIR/gnss_WHICH.txt (`which`: ppk or online; none: no
 /// fixes). A sequence may have none (KITTI): then the list is empty, unless the user named the

@@ -126,9 +126,13 @@ TEST(NdtMap, IncrementalEqualsBatchAndMergeEqualsInsert) {
   NdtMapConfig other = cfg;
   other.cell_size_m = 2.0;
   EXPECT_THROW(left.merge(NdtMap(other)), InvalidArgument);
-  // 21-bit keys: 0.1 m cells reach 2^20 * 0.1 m = 104 858 m; the error says so.
-  other.cell_size_m = 0.1;
-  NdtMap small(other);
+}
+
+// 21-bit keys: 0.1 m cells reach 2^20 * 0.1 m = 104 858 m; the error says so.
+TEST(NdtMap, PointOutsideTheKeySpaceNamesTheReach) {
+  NdtMapConfig cfg;
+  cfg.cell_size_m = 0.1;
+  NdtMap small(cfg);
   small.insert_point({104857.0, 0.0, 0.0}, 0.0);
   try {
     small.insert_point({104858.0, 0.0, 0.0}, 0.0);

@@ -36,7 +36,8 @@ double peak_rss_mb() {
 }
 
 /// Builds one variant (ndt@S, ndt-all@S, ea@S or ea-geometric@S; an EA-NDT variant may end in
-/// :gG, ground cells of G m), writes it to `out`, prints JSON. ndt-all keeps the points of
+/// :gG, ground cells of G m; any variant may end in :w, DROR on every scan), writes it to `out`,
+/// prints JSON. ndt-all keeps the points of
 /// transient classes (vehicles, people, outliers such as snow returns): the voxel NDT map that a
 /// mapper without semantics builds from the same scans.
 int build_variant(const std::string& variant, const io::KittiSequence& seq,
@@ -45,19 +46,23 @@ int build_variant(const std::string& variant, const io::KittiSequence& seq,
   const std::string kind = variant.substr(0, at);
   const double cell = std::stod(variant.substr(at + 1));
   const auto g = variant.find(":g", at);
+  // :w: DROR on every scan (the unlabelled mapper's weather filter, filters/weather.hpp)
+  const bool weather = variant.find(":w", at) != std::string::npos;
   const auto t0 = std::chrono::steady_clock::now();
   map::BuildReport rep;
   if (kind == "ndt" || kind == "ndt-all") {
     map::NdtMapConfig c;
     c.cell_size_m = cell;
-    const map::ScanFilter filter{.min_range_m = 0.5, .drop_transient = kind == "ndt"};
+    const map::ScanFilter filter{
+        .min_range_m = 0.5, .drop_transient = kind == "ndt", .weather_filter = weather};
     map::save_ndt_map(out, map::build_ndt_map(seq, frames, c, filter, threads, &rep));
   } else {
     eandt::EaNdtConfig c;
     c.cell_size_m = cell;
     if (g != std::string::npos) c.ground_cell_size_m = std::stod(variant.substr(g + 2));
     const auto labeller = kind == "ea" ? eandt::Labeller::truth : eandt::Labeller::geometric;
-    const auto voxels = eandt::aggregate_scans(seq, frames, c, {}, labeller, threads, &rep);
+    const map::ScanFilter filter{.weather_filter = weather};
+    const auto voxels = eandt::aggregate_scans(seq, frames, c, filter, labeller, threads, &rep);
     eandt::save_ea_ndt_map(out, eandt::build_ea_ndt(voxels, c, threads));
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -127,7 +132,7 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "threads")->check(CLI::PositiveNumber);
   app.add_option("--variants", variants,
                  "comma-separated variants: ndt@S, ndt-all@S, ea@S, ea-geometric@S; ea variants "
-                 "may end in :gG (ground cells of G m)");
+                 "may end in :gG (ground cells of G m); any variant in :w (DROR weather filter)");
   app.add_option("--variant", variant, "internal: build this one variant (child process)")
       ->group("");
   app.add_option("--out", out_path, "internal: the child's map file")->group("");

@@ -24,6 +24,8 @@ else
   ./build/apps/ndtkit map build --type ea-ndt --sequence build/ci-sim/february \
     -o build/ci-sim/f-ea.ndtmap --dump build/ci-sim/stages --json > /dev/null
   ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json > build/ci-sim/f-ea.json
+  ./build/apps/ndtkit map build --type ea-ndt --labeller geometric --weather-filter dror \
+    --sequence build/ci-sim/february -o build/ci-sim/f-ea-w.ndtmap --json | grep -q '"weather_filter": "dror"'
   grep -q '"type": "ea-ndt"' build/ci-sim/f-ea.json
   grep -q '"cells_per_class"' build/ci-sim/f-ea.json
   test -s build/ci-sim/stages/cells.ply

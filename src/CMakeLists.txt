@@ -12,9 +12,14 @@ ndtkit_module(io
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})
 
+find_package(nanoflann REQUIRED)
+ndtkit_module(filters
+  SOURCES filters/weather.cpp
+  DEPS ndtkit::core)
+
 ndtkit_module(map
   SOURCES map/cell_stats.cpp map/ndt_map.cpp map/map_file.cpp map/build.cpp map/tiles.cpp
-  DEPS ndtkit::core ndtkit::io TBB::tbb
+  DEPS ndtkit::core ndtkit::io ndtkit::filters TBB::tbb
   PRIVATE_DEPS ZLIB::ZLIB yaml-cpp)
 
 ndtkit_module(registration
@@ -33,11 +38,6 @@ ndtkit_module(sim
           sim/scenario.cpp sim/world_gen.cpp sim/gnss.cpp sim/drive.cpp
   DEPS ndtkit::core ndtkit::io TBB::tbb
   PRIVATE_DEPS embree yaml-cpp)
-
-find_package(nanoflann REQUIRED)
-ndtkit_module(filters
-  SOURCES filters/weather.cpp
-  DEPS ndtkit::core)
 
 ndtkit_module(eval
   SOURCES eval/metrics.cpp eval/descriptivity.cpp

@@ -27,6 +27,7 @@ namespace {
 struct BuildOptions {
   CommonOptions common;
   std::string sequence, frames = "0:", type = "ndt", output, labeller = "auto", dump;
+  std::string weather_filter = "none";
   PosesOption poses;
   double cell_size = 0.0;
 };
@@ -43,14 +44,23 @@ map::Progress progress_logger() {
   };
 }
 
+/// The map scans' filter: the source's minimum range, and DROR (localization.dror_*) with
+/// --weather-filter dror.
+map::ScanFilter scan_filter(const BuildOptions& o, const config::Config& cfg) {
+  map::ScanFilter filter;
+  filter.min_range_m = cfg.source.min_range_m;
+  filter.weather_filter = o.weather_filter == "dror";
+  filter.dror = cfg.localization.dror;
+  return filter;
+}
+
 /// Builds the EA-NDT map, writes it (and the stage dumps), returns its JSON extras.
 nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
                         const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
                         map::BuildReport& rep) {
   const bool geometric = o.labeller == "geometric" || (o.labeller == "auto" && !seq.has_labels());
   const eandt::Labeller labeller = geometric ? eandt::Labeller::geometric : eandt::Labeller::truth;
-  map::ScanFilter filter;
-  filter.min_range_m = cfg.source.min_range_m;
+  const map::ScanFilter filter = scan_filter(o, cfg);
   const auto t0 = std::chrono::steady_clock::now();
   const eandt::SemanticVoxels voxels =
       eandt::aggregate_scans(seq, frames, cfg.eandt, filter, labeller,
@@ -122,9 +132,8 @@ void run_build(const BuildOptions& o) {
   if (ea) {
     extra = build_ea(o, cfg, seq, frames, rep);
   } else {
-    const map::NdtMap m =
-        map::build_ndt_map(seq, frames, cfg.map, {.min_range_m = cfg.source.min_range_m},
-                           cfg.registration.num_threads, &rep, progress_logger());
+    const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
+                                             cfg.registration.num_threads, &rep, progress_logger());
     map::save_ndt_map(o.output, m);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -139,6 +148,7 @@ void run_build(const BuildOptions& o) {
     j.update({{"scans", rep.scans},
               {"points_in", rep.points_in},
               {"points_used", rep.points_used},
+              {"weather_filter", o.weather_filter},
               {"dropped_non_finite", rep.dropped_non_finite},
               {"time_s", secs},
               {"points_per_s", rep.points_in / secs}});
@@ -328,6 +338,13 @@ void register_map(CLI::App& app) {
                     "EA-NDT labels: truth (the scans' labels), geometric, or auto (truth when "
                     "the sequence has labels)")
       ->check(CLI::IsMember({"auto", "truth", "geometric"}));
+  build
+      ->add_option(
+          "--weather-filter", bo->weather_filter,
+          "none, or dror: drop snow and rain returns from every scan before it enters "
+          "the map (settings: localization.dror_*; for unlabelled scans, labelled ones drop "
+          "the outlier class)")
+      ->check(CLI::IsMember({"none", "dror"}));
   build
       ->add_option("--dump", bo->dump,
                    "EA-NDT: write the stage outputs (semantic, instances, primitives, cells) "

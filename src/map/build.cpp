@@ -24,6 +24,7 @@ PointCloud without_transient(const PointCloud& scan) {
 PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t f, const ScanFilter& filter,
                          io::ReadReport* read) {
   PointCloud scan = seq.scan(f, read);
+  if (filter.weather_filter) scan = filters::dror_filter(scan, filter.dror);
   const Isometry3d& T = seq.T_lidar0_lidar(f);
   if (scan.has_time() && seq.size() > 1) {
     const bool last = f + 1 >= seq.size();

@@ -381,8 +381,9 @@ TEST_F(SimulatedScene, GroundCellsOfTheirOwnSizeLeaveTheOtherCellsAlone) {
   EXPECT_EQ(other_a, other_b);  // walls, fences and poles: the same cells
   // Every ground cell still lies on the road plane.
   for (const EaCell& c : b.cells) {
-    if (map::unpack_label_vector(c.label).class_a == cls::road)
+    if (map::unpack_label_vector(c.label).class_a == cls::road) {
       EXPECT_LT(std::abs(c.stats.mean.z()), 0.1);
+    }
   }
   coarse.ground_cell_size_m = -1.0;
   EXPECT_THROW(coarse.validate(), ConfigError);

@@ -370,3 +370,37 @@ TEST(NdtMap, SequenceBuildDropsTransientClassesUnlessAskedToKeepThem) {
   EXPECT_NEAR(dropped.cells()[0].mean.x(), 10.5, 1e-6);
   EXPECT_EQ(kept.size(), 2u);
 }
+
+TEST(NdtMap, WeatherFilterKeepsSnowOfUnlabelledScansOutOfTheMap) {
+  // One unlabelled scan: a dense square metre of surface at 10 m, and 300 "flakes" scattered
+  // through the 4-8 m shell in front of it, on average 0.4 m apart (isolated returns).
+  PointCloud scan = patch(30, 0.02);
+  const std::size_t surface = scan.size();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> r(4.0, 8.0), a(-0.5, 0.5);
+  for (int i = 0; i < 300; ++i) {
+    const double d = r(rng), az = a(rng), el = 0.3 * a(rng);
+    scan.xyz.emplace_back(static_cast<float>(d * std::cos(az) * std::cos(el)),
+                          static_cast<float>(d * std::sin(az) * std::cos(el)),
+                          static_cast<float>(d * std::sin(el)));
+    scan.intensity.push_back(0.0f);
+  }
+  const ndtkit::test::TempDir dir("weather_build");
+  const io::KittiSequence seq = write_sequence(dir, {scan});
+  const ScanFilter plain{.min_range_m = 0.5};
+  ScanFilter dror = plain;
+  dror.weather_filter = true;
+  EXPECT_EQ(load_map_scan(seq, 0, plain).size(), surface + 300);
+  const PointCloud kept = load_map_scan(seq, 0, dror);
+  // Every surface point stays (each has its neighbours 3 cm away); nearly every flake goes.
+  EXPECT_GE(kept.size(), surface);
+  EXPECT_LE(kept.size(), surface + 15);
+  std::size_t on_surface = 0;
+  for (const auto& p : kept.xyz) on_surface += p.x() > 10.0f;
+  EXPECT_EQ(on_surface, surface);
+  // The map builder uses the same loader: the removed flakes' voxels do not become cells.
+  const std::size_t with_flakes = build_ndt_map(seq, {0}, NdtMapConfig{}, plain, 1).size();
+  const std::size_t filtered = build_ndt_map(seq, {0}, NdtMapConfig{}, dror, 1).size();
+  EXPECT_GT(with_flakes, 30u);  // the flakes fill dozens of 1 m voxels
+  EXPECT_LE(filtered, 1 + kept.size() - surface);
+}

@@ -11,6 +11,7 @@
 #include <functional>
 #include <vector>
 
+#include "ndtkit/filters/weather.hpp"
 #include "ndtkit/io/kitti.hpp"
 
 namespace ndtkit::map {
@@ -32,6 +33,10 @@ struct ScanFilter {
   bool drop_transient = true;
   /// Strip labels from the output (the map is then built as if the scans were unlabelled).
   bool keep_labels = true;
+  /// Remove snow and rain returns by DROR (filters/weather.hpp) in the sensor frame, before
+  /// motion compensation: what keeps precipitation out of maps from unlabelled scans.
+  bool weather_filter = false;
+  filters::DrorConfig dror{};
 };
 
 /// Classes that never enter a map when scans are labelled: outliers (1, e.g. snow and rain
@@ -43,8 +48,8 @@ PointCloud without_transient(const PointCloud& scan);
 
 /// Scan `frame` of `seq` in the map frame (= first lidar frame, "lidar0"): read, motion-compensated
 /// when it has per-point times (the motion between its pose and the next one, the previous one
-/// for the last scan, spread over one sweep), filtered by `filter`. `points_read` and
-/// `dropped_non_finite` come back in `read`.
+/// for the last scan, spread over one sweep), filtered by `filter` (DROR first, when on).
+/// `points_read` and `dropped_non_finite` come back in `read`.
 PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t frame, const ScanFilter& filter,
                          io::ReadReport* read = nullptr);
 

@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <random>
 
@@ -75,6 +76,95 @@ std::vector<std::uint8_t> ground_flags(std::span<const Eigen::Vector3d> pos,
   return ground;
 }
 
+/// Horizontal shape of weighted points: weighted mean and 4 sigma of the wider principal axis.
+struct Footprint {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  double width = 0.0;
+};
+Footprint footprint(std::span<const Eigen::Vector3d> pos, std::span<const std::uint32_t> w,
+                    std::span<const std::uint32_t> members) {
+  Eigen::Vector2d s = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d sq = Eigen::Matrix2d::Zero();
+  double ws = 0.0;
+  for (const auto k : members) {
+    const Eigen::Vector2d xy = pos[k].head<2>();
+    s += w[k] * xy;
+    sq += w[k] * xy * xy.transpose();
+    ws += w[k];
+  }
+  Footprint f;
+  f.mean = s / ws;
+  const Eigen::Matrix2d cov = sq / ws - f.mean * f.mean.transpose();
+  f.width = 4.0 * std::sqrt(std::max(0.0, cov.eigenvalues().real().maxCoeff()));
+  return f;
+}
+
+/// The poles inside a cluster that is not one as a whole: a trunk under its canopy, a pole
+/// against a hedge. The cluster is cut into horizontal slices of slice_m; in each slice its
+/// voxels form blobs (Euclidean, pole_cluster_m, in x and y); blobs no wider than
+/// pole_max_width_m chain with those of the slice above whose centres lie within pole_cluster_m;
+/// a chain at least pole_min_height_m tall is a pole (a vertical linear structure), and the rest
+/// of the cluster (the canopy) is left alone.
+void mark_pole_runs(std::span<const Eigen::Vector3d> pos, std::span<const std::uint32_t> w,
+                    const std::vector<std::uint32_t>& members, const GeometricLabellerConfig& cfg,
+                    std::vector<std::uint8_t>& pole) {
+  std::map<int, std::vector<std::uint32_t>> slices;  // ordered by height
+  for (const auto k : members) {
+    slices[static_cast<int>(std::floor(pos[k].z() / cfg.pole_slice_m))].push_back(k);
+  }
+  struct Blob {
+    int slice;
+    Footprint f;
+    std::vector<std::uint32_t> members;
+  };
+  std::vector<Blob> blobs;
+  for (const auto& [slice, ks] : slices) {
+    std::vector<Eigen::Vector3d> flat(ks.size());
+    std::vector<std::uint32_t> fw(ks.size());
+    for (std::size_t i = 0; i < ks.size(); ++i) {
+      flat[i] = {pos[ks[i]].x(), pos[ks[i]].y(), 0.0};
+      fw[i] = w[ks[i]];
+    }
+    const Clusters c = euclidean_clusters(flat, fw, cfg.pole_cluster_m, 1);
+    std::vector<std::vector<std::uint32_t>> parts(static_cast<std::size_t>(c.count));
+    for (std::size_t i = 0; i < ks.size(); ++i) {
+      if (c.id[i] >= 0) parts[static_cast<std::size_t>(c.id[i])].push_back(ks[i]);
+    }
+    for (auto& part : parts) {
+      const Footprint f = footprint(pos, w, part);
+      if (f.width <= cfg.pole_max_width_m) blobs.push_back({slice, f, std::move(part)});
+    }
+  }
+  // Union-find over the blobs: a blob joins the blobs of the next slice up below it.
+  std::vector<std::size_t> parent(blobs.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  const auto root = [&](std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (std::size_t a = 0; a < blobs.size(); ++a) {
+    for (std::size_t b = a + 1; b < blobs.size() && blobs[b].slice <= blobs[a].slice + 1; ++b) {
+      if (blobs[b].slice == blobs[a].slice + 1 &&
+          (blobs[b].f.mean - blobs[a].f.mean).norm() <= cfg.pole_cluster_m) {
+        parent[root(b)] = root(a);
+      }
+    }
+  }
+  std::map<std::size_t, std::pair<double, double>> extent;  // chain root -> (z min, z max)
+  for (std::size_t i = 0; i < blobs.size(); ++i) {
+    auto [it, ins] = extent.try_emplace(root(i), 1e300, -1e300);
+    for (const auto k : blobs[i].members) {
+      it->second.first = std::min(it->second.first, pos[k].z());
+      it->second.second = std::max(it->second.second, pos[k].z());
+    }
+  }
+  for (std::size_t i = 0; i < blobs.size(); ++i) {
+    const auto& [lo, hi] = extent.at(root(i));
+    if (hi - lo < cfg.pole_min_height_m) continue;
+    for (const auto k : blobs[i].members) pole[k] = 1;
+  }
+}
+
 }  // namespace
 
 std::vector<std::uint16_t> label_geometric(std::span<const map::CellStats> stats,
@@ -112,22 +202,15 @@ std::vector<std::uint16_t> label_geometric(std::span<const map::CellStats> stats
   for (const auto& m : members) {
     if (m.size() < 5) continue;
     double zmin = 1e300, zmax = -1e300;
-    Eigen::Vector2d s = Eigen::Vector2d::Zero();
-    Eigen::Matrix2d sq = Eigen::Matrix2d::Zero();
-    double ws = 0.0;
     for (const auto k : m) {
       zmin = std::min(zmin, rp[k].z());
       zmax = std::max(zmax, rp[k].z());
-      const Eigen::Vector2d xy = rp[k].head<2>();
-      s += rw[k] * xy;
-      sq += rw[k] * xy * xy.transpose();
-      ws += rw[k];
     }
-    const Eigen::Vector2d mean = s / ws;
-    const Eigen::Matrix2d cov = sq / ws - mean * mean.transpose();
-    const double spread = 4.0 * std::sqrt(std::max(0.0, cov.eigenvalues().real().maxCoeff()));
-    if (zmax - zmin >= cfg.pole_min_height_m && spread <= cfg.pole_max_width_m) {
+    if (zmax - zmin < cfg.pole_min_height_m) continue;
+    if (footprint(rp, rw, m).width <= cfg.pole_max_width_m) {
       for (const auto k : m) pole[k] = 1;
+    } else if (cfg.pole_slice_m > 0.0) {
+      mark_pole_runs(rp, rw, m, cfg, pole);
     }
   }
   // Planar versus scattered: the shape of the points in the feature cell around each voxel.

@@ -420,6 +420,54 @@ TEST_F(SimulatedScene, GeometricLabellerFindsGroundPolesAndWalls) {
   EXPECT_GT(static_cast<double>(wall_ok) / wall, 0.9);
 }
 
+TEST(GeometricLabeller, FindsATrunkUnderItsCanopy) {
+  // A tree as the simulator grows them: a 0.2 m trunk 3.5 m up into a 2.5 m canopy. Trunk and
+  // canopy are one Euclidean cluster, 5 m wide: as a whole it is no pole.
+  Scene s;
+  auto& w = s.world;
+  const auto road = w.add_surface({cls::road, 1, 0.2f});
+  w.add_quad({-30, -30, 0}, {30, -30, 0}, {30, 30, 0}, {-30, 30, 0}, road);
+  const double h = 3.0, r = 2.5;
+  w.add_cylinder({Eigen::Vector2d(7, 2), 0.2, 0.0, h + 0.5, w.add_surface({cls::trunk, 2, 0.35f})});
+  w.add_blob({7, 2, h + 0.8 * r}, {r, r, 0.8 * r}, 0.15, 11,
+             w.add_surface({cls::vegetation, 3, 0.45f}));
+  // VLS-128 sweeps (up to 15 deg up: the HDL-64's 2 deg do not reach the canopy) from 3 poses.
+  const sim::Raycaster rc(w);
+  sim::LidarModel lidar = sim::LidarModel::vls128();
+  lidar.columns = 1200;
+  SemanticVoxels v(0.1);
+  std::mt19937_64 rng(7);
+  for (const double x : {0.0, 4.0, 8.0}) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(x, -4.0, 1.8);
+    const PointCloud c = sim::simulate_sweep(
+        rc, w, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, sim::Weather{}, rng);
+    v.insert(transformed(c, T, "world"));
+  }
+  std::vector<map::CellStats> stats;
+  std::vector<std::uint16_t> truth;
+  for (const auto& [c, cv] : v.classes()) {
+    stats.insert(stats.end(), cv.stats.begin(), cv.stats.end());
+    truth.insert(truth.end(), cv.stats.size(), c);
+  }
+  const auto pole_share = [&](const std::vector<std::uint16_t>& geo, std::uint16_t c) {
+    double all = 0.0, pole = 0.0;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      if (truth[i] != c || stats[i].mean.z() < 0.3) continue;  // the trunk's base is ground
+      all += stats[i].count;
+      pole += geo[i] == kGeoPole ? stats[i].count : 0.0;
+    }
+    return all > 0.0 ? pole / all : -1.0;
+  };
+  const auto geo = label_geometric(stats);
+  EXPECT_GT(pole_share(geo, cls::trunk), 0.9);
+  EXPECT_LT(pole_share(geo, cls::vegetation), 0.05);
+  // Whole clusters only (no slices): the trunk goes with its canopy.
+  GeometricLabellerConfig whole;
+  whole.pole_slice_m = 0.0;
+  EXPECT_LT(pole_share(label_geometric(stats, whole), cls::trunk), 0.1);
+}
+
 TEST_F(SimulatedScene, RelabellingOneClassEqualsRelabellingSeveral) {
   // The scene's voxels as one unlabelled class (moved straight into their new classes) and the
   // same voxels, in the same order, split into two classes with disjoint keys (merged through

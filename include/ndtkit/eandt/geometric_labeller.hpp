@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // A geometric labeller for unlabelled map drives: EA-NDT maps without a learned model (issue 4).
 // Ground by plane fitting per tile on the lowest returns, poles and trunks by vertical linear
-// clusters, planar versus scattered structure by the local covariance shape. It cannot tell a
-// parked car from a wall: with unlabelled input, dynamic objects are not removed.
+// clusters or vertical chains of narrow slices inside wider clusters, planar versus scattered
+// structure by the local covariance shape. It cannot tell a parked car from a wall: with unlabelled
+// input, dynamic objects are not removed.
 #pragma once
 
 #include <cstdint>
@@ -21,6 +22,9 @@ struct GeometricLabellerConfig {
   double pole_cluster_m = 0.30;       ///< Euclidean clustering of non-ground voxels, m
   double pole_min_height_m = 1.5;     ///< vertical extent of a pole cluster, m
   double pole_max_width_m = 1.0;      ///< 4 sigma of its horizontal spread, m
+  /// A wider cluster is cut into slices this thick, and poles are looked for as chains of
+  /// narrow slices (a trunk under its canopy), m; 0 = whole clusters only.
+  double pole_slice_m = 0.3;
   double feature_cell_m = 0.5;        ///< neighbourhood of the planarity test, m
   double planar_ratio = 0.1;          ///< planar when lambda_min < ratio * lambda_mid
 };

@@ -26,6 +26,9 @@ else
   ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json > build/ci-sim/f-ea.json
   ./build/apps/ndtkit map build --type ea-ndt --labeller geometric --weather-filter dror \
     --sequence build/ci-sim/february -o build/ci-sim/f-ea-w.ndtmap --json | grep -q '"weather_filter": "dror"'
+  # Labelled scans on a map of the geometric labeller's classes: class matching goes off, said so.
+  ./build/apps/ndtkit localize --map build/ci-sim/f-ea-w.ndtmap --sequence build/ci-sim/june \
+    -o build/ci-sim/geo.tum 2>&1 | grep -q "class matching is off"
   grep -q '"type": "ea-ndt"' build/ci-sim/f-ea.json
   grep -q '"cells_per_class"' build/ci-sim/f-ea.json
   test -s build/ci-sim/stages/cells.ply

@@ -12,12 +12,14 @@
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eandt/geometric_labeller.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/localizer.hpp"
+#include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/tiles.hpp"
 
@@ -126,6 +128,23 @@ class MapWindow {
   std::atomic<std::size_t> max_cells_{0};
 };
 
+/// True when every labelled cell of the map carries one of the geometric labeller's classes
+/// (eandt/geometric_labeller.hpp): a map built without true labels, whose classes are not the
+/// semantics of a labelled scan (a scan's sidewalk is the map's ground there).
+bool geometric_label_space(const registration::NdtTarget& target) {
+  bool labelled = false;
+  for (const registration::Gaussian& g : target.cells()) {
+    if (g.label == 0) continue;
+    labelled = true;
+    const auto c = map::unpack_label_vector(g.label).top();
+    if (c != eandt::kGeoGround && c != eandt::kGeoPlanar && c != eandt::kGeoScattered &&
+        c != eandt::kGeoPole) {
+      return false;
+    }
+  }
+  return labelled;
+}
+
 }  // namespace
 
 nlohmann::json run_localize(const LocalizeOptions& o) {
@@ -137,10 +156,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   io::KittiSequence seq(o.sequence);
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
     cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (seed 001 §3.3.2)
-    if (seq.has_labels()) {
-      spdlog::info("EA-NDT map: class-matched D2D ({})",
-                   registration::to_string(cfg.registration.class_match));
-    } else {
+    if (!seq.has_labels()) {
       spdlog::warn(
           "EA-NDT map but {} has no labels/: unlabelled source cells match every map cell "
           "(no class matching)",
@@ -164,6 +180,21 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
   const std::shared_ptr<const registration::NdtTarget> target = window.initial(T0.translation());
+  if (window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels() &&
+      cfg.registration.class_match != registration::ClassMatch::off &&
+      geometric_label_space(*target)) {
+    // Measured on the simulated suburban drive, June on a geometric map of February: hard
+    // matching of the true scan classes 0.0045 m / 0.079 deg, off 0.0056 m / 0.0087 deg.
+    spdlog::warn(
+        "{}: EA-NDT map of the geometric labeller's classes (40, 50, 70, 80): the scans' "
+        "labels drop dynamic classes only, class matching is off",
+        o.map);
+    cfg.registration.class_match = registration::ClassMatch::off;
+  }
+  if (window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels()) {
+    spdlog::info("EA-NDT map: class-matched D2D ({})",
+                 registration::to_string(cfg.registration.class_match));
+  }
   if (!o.quiet) {
     spdlog::info("localizing {} on {} ({} cells{})", o.sequence, o.map, target->size(),
                  window.tiled() ? fmt::format(" within {:.0f} m", o.tile_radius_m) : "");

@@ -37,9 +37,8 @@ double peak_rss_mb() {
 
 /// Builds one variant (ndt@S, ndt-all@S, ea@S or ea-geometric@S; an EA-NDT variant may end in
 /// :gG, ground cells of G m; any variant may end in :w, DROR on every scan), writes it to `out`,
-/// prints JSON. ndt-all keeps the points of
-/// transient classes (vehicles, people, outliers such as snow returns): the voxel NDT map that a
-/// mapper without semantics builds from the same scans.
+/// prints JSON. ndt-all keeps the points of transient classes (vehicles, people, outliers such as
+/// snow returns): the voxel NDT map that a mapper without semantics builds from the same scans.
 int build_variant(const std::string& variant, const io::KittiSequence& seq,
                   const std::vector<std::size_t>& frames, int threads, const fs::path& out) {
   const auto at = variant.find('@');

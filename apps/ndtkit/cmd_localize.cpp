@@ -180,6 +180,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
   const std::shared_ptr<const registration::NdtTarget> target = window.initial(T0.translation());
+  // Judged on the first window of a tiled map: its tiles come from one build.
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels() &&
       cfg.registration.class_match != registration::ClassMatch::off &&
       geometric_label_space(*target)) {

@@ -135,7 +135,8 @@ void mark_pole_runs(std::span<const Eigen::Vector3d> pos, std::span<const std::u
       if (f.width <= cfg.pole_max_width_m) blobs.push_back({slice, f, std::move(part)});
     }
   }
-  // Union-find over the blobs: a blob joins the blobs of the next slice up below it.
+  // Union-find over the blobs (sorted by slice): a blob joins each blob of the slice above whose
+  // centre lies within pole_cluster_m of its own.
   std::vector<std::size_t> parent(blobs.size());
   for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
   const auto root = [&](std::size_t i) {

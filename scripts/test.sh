@@ -25,10 +25,11 @@ else
     -o build/ci-sim/f-ea.ndtmap --dump build/ci-sim/stages --json > /dev/null
   ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json > build/ci-sim/f-ea.json
   ./build/apps/ndtkit map build --type ea-ndt --labeller geometric --weather-filter dror \
-    --sequence build/ci-sim/february -o build/ci-sim/f-ea-w.ndtmap --json | grep -q '"weather_filter": "dror"'
+    --sequence build/ci-sim/february -o build/ci-sim/f-ea-w.ndtmap --json | grep '"weather_filter": "dror"' > /dev/null
   # Labelled scans on a map of the geometric labeller's classes: class matching goes off, said so.
+  # (grep reads to the end: grep -q would stop the logging command with SIGPIPE under pipefail.)
   ./build/apps/ndtkit localize --map build/ci-sim/f-ea-w.ndtmap --sequence build/ci-sim/june \
-    -o build/ci-sim/geo.tum 2>&1 | grep -q "class matching is off"
+    -o build/ci-sim/geo.tum 2>&1 | grep "class matching is off" > /dev/null
   grep -q '"type": "ea-ndt"' build/ci-sim/f-ea.json
   grep -q '"cells_per_class"' build/ci-sim/f-ea.json
   test -s build/ci-sim/stages/cells.ply

@@ -180,9 +180,12 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
   const std::shared_ptr<const registration::NdtTarget> target = window.initial(T0.translation());
-  // Judged on the first window of a tiled map: its tiles come from one build.
-  if (window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels() &&
-      cfg.registration.class_match != registration::ClassMatch::off &&
+  // Labelled scans on an EA-NDT map: class-matched D2D. Whether the map's classes are the
+  // geometric labeller's is judged on the first window of a tiled map (its tiles come from one
+  // build).
+  const bool class_matched =
+      window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels();
+  if (class_matched && cfg.registration.class_match != registration::ClassMatch::off &&
       geometric_label_space(*target)) {
     // Measured on the simulated suburban drive, June on a geometric map of February: hard
     // matching of the true scan classes 0.0045 m / 0.079 deg, off 0.0056 m / 0.0087 deg.
@@ -192,7 +195,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
         o.map);
     cfg.registration.class_match = registration::ClassMatch::off;
   }
-  if (window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels()) {
+  if (class_matched) {
     spdlog::info("EA-NDT map: class-matched D2D ({})",
                  registration::to_string(cfg.registration.class_match));
   }

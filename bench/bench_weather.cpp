@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // ndtkit_bench_weather: how well DROR (filters/weather.hpp) separates snow and rain returns from
 // surface returns on a labelled drive (the simulator labels precipitation returns 1, outlier).
-//   ndtkit_bench_weather --sequence DIR [--frames A:B[:STEP]] [--json]
+//   ndtkit_bench_weather --sequence DIR [--frames A:B[:STEP]] [--threads N] [--json]
 // Prints true_kept_pct (surface returns kept), spurious_removed_pct (precipitation returns
 // removed), both within max_range_m and overall, and the time per scan.
 #include <CLI/CLI.hpp>
@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ndtkit/core/allocator.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/filters/weather.hpp"
 #include "ndtkit/io/kitti.hpp"
@@ -20,12 +21,15 @@ using namespace ndtkit;
 int main(int argc, char** argv) {
   std::string sequence, frames = "0:";
   bool json = false;
+  int threads = 1;
   filters::DrorConfig cfg;
   CLI::App app("ndtkit_bench_weather: DROR on a labelled drive");
   app.add_option("--sequence", sequence, "labelled sequence")->required();
   app.add_option("--frames", frames, "scans, A:B[:STEP]");
+  app.add_option("--threads", threads, "threads of the filter")->check(CLI::Range(1, 64));
   app.add_flag("--json", json, "JSON on stdout");
   CLI11_PARSE(app, argc, argv);
+  ndtkit::retain_freed_memory();  // as the ndtkit program does
   try {
     const io::KittiSequence seq(sequence);
     if (!seq.has_labels()) throw std::runtime_error(sequence + ": needs labels/ to score the filter");
@@ -35,7 +39,7 @@ int main(int argc, char** argv) {
     for (const auto f : io::parse_frame_range(frames, seq.size())) {
       const PointCloud scan = seq.scan(f);
       filters::DrorReport rep;
-      const auto keep = filters::dror_keep(scan, cfg, &rep);
+      const auto keep = filters::dror_keep(scan, cfg, &rep, threads);
       ms.push_back(rep.time_ms);
       tested += rep.tested;
       exact += rep.exact_queries;
@@ -51,6 +55,7 @@ int main(int argc, char** argv) {
     const nlohmann::json j{
         {"sequence", sequence},
         {"scans", ms.size()},
+        {"threads", threads},
         {"surface_returns", surface},
         {"precipitation_returns", spurious},
         {"true_kept_pct", surface ? 100.0 * surface_kept / surface : 100.0},

@@ -15,7 +15,7 @@ target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})
 find_package(nanoflann REQUIRED)
 ndtkit_module(filters
   SOURCES filters/weather.cpp
-  DEPS ndtkit::core)
+  DEPS ndtkit::core TBB::tbb)
 
 ndtkit_module(map
   SOURCES map/cell_stats.cpp map/ndt_map.cpp map/map_file.cpp map/build.cpp map/tiles.cpp

@@ -1,18 +1,20 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Hand-written: PCL has only the fixed-radius outlier removal, whose radius cannot follow the
-// range. A grid of the largest radius answers the few exact queries the shortcut leaves; a k-d
-// tree (nanoflann) cost 5x more here, its build dominating.
+// range. A grid of the largest radius answers the exact queries the shortcut leaves (most of
+// them in column-major scans, whose stored neighbours are other beams); a k-d tree (nanoflann)
+// cost 5x more here, its build dominating.
 #include "ndtkit/filters/weather.hpp"
 
 #include <fmt/format.h>
-
-#include <chrono>
-#include <cmath>
-#include <numbers>
-
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
 #include <tsl/robin_map.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/voxel_key.hpp"
@@ -20,54 +22,64 @@
 namespace ndtkit::filters {
 namespace {
 
-/// Near points sorted by grid cell, one hash lookup per visited cell.
+/// Near points grouped by grid cell (a counting sort through the cell table, stable: storage
+/// order within a cell), one hash lookup per visited cell.
 class Grid {
  public:
-  Grid(const std::vector<Eigen::Vector3f>& pts, float cell) : pts_(pts), inv_(1.0f / cell) {
-    std::vector<std::uint64_t> key(pts.size());
-    order_.resize(pts.size());
-    for (std::uint32_t i = 0; i < pts.size(); ++i) {
-      key[i] = pack_voxel(voxel_coord(pts[i].cast<double>(), inv_));
-      order_[i] = i;
+  Grid(const std::vector<Eigen::Vector3f>& pts, float cell) : inv_(1.0f / cell) {
+    const std::size_t n = pts.size();
+    std::vector<std::uint32_t> cell_of(n);
+    std::vector<std::uint32_t> count;
+    cells_.reserve(n / 2 + 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto [it, inserted] =
+          cells_.try_emplace(pack_voxel(voxel_coord(pts[i].cast<double>(), inv_)),
+                             static_cast<std::uint32_t>(count.size()));
+      if (inserted) count.push_back(0);
+      cell_of[i] = it->second;
+      ++count[it->second];
     }
-    std::sort(order_.begin(), order_.end(),
-              [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
-    for (std::uint32_t i = 0; i < order_.size();) {
-      std::uint32_t j = i;
-      while (j < order_.size() && key[order_[j]] == key[order_[i]]) ++j;
-      cells_.emplace(key[order_[i]], (static_cast<std::uint64_t>(i) << 32) | j);
-      i = j;
-    }
+    start_.resize(count.size() + 1);
+    start_[0] = 0;
+    for (std::size_t c = 0; c < count.size(); ++c) start_[c + 1] = start_[c] + count[c];
+    std::copy(start_.begin(), start_.end() - 1, count.begin());  // next free slot per cell
+    pts_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) pts_[count[cell_of[i]]++] = pts[i];
   }
-  /// Number of points within `radius` of p, counting up to `enough`.
+  /// Number of points within `radius` of p, counting up to `enough`. Only the cells that the
+  /// sphere's bounding box touches are visited, the point's own cell first (most neighbours are
+  /// there, and counting stops at `enough`): the count, and so the decision, is exact.
   int count_within(const Eigen::Vector3f& p, float radius, int enough) const {
-    const VoxelCoord c = voxel_coord(p.cast<double>(), inv_);
+    const Eigen::Vector3d pd = p.cast<double>();
+    const double reach = radius * (1.0 + 1e-6) + 1e-6;  // float distances round
+    const VoxelCoord c = voxel_coord(pd, inv_);
+    const VoxelCoord lo = voxel_coord(Eigen::Vector3d(pd.array() - reach), inv_);
+    const VoxelCoord hi = voxel_coord(Eigen::Vector3d(pd.array() + reach), inv_);
     const float r2 = radius * radius;
-    const int reach = static_cast<int>(std::ceil(radius * inv_));
     int n = 0;
-    // Nearest cells first: most neighbours are there, and counting stops at `enough`.
-    for (int ring = 0; ring <= reach; ++ring) {
-      for (int dx = -ring; dx <= ring; ++dx)
-        for (int dy = -ring; dy <= ring; ++dy)
-          for (int dz = -ring; dz <= ring; ++dz) {
-            if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != ring) continue;
-            const auto it = cells_.find(pack_voxel(c + VoxelCoord(dx, dy, dz)));
-            if (it == cells_.end()) continue;
-            const auto b = static_cast<std::uint32_t>(it->second >> 32);
-            const auto e = static_cast<std::uint32_t>(it->second);
-            for (std::uint32_t k = b; k < e; ++k) {
-              if ((pts_[order_[k]] - p).squaredNorm() < r2 && ++n >= enough) return n;
-            }
-          }
-    }
+    const auto visit = [&](const VoxelCoord& v) {
+      const auto it = cells_.find(pack_voxel(v));
+      if (it == cells_.end()) return false;
+      for (std::uint32_t k = start_[it->second], e = start_[it->second + 1]; k < e; ++k) {
+        if ((pts_[k] - p).squaredNorm() < r2 && ++n >= enough) return true;
+      }
+      return false;
+    };
+    if (visit(c)) return n;
+    for (int x = lo.x(); x <= hi.x(); ++x)
+      for (int y = lo.y(); y <= hi.y(); ++y)
+        for (int z = lo.z(); z <= hi.z(); ++z) {
+          const VoxelCoord v(x, y, z);
+          if (v != c && visit(v)) return n;
+        }
     return n;
   }
 
  private:
-  const std::vector<Eigen::Vector3f>& pts_;
   float inv_;
-  std::vector<std::uint32_t> order_;
-  tsl::robin_map<std::uint64_t, std::uint64_t, VoxelKeyHash> cells_;
+  std::vector<Eigen::Vector3f> pts_;  ///< grouped by cell
+  std::vector<std::uint32_t> start_;  ///< cell c holds pts_[start_[c], start_[c + 1])
+  tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> cells_;  ///< key -> c
 };
 
 }  // namespace
@@ -81,65 +93,90 @@ void DrorConfig::validate() const {
 }
 
 std::vector<std::uint8_t> dror_keep(const PointCloud& scan, const DrorConfig& cfg,
-                                    DrorReport* report) {
+                                    DrorReport* report, int num_threads) {
   cfg.validate();
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<std::uint8_t> keep(scan.size(), 1);
-  // The tree holds the near points only: far ones are kept and cannot be neighbours of near
+  // The grid holds the near points only: far ones are kept and cannot be neighbours of near
   // ones beyond a radius.
+  const double alpha = cfg.azimuth_resolution_deg * std::numbers::pi / 180.0;
+  const auto radius_at = [&](double range) {
+    return static_cast<float>(std::max(cfg.min_radius_m, cfg.radius_multiplier * range * alpha));
+  };
   std::vector<Eigen::Vector3f> near;
   std::vector<std::uint32_t> near_index;
   const float max_r = static_cast<float>(cfg.max_range_m);
-  const float margin = max_r + 1.0f;
+  const float margin = max_r + 1.01f * radius_at(cfg.max_range_m);  // the farthest neighbours
+  near.reserve(scan.size());
+  near_index.reserve(scan.size());
   for (std::uint32_t i = 0; i < scan.size(); ++i) {
     if (!scan.xyz[i].allFinite()) {
       keep[i] = 0;
       continue;
     }
-    if (scan.xyz[i].norm() < margin) {
+    if (scan.xyz[i].squaredNorm() < margin * margin) {
       near.push_back(scan.xyz[i]);
       near_index.push_back(i);
     }
   }
-  DrorReport rep;
-  const double alpha = cfg.azimuth_resolution_deg * std::numbers::pi / 180.0;
-  const auto radius_at = [&](double range) {
-    return static_cast<float>(std::max(cfg.min_radius_m, cfg.radius_multiplier * range * alpha));
+  struct Counts {
+    std::size_t tested = 0, removed = 0, exact = 0;
   };
+  Counts total;
   if (!near.empty()) {
     const Grid grid(near, radius_at(cfg.max_range_m));
-    for (std::size_t k = 0; k < near.size(); ++k) {
-      const float range = near[k].norm();
-      if (range >= max_r) continue;
-      ++rep.tested;
-      const float radius = radius_at(range);
-      // Shortcut, exact for keeping: points stored next to each other are neighbouring beams or
-      // firings; enough of them within the radius already prove that DROR keeps the point.
-      int quick = 0;
-      for (const std::ptrdiff_t d : {-2, -1, 1, 2}) {
-        const std::ptrdiff_t j = static_cast<std::ptrdiff_t>(k) + d;
-        if (j >= 0 && j < static_cast<std::ptrdiff_t>(near.size()) &&
-            (near[static_cast<std::size_t>(j)] - near[k]).squaredNorm() < radius * radius) {
-          ++quick;
+    // Each point's test reads the grid only: the decisions are the same for any thread count.
+    const auto test = [&](const tbb::blocked_range<std::size_t>& range, Counts acc) {
+      for (std::size_t k = range.begin(); k != range.end(); ++k) {
+        const float r = near[k].norm();
+        if (r >= max_r) continue;
+        ++acc.tested;
+        const float radius = radius_at(r);
+        // Shortcut, exact for keeping: points stored next to each other are neighbouring beams
+        // or firings; enough of them within the radius already prove that DROR keeps the point.
+        int quick = 0;
+        for (const std::ptrdiff_t d : {-2, -1, 1, 2}) {
+          const std::ptrdiff_t j = static_cast<std::ptrdiff_t>(k) + d;
+          if (j >= 0 && j < static_cast<std::ptrdiff_t>(near.size()) &&
+              (near[static_cast<std::size_t>(j)] - near[k]).squaredNorm() < radius * radius) {
+            ++quick;
+          }
+        }
+        if (quick >= cfg.min_neighbours) continue;
+        ++acc.exact;
+        const int enough = cfg.min_neighbours + 1;  // the point finds itself
+        if (grid.count_within(near[k], radius, enough) < enough) {
+          keep[near_index[k]] = 0;
+          ++acc.removed;
         }
       }
-      if (quick >= cfg.min_neighbours) continue;
-      ++rep.exact_queries;
-      const int enough = cfg.min_neighbours + 1;  // the point finds itself
-      if (grid.count_within(near[k], radius, enough) < enough) {
-        keep[near_index[k]] = 0;
-        ++rep.removed;
-      }
-    }
+      return acc;
+    };
+    const auto sum = [](Counts a, const Counts& b) {
+      a.tested += b.tested;
+      a.removed += b.removed;
+      a.exact += b.exact;
+      return a;
+    };
+    tbb::task_arena arena(std::max(1, num_threads));
+    total = arena.execute([&] {
+      return tbb::parallel_reduce(tbb::blocked_range<std::size_t>(0, near.size(), 4096), Counts{},
+                                  test, sum);
+    });
   }
+  DrorReport rep;
+  rep.tested = total.tested;
+  rep.removed = total.removed;
+  rep.exact_queries = total.exact;
   rep.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (report) *report = rep;
   return keep;
 }
 
-PointCloud dror_filter(const PointCloud& scan, const DrorConfig& cfg, DrorReport* report) {
-  return select(scan, dror_keep(scan, cfg, report));
+PointCloud dror_filter(const PointCloud& scan, const DrorConfig& cfg, DrorReport* report,
+                       int num_threads) {
+  return select(scan, dror_keep(scan, cfg, report, num_threads));
 }
 
 }  // namespace ndtkit::filters

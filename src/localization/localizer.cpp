@@ -191,7 +191,9 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   if (gnss && (predicted.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
     predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
   }
-  PointCloud scan = cfg_.weather_filter ? filters::dror_filter(raw, cfg_.dror) : raw;
+  PointCloud scan = cfg_.weather_filter
+                        ? filters::dror_filter(raw, cfg_.dror, nullptr, settings_.num_threads)
+                        : raw;
   if (cfg_.drop_dynamic) scan = map::without_transient(scan);
   if (cfg_.deskew && moving) {
     const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "ndtkit/core/error.hpp"
@@ -62,4 +64,49 @@ TEST(Dror, EveryIsolatedPointGoesAndBadSettingsAreNamed) {
   filters::DrorConfig bad;
   bad.min_neighbours = 0;
   EXPECT_THROW(filters::dror_keep(c, bad), ConfigError);
+}
+
+TEST(Dror, TheGridAndTheThreadsDecideAsTheDefinitionDoes) {
+  // DROR by its definition (Charron et al. 2018), brute force: a point within max_range_m is kept
+  // when at least min_neighbours other points lie within beta * range * alpha (floored) of it.
+  // Clustered points, isolated ones and points near cell boundaries, in shuffled storage order so
+  // that the neighbour shortcut rarely settles a point.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<float> u(-25.0f, 25.0f), j(-0.15f, 0.15f);
+  PointCloud c;
+  for (int k = 0; k < 300; ++k) {
+    const Eigen::Vector3f centre(u(rng), u(rng), 0.2f * u(rng));
+    const int n = 1 + static_cast<int>(rng() % 6);  // 1..6 points: either side of the threshold
+    for (int i = 0; i < n; ++i) {
+      c.xyz.push_back(centre + Eigen::Vector3f(j(rng), j(rng), j(rng)));
+      c.intensity.push_back(0.0f);
+    }
+  }
+  std::shuffle(c.xyz.begin(), c.xyz.end(), rng);
+  filters::DrorConfig cfg;
+  cfg.radius_multiplier = 20.0;  // radii of 0.07-0.5 m: comparable to the clusters' spread
+  const double alpha = cfg.azimuth_resolution_deg * M_PI / 180.0;
+  std::vector<std::uint8_t> expect(c.size(), 1);
+  std::size_t removed = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const float range = c.xyz[i].norm();
+    if (range >= cfg.max_range_m) continue;
+    const auto radius =
+        static_cast<float>(std::max(cfg.min_radius_m, cfg.radius_multiplier * range * alpha));
+    int n = 0;
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      n += k != i && (c.xyz[k] - c.xyz[i]).squaredNorm() < radius * radius;
+    }
+    if (n < cfg.min_neighbours) {
+      expect[i] = 0;
+      ++removed;
+    }
+  }
+  ASSERT_GT(removed, 100u);
+  ASSERT_LT(removed, c.size() - 100);
+  for (const int threads : {1, 2, 3}) {
+    filters::DrorReport rep;
+    EXPECT_EQ(filters::dror_keep(c, cfg, &rep, threads), expect) << threads << " threads";
+    EXPECT_EQ(rep.removed, removed);
+  }
 }

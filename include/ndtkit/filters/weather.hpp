@@ -28,11 +28,13 @@ struct DrorReport {
   double time_ms = 0.0;
 };
 
-/// keep[i] != 0 for the points DROR keeps (non-finite points are removed).
+/// keep[i] != 0 for the points DROR keeps (non-finite points are removed). The points are tested
+/// on `num_threads` threads; the result does not depend on the count.
 std::vector<std::uint8_t> dror_keep(const PointCloud& scan, const DrorConfig& cfg,
-                                    DrorReport* report = nullptr);
+                                    DrorReport* report = nullptr, int num_threads = 1);
 
 /// The scan without the points DROR removes (all channels follow).
-PointCloud dror_filter(const PointCloud& scan, const DrorConfig& cfg, DrorReport* report = nullptr);
+PointCloud dror_filter(const PointCloud& scan, const DrorConfig& cfg, DrorReport* report = nullptr,
+                       int num_threads = 1);
 
 }  // namespace ndtkit::filters

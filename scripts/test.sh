@@ -32,6 +32,10 @@ else
     -o build/ci-sim/geo.tum 2>&1 | grep "class matching is off" > /dev/null
   grep -q '"type": "ea-ndt"' build/ci-sim/f-ea.json
   grep -q '"cells_per_class"' build/ci-sim/f-ea.json
+  # The map file says what its labels mean.
+  grep -q '"label_space": "semantic"' build/ci-sim/f-ea.json
+  ./build/apps/ndtkit map info build/ci-sim/f-ea-w.ndtmap --json > build/ci-sim/f-ea-w.json
+  grep -q '"label_space": "geometric"' build/ci-sim/f-ea-w.json
   test -s build/ci-sim/stages/cells.ply
   ./build/apps/ndtkit map score --map build/ci-sim/f-ea.ndtmap --sequence build/ci-sim/june \
     --frames 0: --json > /dev/null

@@ -17,7 +17,7 @@ endfunction()
 
 ndtkit_test(core)
 ndtkit_test(io ndtkit::map)
-ndtkit_test(map)
+ndtkit_test(map ZLIB::ZLIB)  # zlib: the test writes a version-1 map file by hand
 ndtkit_test(registration ndtkit::io ndtkit::sim)
 ndtkit_test(config)
 ndtkit_test(sim ndtkit::io)

@@ -56,6 +56,7 @@ class MapWindow {
       tiles_.emplace(path);
       type_ = tiles_->info().type;
       frame_ = tiles_->info().frame;
+      label_space_ = tiles_->info().label_space;
     } else {
       if (fs::is_directory(path)) {
         throw IoError(
@@ -66,12 +67,14 @@ class MapWindow {
       const map::MapFileContent m = map::read_map_file(path);  // NDT or EA-NDT
       type_ = m.info.type;
       frame_ = m.info.frame;
+      label_space_ = m.info.label_space;
       current_ = std::make_shared<const registration::NdtTarget>(registration::make_target(m));
       current_->neighbours(warm_);
     }
   }
   bool tiled() const { return tiles_.has_value(); }
   map::MapType type() const { return type_; }
+  map::LabelSpace label_space() const { return label_space_; }
   const std::string& frame() const { return frame_; }
   /// The target around `p` (blocking; the first window of a tiled map).
   std::shared_ptr<const registration::NdtTarget> initial(const Eigen::Vector3d& p) {
@@ -120,6 +123,7 @@ class MapWindow {
   registration::Neighbourhood warm_;
   std::optional<map::MapTiles> tiles_;
   map::MapType type_ = map::MapType::ndt;
+  map::LabelSpace label_space_ = map::LabelSpace::unstated;
   std::string frame_;
   std::shared_ptr<const registration::NdtTarget> current_;
   Eigen::Vector2d center_ = Eigen::Vector2d::Zero(), pending_center_ = Eigen::Vector2d::Zero();
@@ -129,9 +133,9 @@ class MapWindow {
 };
 
 /// True when every labelled cell of the map carries one of the geometric labeller's classes
-/// (eandt/geometric_labeller.hpp): a map built without true labels, whose classes are not the
-/// semantics of a labelled scan (a scan's sidewalk is the map's ground there).
-bool geometric_label_space(const registration::NdtTarget& target) {
+/// (eandt/geometric_labeller.hpp). Only for map files of version 1, which do not say what their
+/// classes mean; newer files store it (map::LabelSpace).
+bool only_geometric_classes(const registration::NdtTarget& target) {
   bool labelled = false;
   for (const registration::Gaussian& g : target.cells()) {
     if (g.label == 0) continue;
@@ -180,13 +184,16 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
   const std::shared_ptr<const registration::NdtTarget> target = window.initial(T0.translation());
-  // Labelled scans on an EA-NDT map: class-matched D2D. Whether the map's classes are the
-  // geometric labeller's is judged on the first window of a tiled map (its tiles come from one
-  // build).
+  // Labelled scans on an EA-NDT map: class-matched D2D, unless the map's classes are the
+  // geometric labeller's: a scan's sidewalk is that map's ground. The map file says so; a
+  // version-1 file is judged by its first window's classes.
   const bool class_matched =
       window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels();
+  const bool geometric_map =
+      window.label_space() == map::LabelSpace::geometric ||
+      (window.label_space() == map::LabelSpace::unstated && only_geometric_classes(*target));
   if (class_matched && cfg.registration.class_match != registration::ClassMatch::off &&
-      geometric_label_space(*target)) {
+      geometric_map) {
     // Measured on the simulated suburban drive, June on a geometric map of February: hard
     // matching of the true scan classes 0.0045 m / 0.079 deg, off 0.0056 m / 0.0087 deg.
     spdlog::warn(

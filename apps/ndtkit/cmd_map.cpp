@@ -162,6 +162,7 @@ void run_info(const std::string& path, bool json) {
   const map::MapFileInfo& info = content.info;
   nlohmann::json j = size_json(path, info);
   j.update({{"version", info.version},
+            {"label_space", map::to_string(info.label_space)},
             {"frame", info.frame},
             {"min_points_per_cell", info.min_points_per_cell},
             {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}});

@@ -272,6 +272,7 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
   rep.time_primitives_s = seconds_since(t0);
   t0 = Clock::now();
   EaNdtMap m;
+  m.label_space = voxels.label_space();
   m.cell_size_m = cfg.cell_size_m;
   m.min_points_per_cell = cfg.min_points_per_cell;
   m.min_eigen_ratio = cfg.min_eigen_ratio;
@@ -350,6 +351,7 @@ SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerC
   }
   const std::vector<std::uint16_t> labels = label_geometric(all.stats, geo);
   SemanticVoxels out(voxels.voxel_size());
+  out.set_label_space(map::LabelSpace::geometric);
   if (!unique_keys) {  // a key in several classes: merged through the index when labels agree
     for (std::size_t i = 0; i < labels.size(); ++i) out.add(labels[i], all.keys[i], all.stats[i]);
     return out;
@@ -403,6 +405,7 @@ map::MapFileContent to_map_file_content(const EaNdtMap& m) {
   c.info.frame = "lidar0";
   c.info.min_points_per_cell = m.min_points_per_cell;
   c.info.min_eigen_ratio = static_cast<float>(m.min_eigen_ratio);
+  c.info.label_space = m.label_space;
   c.cells.reserve(m.cells.size());
   if (!m.cells.empty()) {  // origin on the cell grid near the centroid keeps floats precise
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();

@@ -45,6 +45,19 @@ std::uint32_t crc(const std::uint8_t* data, std::size_t n) {
 
 const char* to_string(MapType t) { return t == MapType::ndt ? "ndt" : "ea-ndt"; }
 
+namespace {
+
+/// CRC-32 of the header but its own checksum (bytes 0..75, then 80 to the header's end), then the
+/// frame name. The cell checksum at 72 is covered: it is written first.
+std::uint32_t header_crc(const std::uint8_t* file, std::size_t header_bytes,
+                         std::size_t frame_len) {
+  std::vector<std::uint8_t> head(file, file + 76);
+  head.insert(head.end(), file + 80, file + header_bytes + frame_len);
+  return crc(head.data(), head.size());
+}
+
+}  // namespace
+
 void write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
   const MapFileInfo& info = content.info;
   if (info.frame.size() > kMaxFrameLength) {
@@ -78,10 +91,10 @@ void write_map_file(const std::filesystem::path& path, const MapFileContent& con
   put(out, 64, info.min_points_per_cell);
   put(out, 68, info.min_eigen_ratio);
   put(out, 72, crc(out.data() + payload_at, out.size() - payload_at));
+  put(out, 80, static_cast<std::uint32_t>(info.label_space));
+  put(out, 84, std::uint32_t{0});
   std::memcpy(out.data() + kMapHeaderBytes, info.frame.data(), frame_len);
-  std::vector<std::uint8_t> head(out.begin(), out.begin() + 76);
-  head.insert(head.end(), info.frame.begin(), info.frame.end());
-  put(out, 76, crc(head.data(), head.size()));
+  put(out, 76, header_crc(out.data(), kMapHeaderBytes, frame_len));
   io::write_file_atomic(path, out);
 }
 
@@ -89,12 +102,17 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   const std::vector<std::uint8_t> in = io::read_file_bytes(path);
   const std::string name = path.string();
   const auto fail = [&](const std::string& why) { throw FormatError(name + ": " + why); };
-  if (in.size() < kMapHeaderBytes) fail(fmt::format("truncated header ({} bytes)", in.size()));
+  if (in.size() < kMapHeaderBytesV1) fail(fmt::format("truncated header ({} bytes)", in.size()));
   if (std::memcmp(in.data(), kMagic, 8) != 0) fail("not an ndtkit map file (bad magic)");
   MapFileContent content;
   MapFileInfo& info = content.info;
   info.version = get<std::uint32_t>(in, 8);
-  if (info.version != kMapFileVersion) fail(fmt::format("unsupported version {}", info.version));
+  if (info.version != 1 && info.version != kMapFileVersion) {
+    fail(fmt::format("unsupported version {} (this build reads 1 and {})", info.version,
+                     kMapFileVersion));
+  }
+  const std::size_t header_bytes = info.version == 1 ? kMapHeaderBytesV1 : kMapHeaderBytes;
+  if (in.size() < header_bytes) fail(fmt::format("truncated header ({} bytes)", in.size()));
   const auto type = get<std::uint32_t>(in, 12);
   if (type != 1 && type != 2) fail(fmt::format("unknown map type {}", type));
   info.type = static_cast<MapType>(type);
@@ -110,12 +128,20 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   info.cells = get<std::uint64_t>(in, 56);
   info.min_points_per_cell = get<std::uint32_t>(in, 64);
   info.min_eigen_ratio = get<float>(in, 68);
-  const std::size_t payload_at = kMapHeaderBytes + frame_len;
+  const std::size_t payload_at = header_bytes + frame_len;
   if (in.size() < payload_at) fail("truncated header (frame name)");
-  std::vector<std::uint8_t> head(in.begin(), in.begin() + 76);
-  head.insert(head.end(), in.begin() + kMapHeaderBytes, in.begin() + payload_at);
-  if (crc(head.data(), head.size()) != get<std::uint32_t>(in, 76)) fail("header checksum mismatch");
-  info.frame.assign(reinterpret_cast<const char*>(in.data()) + kMapHeaderBytes, frame_len);
+  if (header_crc(in.data(), header_bytes, frame_len) != get<std::uint32_t>(in, 76)) {
+    fail("header checksum mismatch");
+  }
+  if (info.version >= 2) {
+    const auto space = get<std::uint32_t>(in, 80);
+    if (space > static_cast<std::uint32_t>(LabelSpace::geometric)) {
+      fail(fmt::format("unknown label space {}", space));
+    }
+    info.label_space = static_cast<LabelSpace>(space);
+    if (get<std::uint32_t>(in, 84) != 0) fail("reserved header bytes 84..87 are not zero");
+  }
+  info.frame.assign(reinterpret_cast<const char*>(in.data()) + header_bytes, frame_len);
   if (!(info.cell_size_m > 0.0) || !std::isfinite(info.cell_size_m)) fail("invalid cell size");
   const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
   if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {

@@ -43,13 +43,15 @@ MapTilesInfo write_map_tiles(const fs::path& dir, const MapFileContent& map, dou
   info.cell_size_m = map.info.cell_size_m;
   info.tile_size_m = tile_size_m;
   info.frame = map.info.frame;
+  info.label_space = map.info.label_space;
   info.cells = map.cells.size();
   YAML::Emitter out;
   out << YAML::BeginMap << YAML::Key << "format" << YAML::Value << kFormat << YAML::Key << "version"
       << YAML::Value << kVersion << YAML::Key << "type" << YAML::Value << to_string(info.type)
       << YAML::Key << "cell_size_m" << YAML::Value << info.cell_size_m << YAML::Key << "tile_size_m"
       << YAML::Value << tile_size_m << YAML::Key << "frame" << YAML::Value << info.frame
-      << YAML::Key << "cells" << YAML::Value << info.cells << YAML::Key << "tiles" << YAML::Value
+      << YAML::Key << "label_space" << YAML::Value << to_string(info.label_space) << YAML::Key
+      << "cells" << YAML::Value << info.cells << YAML::Key << "tiles" << YAML::Value
       << YAML::BeginSeq;
   for (const auto& [key, content] : tiles) {
     MapTile t{key.first, key.second, content.cells.size(),
@@ -86,6 +88,13 @@ MapTiles::MapTiles(fs::path dir) : dir_(std::move(dir)) {
     info_.cell_size_m = y["cell_size_m"].as<double>();
     info_.tile_size_m = y["tile_size_m"].as<double>();
     info_.frame = y["frame"].as<std::string>();
+    if (y["label_space"]) {  // older indexes have none
+      try {
+        info_.label_space = parse_label_space(y["label_space"].as<std::string>());
+      } catch (const InvalidArgument& e) {
+        fail(e.what());
+      }
+    }
     info_.cells = y["cells"].as<std::uint64_t>();
     if (!(info_.cell_size_m > 0.0) || !(info_.tile_size_m > 0.0))
       fail("cell and tile sizes must be > 0");
@@ -138,6 +147,7 @@ MapFileContent MapTiles::load_around(const Eigen::Vector2d& center, double radiu
     out.info.type = info_.type;
     out.info.cell_size_m = info_.cell_size_m;
     out.info.frame = info_.frame;
+    out.info.label_space = info_.label_space;
     out.info.cell_bytes = cell_bytes(info_.type);
   }
   out.info.cells = out.cells.size();
@@ -146,9 +156,10 @@ MapFileContent MapTiles::load_around(const Eigen::Vector2d& center, double radiu
 
 MapFileContent MapTiles::read_tile(const MapTile& t) const {
   MapFileContent part = read_map_file(dir_ / t.file);
-  if (part.info.type != info_.type || part.info.cell_size_m != info_.cell_size_m) {
-    throw FormatError(
-        fmt::format("{}: type or cell size differs from the index", (dir_ / t.file).string()));
+  if (part.info.type != info_.type || part.info.cell_size_m != info_.cell_size_m ||
+      (info_.label_space != LabelSpace::unstated && part.info.label_space != info_.label_space)) {
+    throw FormatError(fmt::format("{}: type, cell size or label space differs from the index",
+                                  (dir_ / t.file).string()));
   }
   if (part.cells.size() != t.cells) {
     throw FormatError(fmt::format("{}: {} cells, the index says {}", (dir_ / t.file).string(),

@@ -216,7 +216,10 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     s.count = static_cast<std::uint32_t>(c.count);
     s.intensity =
         cand.intensity_n > 0 ? static_cast<float>(cand.intensity_sum / cand.intensity_n) : 0.0f;
-    if (ea && cand.vote_count > 0 && cand.vote < 256) {
+    // A scan's classes are semantic: they label new cells only of a map in that label space
+    // (a geometric map's new cells stay unlabelled, and match every class).
+    if (ea && old.info.label_space != map::LabelSpace::geometric && cand.vote_count > 0 &&
+        cand.vote < 256) {
       map::LabelVector lv;
       lv.class_a = static_cast<std::uint8_t>(cand.vote);
       lv.share_a = 1.0f;

@@ -346,6 +346,7 @@ TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
   const map::MapFileContent back = map::read_map_file(dir / "m.ndtmap");
   EXPECT_EQ(back.info.type, map::MapType::ea_ndt);
   EXPECT_EQ(back.info.cell_bytes, 48u);
+  EXPECT_EQ(back.info.label_space, map::LabelSpace::semantic);  // the simulator's true labels
   EXPECT_EQ(back.info.file_bytes, map::kMapHeaderBytes + back.info.frame.size() + 48 * back.cells.size());
   ASSERT_EQ(back.cells.size(), a.cells.size());
   for (std::size_t i = 0; i < a.cells.size(); ++i) {
@@ -480,8 +481,14 @@ TEST_F(SimulatedScene, RelabellingOneClassEqualsRelabellingSeveral) {
   SemanticVoxels two(voxels_->voxel_size());
   for (std::size_t i = 0; i < all.keys.size(); ++i)
     two.add(i < all.keys.size() / 2 ? 1 : 2, all.keys[i], all.stats[i]);
+  EXPECT_EQ(one.label_space(), map::LabelSpace::semantic);
   const SemanticVoxels a = relabel_geometric(std::move(two), {});
   const SemanticVoxels b = relabel_geometric(std::move(one), {});
+  // What the classes mean goes with them into the map and its file.
+  EXPECT_EQ(a.label_space(), map::LabelSpace::geometric);
+  EXPECT_EQ(b.label_space(), map::LabelSpace::geometric);
+  EXPECT_EQ(to_map_file_content(build_ea_ndt(b, EaNdtConfig{}, 2)).info.label_space,
+            map::LabelSpace::geometric);
   ASSERT_EQ(a.classes().size(), b.classes().size());
   ASSERT_GE(a.classes().size(), 3u);
   for (const auto& [c, ca] : a.classes()) {

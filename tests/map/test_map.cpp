@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <Eigen/Eigenvalues>
+#include <cstring>
 #include <fstream>
 #include <random>
 
@@ -280,8 +282,74 @@ TEST_F(MapFileTest, CorruptionTruncationAndGarbageAreRefused) {
   EXPECT_THROW(read_map_file(dir / "missing.ndtmap"), IoError);
 }
 
+TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
+  // EA-NDT content in the geometric labeller's label space survives a round trip.
+  MapFileContent c = read_map_file(path);
+  EXPECT_EQ(c.info.version, kMapFileVersion);
+  EXPECT_EQ(c.info.label_space, LabelSpace::unstated);  // an NDT map
+  c.info.type = MapType::ea_ndt;
+  c.info.label_space = LabelSpace::geometric;
+  for (StoredCell& s : c.cells) s.label = 40;
+  const auto ea = dir / "ea.ndtmap";
+  write_map_file(ea, c);
+  const MapFileContent back = read_map_file(ea);
+  EXPECT_EQ(back.info.label_space, LabelSpace::geometric);
+  EXPECT_EQ(back.info.file_bytes,
+            kMapHeaderBytes + back.info.frame.size() + 48 * back.cells.size());
+  EXPECT_EQ(parse_label_space(to_string(LabelSpace::semantic)), LabelSpace::semantic);
+  EXPECT_THROW(parse_label_space("kitti"), InvalidArgument);
+
+  const auto write = [](const std::filesystem::path& p, const std::vector<char>& b) {
+    std::ofstream(p, std::ios::binary | std::ios::trunc).write(b.data(), b.size());
+  };
+  const auto header_crc = [](std::vector<char>& b, std::size_t header_bytes) {
+    const auto* u = reinterpret_cast<const Bytef*>(b.data());
+    const std::uint32_t frame_len = *reinterpret_cast<const std::uint32_t*>(b.data() + 20);
+    uLong h = crc32(0L, Z_NULL, 0);
+    h = crc32(h, u, 76);
+    h = crc32(h, u + 80, static_cast<uInt>(header_bytes - 80 + frame_len));
+    const auto v = static_cast<std::uint32_t>(h);
+    std::memcpy(b.data() + 76, &v, 4);
+  };
+  // A version-1 file (the same header without bytes 80..87) still reads, label space unstated.
+  std::vector<char> v1 = io_bytes(ea);
+  v1.erase(v1.begin() + 80, v1.begin() + 88);
+  v1[8] = 1;
+  header_crc(v1, kMapHeaderBytesV1);
+  const auto old = dir / "v1.ndtmap";
+  write(old, v1);
+  const MapFileContent one = read_map_file(old);
+  EXPECT_EQ(one.info.version, 1u);
+  EXPECT_EQ(one.info.label_space, LabelSpace::unstated);
+  ASSERT_EQ(one.cells.size(), back.cells.size());
+  EXPECT_EQ(one.cells.front().label, 40u);
+  EXPECT_EQ(one.cells.back().mean, back.cells.back().mean);
+
+  // An unknown label space or non-zero reserved bytes, with a valid checksum, are refused.
+  const auto expect_error = [&](std::vector<char> b, std::size_t at, const char* what) {
+    b[at] = 7;
+    header_crc(b, kMapHeaderBytes);
+    write(ea, b);
+    try {
+      read_map_file(ea);
+      FAIL() << "accepted " << what;
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(ea.string()), std::string::npos) << e.what();
+    }
+  };
+  const std::vector<char> v2 = io_bytes(ea);
+  expect_error(v2, 80, "an unknown label space");
+  expect_error(v2, 84, "non-zero reserved bytes");
+  std::vector<char> v3 = v2;
+  v3[8] = 3;
+  write(ea, v3);
+  EXPECT_THROW(read_map_file(ea), FormatError);  // a future version
+}
+
 TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
-  const MapFileContent whole = read_map_file(path);  // 40 x 40 m of cells
+  MapFileContent whole = read_map_file(path);  // 40 x 40 m of cells
+  whole.info.type = MapType::ea_ndt;           // tiles keep what the labels mean
+  whole.info.label_space = LabelSpace::geometric;
   const auto tdir = dir / "tiles";
   const MapTilesInfo t = write_map_tiles(tdir, whole, 10.0);
   EXPECT_EQ(t.cells, whole.cells.size());
@@ -290,6 +358,7 @@ TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
   EXPECT_FALSE(is_tile_directory(path));
   MapTiles tiles(tdir);
   EXPECT_EQ(tiles.info().cells, whole.cells.size());
+  EXPECT_EQ(tiles.info().label_space, LabelSpace::geometric);
   EXPECT_EQ(tiles.load_around({0, 0}, 1000.0).cells.size(), whole.cells.size());
   // A window: exactly the cells of the tiles the disc touches (brute force over the cells).
   const Eigen::Vector2d c(-12.0, 3.0);
@@ -308,7 +377,10 @@ TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
   EXPECT_GT(expect, 0u);
   EXPECT_LT(expect, whole.cells.size() / 2);
   for (const StoredCell& s : w.cells) EXPECT_LE((s.mean.head<2>() - c).norm(), r + 10.0 * std::sqrt(2.0));
-  EXPECT_TRUE(tiles.load_around({500, 500}, 10).cells.empty());
+  EXPECT_EQ(w.info.label_space, LabelSpace::geometric);
+  const MapFileContent none = tiles.load_around({500, 500}, 10);
+  EXPECT_TRUE(none.cells.empty());
+  EXPECT_EQ(none.info.label_space, LabelSpace::geometric);
   EXPECT_THROW(write_map_tiles(dir / "t0", whole, 0.0), InvalidArgument);
 
   // A corrupt index or a missing tile is refused, naming the file.

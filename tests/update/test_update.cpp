@@ -6,10 +6,12 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <optional>
 
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/update/map_update.hpp"
 #include "test_data.hpp"
@@ -65,9 +67,11 @@ PointCloud cast(const Eigen::Vector3d& origin, const std::vector<Box>& boxes) {
   return c;
 }
 
-/// Writes a sequence of `n` scans along x (0.2 m apart, 10 Hz) in SemanticKITTI layout.
-void write_sequence(const fs::path& dir, int n, bool new_scene) {
+/// Writes a sequence of `n` scans along x (0.2 m apart, 10 Hz) in SemanticKITTI layout; with
+/// `labels`, every point is labelled `building` (50).
+void write_sequence(const fs::path& dir, int n, bool new_scene, bool labels = false) {
   fs::create_directories(dir / "velodyne");
+  if (labels) fs::create_directories(dir / "labels");
   std::vector<Eigen::Isometry3d> poses;
   std::string times;
   for (int i = 0; i < n; ++i) {
@@ -80,7 +84,12 @@ void write_sequence(const fs::path& dir, int n, bool new_scene) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = origin;
     poses.push_back(T);
-    io::write_kitti_bin(dir / "velodyne" / fmt::format("{:06d}.bin", i), cast(origin, boxes));
+    const PointCloud scan = cast(origin, boxes);
+    io::write_kitti_bin(dir / "velodyne" / fmt::format("{:06d}.bin", i), scan);
+    if (labels) {
+      io::write_labels(dir / "labels" / fmt::format("{:06d}.label", i),
+                       std::vector<std::uint32_t>(scan.size(), 50));
+    }
     times += fmt::format("{:.6f}\n", 0.1 * i);
   }
   io::write_kitti_poses(dir / "poses.txt", poses);
@@ -138,4 +147,47 @@ TEST(MapUpdate, RemovesDemolishedAddsBuiltAndIgnoresTheMovingCar) {
   EXPECT_EQ(rep.removed + rep.kept, rep.cells_before);
   EXPECT_GE(rep.added, built_after / 2);
   EXPECT_GT(rep.rejected_transient, 0u);
+}
+
+TEST(MapUpdate, NewCellsTakeTheScansClassesOnlyInTheMapsLabelSpace) {
+  // An EA-NDT map updated with labelled scans: the new wall's cells carry the scans' class in a
+  // semantic map, and no class in a map of the geometric labeller's classes (whose 50 means
+  // "planar", not "building"). The old cells keep their labels either way.
+  const test::TempDir root("update_labels");
+  write_sequence(root / "old", 40, false);
+  write_sequence(root / "new", 40, true, true);
+  const io::KittiSequence old_seq(root / "old"), new_seq(root / "new");
+  std::vector<std::size_t> frames(40);
+  for (std::size_t i = 0; i < frames.size(); ++i) frames[i] = i;
+  map::NdtMap old_map{map::NdtMapConfig{}};
+  for (const std::size_t i : frames) old_map.insert(old_seq.scan(i), old_seq.T_lidar0_lidar(i));
+  map::MapFileContent old = map::to_map_file_content(old_map);
+  old.info.type = map::MapType::ea_ndt;
+  for (auto& c : old.cells) c.label = 40;
+  update::MapUpdateConfig cfg;
+  cfg.num_threads = 1;
+  map::ScanFilter filter;
+  filter.keep_labels = true;
+  const auto new_wall_labels = [&](map::LabelSpace space) {
+    old.info.label_space = space;
+    update::MapUpdateReport rep;
+    const map::MapFileContent out = update::update_map(old, new_seq, frames, cfg, filter, &rep);
+    EXPECT_EQ(out.info.label_space, space);
+    std::map<std::uint32_t, std::size_t> labels;
+    for (std::size_t i = out.cells.size() - rep.added; i < out.cells.size(); ++i) {
+      if (inside(out.cells[i].mean, kBuilt, 0.3))
+        ++labels[map::unpack_label_vector(out.cells[i].label).top()];
+    }
+    for (std::size_t i = 0; i + rep.added < out.cells.size(); ++i)
+      EXPECT_EQ(out.cells[i].label, 40u);
+    return labels;
+  };
+  const auto semantic = new_wall_labels(map::LabelSpace::semantic);
+  const auto geometric = new_wall_labels(map::LabelSpace::geometric);
+  ASSERT_EQ(semantic.size(), 1u);
+  EXPECT_EQ(semantic.begin()->first, 50u);
+  EXPECT_GT(semantic.begin()->second, 20u);
+  ASSERT_EQ(geometric.size(), 1u);
+  EXPECT_EQ(geometric.begin()->first, 0u);
+  EXPECT_EQ(geometric.begin()->second, semantic.begin()->second);
 }

@@ -42,6 +42,7 @@ struct EaNdtMap {
   double cell_size_m = 1.0;  ///< nominal cell size; also the search-grid leaf (§3.2.6)
   std::uint32_t min_points_per_cell = 5;
   double min_eigen_ratio = 0.01;
+  map::LabelSpace label_space = map::LabelSpace::semantic;  ///< of the voxels it was built from
   std::vector<EaCell> cells;
   std::vector<PrimitiveInfo> primitives;
 };

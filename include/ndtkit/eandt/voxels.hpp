@@ -9,14 +9,15 @@
 
 #include <array>
 #include <cstdint>
-#include <span>
 #include <map>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/core/voxel_key.hpp"
 #include "ndtkit/map/cell_stats.hpp"
+#include "ndtkit/map/label_vector.hpp"
 
 namespace ndtkit::eandt {
 
@@ -49,10 +50,14 @@ class SemanticVoxels {
   std::map<std::uint16_t, ClassVoxels>& mutable_classes() { return classes_; }
   std::size_t points() const;
   std::size_t voxels() const;
+  /// What the classes mean: semantic (the scans' labels) unless relabel_geometric made them.
+  map::LabelSpace label_space() const { return label_space_; }
+  void set_label_space(map::LabelSpace s) { label_space_ = s; }
 
  private:
   double voxel_m_;
   double inv_;
+  map::LabelSpace label_space_ = map::LabelSpace::semantic;
   std::map<std::uint16_t, ClassVoxels> classes_;
 };
 

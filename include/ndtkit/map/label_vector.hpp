@@ -12,8 +12,39 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <string>
+
+#include "ndtkit/core/error.hpp"
 
 namespace ndtkit::map {
+
+/// What the classes of a map's label vectors mean; stored in the map file (map_file.hpp), so that
+/// a reader need not guess it from the labels.
+enum class LabelSpace : std::uint32_t {
+  unstated = 0,   ///< NDT maps (no labels), and every version-1 map file
+  semantic = 1,   ///< SemanticKITTI classes of labelled scans
+  geometric = 2,  ///< the geometric labeller's four classes (eandt/geometric_labeller.hpp)
+};
+
+inline const char* to_string(LabelSpace s) {
+  switch (s) {
+    case LabelSpace::semantic:
+      return "semantic";
+    case LabelSpace::geometric:
+      return "geometric";
+    case LabelSpace::unstated:
+      break;
+  }
+  return "unstated";
+}
+
+/// "unstated", "semantic" or "geometric"; InvalidArgument otherwise.
+inline LabelSpace parse_label_space(const std::string& s) {
+  for (LabelSpace v : {LabelSpace::unstated, LabelSpace::semantic, LabelSpace::geometric}) {
+    if (s == to_string(v)) return v;
+  }
+  throw InvalidArgument("label space must be unstated, semantic or geometric, got '" + s + "'");
+}
 
 struct LabelVector {
   std::uint8_t class_a = 0, class_b = 0;

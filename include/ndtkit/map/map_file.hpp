@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The versioned binary map file shared by NDT and EA-NDT maps.
 //
-// Layout (little endian): an 80-byte header, the frame name, then `cells` records.
-//   0  char[8] magic "NDTKITMP"     8 u32 version (1)      12 u32 type (1 ndt, 2 ea-ndt)
+// Layout (little endian): an 88-byte header, the frame name, then `cells` records.
+//   0  char[8] magic "NDTKITMP"     8 u32 version (2)      12 u32 type (1 ndt, 2 ea-ndt)
 //   16 u32 cell_bytes (44 | 48)    20 u32 frame length    24 f64 cell_size_m
 //   32 f64[3] origin (map frame)   56 u64 cell count      64 u32 min_points_per_cell
 //   68 f32 min_eigen_ratio         72 u32 CRC-32 of the cell records
-//   76 u32 CRC-32 of bytes 0..75 and the frame name
+//   76 u32 CRC-32 of bytes 0..75, 80..87 and the frame name
+//   80 u32 label space (LabelSpace) 84 u32 reserved, 0
+// Version 1 (still read) ends the header at byte 80, without the label space.
 // Cell record, 4-byte values as in seed 001 Eq. 8: x y z (mean relative to origin, m), intensity,
 // covariance upper triangle xx xy xz yy yz zz (m^2), point count (u32); EA-NDT adds a u32 label.
 #pragma once
@@ -18,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 
 namespace ndtkit::map {
@@ -26,8 +29,9 @@ enum class MapType : std::uint32_t { ndt = 1, ea_ndt = 2 };
 
 const char* to_string(MapType t);
 
-inline constexpr std::uint32_t kMapFileVersion = 1;
-inline constexpr std::size_t kMapHeaderBytes = 80;
+inline constexpr std::uint32_t kMapFileVersion = 2;
+inline constexpr std::size_t kMapHeaderBytes = 88;    ///< version 2
+inline constexpr std::size_t kMapHeaderBytesV1 = 80;  ///< version 1
 /// Bytes per stored cell by seed 001 Eq. 8.
 constexpr std::uint32_t cell_bytes(MapType t) { return t == MapType::ndt ? 44u : 48u; }
 
@@ -41,6 +45,7 @@ struct MapFileInfo {
   std::uint32_t cell_bytes = 44;
   std::uint32_t min_points_per_cell = 5;
   float min_eigen_ratio = 0.01f;
+  LabelSpace label_space = LabelSpace::unstated;
   std::uint64_t file_bytes = 0;  ///< total size on disk
 };
 
@@ -74,8 +79,8 @@ struct MapFileContent {
 /// filled from the content.
 void write_map_file(const std::filesystem::path& path, const MapFileContent& content);
 
-/// Reads and checks a map file: magic, version, type, sizes, both checksums. FormatError names the
-/// file and the problem.
+/// Reads and checks a map file of version 1 or 2: magic, version, type, label space, sizes, both
+/// checksums. FormatError names the file and the problem.
 MapFileContent read_map_file(const std::filesystem::path& path);
 
 /// Saves the cells of `map` that have at least min_points_per_cell points.

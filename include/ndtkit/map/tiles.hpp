@@ -29,6 +29,7 @@ struct MapTilesInfo {
   double cell_size_m = 1.0;
   double tile_size_m = 100.0;
   std::string frame = "map";
+  LabelSpace label_space = LabelSpace::unstated;  ///< optional in the index: older ones lack it
   std::uint64_t cells = 0;
   std::vector<MapTile> tiles;
 };

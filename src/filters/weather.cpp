@@ -28,7 +28,8 @@ class Grid {
  public:
   Grid(const std::vector<Eigen::Vector3f>& pts, float cell) : inv_(1.0f / cell) {
     const std::size_t n = pts.size();
-    std::vector<std::uint32_t> cell_of(n);
+    std::vector<std::uint32_t>& cell_of = cell_of_;
+    cell_of.resize(n);
     std::vector<std::uint32_t> count;
     cells_.reserve(n / 2 + 1);
     for (std::size_t i = 0; i < n; ++i) {
@@ -46,31 +47,30 @@ class Grid {
     pts_.resize(n);
     for (std::size_t i = 0; i < n; ++i) pts_[count[cell_of[i]]++] = pts[i];
   }
-  /// Number of points within `radius` of p, counting up to `enough`. Only the cells that the
-  /// sphere's bounding box touches are visited, the point's own cell first (most neighbours are
-  /// there, and counting stops at `enough`): the count, and so the decision, is exact.
-  int count_within(const Eigen::Vector3f& p, float radius, int enough) const {
-    const Eigen::Vector3d pd = p.cast<double>();
-    const double reach = radius * (1.0 + 1e-6) + 1e-6;  // float distances round
-    const VoxelCoord c = voxel_coord(pd, inv_);
-    const VoxelCoord lo = voxel_coord(Eigen::Vector3d(pd.array() - reach), inv_);
-    const VoxelCoord hi = voxel_coord(Eigen::Vector3d(pd.array() + reach), inv_);
+  /// Number of points within `radius` of point `k`, counting up to `enough`. Only the cells
+  /// that the sphere's bounding box touches are visited, the point's own cell first (most
+  /// neighbours are there, and counting stops at `enough`): the count, and so the decision, is
+  /// exact.
+  int count_within(std::size_t k, const Eigen::Vector3f& p, float radius, int enough) const {
     const float r2 = radius * radius;
     int n = 0;
-    const auto visit = [&](const VoxelCoord& v) {
-      const auto it = cells_.find(pack_voxel(v));
-      if (it == cells_.end()) return false;
-      for (std::uint32_t k = start_[it->second], e = start_[it->second + 1]; k < e; ++k) {
-        if ((pts_[k] - p).squaredNorm() < r2 && ++n >= enough) return true;
+    const auto scan = [&](std::uint32_t cell) {
+      for (std::uint32_t i = start_[cell], e = start_[cell + 1]; i < e; ++i) {
+        if ((pts_[i] - p).squaredNorm() < r2 && ++n >= enough) return true;
       }
       return false;
     };
-    if (visit(c)) return n;
+    const std::uint32_t home = cell_of_[k];
+    if (scan(home)) return n;
+    const Eigen::Vector3d pd = p.cast<double>();
+    const double reach = radius * (1.0 + 1e-6) + 1e-6;  // float distances round
+    const VoxelCoord lo = voxel_coord(Eigen::Vector3d(pd.array() - reach), inv_);
+    const VoxelCoord hi = voxel_coord(Eigen::Vector3d(pd.array() + reach), inv_);
     for (int x = lo.x(); x <= hi.x(); ++x)
       for (int y = lo.y(); y <= hi.y(); ++y)
         for (int z = lo.z(); z <= hi.z(); ++z) {
-          const VoxelCoord v(x, y, z);
-          if (v != c && visit(v)) return n;
+          const auto it = cells_.find(pack_voxel(VoxelCoord(x, y, z)));
+          if (it != cells_.end() && it->second != home && scan(it->second)) return n;
         }
     return n;
   }
@@ -79,6 +79,7 @@ class Grid {
   float inv_;
   std::vector<Eigen::Vector3f> pts_;  ///< grouped by cell
   std::vector<std::uint32_t> start_;  ///< cell c holds pts_[start_[c], start_[c + 1])
+  std::vector<std::uint32_t> cell_of_;                                ///< the cell of input point k
   tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> cells_;  ///< key -> c
 };
 
@@ -145,7 +146,7 @@ std::vector<std::uint8_t> dror_keep(const PointCloud& scan, const DrorConfig& cf
         if (quick >= cfg.min_neighbours) continue;
         ++acc.exact;
         const int enough = cfg.min_neighbours + 1;  // the point finds itself
-        if (grid.count_within(near[k], radius, enough) < enough) {
+        if (grid.count_within(k, near[k], radius, enough) < enough) {
           keep[near_index[k]] = 0;
           ++acc.removed;
         }

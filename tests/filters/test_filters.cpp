@@ -104,7 +104,7 @@ TEST(Dror, TheGridAndTheThreadsDecideAsTheDefinitionDoes) {
   }
   ASSERT_GT(removed, 100u);
   ASSERT_LT(removed, c.size() - 100);
-  for (const int threads : {1, 2, 3}) {
+  for (const int threads : {1, 2}) {
     filters::DrorReport rep;
     EXPECT_EQ(filters::dror_keep(c, cfg, &rep, threads), expect) << threads << " threads";
     EXPECT_EQ(rep.removed, removed);

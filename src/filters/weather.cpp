@@ -23,13 +23,12 @@ namespace ndtkit::filters {
 namespace {
 
 /// Near points grouped by grid cell (a counting sort through the cell table, stable: storage
-/// order within a cell), one hash lookup per visited cell.
+/// order within a cell). A query finds its own cell without a lookup and hashes only the others.
 class Grid {
  public:
   Grid(const std::vector<Eigen::Vector3f>& pts, float cell) : inv_(1.0f / cell) {
     const std::size_t n = pts.size();
-    std::vector<std::uint32_t>& cell_of = cell_of_;
-    cell_of.resize(n);
+    cell_of_.resize(n);
     std::vector<std::uint32_t> count;
     cells_.reserve(n / 2 + 1);
     for (std::size_t i = 0; i < n; ++i) {
@@ -37,7 +36,7 @@ class Grid {
           cells_.try_emplace(pack_voxel(voxel_coord(pts[i].cast<double>(), inv_)),
                              static_cast<std::uint32_t>(count.size()));
       if (inserted) count.push_back(0);
-      cell_of[i] = it->second;
+      cell_of_[i] = it->second;
       ++count[it->second];
     }
     start_.resize(count.size() + 1);
@@ -45,10 +44,10 @@ class Grid {
     for (std::size_t c = 0; c < count.size(); ++c) start_[c + 1] = start_[c] + count[c];
     std::copy(start_.begin(), start_.end() - 1, count.begin());  // next free slot per cell
     pts_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) pts_[count[cell_of[i]]++] = pts[i];
+    for (std::size_t i = 0; i < n; ++i) pts_[count[cell_of_[i]]++] = pts[i];
   }
-  /// Number of points within `radius` of point `k`, counting up to `enough`. Only the cells
-  /// that the sphere's bounding box touches are visited, the point's own cell first (most
+  /// Number of points within `radius` of point `k` (at `p`), counting up to `enough`. Only the
+  /// cells that the sphere's bounding box touches are visited, the point's own cell first (most
   /// neighbours are there, and counting stops at `enough`): the count, and so the decision, is
   /// exact.
   int count_within(std::size_t k, const Eigen::Vector3f& p, float radius, int enough) const {

@@ -100,11 +100,12 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
           {"time_cells_s", er.time_cells_s}};
 }
 
-/// A map file's name, type and size keys (seed 001 Eq. 8 and on disk), as `map build` and
-/// `map info` print them.
+/// A map file's name, type, label space and size keys (seed 001 Eq. 8 and on disk), as
+/// `map build` and `map info` print them.
 nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) {
   return {{"map", path},
           {"type", map::to_string(info.type)},
+          {"label_space", map::to_string(info.label_space)},
           {"cells", info.cells},
           {"cell_bytes", info.cell_bytes},
           {"bytes", info.file_bytes},
@@ -162,7 +163,6 @@ void run_info(const std::string& path, bool json) {
   const map::MapFileInfo& info = content.info;
   nlohmann::json j = size_json(path, info);
   j.update({{"version", info.version},
-            {"label_space", map::to_string(info.label_space)},
             {"frame", info.frame},
             {"min_points_per_cell", info.min_points_per_cell},
             {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}});

@@ -42,6 +42,7 @@
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/map/build.hpp"
+#include "ndtkit/map/scan_source.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
 
@@ -103,14 +104,6 @@ Eigen::Isometry3d parse_pose(const std::string& text) {
   return lie::pose_from_xyzrpy(v[0], v[1], v[2], lie::rad(v[3]), lie::rad(v[4]), lie::rad(v[5]));
 }
 
-/// Labels of moving classes dropped, as both paths see the scan.
-PointCloud static_points(const PointCloud& scan) {
-  std::vector<std::uint8_t> keep(scan.size(), 1);
-  if (scan.has_labels())
-    for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
-  return select(scan, keep);
-}
-
 /// --track: ndtkit's Localizer and PCL's NDT tracking the same scans from the same start.
 std::vector<Series> track(const NdtTarget& target,
                           pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
@@ -138,7 +131,7 @@ std::vector<Series> track(const NdtTarget& target,
   Eigen::Isometry3d T = T0, motion = motion0, prev = T0 * motion0.inverse();
   for (const auto f : frames) {
     const Eigen::Isometry3d guess = f == frames.front() ? T0 : prev * motion;
-    const auto pts = prepare_p2d_source(static_points(seq.scan(f)), SourceConfig{});
+    const auto pts = prepare_p2d_source(map::without_transient(seq.scan(f)), SourceConfig{});
     auto src = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
     for (const auto& q : pts) src->push_back(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())));
     ndt.setInputSource(src);
@@ -168,7 +161,7 @@ std::vector<Series> single(const NdtTarget& target,
   const SourceConfig sc;
   const Eigen::Isometry3d single_perturb = parse_pose(kSinglePerturb);
   for (const auto f : frames) {
-    PointCloud scan = static_points(seq.scan(f));
+    PointCloud scan = map::without_transient(seq.scan(f));
     const Eigen::Isometry3d gt = seq.T_lidar0_lidar(f);
     if (scan.has_time() && f + 1 < seq.size()) {
       scan = deskewed(scan, gt.inverse() * seq.T_lidar0_lidar(f + 1), 0.1);

@@ -105,18 +105,22 @@ std::vector<std::uint8_t> dror_keep(const PointCloud& scan, const DrorConfig& cf
   };
   std::vector<Eigen::Vector3f> near;
   std::vector<std::uint32_t> near_index;
+  std::vector<float> near_range;  // |p|, m
   const float max_r = static_cast<float>(cfg.max_range_m);
   const float margin = max_r + 1.01f * radius_at(cfg.max_range_m);  // the farthest neighbours
   near.reserve(scan.size());
   near_index.reserve(scan.size());
+  near_range.reserve(scan.size());
   for (std::uint32_t i = 0; i < scan.size(); ++i) {
     if (!scan.xyz[i].allFinite()) {
       keep[i] = 0;
       continue;
     }
-    if (scan.xyz[i].squaredNorm() < margin * margin) {
+    const float r2 = scan.xyz[i].squaredNorm();
+    if (r2 < margin * margin) {
       near.push_back(scan.xyz[i]);
       near_index.push_back(i);
+      near_range.push_back(std::sqrt(r2));
     }
   }
   struct Counts {
@@ -128,7 +132,7 @@ std::vector<std::uint8_t> dror_keep(const PointCloud& scan, const DrorConfig& cf
     // Each point's test reads the grid only: the decisions are the same for any thread count.
     const auto test = [&](const tbb::blocked_range<std::size_t>& range, Counts acc) {
       for (std::size_t k = range.begin(); k != range.end(); ++k) {
-        const float r = near[k].norm();
+        const float r = near_range[k];
         if (r >= max_r) continue;
         ++acc.tested;
         const float radius = radius_at(r);

@@ -192,6 +192,9 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
         }
     return false;
   };
+  // A scan's classes are semantic: they label new cells only of a map in that label space (a
+  // geometric map's new cells stay unlabelled, and match every class).
+  const bool label_new_cells = ea && old.info.label_space != map::LabelSpace::geometric;
   std::vector<std::pair<std::uint64_t, Candidate>> sorted(candidates.begin(), candidates.end());
   std::sort(sorted.begin(), sorted.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -216,10 +219,7 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     s.count = static_cast<std::uint32_t>(c.count);
     s.intensity =
         cand.intensity_n > 0 ? static_cast<float>(cand.intensity_sum / cand.intensity_n) : 0.0f;
-    // A scan's classes are semantic: they label new cells only of a map in that label space
-    // (a geometric map's new cells stay unlabelled, and match every class).
-    if (ea && old.info.label_space != map::LabelSpace::geometric && cand.vote_count > 0 &&
-        cand.vote < 256) {
+    if (label_new_cells && cand.vote_count > 0 && cand.vote < 256) {
       map::LabelVector lv;
       lv.class_a = static_cast<std::uint8_t>(cand.vote);
       lv.share_a = 1.0f;

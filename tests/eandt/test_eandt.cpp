@@ -12,6 +12,7 @@
 #include "ndtkit/eandt/geometric_labeller.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
+#include "ndtkit/map/scan_source.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/sim/labels.hpp"
@@ -545,12 +546,7 @@ TEST(EaNdtRealData, KittiMapIsSmallLabelledAndPositionsAScan) {
   }
   // Class-matched D2D of scan 15 (2 m source cells per class) from a 0.5 m / 2 deg error.
   const registration::NdtTarget target = registration::make_target(ea);
-  PointCloud scan = seq.scan(15);
-  std::vector<std::uint8_t> keep(scan.size());
-  for (std::size_t i = 0; i < scan.size(); ++i) {
-    keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
-  }
-  scan = select(scan, keep);
+  const PointCloud scan = map::without_transient(seq.scan(15));
   registration::SourceConfig sc;
   sc.split_by_class = true;
   const auto source = registration::prepare_d2d_source(scan, sc, map::NdtMapConfig{});
@@ -579,13 +575,9 @@ TEST_F(SimulatedScene, ClassMatchedD2dPositionsANewSweepOnTheMap) {
   T.translation() = Eigen::Vector3d(1.5, 1.0, 1.8);
   T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   std::mt19937_64 rng(99);
-  PointCloud scan = sim::simulate_sweep(rc, scene_->world, nullptr, nullptr,
-                                        [&](double) { return T; }, 0.0, lidar, sim::Weather{}, rng);
-  std::vector<std::uint8_t> keep(scan.size());
-  for (std::size_t i = 0; i < scan.size(); ++i) {
-    keep[i] = !map::is_transient_class(Label::semantic(scan.label[i]));
-  }
-  scan = select(scan, keep);
+  const PointCloud scan = map::without_transient(sim::simulate_sweep(
+      rc, scene_->world, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, sim::Weather{},
+      rng));
   registration::SourceConfig sc;
   sc.split_by_class = true;
   for (const double cell : {1.0, 2.0, 4.0}) {

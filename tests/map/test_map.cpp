@@ -47,6 +47,10 @@ std::vector<char> io_bytes(const std::filesystem::path& p) {
   return std::vector<char>(std::istreambuf_iterator<char>(in), {});
 }
 
+void write_bytes(const std::filesystem::path& p, const std::vector<char>& b) {
+  std::ofstream(p, std::ios::binary | std::ios::trunc).write(b.data(), b.size());
+}
+
 /// A square patch of (n x n) points at height z over x in [10.05, 10.95], y in [0.05, 0.95]:
 /// inside one 1 m cell, 10 m ahead of a sensor at the origin.
 PointCloud patch(int n, double z) {
@@ -252,9 +256,7 @@ TEST_F(MapFileTest, RoundTripIs44BytesPerCell) {
 
 TEST_F(MapFileTest, CorruptionTruncationAndGarbageAreRefused) {
   auto bytes = io_bytes(path);
-  const auto write = [&](const std::vector<char>& b) {
-    std::ofstream(path, std::ios::binary | std::ios::trunc).write(b.data(), b.size());
-  };
+  const auto write = [&](const std::vector<char>& b) { write_bytes(path, b); };
   const auto expect_error = [&](const char* what) {
     try {
       read_map_file(path);
@@ -299,9 +301,6 @@ TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   EXPECT_EQ(parse_label_space(to_string(LabelSpace::semantic)), LabelSpace::semantic);
   EXPECT_THROW(parse_label_space("kitti"), InvalidArgument);
 
-  const auto write = [](const std::filesystem::path& p, const std::vector<char>& b) {
-    std::ofstream(p, std::ios::binary | std::ios::trunc).write(b.data(), b.size());
-  };
   const auto header_crc = [](std::vector<char>& b, std::size_t header_bytes) {
     const auto* u = reinterpret_cast<const Bytef*>(b.data());
     const std::uint32_t frame_len = *reinterpret_cast<const std::uint32_t*>(b.data() + 20);
@@ -317,7 +316,7 @@ TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   v1[8] = 1;
   header_crc(v1, kMapHeaderBytesV1);
   const auto old = dir / "v1.ndtmap";
-  write(old, v1);
+  write_bytes(old, v1);
   const MapFileContent one = read_map_file(old);
   EXPECT_EQ(one.info.version, 1u);
   EXPECT_EQ(one.info.label_space, LabelSpace::unstated);
@@ -329,7 +328,7 @@ TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   const auto expect_error = [&](std::vector<char> b, std::size_t at, const char* what) {
     b[at] = 7;
     header_crc(b, kMapHeaderBytes);
-    write(ea, b);
+    write_bytes(ea, b);
     try {
       read_map_file(ea);
       FAIL() << "accepted " << what;
@@ -342,7 +341,7 @@ TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   expect_error(v2, 84, "non-zero reserved bytes");
   std::vector<char> v3 = v2;
   v3[8] = 3;
-  write(ea, v3);
+  write_bytes(ea, v3);
   EXPECT_THROW(read_map_file(ea), FormatError);  // a future version
 }
 

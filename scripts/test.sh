@@ -64,6 +64,14 @@ else
   cp -r build/ci-sim/june/{velodyne,poses.txt,times.txt,calib.txt} build/ci-sim/no-gnss/
   expect_error "gnss_ppk.txt does not exist" ./build/apps/ndtkit odometry \
     --sequence build/ci-sim/no-gnss --gnss ppk -o build/ci-sim/no-gnss.tum
+  # An unreadable scan in a drive is a dropped frame: localize names it, goes on, keeps the rest.
+  rm -rf build/ci-sim/torn && cp -r build/ci-sim/june build/ci-sim/torn
+  head -c 1000 build/ci-sim/june/velodyne/000001.bin > build/ci-sim/torn/velodyne/000001.bin
+  ./build/apps/ndtkit localize --map build/ci-sim/f.ndtmap --sequence build/ci-sim/torn \
+    -o build/ci-sim/torn.tum --report build/ci-sim/torn.json > build/ci-sim/torn.log 2>&1
+  grep -q "scan 1 skipped: .*000001.bin" build/ci-sim/torn.log
+  grep -q '"skipped": 1' build/ci-sim/torn.json
+  (($(grep -vc '^#' build/ci-sim/torn.tum) == $(ls build/ci-sim/june/velodyne | wc -l) - 1))
   ./build/apps/ndtkit experiment localmap --scenario suburban --duration 1 --columns 360 \
     --out build/ci-localmap --json | grep -q '"ndt_keyframes"'
   if [[ -x build/bench/ndtkit_bench_occupancy ]]; then

@@ -242,16 +242,32 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   traj.frame = window.frame();
   nlohmann::json scans = nlohmann::json::array();
   std::size_t ok = 0, recovered = 0, degenerate = 0;
+  nlohmann::json skipped = nlohmann::json::array();  // scans that could not be read
   std::vector<double> times;
   auto last = std::chrono::steady_clock::now();
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const std::size_t f = frames[k];
     const double t = stamp_of(f);
     std::optional<localization::GyroMotion> gm;
-    if (!gyro.empty() && k > 0) {
+    if (!gyro.empty() && !traj.poses.empty()) {  // from the last positioned scan
       gm = io::gyro_motion(gyro, prev_t, t, 0.1);
     }
-    const auto est = loc.step(seq.scan(f), t, fix_at(fixes, t), gm);
+    // An unreadable scan is a dropped frame: the vehicle goes on from its prediction, and the
+    // run keeps every estimate made so far. The log and the report name the file and the problem.
+    std::optional<PointCloud> raw;
+    const auto skip = [&](const Error& e) {
+      spdlog::warn("scan {} skipped: {}", f, e.what());
+      skipped.push_back({{"frame", f}, {"stamp", t}, {"error", e.what()}});
+    };
+    try {
+      raw = seq.scan(f);
+    } catch (const IoError& e) {
+      skip(e);
+    } catch (const FormatError& e) {
+      skip(e);
+    }
+    if (!raw) continue;
+    const auto est = loc.step(*raw, t, fix_at(fixes, t), gm);
     if (auto next = window.poll(est.T_map_lidar.translation())) loc.set_map(std::move(next));
     prev_t = t;
     traj.stamps.push_back(t);
@@ -284,22 +300,39 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
       last = now;
     }
   }
+  if (traj.poses.empty()) {
+    throw FormatError(
+        fmt::format("{}: none of the {} scans could be read", o.sequence, frames.size()));
+  }
   io::write_tum(o.output, traj);
   const auto pct = [&](double q) { return eval::percentile(times, q); };
   // The first scan corrects the initial pose (wider bounds and, for D2D with source cells larger
   // than the map's, a first stage with map-sized ones): tracking is judged on the scans after it
   // too.
   const std::vector<double> tracking(times.begin() + std::min<std::size_t>(1, times.size()), times.end());
-  const nlohmann::json report{{"map", o.map}, {"sequence", o.sequence}, {"method", o.method},
-                              {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},
-                              {"scans", frames.size()}, {"ok", ok}, {"recovered", recovered},
-                              {"degenerate", degenerate}, {"median_ms", pct(0.5)},
-                              {"p95_ms", pct(0.95)}, {"first_ms", times.empty() ? 0.0 : times.front()},
-                              {"p95_tracking_ms", tracking.empty() ? 0.0 : eval::percentile(tracking, 0.95)},
-                              {"tiles", window.stats()}, {"per_scan", scans}};
+  const nlohmann::json report{
+      {"map", o.map},
+      {"sequence", o.sequence},
+      {"method", o.method},
+      {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},
+      {"scans", frames.size()},
+      {"ok", ok},
+      {"recovered", recovered},
+      {"skipped", skipped.size()},
+      {"skipped_scans", skipped},
+      {"degenerate", degenerate},
+      {"median_ms", pct(0.5)},
+      {"p95_ms", pct(0.95)},
+      {"first_ms", times.empty() ? 0.0 : times.front()},
+      {"p95_tracking_ms", tracking.empty() ? 0.0 : eval::percentile(tracking, 0.95)},
+      {"tiles", window.stats()},
+      {"per_scan", scans}};
   if (!o.report.empty()) io::write_file_atomic(o.report, report.dump(2) + "\n");
-  spdlog::info("{} of {} scans registered ({} after recovery), median {:.1f} ms, p95 {:.1f} ms -> {}",
-               ok, frames.size(), recovered, pct(0.5), pct(0.95), o.output);
+  spdlog::info(
+      "{} of {} scans registered ({} after recovery{}), median {:.1f} ms, p95 {:.1f} ms -> {}", ok,
+      frames.size(), recovered,
+      skipped.empty() ? "" : fmt::format(", {} unreadable and skipped", skipped.size()), pct(0.5),
+      pct(0.95), o.output);
   nlohmann::json summary = report;
   summary.erase("per_scan");
   return summary;

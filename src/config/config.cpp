@@ -6,9 +6,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include "ndtkit/core/error.hpp"
 
@@ -320,7 +322,7 @@ void load_section(const YAML::Node& root, const char* name, Section& s) {
   Loader loader{node, name, {}};
   visit(s, loader);
   for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("(not a name)");
     if (std::find(loader.seen.begin(), loader.seen.end(), key) == loader.seen.end()) {
       throw ConfigError(fmt::format("{}.{}: unknown key", name, key));
     }
@@ -367,12 +369,14 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
   }
   if (root.IsNull()) return;
   if (!root.IsMap()) throw ConfigError(fmt::format("{}: top level must be a mapping", origin));
+  static constexpr std::array<std::string_view, 11> kSections = {
+      "map",    "source", "registration", "eandt",    "odometry",    "loops",
+      "georef", "ndtom",  "update",       "localmap", "localization"};
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    if (key != "map" && key != "source" && key != "registration" && key != "eandt" &&
-        key != "odometry" && key != "loops" && key != "georef" && key != "ndtom" &&
-        key != "update" && key != "localmap" && key != "localization") {
-      throw ConfigError(fmt::format("{}: unknown key", key));
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("(not a name)");
+    if (std::find(kSections.begin(), kSections.end(), key) == kSections.end()) {
+      throw ConfigError(fmt::format("{}: {}: unknown key (the sections are {})", origin, key,
+                                    fmt::join(kSections, ", ")));
     }
   }
   try {

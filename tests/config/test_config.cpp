@@ -45,7 +45,12 @@ TEST(Config, PartialOverrideKeepsDefaults) {
 
 TEST(Config, ErrorsNameTheKey) {
   EXPECT_NE(error_of("map:\n  cell_size: 1\n").find("map.cell_size: unknown key"), std::string::npos);
-  EXPECT_NE(error_of("mapp: {}\n").find("mapp: unknown key"), std::string::npos);
+  EXPECT_NE(error_of("mapp: {}\n").find("test.yaml: mapp: unknown key (the sections are map, "),
+            std::string::npos);
+  EXPECT_NE(error_of("[a, b]: 1\n").find("test.yaml: (not a name): unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of("map:\n  [x]: 1\n").find("test.yaml: map.(not a name): unknown key"),
+            std::string::npos);
   EXPECT_NE(error_of("registration:\n  max_iterations: many\n").find("registration.max_iterations"),
             std::string::npos);
   EXPECT_NE(error_of("registration:\n  neighbourhood: 5\n").find("registration.neighbourhood"),

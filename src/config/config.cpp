@@ -125,6 +125,8 @@ void visit(georef::GeorefConfig& c, V& v) {
   v("gyro_sigma_deg", c.gyro_sigma_deg, "gyro edges between consecutive scans (sigma, deg; 0 = none)");
   v("gnss_min_sigma_m", c.gnss_min_sigma_m, "GNSS prior sigma floor, m");
   v("gnss_vertical_factor", c.gnss_vertical_factor, "GNSS priors: vertical sigma = this x the fix's sigma");
+  v("start_attitude_sigma_deg", c.start_attitude_sigma_deg,
+    "GNSS/INS attitude of the first scan, sigma; held only where the fixes lie on a line, deg");
   v("gnss_huber_sigmas", c.graph.gnss_huber_sigmas, "GNSS priors: Huber kink, sigmas");
   v("loop_cauchy", c.graph.loop_cauchy, "loop edges: Cauchy scale, whitened units");
   v("graph_max_iterations", c.graph.max_iterations, "pose graph solver iterations");

@@ -4,7 +4,11 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
@@ -13,6 +17,23 @@
 
 namespace ndtkit::georef {
 namespace {
+
+/// How well positions with noise `sigma_m` fix a rotation fitted to them: about the axis of
+/// their least in-plane spread, the angle is known to about sigma / sqrt(n lambda_2), rad
+/// (lambda_2: the middle eigenvalue of their covariance). On a straight stretch lambda_2 is the
+/// noise alone, and any roll about the line fits the positions equally well.
+double rotation_sigma_rad(const std::vector<Eigen::Vector3d>& pts, double sigma_m) {
+  if (pts.size() < 3) return std::numeric_limits<double>::infinity();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
+  cov /= static_cast<double>(pts.size());
+  const double lambda2 =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(1);
+  return sigma_m / std::sqrt(std::max(lambda2, 1e-300) * static_cast<double>(pts.size()));
+}
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -86,6 +107,9 @@ void GeorefConfig::validate() const {
     throw ConfigError("georef: odometry sigma floors must be > 0");
   if (!(gnss_min_sigma_m > 0.0)) throw ConfigError("georef.gnss_min_sigma_m must be > 0");
   if (!(gnss_vertical_factor > 0.0)) throw ConfigError("georef.gnss_vertical_factor must be > 0");
+  if (!(start_attitude_sigma_deg > 0.0)) {
+    throw ConfigError("georef.start_attitude_sigma_deg must be > 0");
+  }
   if (!(gyro_sigma_deg >= 0.0)) throw ConfigError("georef.gyro_sigma_deg must be >= 0");
   if (!valid_thread_count(num_threads)) {
     throw ConfigError("georef.num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
@@ -216,23 +240,41 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
   const std::vector<RelativeEdge> odo_edges = odometry_edges(r, cfg);
   const std::vector<RotationEdge> gyro = gyro_edges(imu, r.stamps, cfg.gyro_sigma_deg);
 
-  // 3. A first fusion without loops gives the loop candidates' initial guesses.
+  // 3. A first fusion without loops gives the loop candidates' initial guesses. The odometry,
+  // anchored at the first GNSS/INS pose, is first fitted to the fixes: rotated too where the
+  // fixes fix a rotation to kMaxFitRotationSigmaDeg, else only moved. There (a straight stretch,
+  // or under 3 fixes) any roll about the line fits the fixes as well, and a 2 s drive of the
+  // simulation came out rolled by 136-155 deg; the GNSS/INS attitude of the first scan then
+  // holds the graphs' orientation (test Georef.AStraightDriveKeepsItsOrientationWithGnss).
   t0 = std::chrono::steady_clock::now();
   std::vector<Eigen::Isometry3d> guess = odom_world;
+  std::vector<AttitudePrior> attitude;
   if (with_gnss && !priors.empty()) {
     std::vector<Eigen::Vector3d> from, to;
+    std::vector<double> sigmas;
     for (const auto& p : priors) {
       from.push_back(odom_world[p.node].translation());
       to.push_back(p.position);
+      sigmas.push_back(p.sigma_m);
     }
-    if (from.size() >= 3) {
+    constexpr double kMaxFitRotationSigmaDeg = 0.5;
+    std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+    const bool rotate =
+        rotation_sigma_rad(to, sigmas[sigmas.size() / 2]) < lie::rad(kMaxFitRotationSigmaDeg);
+    if (rotate) {
       const Eigen::Affine3d A = eval::umeyama(from, to, false);
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.linear() = A.linear();
       T.translation() = A.translation();
       for (auto& P : guess) P = T * P;
+    } else {
+      Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < from.size(); ++i) shift += to[i] - from[i];
+      shift /= static_cast<double>(from.size());
+      for (auto& P : guess) P.translation() += shift;
+      attitude.push_back({0, T_world_odom.linear(), lie::rad(cfg.start_attitude_sigma_deg)});
     }
-    guess = optimize_pose_graph(guess, odo_edges, priors, cfg.graph, gyro).poses;
+    guess = optimize_pose_graph(guess, odo_edges, priors, cfg.graph, gyro, attitude).poses;
   }
   double graph_ms = ms_since(t0);
 
@@ -253,7 +295,7 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
   r.graph_loops = optimize_pose_graph(odom_world, edges, {}, cfg.graph, gyro);
   r.variants.push_back({"graph_loops", r.graph_loops.poses});
   if (with_gnss && !priors.empty()) {
-    r.graph_gnss = optimize_pose_graph(guess, edges, priors, cfg.graph, gyro);
+    r.graph_gnss = optimize_pose_graph(guess, edges, priors, cfg.graph, gyro, attitude);
     r.variants.push_back({"graph_gnss", r.graph_gnss.poses});
   }
   r.graph_ms = graph_ms + ms_since(t0);

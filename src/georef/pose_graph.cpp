@@ -50,6 +50,19 @@ struct RotationCost {
   }
 };
 
+/// Attitude residual e_r = 2 vec(q_prior^-1 q) / sigma.
+struct AttitudeCost {
+  Eigen::Quaterniond q_prior;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* q, T* res) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q_n(q);
+    const Eigen::Quaternion<T> dq = q_prior.template cast<T>().conjugate() * q_n;
+    for (int i = 0; i < 3; ++i) res[i] = T(2.0) * dq.vec()[i] * T(inv_sigma);
+    return true;
+  }
+};
+
 struct PositionCost {
   Eigen::Vector3d z;
   double inv_sigma, inv_sigma_up;
@@ -81,7 +94,8 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
                                     const std::vector<RelativeEdge>& edges,
                                     const std::vector<PositionPrior>& priors,
                                     const PoseGraphConfig& config,
-                                    const std::vector<RotationEdge>& rotations) {
+                                    const std::vector<RotationEdge>& rotations,
+                                    const std::vector<AttitudePrior>& attitudes) {
   config.validate();
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = initial.size();
@@ -114,6 +128,15 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
     auto* cost = new ceres::AutoDiffCostFunction<RotationCost, 3, 4, 4>(
         new RotationCost{Eigen::Quaterniond(e.R_from_to).normalized(), 1.0 / e.sigma_rad});
     problem.AddResidualBlock(cost, nullptr, q[e.from].coeffs().data(), q[e.to].coeffs().data());
+  }
+  for (const AttitudePrior& a : attitudes) {
+    if (a.node >= n)
+      throw InvalidArgument("pose graph: an attitude prior names a node that does not exist");
+    if (!(a.sigma_rad > 0.0))
+      throw InvalidArgument("pose graph: an attitude prior's sigma must be > 0");
+    auto* cost = new ceres::AutoDiffCostFunction<AttitudeCost, 3, 4>(
+        new AttitudeCost{Eigen::Quaterniond(a.R_world_node).normalized(), 1.0 / a.sigma_rad});
+    problem.AddResidualBlock(cost, nullptr, q[a.node].coeffs().data());
   }
   for (const PositionPrior& pr : priors) {
     if (pr.node >= n) throw InvalidArgument("pose graph: a prior names a node that does not exist");

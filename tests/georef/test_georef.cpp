@@ -328,3 +328,26 @@ TEST(Georef, SimulatedDriveChainAndEntropySanity) {
   EXPECT_LT(e_truth, score(r.find("gnss_ins")->poses));
   EXPECT_LT(e_truth, score(r.find("graph_gnss")->poses));
 }
+
+TEST(Georef, AStraightDriveKeepsItsOrientationWithGnss) {
+  // 2 s of the suburban drive, about 20 m of straight road: the GNSS fixes lie on a line, and
+  // fitting the odometry to them by a rotation would leave the roll about the road to noise
+  // (it came out 136 deg off before the fit checked how well the fixes fix a rotation).
+  const auto tmp = write_short_drive("georef_straight", 2.0);
+  const std::filesystem::path& dir = *tmp;
+  const io::KittiSequence seq(dir);
+  GeorefConfig cfg;
+  cfg.num_threads = 2;
+  const GeorefResult r =
+      georeference(seq, io::read_gnss(dir / "gnss_ppk.txt"), io::read_imu(dir / "imu.txt"), cfg);
+  ASSERT_NE(r.find("graph_gnss"), nullptr);
+  const auto& truth = seq.lidar_poses();
+  const auto& est = r.find("graph_gnss")->poses;
+  ASSERT_EQ(est.size(), truth.size());
+  for (std::size_t k = 0; k < est.size(); ++k) {
+    const double deg = Eigen::AngleAxisd(truth[k].linear().transpose() * est[k].linear()).angle() *
+                       180.0 / std::numbers::pi;
+    EXPECT_LT(deg, 1.0) << "scan " << k;
+  }
+  EXPECT_LT(ate(truth, est), 0.1);
+}

@@ -38,6 +38,15 @@ struct RotationEdge {
   double sigma_rad = 1e-4;
 };
 
+/// A measured attitude of one node, R_world_node (the GNSS/INS one: tilt from the
+/// accelerometer, heading from the track), isotropic sigma in rad. It holds the orientation of
+/// a graph whose position priors cannot: fixes on a straight line leave the roll about it free.
+struct AttitudePrior {
+  std::size_t node = 0;
+  Eigen::Matrix3d R_world_node = Eigen::Matrix3d::Identity();
+  double sigma_rad = 1e-2;
+};
+
 struct PoseGraphConfig {
   /// GNSS priors: Huber loss whose kink lies at this many sigmas (outlier fixes, jumps).
   double gnss_huber_sigmas = 3.0;
@@ -56,12 +65,13 @@ struct PoseGraphResult {
   double time_ms = 0.0;
 };
 
-/// Minimises the whitened edge and prior residuals from `initial`. With no prior the first node
-/// is held fixed (the gauge); with priors every node moves.
+/// Minimises the whitened edge and prior residuals from `initial`. With no position prior the
+/// first node is held fixed (the gauge); with them every node moves.
 PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initial,
                                     const std::vector<RelativeEdge>& edges,
                                     const std::vector<PositionPrior>& priors,
                                     const PoseGraphConfig& config = {},
-                                    const std::vector<RotationEdge>& rotations = {});
+                                    const std::vector<RotationEdge>& rotations = {},
+                                    const std::vector<AttitudePrior>& attitudes = {});
 
 }  // namespace ndtkit::georef

@@ -80,10 +80,19 @@ else
   fi
   # Georeferencing: the chain and its Table 2 on the short drive, the entropy of its poses.
   ./build/apps/ndtkit sim --scenario suburban --duration 2 --lidar hdl64 -o build/ci-geo > /dev/null
-  ./build/apps/ndtkit georef --sequence build/ci-geo/february -o build/ci-geo/out --no-cloud \
+  ./build/apps/ndtkit georef --sequence build/ci-geo/february -o build/ci-geo/out \
     --scan-stride 5 --json | grep -q '"best": "graph_gnss"'
   test -s build/ci-geo/out/poses.tum
   test -s build/ci-geo/out/table2.md
+  # Its accumulated cloud builds both maps; a cloud takes no scan options.
+  ./build/apps/ndtkit map build --cloud build/ci-geo/out/cloud.pcd -o build/ci-geo/cloud.ndtmap \
+    --json | grep -q '"cloud": "build/ci-geo/out/cloud.pcd"'
+  ./build/apps/ndtkit map build --cloud build/ci-geo/out/cloud.pcd --type ea-ndt \
+    -o build/ci-geo/cloud-ea.ndtmap --json | grep -q '"label_space": "semantic"'
+  expect_error "apply to --sequence only" ./build/apps/ndtkit map build \
+    --cloud build/ci-geo/out/cloud.pcd --weather-filter dror -o build/ci-geo/x.ndtmap
+  expect_error "either --sequence DIR or --cloud FILE" ./build/apps/ndtkit map build \
+    --cloud build/ci-geo/out/cloud.pcd --sequence build/ci-geo/february -o build/ci-geo/x.ndtmap
   ./build/apps/ndtkit entropy --sequence build/ci-geo/february --poses build/ci-geo/out/poses.tum \
     --scan-stride 5 --json | grep -q '"mme"'
   ./build/apps/ndtkit map build --sequence build/ci-geo/february --poses build/ci-geo/out/poses.tum \

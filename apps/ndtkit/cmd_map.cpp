@@ -17,6 +17,7 @@
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_file.hpp"
+#include "ndtkit/map/scan_source.hpp"
 #include "ndtkit/map/tiles.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/update/map_update.hpp"
@@ -28,6 +29,7 @@ struct BuildOptions {
   CommonOptions common;
   std::string sequence, frames = "0:", type = "ndt", output, labeller = "auto", dump;
   std::string weather_filter = "none";
+  std::string cloud, cloud_frame = "map";  ///< --cloud: a posed cloud instead of a sequence
   PosesOption poses;
   double cell_size = 0.0;
 };
@@ -54,18 +56,50 @@ map::ScanFilter scan_filter(const BuildOptions& o, const config::Config& cfg) {
   return filter;
 }
 
-/// Builds the EA-NDT map, writes it (and the stage dumps), returns its JSON extras.
+/// --labeller: the geometric labeller, or the input's own labels (auto: when it has them).
+bool use_geometric_labels(const BuildOptions& o, bool labelled) {
+  return o.labeller == "geometric" || (o.labeller == "auto" && !labelled);
+}
+
+/// The EA-NDT map's 10 cm voxels from the scans of a sequence.
+eandt::SemanticVoxels sequence_voxels(const BuildOptions& o, const config::Config& cfg,
+                                      const io::KittiSequence& seq,
+                                      const std::vector<std::size_t>& frames,
+                                      map::BuildReport& rep) {
+  const eandt::Labeller labeller = use_geometric_labels(o, seq.has_labels())
+                                       ? eandt::Labeller::geometric
+                                       : eandt::Labeller::truth;
+  return eandt::aggregate_scans(seq, frames, cfg.eandt, scan_filter(o, cfg), labeller,
+                                cfg.registration.num_threads, &rep, progress_logger());
+}
+
+/// The EA-NDT map's 10 cm voxels from a cloud already in the map frame (e.g. OUT/cloud.pcd of
+/// ndtkit georef): its labels, with the transient classes dropped as from scans, or the
+/// geometric labeller's.
+eandt::SemanticVoxels cloud_voxels(const BuildOptions& o, const config::Config& cfg,
+                                   PointCloud cloud) {
+  const bool geometric = use_geometric_labels(o, cloud.has_labels());
+  if (!geometric && !cloud.has_labels()) {
+    throw InvalidArgument(o.cloud +
+                          ": EA-NDT with true labels needs a label field; use "
+                          "--labeller geometric");
+  }
+  if (geometric) {
+    cloud.label.clear();
+  } else {
+    cloud = map::without_transient(cloud);
+  }
+  eandt::SemanticVoxels voxels(cfg.eandt.voxel_m);
+  voxels.insert(cloud);
+  return geometric ? eandt::relabel_geometric(std::move(voxels), {}) : voxels;
+}
+
+/// Builds the EA-NDT map of `voxels`, writes it in `frame` (and the stage dumps), returns its
+/// JSON extras.
 nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
-                        const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
-                        map::BuildReport& rep) {
-  const bool geometric = o.labeller == "geometric" || (o.labeller == "auto" && !seq.has_labels());
-  const eandt::Labeller labeller = geometric ? eandt::Labeller::geometric : eandt::Labeller::truth;
-  const map::ScanFilter filter = scan_filter(o, cfg);
-  const auto t0 = std::chrono::steady_clock::now();
-  const eandt::SemanticVoxels voxels =
-      eandt::aggregate_scans(seq, frames, cfg.eandt, filter, labeller,
-                             cfg.registration.num_threads, &rep, progress_logger());
-  const double t_agg = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                        const eandt::SemanticVoxels& voxels, const std::string& frame,
+                        double t_agg) {
+  const bool geometric = voxels.label_space() == map::LabelSpace::geometric;
   spdlog::info("  {} voxels of {} m in {} classes ({} labels), {:.2f} s", voxels.voxels(),
                cfg.eandt.voxel_m, voxels.classes().size(), geometric ? "geometric" : "true", t_agg);
   eandt::EaNdtReport er;
@@ -74,7 +108,9 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
                                                 &er, o.dump.empty() ? nullptr : &dump);
   spdlog::info("  {} instances -> {} planes, {} cylinders, {} scattered -> {} cells", er.instances,
                er.planes, er.cylinders, er.scattered, er.cells);
-  eandt::save_ea_ndt_map(o.output, m);
+  map::MapFileContent content = eandt::to_map_file_content(m);
+  content.info.frame = frame;
+  map::write_map_file(o.output, content);
   if (!o.dump.empty()) {
     std::filesystem::create_directories(o.dump);
     std::vector<std::int32_t> sem(dump.semantic.begin(), dump.semantic.end());
@@ -120,22 +156,56 @@ void run_build(const BuildOptions& o) {
     cfg.eandt.cell_size_m = o.cell_size;
   }
   cfg.validate();
-  io::KittiSequence seq(o.sequence);
-  apply_poses(o.poses, seq);
-  if (!seq.has_poses()) throw InvalidArgument(o.sequence + ": map build needs poses.txt or --poses");
-  const auto frames = io::parse_frame_range(o.frames, seq.size());
+  if (o.sequence.empty() == o.cloud.empty()) {
+    throw InvalidArgument("map build: give either --sequence DIR or --cloud FILE");
+  }
   const bool ea = o.type == "ea-ndt";
-  spdlog::info("building {} map from {} scans of {} at {} m", o.type, frames.size(), o.sequence,
-               ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m);
-  const auto t0 = std::chrono::steady_clock::now();
+  const double cell_m = ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m;
   map::BuildReport rep;
   nlohmann::json extra = nlohmann::json::object();
-  if (ea) {
-    extra = build_ea(o, cfg, seq, frames, rep);
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!o.cloud.empty()) {
+    // A cloud is already in the map frame and has no sensor origin: no poses, no frame
+    // selection, no range gate, no DROR (its radius follows the range from the sensor).
+    if (!o.poses.file.empty() || o.frames != "0:" || o.weather_filter != "none") {
+      throw InvalidArgument("--poses, --frames and --weather-filter apply to --sequence only: " +
+                            o.cloud + " is a cloud in the map frame");
+    }
+    io::CloudReadReport read;
+    PointCloud cloud = io::read_cloud(o.cloud, &read);
+    if (cloud.empty()) throw FormatError(o.cloud + ": no finite points");
+    cloud.frame = o.cloud_frame;
+    rep.points_in = read.points_read;
+    rep.dropped_non_finite = read.dropped_non_finite;
+    spdlog::info("building {} map from {} ({} points{}) at {} m", o.type, o.cloud, cloud.size(),
+                 cloud.has_labels() ? ", labelled" : "", cell_m);
+    if (ea) {
+      const eandt::SemanticVoxels voxels = cloud_voxels(o, cfg, std::move(cloud));
+      rep.points_used = voxels.points();
+      extra = build_ea(o, cfg, voxels, o.cloud_frame, seconds_since(t0));
+    } else {
+      if (cloud.has_labels()) cloud = map::without_transient(cloud);  // as from scans
+      rep.points_used = cloud.size();
+      map::save_ndt_map(o.output, map::build_ndt_map(cloud, cfg.map));
+    }
   } else {
-    const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
-                                             cfg.registration.num_threads, &rep, progress_logger());
-    map::save_ndt_map(o.output, m);
+    io::KittiSequence seq(o.sequence);
+    apply_poses(o.poses, seq);
+    if (!seq.has_poses()) {
+      throw InvalidArgument(o.sequence + ": map build needs poses.txt or --poses");
+    }
+    const auto frames = io::parse_frame_range(o.frames, seq.size());
+    spdlog::info("building {} map from {} scans of {} at {} m", o.type, frames.size(), o.sequence,
+                 cell_m);
+    if (ea) {
+      const eandt::SemanticVoxels voxels = sequence_voxels(o, cfg, seq, frames, rep);
+      extra = build_ea(o, cfg, voxels, "lidar0", seconds_since(t0));
+    } else {
+      const map::NdtMap m =
+          map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
+                             cfg.registration.num_threads, &rep, progress_logger());
+      map::save_ndt_map(o.output, m);
+    }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const map::MapFileInfo info = map::read_map_file(o.output).info;
@@ -153,6 +223,7 @@ void run_build(const BuildOptions& o) {
               {"dropped_non_finite", rep.dropped_non_finite},
               {"time_s", secs},
               {"points_per_s", rep.points_in / secs}});
+    if (!o.cloud.empty()) j["cloud"] = o.cloud;
     j.update(extra);
     std::cout << j.dump(2) << "\n";
   }
@@ -329,9 +400,14 @@ void register_map(CLI::App& app) {
   auto* map_cmd = app.add_subcommand("map", "build and inspect NDT maps");
   map_cmd->require_subcommand(1);
   auto bo = std::make_shared<BuildOptions>();
-  auto* build = map_cmd->add_subcommand("build", "build a map from a posed scan sequence");
-  build->add_option("--sequence", bo->sequence, "sequence directory (SemanticKITTI layout)")
-      ->required();
+  auto* build = map_cmd->add_subcommand(
+      "build", "build a map from a posed scan sequence or from a cloud in the map frame");
+  build->add_option("--sequence", bo->sequence, "sequence directory (SemanticKITTI layout)");
+  build->add_option("--cloud", bo->cloud,
+                    "instead of --sequence: a cloud in the map frame (.pcd or .ply; x y z, "
+                    "intensity and label when present), e.g. OUT/cloud.pcd of ndtkit georef");
+  build->add_option("--cloud-frame", bo->cloud_frame,
+                    "--cloud: the name of its frame, stored in the map file (default map)");
   build->add_option("--frames", bo->frames, "A:B[:STEP], B exclusive (default: all)");
   build->add_option("--type", bo->type, "map type")->check(CLI::IsMember({"ndt", "ea-ndt"}));
   build->add_option("--cell-size", bo->cell_size, "cell size, metres (default: config)");

@@ -58,11 +58,18 @@ CloudScore score_cloud(const io::KittiSequence& seq, const std::vector<Eigen::Is
 nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref, const std::vector<Eigen::Isometry3d>& est) {
   eval::PosePairs p{ref, est};
   const auto pos = eval::evaluate_positioning(p, Eigen::Isometry3d::Identity(), 1.0);
-  eval::PosePairs a = p;
-  eval::align_se3(a);
-  const auto al = eval::evaluate_positioning(a, Eigen::Isometry3d::Identity(), 1.0);
-  return {{"ate_pos_m", pos.ate_pos_m}, {"ate_rot_deg", pos.ate_rot_deg},
-          {"ate_pos_se3_m", al.ate_pos_m}, {"ate_rot_se3_deg", al.ate_rot_deg}};
+  nlohmann::json j{{"ate_pos_m", pos.ate_pos_m},
+                   {"ate_rot_deg", pos.ate_rot_deg},
+                   {"ate_pos_se3_m", nullptr},
+                   {"ate_rot_se3_deg", nullptr}};
+  if (p.ref.size() >= 3) {  // fewer poses do not determine an alignment: null
+    eval::PosePairs a = p;
+    eval::align_se3(a);
+    const auto al = eval::evaluate_positioning(a, Eigen::Isometry3d::Identity(), 1.0);
+    j["ate_pos_se3_m"] = al.ate_pos_m;
+    j["ate_rot_se3_deg"] = al.ate_rot_deg;
+  }
+  return j;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -114,6 +114,10 @@ PosePairs matched(const io::Trajectory& ref, const io::Trajectory& est, double m
 }
 
 void align_se3(PosePairs& p) {
+  if (p.ref.size() < 3) {
+    throw InvalidArgument("SE(3) alignment needs at least 3 associated poses, got " +
+                          std::to_string(p.ref.size()));
+  }
   std::vector<Eigen::Vector3d> from, to;
   for (std::size_t i = 0; i < p.ref.size(); ++i) {
     from.push_back(p.est[i].translation());

@@ -3,6 +3,7 @@
 
 #include <random>
 
+#include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
 #include "ndtkit/eval/metrics.hpp"
@@ -49,6 +50,14 @@ TEST(Eval, UmeyamaRecoversAKnownTransform) {
   for (auto& p : b) p = 2.5 * p;
   Eigen::Affine3d S = umeyama(a, b, true);
   EXPECT_NEAR(S.linear().determinant(), 2.5 * 2.5 * 2.5, 1e-6);
+  // An SE(3) alignment of fewer than 3 pose pairs is not determined: refused, saying why.
+  PosePairs two{{T, T}, {T, T}};
+  try {
+    align_se3(two);
+    FAIL() << "aligned 2 poses";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 3 associated poses, got 2"), std::string::npos);
+  }
 }
 
 TEST(Eval, PositioningEquationsAndSuccess) {

@@ -42,6 +42,7 @@ struct PosePairs {
 PosePairs matched(const io::Trajectory& ref, const io::Trajectory& est, double max_diff_s = 0.01);
 
 /// The SE(3) Umeyama alignment of est onto ref positions, applied to est (left-multiplied).
+/// InvalidArgument with fewer than 3 pairs (the alignment is not determined).
 void align_se3(PosePairs& p);
 
 /// APE, translation part: |t(ref_i^-1 est_i)| per pose.

@@ -149,6 +149,59 @@ nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) 
           {"cell_size_m", info.cell_size_m}};
 }
 
+/// Writes the map of a cloud in the map frame (--cloud); returns the EA-NDT JSON extras. A cloud
+/// has no sensor origin: no poses, no frame selection, no range gate, no DROR (its radius
+/// follows the range from the sensor).
+nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg,
+                                map::BuildReport& rep) {
+  if (!o.poses.file.empty() || o.frames != "0:" || o.weather_filter != "none") {
+    throw InvalidArgument("--poses, --frames and --weather-filter apply to --sequence only: " +
+                          o.cloud + " is a cloud in the map frame");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  io::CloudReadReport read;
+  PointCloud cloud = io::read_cloud(o.cloud, &read);
+  if (cloud.empty()) throw FormatError(o.cloud + ": no finite points");
+  cloud.frame = o.cloud_frame;
+  rep.points_in = read.points_read;
+  rep.dropped_non_finite = read.dropped_non_finite;
+  const bool ea = o.type == "ea-ndt";
+  spdlog::info("building {} map from {} ({} points{}) at {} m", o.type, o.cloud, cloud.size(),
+               cloud.has_labels() ? ", labelled" : "",
+               ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m);
+  if (ea) {
+    const eandt::SemanticVoxels voxels = cloud_voxels(o, cfg, std::move(cloud));
+    rep.points_used = voxels.points();
+    return build_ea(o, cfg, voxels, o.cloud_frame, seconds_since(t0));
+  }
+  if (cloud.has_labels()) cloud = map::without_transient(cloud);  // as from scans
+  rep.points_used = cloud.size();
+  map::save_ndt_map(o.output, map::build_ndt_map(cloud, cfg.map));
+  return nlohmann::json::object();
+}
+
+/// Writes the map of a posed scan sequence (--sequence); returns the EA-NDT JSON extras.
+nlohmann::json build_from_sequence(const BuildOptions& o, const config::Config& cfg,
+                                   map::BuildReport& rep) {
+  const auto t0 = std::chrono::steady_clock::now();
+  io::KittiSequence seq(o.sequence);
+  apply_poses(o.poses, seq);
+  if (!seq.has_poses())
+    throw InvalidArgument(o.sequence + ": map build needs poses.txt or --poses");
+  const auto frames = io::parse_frame_range(o.frames, seq.size());
+  const bool ea = o.type == "ea-ndt";
+  spdlog::info("building {} map from {} scans of {} at {} m", o.type, frames.size(), o.sequence,
+               ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m);
+  if (ea) {
+    const eandt::SemanticVoxels voxels = sequence_voxels(o, cfg, seq, frames, rep);
+    return build_ea(o, cfg, voxels, "lidar0", seconds_since(t0));
+  }
+  const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
+                                           cfg.registration.num_threads, &rep, progress_logger());
+  map::save_ndt_map(o.output, m);
+  return nlohmann::json::object();
+}
+
 void run_build(const BuildOptions& o) {
   config::Config cfg = load(o.common);
   if (o.cell_size > 0.0) {
@@ -159,54 +212,10 @@ void run_build(const BuildOptions& o) {
   if (o.sequence.empty() == o.cloud.empty()) {
     throw InvalidArgument("map build: give either --sequence DIR or --cloud FILE");
   }
-  const bool ea = o.type == "ea-ndt";
-  const double cell_m = ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m;
   map::BuildReport rep;
-  nlohmann::json extra = nlohmann::json::object();
   const auto t0 = std::chrono::steady_clock::now();
-  if (!o.cloud.empty()) {
-    // A cloud is already in the map frame and has no sensor origin: no poses, no frame
-    // selection, no range gate, no DROR (its radius follows the range from the sensor).
-    if (!o.poses.file.empty() || o.frames != "0:" || o.weather_filter != "none") {
-      throw InvalidArgument("--poses, --frames and --weather-filter apply to --sequence only: " +
-                            o.cloud + " is a cloud in the map frame");
-    }
-    io::CloudReadReport read;
-    PointCloud cloud = io::read_cloud(o.cloud, &read);
-    if (cloud.empty()) throw FormatError(o.cloud + ": no finite points");
-    cloud.frame = o.cloud_frame;
-    rep.points_in = read.points_read;
-    rep.dropped_non_finite = read.dropped_non_finite;
-    spdlog::info("building {} map from {} ({} points{}) at {} m", o.type, o.cloud, cloud.size(),
-                 cloud.has_labels() ? ", labelled" : "", cell_m);
-    if (ea) {
-      const eandt::SemanticVoxels voxels = cloud_voxels(o, cfg, std::move(cloud));
-      rep.points_used = voxels.points();
-      extra = build_ea(o, cfg, voxels, o.cloud_frame, seconds_since(t0));
-    } else {
-      if (cloud.has_labels()) cloud = map::without_transient(cloud);  // as from scans
-      rep.points_used = cloud.size();
-      map::save_ndt_map(o.output, map::build_ndt_map(cloud, cfg.map));
-    }
-  } else {
-    io::KittiSequence seq(o.sequence);
-    apply_poses(o.poses, seq);
-    if (!seq.has_poses()) {
-      throw InvalidArgument(o.sequence + ": map build needs poses.txt or --poses");
-    }
-    const auto frames = io::parse_frame_range(o.frames, seq.size());
-    spdlog::info("building {} map from {} scans of {} at {} m", o.type, frames.size(), o.sequence,
-                 cell_m);
-    if (ea) {
-      const eandt::SemanticVoxels voxels = sequence_voxels(o, cfg, seq, frames, rep);
-      extra = build_ea(o, cfg, voxels, "lidar0", seconds_since(t0));
-    } else {
-      const map::NdtMap m =
-          map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
-                             cfg.registration.num_threads, &rep, progress_logger());
-      map::save_ndt_map(o.output, m);
-    }
-  }
+  const nlohmann::json extra =
+      o.cloud.empty() ? build_from_sequence(o, cfg, rep) : build_from_cloud(o, cfg, rep);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const map::MapFileInfo info = map::read_map_file(o.output).info;
   if (rep.dropped_non_finite > 0) {

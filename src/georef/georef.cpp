@@ -35,6 +35,46 @@ double rotation_sigma_rad(const std::vector<Eigen::Vector3d>& pts, double sigma_
   return sigma_m / std::sqrt(std::max(lambda2, 1e-300) * static_cast<double>(pts.size()));
 }
 
+struct FitToFixes {
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<AttitudePrior> attitude;  ///< what holds the graphs' orientation (may be none)
+};
+
+/// The odometry, anchored at the first GNSS/INS pose (attitude R_world_start), fitted to the
+/// fixes: rotated too where the fixes fix a rotation to kMaxFitRotationSigmaDeg, else only
+/// moved. There (a straight stretch, or under 3 fixes) any roll about the line fits the fixes as
+/// well: a 2 s drive of the simulation came out rolled by 136-155 deg. The GNSS/INS attitude of
+/// the first scan then holds the graphs' orientation (test
+/// Georef.AStraightDriveKeepsItsOrientationWithGnss).
+FitToFixes fit_to_fixes(const std::vector<Eigen::Isometry3d>& odom_world,
+                        const std::vector<PositionPrior>& priors,
+                        const Eigen::Matrix3d& R_world_start, const GeorefConfig& cfg) {
+  constexpr double kMaxFitRotationSigmaDeg = 0.5;
+  FitToFixes out{odom_world, {}};
+  std::vector<Eigen::Vector3d> from, to;
+  std::vector<double> sigmas;
+  for (const auto& p : priors) {
+    from.push_back(odom_world[p.node].translation());
+    to.push_back(p.position);
+    sigmas.push_back(p.sigma_m);
+  }
+  std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+  if (rotation_sigma_rad(to, sigmas[sigmas.size() / 2]) < lie::rad(kMaxFitRotationSigmaDeg)) {
+    const Eigen::Affine3d A = eval::umeyama(from, to, false);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = A.linear();
+    T.translation() = A.translation();
+    for (auto& P : out.poses) P = T * P;
+    return out;
+  }
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < from.size(); ++i) shift += to[i] - from[i];
+  shift /= static_cast<double>(from.size());
+  for (auto& P : out.poses) P.translation() += shift;
+  out.attitude.push_back({0, R_world_start, lie::rad(cfg.start_attitude_sigma_deg)});
+  return out;
+}
+
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -240,41 +280,14 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
   const std::vector<RelativeEdge> odo_edges = odometry_edges(r, cfg);
   const std::vector<RotationEdge> gyro = gyro_edges(imu, r.stamps, cfg.gyro_sigma_deg);
 
-  // 3. A first fusion without loops gives the loop candidates' initial guesses. The odometry,
-  // anchored at the first GNSS/INS pose, is first fitted to the fixes: rotated too where the
-  // fixes fix a rotation to kMaxFitRotationSigmaDeg, else only moved. There (a straight stretch,
-  // or under 3 fixes) any roll about the line fits the fixes as well, and a 2 s drive of the
-  // simulation came out rolled by 136-155 deg; the GNSS/INS attitude of the first scan then
-  // holds the graphs' orientation (test Georef.AStraightDriveKeepsItsOrientationWithGnss).
+  // 3. A first fusion without loops gives the loop candidates' initial guesses.
   t0 = std::chrono::steady_clock::now();
   std::vector<Eigen::Isometry3d> guess = odom_world;
   std::vector<AttitudePrior> attitude;
   if (with_gnss && !priors.empty()) {
-    std::vector<Eigen::Vector3d> from, to;
-    std::vector<double> sigmas;
-    for (const auto& p : priors) {
-      from.push_back(odom_world[p.node].translation());
-      to.push_back(p.position);
-      sigmas.push_back(p.sigma_m);
-    }
-    constexpr double kMaxFitRotationSigmaDeg = 0.5;
-    std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
-    const bool rotate =
-        rotation_sigma_rad(to, sigmas[sigmas.size() / 2]) < lie::rad(kMaxFitRotationSigmaDeg);
-    if (rotate) {
-      const Eigen::Affine3d A = eval::umeyama(from, to, false);
-      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      T.linear() = A.linear();
-      T.translation() = A.translation();
-      for (auto& P : guess) P = T * P;
-    } else {
-      Eigen::Vector3d shift = Eigen::Vector3d::Zero();
-      for (std::size_t i = 0; i < from.size(); ++i) shift += to[i] - from[i];
-      shift /= static_cast<double>(from.size());
-      for (auto& P : guess) P.translation() += shift;
-      attitude.push_back({0, T_world_odom.linear(), lie::rad(cfg.start_attitude_sigma_deg)});
-    }
-    guess = optimize_pose_graph(guess, odo_edges, priors, cfg.graph, gyro, attitude).poses;
+    const FitToFixes fit = fit_to_fixes(odom_world, priors, T_world_odom.linear(), cfg);
+    attitude = fit.attitude;
+    guess = optimize_pose_graph(fit.poses, odo_edges, priors, cfg.graph, gyro, attitude).poses;
   }
   double graph_ms = ms_since(t0);
 

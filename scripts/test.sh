@@ -89,6 +89,7 @@ else
     --json | grep -q '"cloud": "build/ci-geo/out/cloud.pcd"'
   ./build/apps/ndtkit map build --cloud build/ci-geo/out/cloud.pcd --type ea-ndt \
     -o build/ci-geo/cloud-ea.ndtmap --json | grep -q '"label_space": "semantic"'
+  ./build/apps/ndtkit map info build/ci-geo/cloud-ea.ndtmap --json | grep -q '"frame": "map"'
   expect_error "apply to --sequence only" ./build/apps/ndtkit map build \
     --cloud build/ci-geo/out/cloud.pcd --weather-filter dror -o build/ci-geo/x.ndtmap
   expect_error "either --sequence DIR or --cloud FILE" ./build/apps/ndtkit map build \

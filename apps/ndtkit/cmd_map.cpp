@@ -57,8 +57,9 @@ map::ScanFilter scan_filter(const BuildOptions& o, const config::Config& cfg) {
 }
 
 /// --labeller: the geometric labeller, or the input's own labels (auto: when it has them).
-bool use_geometric_labels(const BuildOptions& o, bool labelled) {
-  return o.labeller == "geometric" || (o.labeller == "auto" && !labelled);
+eandt::Labeller labeller_for(const BuildOptions& o, bool labelled) {
+  const bool geometric = o.labeller == "geometric" || (o.labeller == "auto" && !labelled);
+  return geometric ? eandt::Labeller::geometric : eandt::Labeller::truth;
 }
 
 /// The EA-NDT map's 10 cm voxels from the scans of a sequence.
@@ -66,32 +67,9 @@ eandt::SemanticVoxels sequence_voxels(const BuildOptions& o, const config::Confi
                                       const io::KittiSequence& seq,
                                       const std::vector<std::size_t>& frames,
                                       map::BuildReport& rep) {
-  const eandt::Labeller labeller = use_geometric_labels(o, seq.has_labels())
-                                       ? eandt::Labeller::geometric
-                                       : eandt::Labeller::truth;
-  return eandt::aggregate_scans(seq, frames, cfg.eandt, scan_filter(o, cfg), labeller,
-                                cfg.registration.num_threads, &rep, progress_logger());
-}
-
-/// The EA-NDT map's 10 cm voxels from a cloud already in the map frame (e.g. OUT/cloud.pcd of
-/// ndtkit georef): its labels, with the transient classes dropped as from scans, or the
-/// geometric labeller's.
-eandt::SemanticVoxels cloud_voxels(const BuildOptions& o, const config::Config& cfg,
-                                   PointCloud cloud) {
-  const bool geometric = use_geometric_labels(o, cloud.has_labels());
-  if (!geometric && !cloud.has_labels()) {
-    throw InvalidArgument(o.cloud +
-                          ": EA-NDT with true labels needs a label field; use "
-                          "--labeller geometric");
-  }
-  if (geometric) {
-    cloud.label.clear();
-  } else {
-    cloud = map::without_transient(cloud);
-  }
-  eandt::SemanticVoxels voxels(cfg.eandt.voxel_m);
-  voxels.insert(cloud);
-  return geometric ? eandt::relabel_geometric(std::move(voxels), {}) : voxels;
+  return eandt::aggregate_scans(seq, frames, cfg.eandt, scan_filter(o, cfg),
+                                labeller_for(o, seq.has_labels()), cfg.registration.num_threads,
+                                &rep, progress_logger());
 }
 
 /// Builds the EA-NDT map of `voxels`, writes it in `frame` (and the stage dumps), returns its
@@ -104,13 +82,12 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
                cfg.eandt.voxel_m, voxels.classes().size(), geometric ? "geometric" : "true", t_agg);
   eandt::EaNdtReport er;
   eandt::StageDump dump;
-  const eandt::EaNdtMap m = eandt::build_ea_ndt(voxels, cfg.eandt, cfg.registration.num_threads,
-                                                &er, o.dump.empty() ? nullptr : &dump);
+  eandt::EaNdtMap m = eandt::build_ea_ndt(voxels, cfg.eandt, cfg.registration.num_threads, &er,
+                                          o.dump.empty() ? nullptr : &dump);
+  m.frame = frame;
   spdlog::info("  {} instances -> {} planes, {} cylinders, {} scattered -> {} cells", er.instances,
                er.planes, er.cylinders, er.scattered, er.cells);
-  map::MapFileContent content = eandt::to_map_file_content(m);
-  content.info.frame = frame;
-  map::write_map_file(o.output, content);
+  eandt::save_ea_ndt_map(o.output, m);
   if (!o.dump.empty()) {
     std::filesystem::create_directories(o.dump);
     std::vector<std::int32_t> sem(dump.semantic.begin(), dump.semantic.end());
@@ -170,7 +147,13 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
                cloud.has_labels() ? ", labelled" : "",
                ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m);
   if (ea) {
-    const eandt::SemanticVoxels voxels = cloud_voxels(o, cfg, std::move(cloud));
+    const eandt::Labeller labeller = labeller_for(o, cloud.has_labels());
+    eandt::SemanticVoxels voxels(cfg.eandt.voxel_m);
+    try {
+      voxels = eandt::aggregate_cloud(std::move(cloud), cfg.eandt, labeller);
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument(o.cloud + ": " + e.what());
+    }
     rep.points_used = voxels.points();
     return build_ea(o, cfg, voxels, o.cloud_frame, seconds_since(t0));
   }

@@ -316,6 +316,11 @@ struct Dumper {
   }
 };
 
+/// A mapping key as an error message names it (keys that are not scalars have no name).
+std::string key_name(const YAML::Node& key) {
+  return key.IsScalar() ? key.Scalar() : std::string("(not a name)");
+}
+
 template <typename Section>
 void load_section(const YAML::Node& root, const char* name, Section& s) {
   const YAML::Node node = root[name];
@@ -324,7 +329,7 @@ void load_section(const YAML::Node& root, const char* name, Section& s) {
   Loader loader{node, name, {}};
   visit(s, loader);
   for (const auto& kv : node) {
-    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("(not a name)");
+    const std::string key = key_name(kv.first);
     if (std::find(loader.seen.begin(), loader.seen.end(), key) == loader.seen.end()) {
       throw ConfigError(fmt::format("{}.{}: unknown key", name, key));
     }
@@ -375,7 +380,7 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
       "map",    "source", "registration", "eandt",    "odometry",    "loops",
       "georef", "ndtom",  "update",       "localmap", "localization"};
   for (const auto& kv : root) {
-    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("(not a name)");
+    const std::string key = key_name(kv.first);
     if (std::find(kSections.begin(), kSections.end(), key) == kSections.end()) {
       throw ConfigError(fmt::format("{}: {}: unknown key (the sections are {})", origin, key,
                                     fmt::join(kSections, ", ")));

@@ -398,11 +398,28 @@ SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
   return all;
 }
 
+SemanticVoxels aggregate_cloud(PointCloud cloud, const EaNdtConfig& cfg, Labeller labeller,
+                               const GeometricLabellerConfig& geo) {
+  if (labeller == Labeller::truth && !cloud.has_labels()) {
+    throw InvalidArgument(
+        "EA-NDT with true labels needs a labelled cloud; use the geometric labeller");
+  }
+  if (labeller == Labeller::geometric) {
+    cloud.label.clear();
+  } else {
+    cloud = map::without_transient(cloud);
+  }
+  SemanticVoxels voxels(cfg.voxel_m);
+  voxels.insert(cloud);
+  if (labeller == Labeller::geometric) return relabel_geometric(std::move(voxels), geo);
+  return voxels;
+}
+
 map::MapFileContent to_map_file_content(const EaNdtMap& m) {
   map::MapFileContent c;
   c.info.type = map::MapType::ea_ndt;
   c.info.cell_size_m = m.cell_size_m;
-  c.info.frame = "lidar0";
+  c.info.frame = m.frame;
   c.info.min_points_per_cell = m.min_points_per_cell;
   c.info.min_eigen_ratio = static_cast<float>(m.min_eigen_ratio);
   c.info.label_space = m.label_space;

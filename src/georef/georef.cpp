@@ -41,15 +41,14 @@ struct FitToFixes {
 };
 
 /// The odometry, anchored at the first GNSS/INS pose (attitude R_world_start), fitted to the
-/// fixes: rotated too where the fixes fix a rotation to kMaxFitRotationSigmaDeg, else only
-/// moved. There (a straight stretch, or under 3 fixes) any roll about the line fits the fixes as
-/// well: a 2 s drive of the simulation came out rolled by 136-155 deg. The GNSS/INS attitude of
-/// the first scan then holds the graphs' orientation (test
-/// Georef.AStraightDriveKeepsItsOrientationWithGnss).
+/// fixes: rotated too where the fixes know the rotation better than the first scan's GNSS/INS
+/// attitude does (cfg.start_attitude_sigma_deg), else only moved. There (a straight stretch, or
+/// under 3 fixes) any roll about the line fits the fixes as well: a 2 s drive of the simulation
+/// came out rolled by 136-155 deg. The GNSS/INS attitude of the first scan then holds the graphs'
+/// orientation (test Georef.AStraightDriveKeepsItsOrientationWithGnss).
 FitToFixes fit_to_fixes(const std::vector<Eigen::Isometry3d>& odom_world,
                         const std::vector<PositionPrior>& priors,
                         const Eigen::Matrix3d& R_world_start, const GeorefConfig& cfg) {
-  constexpr double kMaxFitRotationSigmaDeg = 0.5;
   FitToFixes out{odom_world, {}};
   std::vector<Eigen::Vector3d> from, to;
   std::vector<double> sigmas;
@@ -59,7 +58,8 @@ FitToFixes fit_to_fixes(const std::vector<Eigen::Isometry3d>& odom_world,
     sigmas.push_back(p.sigma_m);
   }
   std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
-  if (rotation_sigma_rad(to, sigmas[sigmas.size() / 2]) < lie::rad(kMaxFitRotationSigmaDeg)) {
+  const double attitude_sigma_rad = lie::rad(cfg.start_attitude_sigma_deg);
+  if (rotation_sigma_rad(to, sigmas[sigmas.size() / 2]) < attitude_sigma_rad) {
     const Eigen::Affine3d A = eval::umeyama(from, to, false);
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = A.linear();
@@ -71,7 +71,7 @@ FitToFixes fit_to_fixes(const std::vector<Eigen::Isometry3d>& odom_world,
   for (std::size_t i = 0; i < from.size(); ++i) shift += to[i] - from[i];
   shift /= static_cast<double>(from.size());
   for (auto& P : out.poses) P.translation() += shift;
-  out.attitude.push_back({0, R_world_start, lie::rad(cfg.start_attitude_sigma_deg)});
+  out.attitude.push_back({0, R_world_start, attitude_sigma_rad});
   return out;
 }
 

@@ -36,29 +36,35 @@ struct RelativeCost {
   }
 };
 
-/// Rotation-only residual e_r = 2 vec(q_ab^-1 q_a^-1 q_b) / sigma (the rotation half of
-/// RelativeCost).
+/// Whitened rotation residual 2 vec(q_ref^-1 q) / sigma, the small angle from q_ref to q (the
+/// rotation half of RelativeCost).
+template <typename T>
+void rotation_residual(const Eigen::Quaterniond& q_ref, const Eigen::Quaternion<T>& q,
+                       double inv_sigma, T* res) {
+  const Eigen::Quaternion<T> dq = q_ref.template cast<T>().conjugate() * q;
+  for (int i = 0; i < 3; ++i) res[i] = T(2.0) * dq.vec()[i] * T(inv_sigma);
+}
+
+/// A relative rotation alone: q = q_a^-1 q_b against q_ab.
 struct RotationCost {
   Eigen::Quaterniond q_ab;
   double inv_sigma;
   template <typename T>
   bool operator()(const T* qa, const T* qb, T* res) const {
     const Eigen::Map<const Eigen::Quaternion<T>> q_a(qa), q_b(qb);
-    const Eigen::Quaternion<T> dq = q_ab.template cast<T>().conjugate() * (q_a.conjugate() * q_b);
-    for (int i = 0; i < 3; ++i) res[i] = T(2.0) * dq.vec()[i] * T(inv_sigma);
+    rotation_residual(q_ab, Eigen::Quaternion<T>(q_a.conjugate() * q_b), inv_sigma, res);
     return true;
   }
 };
 
-/// Attitude residual e_r = 2 vec(q_prior^-1 q) / sigma.
+/// A node's attitude against q_prior.
 struct AttitudeCost {
   Eigen::Quaterniond q_prior;
   double inv_sigma;
   template <typename T>
   bool operator()(const T* q, T* res) const {
-    const Eigen::Map<const Eigen::Quaternion<T>> q_n(q);
-    const Eigen::Quaternion<T> dq = q_prior.template cast<T>().conjugate() * q_n;
-    for (int i = 0; i < 3; ++i) res[i] = T(2.0) * dq.vec()[i] * T(inv_sigma);
+    rotation_residual(q_prior, Eigen::Quaternion<T>(Eigen::Map<const Eigen::Quaternion<T>>(q)),
+                      inv_sigma, res);
     return true;
   }
 };

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -468,6 +469,46 @@ TEST(GeometricLabeller, FindsATrunkUnderItsCanopy) {
   GeometricLabellerConfig whole;
   whole.pole_slice_m = 0.0;
   EXPECT_LT(pole_share(label_geometric(stats, whole), cls::trunk), 0.1);
+}
+
+TEST_F(SimulatedScene, ACloudInTheMapFrameAggregatesLikeItsScans) {
+  // The scene's sweeps (their parked car included) as one map-frame cloud, what ndtkit georef
+  // writes.
+  std::vector<PointCloud> sweeps;
+  const SemanticVoxels from_scans = scan_scene(*scene_, 0.1, &sweeps);
+  PointCloud cloud;
+  cloud.frame = "map";
+  for (const PointCloud& c : sweeps) {
+    cloud.xyz.insert(cloud.xyz.end(), c.xyz.begin(), c.xyz.end());
+    cloud.intensity.insert(cloud.intensity.end(), c.intensity.begin(), c.intensity.end());
+    cloud.label.insert(cloud.label.end(), c.label.begin(), c.label.end());
+  }
+  const std::size_t n = cloud.size();
+  const std::size_t n_car =
+      std::count_if(cloud.label.begin(), cloud.label.end(),
+                    [](std::uint32_t l) { return Label::semantic(l) == sim::cls::car; });
+  ASSERT_GT(n_car, 100u);
+  const SemanticVoxels truth = aggregate_cloud(cloud, EaNdtConfig{}, Labeller::truth);
+  EXPECT_FALSE(truth.classes().contains(sim::cls::car));  // dropped per point, as from scans
+  EXPECT_EQ(truth.points(), n - n_car);
+  ASSERT_EQ(truth.classes().size() + 1, from_scans.classes().size());
+  for (const auto& [c, cv] : truth.classes())
+    EXPECT_EQ(cv.keys.size(), from_scans.classes().at(c).keys.size()) << c;
+  EXPECT_EQ(truth.label_space(), map::LabelSpace::semantic);
+
+  // The geometric labeller ignores the labels (the car's points stay in the map's input).
+  const SemanticVoxels geo = aggregate_cloud(cloud, EaNdtConfig{}, Labeller::geometric);
+  EXPECT_EQ(geo.label_space(), map::LabelSpace::geometric);
+  EXPECT_EQ(geo.points(), n);
+  cloud.label.clear();
+  EXPECT_THROW(aggregate_cloud(cloud, EaNdtConfig{}, Labeller::truth), InvalidArgument);
+
+  // The map keeps the cloud's frame in its file.
+  EaNdtMap m = build_ea_ndt(truth, EaNdtConfig{}, 2);
+  m.frame = "map";
+  const test::TempDir dir("eandt_cloud");
+  save_ea_ndt_map(dir / "m.ndtmap", m);
+  EXPECT_EQ(map::read_map_file(dir / "m.ndtmap").info.frame, "map");
 }
 
 TEST_F(SimulatedScene, RelabellingOneClassEqualsRelabellingSeveral) {

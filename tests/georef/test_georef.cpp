@@ -166,6 +166,42 @@ TEST(PoseGraph, GyroEdgesRemoveTheOdometrysRotationScatter) {
                InvalidArgument);
 }
 
+TEST(PoseGraph, AnAttitudePriorHoldsTheRollThatCollinearFixesLeaveFree) {
+  // Nodes 1 m apart on a straight line along x, exact odometry, exact fixes on that line. The
+  // initial poses are all rolled 30 deg about x: the fixes and edges fit them as well as the
+  // truth, so only an attitude prior (here on node 0, 0.5 deg) brings the roll back.
+  std::vector<Eigen::Isometry3d> truth, init;
+  std::vector<RelativeEdge> edges;
+  std::vector<PositionPrior> priors;
+  const Eigen::Isometry3d roll = lie::pose_from_xyzrpy(0, 0, 0, lie::rad(30), 0, 0);
+  for (std::size_t k = 0; k < 20; ++k) {
+    truth.push_back(lie::pose_from_xyzrpy(double(k), 0, 0, 0, 0, 0));
+    init.push_back(truth.back() * roll);
+    priors.push_back({k, truth.back().translation(), 0.02});
+    if (k > 0)
+      edges.push_back(
+          {k - 1, k, truth[k - 1].inverse() * truth[k], info(0.01, lie::rad(0.1)), false});
+  }
+  const auto max_angle = [&](const std::vector<Eigen::Isometry3d>& poses) {
+    double worst = 0.0;
+    for (std::size_t k = 0; k < poses.size(); ++k)
+      worst = std::max(
+          worst, lie::deg(lie::rotation_angle(truth[k].linear().transpose() * poses[k].linear())));
+    return worst;
+  };
+  EXPECT_GT(max_angle(optimize_pose_graph(init, edges, priors).poses), 29.0);
+  const std::vector<AttitudePrior> attitude{{0, Eigen::Matrix3d::Identity(), lie::rad(0.5)}};
+  const PoseGraphResult r = optimize_pose_graph(init, edges, priors, {}, {}, attitude);
+  EXPECT_LT(max_angle(r.poses), 0.01);
+  EXPECT_LT(ate(truth, r.poses), 1e-3);
+  EXPECT_THROW(
+      optimize_pose_graph(init, edges, priors, {}, {}, {{99, Eigen::Matrix3d::Identity(), 0.01}}),
+      InvalidArgument);
+  EXPECT_THROW(
+      optimize_pose_graph(init, edges, priors, {}, {}, {{0, Eigen::Matrix3d::Identity(), 0.0}}),
+      InvalidArgument);
+}
+
 TEST(GnssIns, PositionsInterpolatedHeadingFromTheTrackAndGapsBridged) {
   std::vector<io::GnssFix> fixes;
   for (int i = 0; i <= 50; ++i) {

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "ndtkit/eandt/config.hpp"
@@ -43,6 +44,7 @@ struct EaNdtMap {
   std::uint32_t min_points_per_cell = 5;
   double min_eigen_ratio = 0.01;
   map::LabelSpace label_space = map::LabelSpace::semantic;  ///< of the voxels it was built from
+  std::string frame = "lidar0";  ///< frame of the cell means (the map file's frame)
   std::vector<EaCell> cells;
   std::vector<PrimitiveInfo> primitives;
 };
@@ -85,11 +87,18 @@ SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
                                const map::Progress& progress = {},
                                const GeometricLabellerConfig& geo = {});
 
+/// Aggregates a cloud already in the map frame (e.g. the accumulated cloud of `ndtkit georef`)
+/// into semantic voxels, as aggregate_scans does with scans: with Labeller::truth its transient
+/// classes are dropped per point; with Labeller::geometric its labels are ignored and the voxels
+/// relabelled. Labeller::truth needs a labelled cloud (InvalidArgument otherwise).
+SemanticVoxels aggregate_cloud(PointCloud cloud, const EaNdtConfig& cfg, Labeller labeller,
+                               const GeometricLabellerConfig& geo = {});
+
 /// All voxels of every class relabelled by label_geometric (what Labeller::geometric does).
 /// Voxels of one key in several classes are merged when they get the same label.
 SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerConfig& geo);
 
-/// Map file content (type ea_ndt, 48-byte cells; cells below min_points dropped).
+/// Map file content (type ea_ndt, 48-byte cells; cells below min_points dropped) in m.frame.
 map::MapFileContent to_map_file_content(const EaNdtMap& m);
 void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m);
 

@@ -49,8 +49,8 @@ struct GeorefConfig {
   /// The vertical sigma of a GNSS prior is the receiver's (horizontal) sigma times this: GNSS
   /// heights are typically 1.5-2x worse (satellites only above the horizon). 1 = isotropic.
   double gnss_vertical_factor = 1.5;
-  /// Where the fixes lie too close to a line to fix the graph's orientation (see georef.cpp),
-  /// the GNSS/INS attitude of the first scan holds it, with this sigma, deg.
+  /// Sigma of the GNSS/INS attitude of the first scan, deg. Where the fixes know the graph's
+  /// rotation worse than this (they lie close to a line, see georef.cpp), that attitude holds it.
   double start_attitude_sigma_deg = 0.5;
   /// Gyro edges: the rotation between consecutive scans integrated from the IMU's gyro, with
   /// this sigma per edge, deg (0 = none, the default: the gyro-aided odometry's rotation is

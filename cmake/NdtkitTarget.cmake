@@ -8,9 +8,6 @@ function(ndtkit_target_options target)
       -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
-  if(NDTKIT_NATIVE)
-    target_compile_options(${target} PRIVATE -march=native)
-  endif()
 endfunction()
 
 # ndtkit_module(<name> SOURCES ... DEPS ...): library ndtkit_<name>, alias ndtkit::<name>.

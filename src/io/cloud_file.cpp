@@ -89,6 +89,39 @@ void check_readable(const fs::path& path) {
   if (!in) throw IoError(fmt::format("{}: cannot open for reading", path.string()));
 }
 
+std::size_t values_per_point(const std::vector<std::size_t>& counts, std::size_t n_fields) {
+  if (counts.empty()) return n_fields;
+  std::size_t n = 0;
+  for (const std::size_t c : counts) n += c;
+  return n;
+}
+
+/// ASCII data cut short: PCL reads a cut last line as a point ("possibly malformed"), its
+/// missing values as 0 and a cut number as a shorter one. So the data must end with a newline,
+/// its last line holding every value of a point.
+template <typename Fail>
+void check_ascii_end(std::ifstream& in, std::streamoff body, std::uintmax_t size,
+                     std::size_t values, const Fail& fail) {
+  const std::uintmax_t data_bytes = size - static_cast<std::uintmax_t>(body);
+  if (data_bytes == 0) return;  // no points: POINTS 0, or the reader finds too few
+  const std::size_t tail = static_cast<std::size_t>(std::min<std::uintmax_t>(data_bytes, 65536));
+  std::string buf(tail, '\0');
+  in.clear();
+  in.seekg(static_cast<std::streamoff>(size - tail));
+  if (!in.read(buf.data(), static_cast<std::streamsize>(tail))) fail("cannot read the data");
+  if (buf.back() != '\n') fail("ASCII data does not end with a newline: the last point may be cut");
+  const std::size_t end = buf.find_last_not_of(" \t\r\n");
+  if (end == std::string::npos) return;
+  const std::size_t nl = buf.find_last_of('\n', end);
+  const std::size_t start = nl == std::string::npos ? 0 : nl + 1;
+  std::istringstream last(buf.substr(start, end + 1 - start));
+  std::size_t n = 0;
+  for (std::string v; last >> v;) ++n;
+  if (n != values) {
+    fail(fmt::format("the last ASCII point has {} values, not {}: truncated", n, values));
+  }
+}
+
 /// PCL's PCD reader crashes on some malformed headers, so the header is checked here first:
 /// the required keys, consistent field counts and, for binary data, enough bytes for the points.
 void check_pcd_header(const fs::path& path) {
@@ -137,12 +170,38 @@ void check_pcd_header(const fs::path& path) {
     fail(fmt::format("binary data holds {} B for {} points of {} B: truncated", size - body, points,
                      point_bytes));
   }
+  if (data == "ascii") check_ascii_end(in, body, size, values_per_point(counts, n_fields), fail);
   if (data == "binary_compressed") {
     std::uint32_t sz[2] = {0, 0};
     if (!in.read(reinterpret_cast<char*>(sz), 8) || size - body - 8 < sz[0]) {
       fail("compressed data truncated");
     }
     if (sz[1] != points * point_bytes) fail("compressed data size does not match the points");
+  }
+}
+
+/// An ASCII PLY cut short: as for PCD, PCL reads a cut last line as an element. A cut anywhere
+/// but at a line end leaves data that does not end with a newline; one at a line end leaves too
+/// few elements, which PCL refuses.
+void check_ply_ascii_end(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  bool ascii = false;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.rfind("format ascii", 0) == 0) ascii = true;
+    if (line == "end_header") break;
+  }
+  if (!ascii || !in) return;  // binary, or no header end (PCL refuses it)
+  const std::uintmax_t size = fs::file_size(path);
+  const auto body = static_cast<std::uintmax_t>(in.tellg());
+  if (size <= body) return;  // no data: PCL finds too few elements unless none are declared
+  in.seekg(static_cast<std::streamoff>(size - 1));
+  char last = 0;
+  if (!in.get(last) || last != '\n') {
+    throw FormatError(fmt::format(
+        "{}: not a valid PLY file: ASCII data does not end with a newline: the last element may "
+        "be cut",
+        path.string()));
   }
 }
 
@@ -162,6 +221,7 @@ PointCloud read_pcd(const fs::path& path, CloudReadReport* report) {
 
 PointCloud read_ply(const fs::path& path, CloudReadReport* report) {
   check_readable(path);
+  check_ply_ascii_end(path);
   pcl::PCLPointCloud2 c;
   pcl::PLYReader reader;
   if (reader.read(path.string(), c) < 0) {

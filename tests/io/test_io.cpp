@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
@@ -184,6 +186,74 @@ TEST(CloudFile, UnknownFieldsAreReportedAndBadFilesRefused) {
   const auto size = fs::file_size(d / "full.pcd");
   fs::resize_file(d / "full.pcd", std::min<std::uintmax_t>(size, 1000));
   EXPECT_THROW(read_pcd(d / "full.pcd"), FormatError);
+}
+
+TEST(CloudFile, ACutPcdIsRefusedOrReadWhole) {
+  // A property of the reader: a PCD cut anywhere, in any encoding, is refused with a FormatError
+  // naming the file, or (cut only in the padding PCL writes after binary data) read exactly
+  // as written; never read as other points, never a crash.
+  const ndtkit::test::TempDir d("pcd_cut");
+  const PointCloud c = sample_cloud(true);
+  for (const auto enc : {PcdEncoding::ascii, PcdEncoding::binary, PcdEncoding::binary_compressed}) {
+    const fs::path full = d / "full.pcd", cut = d / "cut.pcd";
+    write_pcd(full, c, enc);
+    std::ifstream in(full, std::ios::binary);
+    const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+    std::size_t refused = 0;
+    for (std::size_t n = 0; n < bytes.size(); ++n) {
+      write_raw(cut, bytes.data(), n);
+      const std::string where = fmt::format("encoding {}, {} of {} B", int(enc), n, bytes.size());
+      try {
+        const PointCloud r = read_pcd(cut);
+        ASSERT_EQ(r.size(), c.size()) << where;
+        for (std::size_t i = 0; i < c.size(); ++i) {
+          ASSERT_EQ(r.xyz[i], c.xyz[i]) << where;
+          ASSERT_EQ(r.label[i], c.label[i]) << where;
+        }
+      } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("cut.pcd"), std::string::npos) << e.what();
+        ++refused;
+      }
+    }
+    EXPECT_GT(refused, bytes.size() / 3) << int(enc);  // the header and the data at least
+  }
+}
+
+TEST(CloudFile, ACutPlyIsRefusedOrReadWhole) {
+  // The same property for PLY, binary (as write_ply writes it) and ASCII.
+  const ndtkit::test::TempDir d("ply_cut");
+  const PointCloud c = sample_cloud(true);
+  std::ostringstream ascii;
+  ascii << "ply\nformat ascii 1.0\nelement vertex " << c.size()
+        << "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\n"
+           "property uint label\nend_header\n";
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    ascii << fmt::format("{} {} {} {} {}\n", c.xyz[i].x(), c.xyz[i].y(), c.xyz[i].z(),
+                         c.intensity[i], c.label[i]);
+  }
+  std::ofstream(d / "ascii.ply") << ascii.str();
+  write_ply(d / "binary.ply", c);
+  for (const char* name : {"ascii.ply", "binary.ply"}) {
+    std::ifstream in(d / name, std::ios::binary);
+    const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+    std::size_t refused = 0;
+    for (std::size_t n = 0; n < bytes.size(); ++n) {
+      write_raw(d / "cut.ply", bytes.data(), n);
+      const std::string where = fmt::format("{}, {} of {} B", name, n, bytes.size());
+      try {
+        const PointCloud r = read_ply(d / "cut.ply");
+        ASSERT_EQ(r.size(), c.size()) << where;
+        for (std::size_t i = 0; i < c.size(); ++i) {
+          ASSERT_EQ(r.xyz[i], c.xyz[i]) << where;
+          ASSERT_EQ(r.label[i], c.label[i]) << where;
+        }
+      } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("cut.ply"), std::string::npos) << e.what();
+        ++refused;
+      }
+    }
+    EXPECT_GT(refused, bytes.size() / 2) << name;
+  }
 }
 
 TEST(CloudFile, RealScanPairPcdAndPlyAgree) {

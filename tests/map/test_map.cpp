@@ -284,6 +284,38 @@ TEST_F(MapFileTest, CorruptionTruncationAndGarbageAreRefused) {
   EXPECT_THROW(read_map_file(dir / "missing.ndtmap"), IoError);
 }
 
+TEST_F(MapFileTest, EveryHeaderByteFlippedAndEveryTruncationIsRefused) {
+  // A property of the format: any change to the header or frame and a sample of payload bytes,
+  // and any shorter file, is refused with a FormatError naming the file (never a crash, never
+  // a map read from damaged bytes).
+  const auto bytes = io_bytes(path);
+  const std::size_t head = kMapHeaderBytes + read_map_file(path).info.frame.size();
+  ASSERT_GT(bytes.size(), head);
+  const auto refused = [&](const std::vector<char>& b) {
+    write_bytes(path, b);
+    try {
+      read_map_file(path);
+    } catch (const FormatError& e) {
+      return std::string(e.what()).find(path.string()) != std::string::npos;
+    }
+    return false;
+  };
+  std::vector<std::size_t> positions;
+  for (std::size_t i = 0; i < head; ++i) positions.push_back(i);
+  for (std::size_t i = head; i < bytes.size(); i += 331) positions.push_back(i);
+  for (const std::size_t i : positions) {
+    for (const unsigned char mask : {0x01, 0x80, 0xFF}) {
+      auto b = bytes;
+      b[i] = static_cast<char>(b[i] ^ mask);
+      EXPECT_TRUE(refused(b)) << "byte " << i << " ^ " << int(mask);
+    }
+    EXPECT_TRUE(refused(std::vector<char>(bytes.begin(), bytes.begin() + i))) << "length " << i;
+  }
+  auto longer = bytes;
+  longer.push_back(0);
+  EXPECT_TRUE(refused(longer));
+}
+
 TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   // EA-NDT content in the geometric labeller's label space survives a round trip.
   MapFileContent c = read_map_file(path);

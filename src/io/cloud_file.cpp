@@ -102,8 +102,9 @@ std::size_t values_per_point(const std::vector<std::size_t>& counts, std::size_t
 template <typename Fail>
 void check_ascii_end(std::ifstream& in, std::streamoff body, std::uintmax_t size,
                      std::size_t values, const Fail& fail) {
+  // No data (the DATA line ends the file): POINTS 0, or the reader finds too few points.
+  if (body < 0 || static_cast<std::uintmax_t>(body) >= size) return;
   const std::uintmax_t data_bytes = size - static_cast<std::uintmax_t>(body);
-  if (data_bytes == 0) return;  // no points: POINTS 0, or the reader finds too few
   const std::size_t tail = static_cast<std::size_t>(std::min<std::uintmax_t>(data_bytes, 65536));
   std::string buf(tail, '\0');
   in.clear();

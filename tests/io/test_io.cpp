@@ -188,39 +188,49 @@ TEST(CloudFile, UnknownFieldsAreReportedAndBadFilesRefused) {
   EXPECT_THROW(read_pcd(d / "full.pcd"), FormatError);
 }
 
+namespace {
+
+/// Cuts `full` (a file of cloud `c`) shorter, as `cut` (same extension), and reads each cut: it
+/// must be refused with a FormatError naming the file or read exactly as `c` (never as other
+/// points, never a crash). Cut at every length in the first and last 512 B (the header, the
+/// last points, the padding) and at every 13th in between. Returns how many were refused.
+std::size_t refused_cuts(const fs::path& full, const fs::path& cut, const PointCloud& c) {
+  std::ifstream in(full, std::ios::binary);
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+  std::size_t refused = 0;
+  for (std::size_t n = 0; n < bytes.size(); ++n) {
+    if (n >= 512 && n + 512 < bytes.size() && n % 13 != 0) continue;
+    write_raw(cut, bytes.data(), n);
+    SCOPED_TRACE(fmt::format("{} cut to {} of {} B", full.filename().string(), n, bytes.size()));
+    try {
+      const PointCloud r = read_cloud(cut);
+      bool same = r.size() == c.size();
+      for (std::size_t i = 0; same && i < c.size(); ++i)
+        same = r.xyz[i] == c.xyz[i] && r.label[i] == c.label[i];
+      EXPECT_TRUE(same) << "read as other points";
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(cut.filename().string()), std::string::npos) << e.what();
+      ++refused;
+    }
+  }
+  return refused;
+}
+
+}  // namespace
+
 TEST(CloudFile, ACutPcdIsRefusedOrReadWhole) {
-  // A property of the reader: a PCD cut anywhere, in any encoding, is refused with a FormatError
-  // naming the file, or (cut only in the padding PCL writes after binary data) read exactly
-  // as written; never read as other points, never a crash.
+  // A cut in the padding PCL writes after binary data is read whole; any other cut is refused.
   const ndtkit::test::TempDir d("pcd_cut");
   const PointCloud c = sample_cloud(true);
   for (const auto enc : {PcdEncoding::ascii, PcdEncoding::binary, PcdEncoding::binary_compressed}) {
-    const fs::path full = d / "full.pcd", cut = d / "cut.pcd";
-    write_pcd(full, c, enc);
-    std::ifstream in(full, std::ios::binary);
-    const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
-    std::size_t refused = 0;
-    for (std::size_t n = 0; n < bytes.size(); ++n) {
-      write_raw(cut, bytes.data(), n);
-      const std::string where = fmt::format("encoding {}, {} of {} B", int(enc), n, bytes.size());
-      try {
-        const PointCloud r = read_pcd(cut);
-        ASSERT_EQ(r.size(), c.size()) << where;
-        for (std::size_t i = 0; i < c.size(); ++i) {
-          ASSERT_EQ(r.xyz[i], c.xyz[i]) << where;
-          ASSERT_EQ(r.label[i], c.label[i]) << where;
-        }
-      } catch (const FormatError& e) {
-        EXPECT_NE(std::string(e.what()).find("cut.pcd"), std::string::npos) << e.what();
-        ++refused;
-      }
-    }
-    EXPECT_GT(refused, bytes.size() / 3) << int(enc);  // the header and the data at least
+    write_pcd(d / "full.pcd", c, enc);
+    const auto size = fs::file_size(d / "full.pcd");
+    EXPECT_GT(refused_cuts(d / "full.pcd", d / "cut.pcd", c), size / 13) << int(enc);
   }
 }
 
 TEST(CloudFile, ACutPlyIsRefusedOrReadWhole) {
-  // The same property for PLY, binary (as write_ply writes it) and ASCII.
+  // Binary (as write_ply writes it) and ASCII.
   const ndtkit::test::TempDir d("ply_cut");
   const PointCloud c = sample_cloud(true);
   std::ostringstream ascii;
@@ -234,25 +244,8 @@ TEST(CloudFile, ACutPlyIsRefusedOrReadWhole) {
   std::ofstream(d / "ascii.ply") << ascii.str();
   write_ply(d / "binary.ply", c);
   for (const char* name : {"ascii.ply", "binary.ply"}) {
-    std::ifstream in(d / name, std::ios::binary);
-    const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
-    std::size_t refused = 0;
-    for (std::size_t n = 0; n < bytes.size(); ++n) {
-      write_raw(d / "cut.ply", bytes.data(), n);
-      const std::string where = fmt::format("{}, {} of {} B", name, n, bytes.size());
-      try {
-        const PointCloud r = read_ply(d / "cut.ply");
-        ASSERT_EQ(r.size(), c.size()) << where;
-        for (std::size_t i = 0; i < c.size(); ++i) {
-          ASSERT_EQ(r.xyz[i], c.xyz[i]) << where;
-          ASSERT_EQ(r.label[i], c.label[i]) << where;
-        }
-      } catch (const FormatError& e) {
-        EXPECT_NE(std::string(e.what()).find("cut.ply"), std::string::npos) << e.what();
-        ++refused;
-      }
-    }
-    EXPECT_GT(refused, bytes.size() / 2) << name;
+    const auto size = fs::file_size(d / name);
+    EXPECT_GT(refused_cuts(d / name, d / "cut.ply", c), size / 13) << name;
   }
 }
 

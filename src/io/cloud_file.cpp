@@ -96,13 +96,15 @@ std::size_t values_per_point(const std::vector<std::size_t>& counts, std::size_t
   return n;
 }
 
-/// ASCII data cut short: PCL reads a cut last line as a point ("possibly malformed"), its
-/// missing values as 0 and a cut number as a shorter one. So the data must end with a newline,
-/// its last line holding every value of a point.
+/// ASCII data cut short: PCL reads a cut last line as a point or element ("possibly
+/// malformed"), its missing values as 0 and a cut number as a shorter one. A cut anywhere but at
+/// a line end leaves data that does not end with a newline (refused here); one at a line end
+/// leaves too few lines, which PCL refuses. `values` > 0: the last line must hold that many
+/// values (a PCD point). `body`: where the data starts (-1: nowhere, the header ends the file).
 template <typename Fail>
 void check_ascii_end(std::ifstream& in, std::streamoff body, std::uintmax_t size,
                      std::size_t values, const Fail& fail) {
-  // No data (the DATA line ends the file): POINTS 0, or the reader finds too few points.
+  // No data: POINTS 0, or the reader finds too few points.
   if (body < 0 || static_cast<std::uintmax_t>(body) >= size) return;
   const std::uintmax_t data_bytes = size - static_cast<std::uintmax_t>(body);
   const std::size_t tail = static_cast<std::size_t>(std::min<std::uintmax_t>(data_bytes, 65536));
@@ -112,7 +114,7 @@ void check_ascii_end(std::ifstream& in, std::streamoff body, std::uintmax_t size
   if (!in.read(buf.data(), static_cast<std::streamsize>(tail))) fail("cannot read the data");
   if (buf.back() != '\n') fail("ASCII data does not end with a newline: the last point may be cut");
   const std::size_t end = buf.find_last_not_of(" \t\r\n");
-  if (end == std::string::npos) return;
+  if (values == 0 || end == std::string::npos) return;
   const std::size_t nl = buf.find_last_of('\n', end);
   const std::size_t start = nl == std::string::npos ? 0 : nl + 1;
   std::istringstream last(buf.substr(start, end + 1 - start));
@@ -181,9 +183,8 @@ void check_pcd_header(const fs::path& path) {
   }
 }
 
-/// An ASCII PLY cut short: as for PCD, PCL reads a cut last line as an element. A cut anywhere
-/// but at a line end leaves data that does not end with a newline; one at a line end leaves too
-/// few elements, which PCL refuses.
+/// An ASCII PLY cut short (check_ascii_end; its elements may be of several kinds, so only the
+/// final newline is checked).
 void check_ply_ascii_end(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   bool ascii = false;
@@ -193,17 +194,9 @@ void check_ply_ascii_end(const fs::path& path) {
     if (line == "end_header") break;
   }
   if (!ascii || !in) return;  // binary, or no header end (PCL refuses it)
-  const std::uintmax_t size = fs::file_size(path);
-  const auto body = static_cast<std::uintmax_t>(in.tellg());
-  if (size <= body) return;  // no data: PCL finds too few elements unless none are declared
-  in.seekg(static_cast<std::streamoff>(size - 1));
-  char last = 0;
-  if (!in.get(last) || last != '\n') {
-    throw FormatError(fmt::format(
-        "{}: not a valid PLY file: ASCII data does not end with a newline: the last element may "
-        "be cut",
-        path.string()));
-  }
+  check_ascii_end(in, in.tellg(), fs::file_size(path), 0, [&](const std::string& why) {
+    throw FormatError(fmt::format("{}: not a valid PLY file: {}", path.string(), why));
+  });
 }
 
 }  // namespace

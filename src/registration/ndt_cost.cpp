@@ -9,7 +9,6 @@
 #include <cmath>
 #include <vector>
 
-#include "ndtkit/core/lie.hpp"
 #include "ndtkit/map/label_vector.hpp"
 
 namespace ndtkit::registration {
@@ -23,6 +22,12 @@ constexpr double kMaxExponent = 40.0;
 /// included) to `acc` (the header's formulas), at b = B e; returns grad s = (2 b, 2 r x b).
 /// q: rotated source mean relative to the sensor position, C: rotated source covariance,
 /// B: inverse of the combined covariance.
+///
+/// The hot loop of D2D registration, written out by hand (the formulas stay the header's): the
+/// products with hat() are cross products, and of the symmetric blocks (2 B, W_r^T B W_r,
+/// hat(b) C hat(b), the outer products) only the upper triangle is formed. With Eigen's whole
+/// 3x3 products this function spilled its temporaries to the stack and took 47 % of a D2D
+/// evaluation (perf, KITTI).
 inline Vector6d add_d2d_derivatives(const Eigen::Vector3d& q, const Eigen::Matrix3d& C,
                                     const Eigen::Vector3d& b, const Eigen::Matrix3d& B,
                                     const GaussConstants& k, double f, CostEvaluation& acc) {
@@ -30,23 +35,46 @@ inline Vector6d add_d2d_derivatives(const Eigen::Vector3d& q, const Eigen::Matri
   Vector6d gs;
   gs.head<3>() = 2.0 * b;
   gs.tail<3>() = 2.0 * r.cross(b);
-  // W = [I | Wr] with Wr = -hat(r) - C hat(b); 2 W^T B W in blocks.
-  const Eigen::Matrix3d hb = lie::hat(b);
-  Eigen::Matrix3d Wr = -lie::hat(r);
-  Wr.noalias() -= C * hb;
-  const Eigen::Matrix3d BWr = B * Wr;
-  Eigen::Matrix3d E = b * r.transpose() + r * b.transpose();
-  E.diagonal().array() -= 2.0 * b.dot(r);
-  E.noalias() += 2.0 * hb * C * hb;
-  Eigen::Matrix3d Hrr = 2.0 * Wr.transpose() * BWr + E;
+  // M = C hat(b), column j = C (b x e_j); W_r = -hat(r) - M. Plain arrays: Eigen's 3x3
+  // temporaries here were stored as scalars and reloaded as pairs, which stalls on store
+  // forwarding (perf).
+  double M[3][3], W[3][3], BW[3][3];  // [row][column]
+  for (int i = 0; i < 3; ++i) {
+    M[i][0] = b[2] * C(i, 1) - b[1] * C(i, 2);
+    M[i][1] = b[0] * C(i, 2) - b[2] * C(i, 0);
+    M[i][2] = b[1] * C(i, 0) - b[0] * C(i, 1);
+  }
+  W[0][0] = -M[0][0];
+  W[0][1] = r[2] - M[0][1];
+  W[0][2] = -r[1] - M[0][2];
+  W[1][0] = -r[2] - M[1][0];
+  W[1][1] = -M[1][1];
+  W[1][2] = r[0] - M[1][2];
+  W[2][0] = r[1] - M[2][0];
+  W[2][1] = -r[0] - M[2][1];
+  W[2][2] = -M[2][2];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      BW[i][j] = B(i, 0) * W[0][j] + B(i, 1) * W[1][j] + B(i, 2) * W[2][j];
   const double a = -0.5 * k.d2 * f;  // df/ds
-  const double c = -0.5 * k.d2;
+  const double ac = a * (-0.5 * k.d2);
+  const double br2 = 2.0 * b.dot(r);
   acc.gradient += a * gs;
-  Matrix6d& H = acc.hessian;
-  // Only the upper triangle is accumulated; reduce() mirrors it.
-  H.topLeftCorner<3, 3>().noalias() += a * (2.0 * B + c * gs.head<3>() * gs.head<3>().transpose());
-  H.topRightCorner<3, 3>().noalias() += a * (2.0 * BWr + c * gs.head<3>() * gs.tail<3>().transpose());
-  H.bottomRightCorner<3, 3>().noalias() += a * (Hrr + c * gs.tail<3>() * gs.tail<3>().transpose());
+  Matrix6d& H = acc.hessian;  // upper triangle; reduce() mirrors it
+  for (int j = 0; j < 3; ++j) {
+    // hat(b) C hat(b) column j = b x (column j of M)
+    const double N[3] = {b[1] * M[2][j] - b[2] * M[1][j], b[2] * M[0][j] - b[0] * M[2][j],
+                         b[0] * M[1][j] - b[1] * M[0][j]};
+    for (int i = 0; i <= j; ++i) {
+      H(i, j) += 2.0 * a * B(i, j) + ac * gs[i] * gs[j];
+      // Hrr = 2 W_r^T B W_r + E, E = b r^T + r b^T - 2 (b.r) I + 2 hat(b) C hat(b)
+      double Hrr = 2.0 * (W[0][i] * BW[0][j] + W[1][i] * BW[1][j] + W[2][i] * BW[2][j]) +
+                   b[i] * r[j] + r[i] * b[j] + 2.0 * N[i];
+      if (i == j) Hrr -= br2;
+      H(3 + i, 3 + j) += a * Hrr + ac * gs[3 + i] * gs[3 + j];
+    }
+    for (int i = 0; i < 3; ++i) H(i, 3 + j) += 2.0 * a * BW[i][j] + ac * gs[i] * gs[3 + j];
+  }
   return gs;
 }
 

@@ -125,8 +125,8 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
     return p2d ? registration::align_p2d(*map_, points, from, settings_)
                : align_d2d(*map_, cells, from, settings_);
   };
-  const RegistrationResult coarse =
-      align_d2d(*map_, cells_of(kCoarseFactor * leaf), init, settings_);
+  const std::vector<registration::Gaussian> coarse_cells = cells_of(kCoarseFactor * leaf);
+  const RegistrationResult coarse = align_d2d(*map_, coarse_cells, init, settings_);
   RegistrationResult best = finest(init);
   double ms = coarse.time_ms + best.time_ms;
   if (coarse.num_correspondences > 0) {
@@ -138,9 +138,16 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   if (!p2d) {  // the configured cells, combined as in tracking, from the better end
     registration::RegistrationSettings fine = settings_;
     fine.d2d_match = cfg_.fine_d2d_match;
-    const bool same = source_.cell_size_m == leaf;
-    best =
-        align_d2d(*map_, same ? cells : cells_of(source_.cell_size_m), best.T_target_source, fine);
+    const double size = source_.cell_size_m;
+    std::vector<registration::Gaussian> other;  // the cells of a third size, if configured
+    const std::vector<registration::Gaussian>* configured = &cells;
+    if (size == kCoarseFactor * leaf) {
+      configured = &coarse_cells;
+    } else if (size != leaf) {
+      other = cells_of(size);
+      configured = &other;
+    }
+    best = align_d2d(*map_, *configured, best.T_target_source, fine);
     ms += best.time_ms;
   }
   best.time_ms = ms;
@@ -191,16 +198,26 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   if (gnss && (predicted.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
     predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
   }
-  PointCloud scan = cfg_.weather_filter
-                        ? filters::dror_filter(raw, cfg_.dror, nullptr, settings_.num_threads)
-                        : raw;
-  if (cfg_.drop_dynamic) scan = map::without_transient(scan);
-  if (cfg_.deskew && moving) {
+  // The scan as registered: `raw` itself where no stage changes it (a copy of a 120 k-point
+  // scan is about 0.5 ms), otherwise the last stage's output in `kept`.
+  PointCloud kept;
+  const PointCloud* scan_in = &raw;
+  if (cfg_.weather_filter) {
+    kept = filters::dror_filter(*scan_in, cfg_.dror, nullptr, settings_.num_threads);
+    scan_in = &kept;
+  }
+  if (cfg_.drop_dynamic && scan_in->has_labels()) {
+    kept = map::without_transient(*scan_in);
+    scan_in = &kept;
+  }
+  if (cfg_.deskew && moving && scan_in->has_time()) {
     const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;
     Eigen::Isometry3d sweep = lie::se3_exp(lie::se3_log(velocity_.motion()) * k);
     if (gyro) sweep.linear() = gyro->R_sweep;
-    scan = deskewed(scan, sweep, cfg_.sweep_period_s);
+    kept = deskewed(*scan_in, sweep, cfg_.sweep_period_s);
+    scan_in = &kept;
   }
+  const PointCloud& scan = *scan_in;
   // The first scan after reset() corrects the initial pose, whose error is larger than a
   // prediction's: it is judged against the wider initialisation bounds.
   const bool first = steps_ == 0;

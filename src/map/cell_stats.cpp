@@ -9,11 +9,15 @@
 namespace ndtkit::map {
 
 void CellStats::add(const Eigen::Vector3d& z, double intensity) {
+  // Welford's update. 1 / count does not depend on the mean, so its division runs beside the
+  // previous point's update instead of in its chain (four divisions per point were a third of
+  // a source NDT's build, perf).
   ++count;
+  const double w = 1.0 / count;
   const Eigen::Vector3d d = z - mean;
-  mean += d / count;
+  mean += d * w;
   scatter += d * (z - mean).transpose();
-  intensity_mean += (intensity - intensity_mean) / count;
+  intensity_mean += (intensity - intensity_mean) * w;
 }
 
 void CellStats::merge(const CellStats& other) {

@@ -42,12 +42,15 @@ CellStats& NdtMap::cell_at(const Eigen::Vector3d& p_map) {
         p_map.x(), p_map.y(), p_map.z(), config_.cell_size_m, config_.cell_size_m * (1 << 20)));
   }
   const std::uint64_t key = pack_voxel(c);
+  if (key == last_key_) return cells_[last_index_];
   auto [it, inserted] = index_.try_emplace(key, static_cast<std::uint32_t>(cells_.size()));
   if (inserted) {
     keys_.push_back(key);
     cells_.emplace_back();
   }
-  return cells_[it->second];
+  last_key_ = key;
+  last_index_ = it->second;
+  return cells_[last_index_];
 }
 
 void NdtMap::insert_point(const Eigen::Vector3d& p_map, double intensity) {
@@ -77,6 +80,7 @@ void NdtMap::subtract(const NdtMap& part) {
 
 void NdtMap::subtract(std::span<const std::uint64_t> keys, std::span<const CellStats> part) {
   if (keys.size() != part.size()) throw InvalidArgument("NDT map subtract: keys and cells differ in number");
+  last_key_ = ~std::uint64_t{0};  // cells move below
   for (std::size_t j = 0; j < part.size(); ++j) {
     const auto it = index_.find(keys[j]);
     if (it == index_.end()) throw InvalidArgument("NDT map subtract: a voxel of the part is not in the map");

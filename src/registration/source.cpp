@@ -21,12 +21,17 @@ void SourceConfig::validate() const {
   }
 }
 
+namespace {
+
+/// The test of range_filtered(): finite and at least sqrt(r2) from the sensor.
+bool in_range(const Eigen::Vector3f& p, float r2) { return p.allFinite() && p.squaredNorm() >= r2; }
+
+}  // namespace
+
 PointCloud range_filtered(const PointCloud& scan, double min_range_m) {
   std::vector<std::uint8_t> keep(scan.size());
   const float r2 = static_cast<float>(min_range_m * min_range_m);
-  for (std::size_t i = 0; i < scan.size(); ++i) {
-    keep[i] = scan.xyz[i].allFinite() && scan.xyz[i].squaredNorm() >= r2;
-  }
+  for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = in_range(scan.xyz[i], r2);
   return select(scan, keep);
 }
 
@@ -39,15 +44,23 @@ std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceCon
                                          const map::NdtMapConfig& cells) {
   map::NdtMapConfig c = cells;
   c.cell_size_m = cfg.cell_size_m;
-  const PointCloud near_removed = range_filtered(scan, cfg.min_range_m);
-  if (!cfg.split_by_class || !near_removed.has_labels()) {
-    return make_source_gaussians(map::build_ndt_map(near_removed, c));
+  // The points of range_filtered(), inserted as they are found: a filtered copy of the scan
+  // first was a third of this function's time (perf, KITTI).
+  const float r2 = static_cast<float>(cfg.min_range_m * cfg.min_range_m);
+  const auto kept = [&](std::size_t i) { return in_range(scan.xyz[i], r2); };
+  if (!cfg.split_by_class || !scan.has_labels()) {
+    map::NdtMap m(c, scan.frame);
+    for (std::size_t i = 0; i < scan.size(); ++i) {
+      if (kept(i)) m.insert_point(scan.xyz[i].cast<double>(), scan.intensity[i]);
+    }
+    return make_source_gaussians(m);
   }
   std::map<std::uint16_t, map::NdtMap> per_class;
-  for (std::size_t i = 0; i < near_removed.size(); ++i) {
-    const std::uint16_t cls = Label::semantic(near_removed.label[i]);
-    auto it = per_class.try_emplace(cls, c, near_removed.frame).first;
-    it->second.insert_point(near_removed.xyz[i].cast<double>(), near_removed.intensity[i]);
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    if (!kept(i)) continue;
+    const std::uint16_t cls = Label::semantic(scan.label[i]);
+    auto it = per_class.try_emplace(cls, c, scan.frame).first;
+    it->second.insert_point(scan.xyz[i].cast<double>(), scan.intensity[i]);
   }
   std::vector<Gaussian> out;
   for (const auto& [cls, m] : per_class) {

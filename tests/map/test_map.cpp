@@ -182,6 +182,26 @@ TEST(NdtMap, SubtractUndoesMergeAndErasesEmptiedVoxels) {
   EXPECT_THROW(c.subtract(two), InvalidArgument);
 }
 
+TEST(NdtMap, PointsAfterASubtractGoToTheirMovedVoxel) {
+  // subtract() moves the last cell into an erased one's slot; the voxel of the last insert,
+  // remembered for the next, must follow it.
+  NdtMap m{NdtMapConfig{}};
+  NdtMap first{NdtMapConfig{}};
+  const Eigen::Vector3d a(0.5, 0.5, 0.5), b(5.5, 0.5, 0.5);
+  m.insert_point(a, 1.0);
+  first.insert_point(a, 1.0);
+  for (int i = 0; i < 3; ++i) m.insert_point(b + Eigen::Vector3d(0.01 * i, 0.0, 0.0), 2.0);
+  m.subtract(first);  // empties a's voxel: b's cell moves from slot 1 to slot 0
+  ASSERT_EQ(m.size(), 1u);
+  m.insert_point(b, 2.0);
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_EQ(m.find(b), 0);
+  EXPECT_EQ(m.cells()[0].count, 4u);
+  m.insert_point(a, 1.0);  // a new voxel again, after b's
+  EXPECT_EQ(m.size(), 2u);
+  EXPECT_EQ(m.cells()[m.find(a)].count, 1u);
+}
+
 TEST(NdtMap, MergeTransformedMovesGaussiansRigidly) {
   const auto pts = random_points(3000, 4, 0.45);  // one cell around the origin
   NdtMapConfig cfg;

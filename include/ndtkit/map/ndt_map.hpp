@@ -72,9 +72,9 @@ class NdtMap {
   tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index_;
   std::vector<std::uint64_t> keys_;
   std::vector<CellStats> cells_;
-  // The voxel of the last cell_at(): a scan's consecutive points mostly share one, and the hash
-  // lookup was a sixth of a source NDT's build (perf, KITTI). ~0 is no key (keys use 63 bits);
-  // subtract() reorders cells and resets it.
+  // The voxel of the last cell_at(): a scan's consecutive points mostly share one, and skipping
+  // their hash lookups takes 10-15 % off a source NDT's build (KITTI). ~0 is no key (keys use 63
+  // bits); subtract() reorders cells and resets it.
   std::uint64_t last_key_ = ~std::uint64_t{0};
   std::uint32_t last_index_ = 0;
 };

@@ -24,8 +24,11 @@ ndtkit_module(map
 
 ndtkit_module(registration
   SOURCES registration/types.cpp registration/target.cpp registration/ndt_cost.cpp
-          registration/align.cpp registration/source.cpp
+          registration/d2d_pairs.cpp registration/align.cpp registration/source.cpp
   DEPS ndtkit::core ndtkit::map TBB::tbb)
+# The D2D pair loops are `#pragma omp simd` loops: -fopenmp-simd honours the pragmas without the
+# OpenMP runtime (registration/d2d_pairs.hpp).
+set_source_files_properties(registration/d2d_pairs.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-ffp-contract=off")
 
 ndtkit_module(eandt
   SOURCES eandt/config.cpp eandt/voxels.cpp eandt/cluster.cpp eandt/primitives.cpp

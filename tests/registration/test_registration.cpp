@@ -104,6 +104,55 @@ TEST(NdtCost, D2dDerivativesMatchCentralDifferences) {
   }, p.T);
 }
 
+// EA-NDT leaves can hold many cells: here 60 target cells share the leaves around 3 source
+// cells, 180 pairs in one chunk (more than the chunk reserves). Every pair is within the 27
+// visited leaves, so the cost is the plain sum over all pairs (sum) or, per source cell,
+// sum f^2 / sum f (soft), computed here pair by pair.
+TEST(NdtCost, D2dCostOfCrowdedLeavesIsTheSumOverEveryPair) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const auto random_gaussian = [&](const Eigen::Vector3d& centre, double spread) {
+    Eigen::Matrix3d A;
+    for (int k = 0; k < 9; ++k) A(k / 3, k % 3) = 0.3 * u(rng);
+    Gaussian g;
+    EXPECT_TRUE(make_gaussian(centre + spread * Eigen::Vector3d(u(rng), u(rng), u(rng)),
+                              A * A.transpose() + 0.01 * Eigen::Matrix3d::Identity(), 0.01, 10, 0,
+                              g));
+    return g;
+  };
+  const Eigen::Vector3d centre(0.5, 0.5, 0.5);  // the middle of leaf (0, 0, 0)
+  std::vector<Gaussian> target, source;
+  for (int i = 0; i < 60; ++i) target.push_back(random_gaussian(centre, 0.45));
+  for (int i = 0; i < 3; ++i) source.push_back(random_gaussian(centre, 0.3));
+  const NdtTarget map(target, 1.0);
+  const Eigen::Isometry3d T = lie::pose_from_xyzrpy(0.02, -0.01, 0.01, 0.01, 0.0, -0.02);
+  const GaussConstants k = gauss_constants(1.0, 0.55);
+  for (const D2dMatch m : {D2dMatch::sum, D2dMatch::soft}) {
+    SCOPED_TRACE(to_string(m));
+    double expected = 0.0;
+    for (const Gaussian& s : source) {
+      double sum = 0.0, sum_sq = 0.0;
+      const Eigen::Vector3d x = T * s.mean;
+      const Eigen::Matrix3d C = T.linear() * s.cov * T.linear().transpose();
+      for (const Gaussian& g : target) {
+        const Eigen::Vector3d e = x - g.mean;
+        const double f = k.d1 * std::exp(-0.5 * k.d2 * e.dot((C + g.cov).inverse() * e));
+        sum += f;
+        sum_sq += f * f;
+      }
+      expected += m == D2dMatch::sum ? sum : sum_sq / sum;
+    }
+    RegistrationSettings settings;
+    settings.d2d_match = m;
+    const CostEvaluation c = evaluate_d2d(map, source, T, settings, true);
+    EXPECT_EQ(c.correspondences, source.size() * target.size());
+    EXPECT_NEAR(c.cost, expected, 1e-12 * std::abs(expected));
+    check_derivatives([&](const Eigen::Isometry3d& Tq,
+                          bool d) { return evaluate_d2d(map, source, Tq, settings, d); },
+                      T);
+  }
+}
+
 TEST(NdtCost, SoftClassMatchedD2dDerivativesMatchCentralDifferences) {
   FdProblem p = make_fd_problem();
   // Label the cells with mixed label vectors so that the soft weights differ from 0 and 1.

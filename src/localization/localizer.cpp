@@ -108,7 +108,7 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   // with the configured cells then aligns from there, its terms combined as in tracking
   // (fine_d2d_match; with soft in the two finest fits, 1 of the 12 starts of the test
   // FirstScanFromAStartAlongTheRoadFindsTheRoad ended 0.93 m along the road).
-  constexpr double kCoarseFactor = 4.0;
+  constexpr int kCoarseFactor = 4;
   using registration::align_d2d;
   const auto cells_of = [&](double size) {
     registration::SourceConfig c = source_;
@@ -117,15 +117,35 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   };
   const double leaf = map_->leaf_size();
   const bool p2d = cfg_.method == "p2d";
-  const std::vector<registration::Gaussian> cells =
-      p2d ? std::vector<registration::Gaussian>{} : cells_of(leaf);
+  const double size = source_.cell_size_m;
+  // D2D: the coarse and the configured cells merged from the leaf-sized ones
+  // (NdtMap::coarsened) where their size is a whole multiple of the leaf, rather than built from
+  // the points again (2-3 ms less for a KITTI scan). sets: [0] leaf-sized (D2D), [1] coarse,
+  // then the configured cells where they are neither.
+  std::vector<std::vector<registration::Gaussian>> sets;
+  const double ratio = size / leaf;
+  const bool whole = ratio >= 1.0 && ratio == std::round(ratio);
+  const bool third = ratio != 1.0 && ratio != kCoarseFactor;
+  if (p2d) {
+    sets = {{}, cells_of(kCoarseFactor * leaf)};
+  } else {
+    registration::SourceConfig at_leaf = source_;
+    at_leaf.cell_size_m = leaf;
+    std::vector<int> factors = {kCoarseFactor};
+    if (third && whole) factors.push_back(static_cast<int>(ratio));
+    sets = registration::prepare_d2d_source_pyramid(scan, at_leaf, source_cells_, factors);
+    if (third && !whole) sets.push_back(cells_of(size));
+  }
+  const std::vector<registration::Gaussian>& cells = sets[0];
+  const std::vector<registration::Gaussian>& coarse_cells = sets[1];
+  const std::vector<registration::Gaussian>& configured =
+      !third ? (ratio == 1.0 ? cells : coarse_cells) : sets.back();
   const std::vector<Eigen::Vector3d> points =
       p2d ? registration::prepare_p2d_source(scan, source_) : std::vector<Eigen::Vector3d>{};
   const auto finest = [&](const Eigen::Isometry3d& from) {
     return p2d ? registration::align_p2d(*map_, points, from, settings_)
                : align_d2d(*map_, cells, from, settings_);
   };
-  const std::vector<registration::Gaussian> coarse_cells = cells_of(kCoarseFactor * leaf);
   const RegistrationResult coarse = align_d2d(*map_, coarse_cells, init, settings_);
   RegistrationResult best = finest(init);
   double ms = coarse.time_ms + best.time_ms;
@@ -138,16 +158,7 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   if (!p2d) {  // the configured cells, combined as in tracking, from the better end
     registration::RegistrationSettings fine = settings_;
     fine.d2d_match = cfg_.fine_d2d_match;
-    const double size = source_.cell_size_m;
-    std::vector<registration::Gaussian> other;  // the cells of a third size, if configured
-    const std::vector<registration::Gaussian>* configured = &cells;
-    if (size == kCoarseFactor * leaf) {
-      configured = &coarse_cells;
-    } else if (size != leaf) {
-      other = cells_of(size);
-      configured = &other;
-    }
-    best = align_d2d(*map_, *configured, best.T_target_source, fine);
+    best = align_d2d(*map_, configured, best.T_target_source, fine);
     ms += best.time_ms;
   }
   best.time_ms = ms;

@@ -41,7 +41,10 @@ CellStats& NdtMap::cell_at(const Eigen::Vector3d& p_map) {
         "+-{:.6g} m from the map origin",
         p_map.x(), p_map.y(), p_map.z(), config_.cell_size_m, config_.cell_size_m * (1 << 20)));
   }
-  const std::uint64_t key = pack_voxel(c);
+  return cell_of_key(pack_voxel(c));
+}
+
+CellStats& NdtMap::cell_of_key(std::uint64_t key) {
   if (key == last_key_) return cells_[last_index_];
   auto [it, inserted] = index_.try_emplace(key, static_cast<std::uint32_t>(cells_.size()));
   if (inserted) {
@@ -63,6 +66,22 @@ void NdtMap::insert(const PointCloud& cloud, const Isometry3d& T_map_cloud) {
     if (!p.allFinite()) continue;
     insert_point(p, cloud.intensity[i]);
   }
+}
+
+NdtMap NdtMap::coarsened(int factor) const {
+  if (factor < 1) throw InvalidArgument(fmt::format("NDT map coarsened: factor {} < 1", factor));
+  NdtMapConfig c = config_;
+  c.cell_size_m *= factor;
+  NdtMap out(c, frame_);
+  const auto floor_div = [factor](int v) {
+    return v >= 0 ? v / factor : -((-v + factor - 1) / factor);
+  };
+  for (std::size_t i = 0; i < cells_.size(); ++i) {
+    const VoxelCoord v = unpack_voxel(keys_[i]);
+    out.cell_of_key(pack_voxel(VoxelCoord(floor_div(v[0]), floor_div(v[1]), floor_div(v[2]))))
+        .merge(cells_[i]);
+  }
+  return out;
 }
 
 void NdtMap::merge_cell(const CellStats& stats) {

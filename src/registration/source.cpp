@@ -40,20 +40,27 @@ std::vector<Eigen::Vector3d> prepare_p2d_source(const PointCloud& scan, const So
   return to_points(cfg.voxel_m > 0.0 ? voxel_downsample(near_removed, cfg.voxel_m) : near_removed);
 }
 
-std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
-                                         const map::NdtMapConfig& cells) {
+namespace {
+
+/// The source NDTs of a scan: one of all points (class 0), or with split_by_class and labels,
+/// one per semantic class, in class order.
+std::vector<std::pair<std::uint16_t, map::NdtMap>> source_maps(const PointCloud& scan,
+                                                               const SourceConfig& cfg,
+                                                               const map::NdtMapConfig& cells) {
   map::NdtMapConfig c = cells;
   c.cell_size_m = cfg.cell_size_m;
   // The points of range_filtered(), inserted as they are found: a filtered copy of the scan
   // first was a third of this function's time (perf, KITTI).
   const float r2 = static_cast<float>(cfg.min_range_m * cfg.min_range_m);
   const auto kept = [&](std::size_t i) { return in_range(scan.xyz[i], r2); };
+  std::vector<std::pair<std::uint16_t, map::NdtMap>> out;
   if (!cfg.split_by_class || !scan.has_labels()) {
     map::NdtMap m(c, scan.frame);
     for (std::size_t i = 0; i < scan.size(); ++i) {
       if (kept(i)) m.insert_point(scan.xyz[i].cast<double>(), scan.intensity[i]);
     }
-    return make_source_gaussians(m);
+    out.emplace_back(0, std::move(m));
+    return out;
   }
   std::map<std::uint16_t, map::NdtMap> per_class;
   for (std::size_t i = 0; i < scan.size(); ++i) {
@@ -62,10 +69,18 @@ std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceCon
     auto it = per_class.try_emplace(cls, c, scan.frame).first;
     it->second.insert_point(scan.xyz[i].cast<double>(), scan.intensity[i]);
   }
+  for (auto& [cls, m] : per_class) out.emplace_back(cls, std::move(m));
+  return out;
+}
+
+/// The usable cells of each map, labelled one-hot with its class when `labelled` (classes
+/// 1..255; others unlabelled).
+std::vector<Gaussian> gaussians_of(const std::vector<std::pair<std::uint16_t, map::NdtMap>>& maps,
+                                   bool labelled) {
   std::vector<Gaussian> out;
-  for (const auto& [cls, m] : per_class) {
+  for (const auto& [cls, m] : maps) {
     map::LabelVector lv;
-    if (cls > 0 && cls < 256) {
+    if (labelled && cls > 0 && cls < 256) {
       lv.class_a = static_cast<std::uint8_t>(cls);
       lv.share_a = 1.0f;
     }
@@ -74,6 +89,32 @@ std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceCon
       g.label = packed;
       out.push_back(g);
     }
+  }
+  return out;
+}
+
+bool labelled(const PointCloud& scan, const SourceConfig& cfg) {
+  return cfg.split_by_class && scan.has_labels();
+}
+
+}  // namespace
+
+std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
+                                         const map::NdtMapConfig& cells) {
+  return gaussians_of(source_maps(scan, cfg, cells), labelled(scan, cfg));
+}
+
+std::vector<std::vector<Gaussian>> prepare_d2d_source_pyramid(const PointCloud& scan,
+                                                              const SourceConfig& cfg,
+                                                              const map::NdtMapConfig& cells,
+                                                              std::span<const int> factors) {
+  const auto maps = source_maps(scan, cfg, cells);
+  std::vector<std::vector<Gaussian>> out;
+  out.push_back(gaussians_of(maps, labelled(scan, cfg)));
+  for (const int factor : factors) {
+    std::vector<std::pair<std::uint16_t, map::NdtMap>> coarse;
+    for (const auto& [cls, m] : maps) coarse.emplace_back(cls, m.coarsened(factor));
+    out.push_back(gaussians_of(coarse, labelled(scan, cfg)));
   }
   return out;
 }

@@ -202,6 +202,35 @@ TEST(NdtMap, PointsAfterASubtractGoToTheirMovedVoxel) {
   EXPECT_EQ(m.cells()[m.find(a)].count, 1u);
 }
 
+// A 1 m map coarsened 4x is the 4 m map of the same points: every 4 m voxel, negative
+// coordinates included, with the same count and (up to rounding) the same statistics.
+TEST(NdtMap, CoarsenedIsTheMapOfTheSamePointsAtTheLargerSize) {
+  auto pts = random_points(5000, 9, 9.0);
+  for (auto& p : pts) p.z() *= 40.0;  // -3.6..3.6 m: voxels below and above z = 0
+  NdtMapConfig fine_cfg, coarse_cfg;
+  coarse_cfg.cell_size_m = 4.0;
+  NdtMap fine(fine_cfg), direct(coarse_cfg);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    fine.insert_point(pts[i], double(i % 7));
+    direct.insert_point(pts[i], double(i % 7));
+  }
+  const NdtMap coarse = fine.coarsened(4);
+  EXPECT_EQ(coarse.cell_size(), 4.0);
+  ASSERT_EQ(coarse.size(), direct.size());
+  ASSERT_GT(direct.size(), 40u);
+  for (std::size_t i = 0; i < direct.size(); ++i) {
+    const CellStats& d = direct.cells()[i];
+    const std::int64_t j = coarse.find(d.mean);
+    ASSERT_GE(j, 0);
+    const CellStats& c = coarse.cells()[j];
+    EXPECT_EQ(c.count, d.count);
+    EXPECT_LT((c.mean - d.mean).norm(), 1e-12);
+    EXPECT_LT((c.covariance() - d.covariance()).norm(), 1e-10 * (1.0 + d.covariance().norm()));
+    EXPECT_NEAR(c.intensity_mean, d.intensity_mean, 1e-12);
+  }
+  EXPECT_THROW(fine.coarsened(0), InvalidArgument);
+}
+
 TEST(NdtMap, MergeTransformedMovesGaussiansRigidly) {
   const auto pts = random_points(3000, 4, 0.45);  // one cell around the origin
   NdtMapConfig cfg;

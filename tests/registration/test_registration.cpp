@@ -239,6 +239,41 @@ TEST(NdtCost, BestAndSoftMatchD2dAreNotDrawnToDenseTargetCells) {
   }
 }
 
+// The pyramid's larger cells are those of the points at that size: the same cells, labels and
+// (up to rounding) the same Gaussians, with one NDT of all points and with one per class.
+TEST(Source, PyramidCellsAreTheSourceNdtsOfTheirSize) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-12.0f, 12.0f);
+  PointCloud scan;
+  for (int i = 0; i < 20000; ++i) {
+    scan.xyz.emplace_back(u(rng), u(rng), 0.2f * u(rng));
+    scan.intensity.push_back(float(i % 5));
+    scan.label.push_back(i % 3 == 0 ? 40u : 50u);  // road, building
+  }
+  const int factors[] = {2, 4};
+  for (const bool by_class : {false, true}) {
+    SCOPED_TRACE(by_class ? "one NDT per class" : "one NDT");
+    SourceConfig cfg;
+    cfg.cell_size_m = 1.0;
+    cfg.split_by_class = by_class;
+    const auto sets = prepare_d2d_source_pyramid(scan, cfg, {}, factors);
+    ASSERT_EQ(sets.size(), 3u);
+    for (int k = 0; k < 3; ++k) {
+      SourceConfig at = cfg;
+      at.cell_size_m = k == 0 ? 1.0 : factors[k - 1];
+      const std::vector<Gaussian> direct = prepare_d2d_source(scan, at, {});
+      ASSERT_EQ(sets[k].size(), direct.size()) << at.cell_size_m << " m";
+      ASSERT_GT(direct.size(), 20u);
+      for (std::size_t i = 0; i < direct.size(); ++i) {
+        EXPECT_EQ(sets[k][i].count, direct[i].count);
+        EXPECT_EQ(sets[k][i].label, direct[i].label);
+        EXPECT_LT((sets[k][i].mean - direct[i].mean).norm(), 1e-9);
+        EXPECT_LT((sets[k][i].cov - direct[i].cov).norm(), 1e-9);
+      }
+    }
+  }
+}
+
 TEST(Registration, HardClassMatchIgnoresCellsOfOtherClasses) {
   // A wall (class 50) at x = 0 and a fence (class 51) at x = 0.6 m, both planes x = const.
   // The source holds only wall cells, starting 0.45 m off: nearer the fence than the wall.

@@ -48,6 +48,10 @@ class NdtMap {
   /// Merges every cell of `other` moved by the rigid transform T_this_other (mean R mu + t,
   /// scatter R S R^T) into the voxel of its moved mean: submaps re-anchored after a pose update.
   void merge_transformed(const NdtMap& other, const Isometry3d& T_this_other);
+  /// The map of voxels `factor` (>= 1) times as large, each cell merged from the cells of this
+  /// map's voxels inside it (exact, seed 003 Eq. 1-2): the map the same points build at that
+  /// size, up to rounding, without visiting the points again.
+  NdtMap coarsened(int factor) const;
   /// Heap bytes held (cells, keys and the hash index).
   std::size_t memory_bytes() const;
 
@@ -65,6 +69,7 @@ class NdtMap {
 
  private:
   CellStats& cell_at(const Eigen::Vector3d& p_map);
+  CellStats& cell_of_key(std::uint64_t key);
 
   NdtMapConfig config_;
   std::string frame_;

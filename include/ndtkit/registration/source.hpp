@@ -2,6 +2,7 @@
 // Turning a scan into a registration source: P2D points or D2D source Gaussians.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
@@ -31,5 +32,13 @@ std::vector<Eigen::Vector3d> prepare_p2d_source(const PointCloud& scan, const So
 /// (classes 1..255 labelled one-hot, others unlabelled), in class order.
 std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
                                          const map::NdtMapConfig& cells);
+
+/// prepare_d2d_source() at cfg.cell_size_m, then at each factors[k] (>= 1) times that size: the
+/// larger NDTs merged from the first one (map::NdtMap::coarsened), not built from the points
+/// again. Returns 1 + factors.size() sets of cells.
+std::vector<std::vector<Gaussian>> prepare_d2d_source_pyramid(const PointCloud& scan,
+                                                              const SourceConfig& cfg,
+                                                              const map::NdtMapConfig& cells,
+                                                              std::span<const int> factors);
 
 }  // namespace ndtkit::registration

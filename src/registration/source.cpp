@@ -93,7 +93,7 @@ std::vector<Gaussian> gaussians_of(const std::vector<std::pair<std::uint16_t, ma
   return out;
 }
 
-bool labelled(const PointCloud& scan, const SourceConfig& cfg) {
+bool one_ndt_per_class(const PointCloud& scan, const SourceConfig& cfg) {
   return cfg.split_by_class && scan.has_labels();
 }
 
@@ -101,7 +101,7 @@ bool labelled(const PointCloud& scan, const SourceConfig& cfg) {
 
 std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
                                          const map::NdtMapConfig& cells) {
-  return gaussians_of(source_maps(scan, cfg, cells), labelled(scan, cfg));
+  return gaussians_of(source_maps(scan, cfg, cells), one_ndt_per_class(scan, cfg));
 }
 
 std::vector<std::vector<Gaussian>> prepare_d2d_source_pyramid(const PointCloud& scan,
@@ -110,11 +110,11 @@ std::vector<std::vector<Gaussian>> prepare_d2d_source_pyramid(const PointCloud& 
                                                               std::span<const int> factors) {
   const auto maps = source_maps(scan, cfg, cells);
   std::vector<std::vector<Gaussian>> out;
-  out.push_back(gaussians_of(maps, labelled(scan, cfg)));
+  out.push_back(gaussians_of(maps, one_ndt_per_class(scan, cfg)));
   for (const int factor : factors) {
     std::vector<std::pair<std::uint16_t, map::NdtMap>> coarse;
     for (const auto& [cls, m] : maps) coarse.emplace_back(cls, m.coarsened(factor));
-    out.push_back(gaussians_of(coarse, labelled(scan, cfg)));
+    out.push_back(gaussians_of(coarse, one_ndt_per_class(scan, cfg)));
   }
   return out;
 }

@@ -40,6 +40,7 @@
 #include "ndtkit/core/allocator.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/scan_source.hpp"
@@ -203,6 +204,7 @@ std::vector<Series> single(const NdtTarget& target,
 int main(int argc, char** argv) {
   ndtkit::retain_freed_memory();  // as the ndtkit program does
   std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10", init_perturb = "1 0 0 0 0 5";
+  std::string poses_file;
   int threads = 2;
   double sample_voxel_m = map::NdtMapConfig{}.sample_voxel_m;
   bool json = false, tracking = false, same_map_points = false;
@@ -218,10 +220,19 @@ int main(int argc, char** argv) {
   app.add_flag("--same-map-points", same_map_points, "ndtkit's map from the points PCL gets");
   app.add_option("--sample-voxel", sample_voxel_m, "map sampling voxel, m")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--poses", poses_file,
+                 "TUM lidar poses of every scan of both sequences (e.g. an experiment's "
+                 "reference/lidar_odometry.tum), used for the map and the errors instead of their "
+                 "poses.txt");
   app.add_flag("--json", json, "JSON on stdout");
   CLI11_PARSE(app, argc, argv);
   try {
-    const io::KittiSequence mseq(map_seq_dir), seq(seq_dir);
+    io::KittiSequence mseq(map_seq_dir), seq(seq_dir);
+    if (!poses_file.empty()) {
+      const io::Trajectory ref = io::read_tum(poses_file);
+      mseq.set_lidar_poses(ref.poses, poses_file);
+      seq.set_lidar_poses(ref.poses, poses_file);
+    }
     const auto mframes = io::parse_frame_range(map_frames, mseq.size());
     // The same map data for both: ndtkit's 1 m NDT map, and its points (0.1 m voxels) for PCL.
     map::NdtMapConfig mc;

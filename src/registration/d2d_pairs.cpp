@@ -177,11 +177,6 @@ NDTKIT_SIMD_CLONES void sums_only(std::size_t n, const PairArrays& a, double d2,
 
 }  // namespace
 
-void D2dPairs::clear() {
-  n_ = 0;
-  cell_begin_.clear();
-}
-
 void D2dPairs::reserve(std::size_t n) {
   if (n > capacity_) grow(n);
 }

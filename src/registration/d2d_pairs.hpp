@@ -33,8 +33,6 @@ constexpr int hessian_index(int i, int j) { return i * 6 - i * (i - 1) / 2 + (j 
 
 class D2dPairs {
  public:
-  /// Forgets every pair and cell; keeps the memory.
-  void clear();
   /// Room for n pairs without reallocation.
   void reserve(std::size_t n);
   /// Opens the next source cell: q = R mu (relative to the sensor position), C = R Cov R^T.

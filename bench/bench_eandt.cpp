@@ -20,12 +20,13 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/allocator.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/registration/target.hpp"
 
 using namespace ndtkit;
@@ -43,7 +44,7 @@ double peak_rss_mb() {
 /// :gG, ground cells of G m; any variant may end in :w, DROR on every scan), writes it to `out`,
 /// prints JSON. ndt-all keeps the points of transient classes (vehicles, people, outliers such as
 /// snow returns): the voxel NDT map that a mapper without semantics builds from the same scans.
-int build_variant(const std::string& variant, const io::KittiSequence& seq,
+int build_variant(const std::string& variant, const io::ScanSource& seq,
                   const std::vector<std::size_t>& frames, int threads, const fs::path& out) {
   const auto at = variant.find('@');
   const std::string kind = variant.substr(0, at);
@@ -90,7 +91,7 @@ nlohmann::json run_child(const std::string& self, const std::string& args) {
 /// Where the NDT 1 m map's cells come from: for each EA-NDT group, the cells (at least
 /// min_points_per_cell points) of the NDT map built from that group's points alone, as ndt@1
 /// builds (transient classes dropped). A voxel holding several groups counts in each.
-nlohmann::json ndt_cells_per_group(const io::KittiSequence& seq,
+nlohmann::json ndt_cells_per_group(const io::ScanSource& seq,
                                    const std::vector<std::size_t>& frames) {
   const eandt::EaNdtConfig cfg;
   const map::NdtMapConfig mc;
@@ -124,7 +125,7 @@ nlohmann::json ea_cells_per_group(const map::MapFileContent& content) {
 }
 
 /// The geometric labeller against the true labels, per EA-NDT group, weighted by points.
-nlohmann::json labeller_agreement(const io::KittiSequence& seq,
+nlohmann::json labeller_agreement(const io::ScanSource& seq,
                                   const std::vector<std::size_t>& frames, int threads) {
   const eandt::EaNdtConfig cfg;
   const auto truth = eandt::aggregate_scans(seq, frames, cfg, {}, eandt::Labeller::truth, threads);

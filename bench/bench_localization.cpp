@@ -38,13 +38,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/allocator.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/map/build.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
 
@@ -109,11 +110,11 @@ Eigen::Isometry3d parse_pose(const std::string& text) {
 /// --track: ndtkit's Localizer and PCL's NDT tracking the same scans from the same start.
 std::vector<Series> track(const NdtTarget& target,
                           pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
-                          const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+                          const io::ScanSource& seq, const std::vector<std::size_t>& frames,
                           const Eigen::Isometry3d& perturb, const RegistrationSettings& rs) {
   const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(frames.front()) * perturb;
   const Eigen::Isometry3d motion0 = seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
-  const auto stamp = [&](std::size_t f) { return seq.time(f).value_or(0.1 * double(f)); };
+  const auto stamp = [&](std::size_t f) { return seq.stamp(f); };
   std::vector<Series> out;
   for (const double cell : {1.0, 2.0, 4.0, 0.0}) {  // 0: P2D
     localization::LocalizerConfig lc;
@@ -154,7 +155,7 @@ std::vector<Series> track(const NdtTarget& target,
 /// by ndtkit's paths and PCL's NDT.
 std::vector<Series> single(const NdtTarget& target,
                            pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ>& ndt,
-                           const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+                           const io::ScanSource& seq, const std::vector<std::size_t>& frames,
                            const RegistrationSettings& s) {
   Series d2d{"ndtkit_d2d_2m"}, p2d{"ndtkit_p2d"}, start{"ndtkit_start_d2d_2m"},
       c2f{"ndtkit_d2d_4m_2m"}, pcl{"pcl_ndt_1m"};
@@ -229,7 +230,8 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "JSON on stdout");
   CLI11_PARSE(app, argc, argv);
   try {
-    io::KittiSequence mseq(map_seq_dir), seq(seq_dir);
+    std::shared_ptr<const io::ScanSource> mseq_in = io::open_scan_source(map_seq_dir),
+                                          seq_in = io::open_scan_source(seq_dir);
     if (!poses_file.empty()) {
       // One trajectory holds one sequence's poses: with two directories it would misplace one.
       std::error_code ec;
@@ -239,9 +241,10 @@ int main(int argc, char** argv) {
                                  "to be the same directory (got " +
                                  map_seq_dir + " and " + seq_dir + ")");
       const io::Trajectory ref = io::read_tum(poses_file);
-      mseq.set_lidar_poses(ref.poses, poses_file);
-      seq.set_lidar_poses(ref.poses, poses_file);
+      mseq_in = std::make_shared<io::WithPoses>(mseq_in, ref.poses, poses_file);
+      seq_in = std::make_shared<io::WithPoses>(seq_in, ref.poses, poses_file);
     }
+    const io::ScanSource &mseq = *mseq_in, &seq = *seq_in;
     const auto mframes = io::parse_frame_range(map_frames, mseq.size());
     // The same map data for both: ndtkit's 1 m NDT map, and its points (0.1 m voxels) for PCL.
     map::NdtMapConfig mc;

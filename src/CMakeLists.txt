@@ -5,7 +5,7 @@ ndtkit_module(core
 
 find_package(PNG REQUIRED)
 ndtkit_module(io
-  SOURCES io/atomic_file.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
+  SOURCES io/atomic_file.cpp io/scan_source.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
           io/side_files.cpp io/png.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG)
@@ -79,3 +79,12 @@ ndtkit_module(config
        ndtkit::localmap ndtkit::localization
   PRIVATE_DEPS yaml-cpp)
 
+
+# ndtkit::ndtkit: every module, for projects that use the whole toolkit (examples/).
+add_library(ndtkit_all INTERFACE)
+add_library(ndtkit::ndtkit ALIAS ndtkit_all)
+set_target_properties(ndtkit_all PROPERTIES EXPORT_NAME ndtkit)
+target_link_libraries(ndtkit_all INTERFACE ndtkit::core ndtkit::io ndtkit::filters ndtkit::map
+  ndtkit::registration ndtkit::eandt ndtkit::sim ndtkit::eval ndtkit::odometry ndtkit::georef
+  ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::localization ndtkit::config)
+install(TARGETS ndtkit_all EXPORT ndtkitTargets)

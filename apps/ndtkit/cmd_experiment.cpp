@@ -43,10 +43,10 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 /// The reference trajectory of a sequence (poses at the scans' stamps).
-io::Trajectory reference(const io::KittiSequence& seq, const std::vector<std::size_t>& frames) {
+io::Trajectory reference(const io::ScanSource& seq, const std::vector<std::size_t>& frames) {
   io::Trajectory t;
   for (const auto f : frames) {
-    t.stamps.push_back(seq.time(f).value_or(0.1 * static_cast<double>(f)));
+    t.stamps.push_back(seq.stamp(f));
     t.poses.push_back(seq.T_lidar0_lidar(f));
   }
   return t;
@@ -87,9 +87,9 @@ nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, boo
 
 /// The online GNSS solution as a trajectory (positions; orientation copied from the reference
 /// so that only the position is judged: a single antenna gives no attitude).
-io::Trajectory gnss_trajectory(const fs::path& file, const io::Trajectory& gt) {
+io::Trajectory gnss_trajectory(const std::vector<io::GnssFix>& fixes, const io::Trajectory& gt) {
   io::Trajectory t;
-  for (const io::GnssFix& f : io::read_gnss(file)) {
+  for (const io::GnssFix& f : fixes) {
     for (std::size_t i = 0; i < gt.size(); ++i) {
       if (std::abs(gt.stamps[i] - f.t) < 0.01) {
         Eigen::Isometry3d T = gt.poses[i];
@@ -148,7 +148,7 @@ struct MapSet {
 };
 
 /// NDT and EA-NDT maps at 1 m from `frames` of `seq` (Table 4 rows).
-nlohmann::json build_maps(const MapSet& set, const io::KittiSequence& seq,
+nlohmann::json build_maps(const MapSet& set, const io::ScanSource& seq,
                           const std::vector<std::size_t>& frames) {
   const config::Config& cfg = set.cfg;
   const fs::path ndt_path = set.out / "maps" / ("ndt_1m" + set.tag() + ".ndtmap"),
@@ -269,13 +269,14 @@ void run(const ExperimentOptions& o) {
   }
   meta["init_perturb"] = init_perturb;
   MapSet set{cfg, o, out, "", "ground_truth"};
-  io::KittiSequence map_seq(map_seq_dir), loc_seq(loc_seq_dir);
+  std::shared_ptr<const io::ScanSource> map_seq = open_sequence(map_seq_dir.string()),
+                                        loc_seq = open_sequence(loc_seq_dir.string());
   if (o.sequence.empty() && o.map_poses == "georef") {
     // Seed 001 builds its maps from the georeferenced map drive (§3.1): the graph of lidar
     // odometry, loops and post-processed GNSS (issue 6), not from poses no survey would have.
     const auto t0 = Clock::now();
     const georef::GeorefResult g = georef::georeference(
-        map_seq, io::read_gnss(map_seq_dir / "gnss_ppk.txt"), io::read_imu(map_seq_dir / "imu.txt"), cfg.georef);
+        *map_seq, map_seq->gnss(io::GnssKind::ppk), map_seq->imu(), cfg.georef);
     const georef::GeorefVariant& best = g.best();
     io::Trajectory poses;
     poses.frame = g.frame;
@@ -284,20 +285,20 @@ void run(const ExperimentOptions& o) {
     const fs::path file = out / "reference" / "map_drive_georef.tum";
     fs::create_directories(file.parent_path());
     io::write_tum(file, poses);
-    const io::Trajectory truth = reference(map_seq, io::parse_frame_range("0:", map_seq.size()));
+    const io::Trajectory truth = reference(*map_seq, io::parse_frame_range("0:", map_seq->size()));
     const eval::PositioningReport e = eval::evaluate_positioning(eval::matched(truth, poses, 0.01));
     spdlog::info("[georef] map drive: {} poses, ATE {:.3f} m / {:.3f} deg against the truth ({:.1f} s) -> {}",
                  best.name, e.ate_pos_m, e.ate_rot_deg, since(t0), file.string());
-    map_seq.set_lidar_poses(best.poses, file.string());
+    map_seq = std::make_shared<io::WithPoses>(map_seq, best.poses, file.string());
     meta["map_poses"] = fmt::format("ndtkit georef ({}, PPK GNSS) of the map drive", best.name);
     meta["map_poses_file"] = file.string();
     meta["map_poses_ate_pos_m"] = e.ate_pos_m;
     meta["map_poses_ate_rot_deg"] = e.ate_rot_deg;
   }
-  const auto mframes = io::parse_frame_range(map_frames, map_seq.size());
-  const auto lframes = io::parse_frame_range(loc_frames, loc_seq.size());
-  const io::Trajectory gt = reference(loc_seq, lframes);
-  nlohmann::json maps = build_maps(set, map_seq, mframes);
+  const auto mframes = io::parse_frame_range(map_frames, map_seq->size());
+  const auto lframes = io::parse_frame_range(loc_frames, loc_seq->size());
+  const io::Trajectory gt = reference(*loc_seq, lframes);
+  nlohmann::json maps = build_maps(set, *map_seq, mframes);
   nlohmann::json rows = position(set, maps, loc_seq_dir, loc_frames, init_perturb, gnss, {}, gt);
   if (!o.sequence.empty()) {
     // The lidar-consistent reference (issue 5): KITTI's poses do not fit its own scans exactly,
@@ -306,25 +307,25 @@ void run(const ExperimentOptions& o) {
     const auto t0 = Clock::now();
     io::Trajectory lidar;
     lidar.frame = "lidar0";
-    for (const auto& f : georef::run_odometry(map_seq, {}, {}, cfg.georef)) lidar.poses.push_back(f.T_odom_lidar);
-    for (std::size_t k = 0; k < lidar.size(); ++k) lidar.stamps.push_back(map_seq.time(k).value_or(0.1 * double(k)));
+    for (const auto& f : georef::run_odometry(*map_seq, {}, {}, cfg.georef)) lidar.poses.push_back(f.T_odom_lidar);
+    lidar.stamps = map_seq->stamps();
     const fs::path ref_file = out / "reference" / "lidar_odometry.tum";
     fs::create_directories(ref_file.parent_path());
     io::write_tum(ref_file, lidar);
     spdlog::info("[reference] lidar odometry over {} scans: {:.1f} s -> {}", lidar.size(), since(t0),
                  ref_file.string());
-    map_seq.set_lidar_poses(lidar.poses, ref_file.string());
-    loc_seq.set_lidar_poses(lidar.poses, ref_file.string());
+    map_seq = std::make_shared<io::WithPoses>(map_seq, lidar.poses, ref_file.string());
+    loc_seq = std::make_shared<io::WithPoses>(loc_seq, lidar.poses, ref_file.string());
     MapSet lset{cfg, o, out, " (lidar ref.)", "lidar_odometry"};
-    nlohmann::json lmaps = build_maps(lset, map_seq, mframes);
+    nlohmann::json lmaps = build_maps(lset, *map_seq, mframes);
     const nlohmann::json lrows = position(lset, lmaps, loc_seq_dir, loc_frames, init_perturb, gnss,
-                                          PosesOption{ref_file.string(), "tum"}, reference(loc_seq, lframes));
+                                          PosesOption{ref_file.string(), "tum"}, reference(*loc_seq, lframes));
     for (const auto& m : lmaps) maps.push_back(m);
     for (const auto& r : lrows) rows.push_back(r);
     meta["lidar_reference"] = ref_file.string();
   }
-  if (gnss == "online" && fs::exists(loc_seq_dir / "gnss_online.txt")) {
-    const io::Trajectory g = gnss_trajectory(loc_seq_dir / "gnss_online.txt", gt);
+  if (const auto online = loc_seq->gnss(io::GnssKind::online); gnss == "online" && !online.empty()) {
+    const io::Trajectory g = gnss_trajectory(online, gt);
     nlohmann::json row = eval_row(gt, g, false);
     row["method"] = "Online GNSS";
     row["map_type"] = "gnss";

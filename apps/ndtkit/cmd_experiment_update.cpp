@@ -78,7 +78,7 @@ nlohmann::json stale_cells(const map::MapFileContent& m, const SceneCheck& sc) {
   return {{"cells", m.cells.size()}, {"not_in_new_scene", stale}, {"on_moved_cars", moved_car}};
 }
 
-map::NdtMap build_ndt(const io::KittiSequence& seq, bool labels, const config::Config& cfg) {
+map::NdtMap build_ndt(const io::ScanSource& seq, bool labels, const config::Config& cfg) {
   map::NdtMapConfig mc = cfg.map;
   mc.cell_size_m = 1.0;
   map::NdtMap m(mc, "lidar0");
@@ -110,10 +110,8 @@ nlohmann::json position(const UpdateExperimentOptions& o, const fs::path& map, c
   const nlohmann::json s = run_localize(lo);
   const io::KittiSequence seq(seq_dir);
   io::Trajectory gt;
-  for (std::size_t f = 0; f < seq.size(); ++f) {
-    gt.stamps.push_back(seq.time(f).value_or(0.1 * static_cast<double>(f)));
-    gt.poses.push_back(seq.T_lidar0_lidar(f));
-  }
+  gt.stamps = seq.stamps();
+  gt.poses = seq.lidar_poses();
   const eval::PositioningReport r = eval::evaluate_positioning(eval::matched(gt, io::read_tum(lo.output), 0.01));
   return {{"success_pct", r.success_pct}, {"ate_pos_m", r.ate_pos_m}, {"ate_rot_deg", r.ate_rot_deg},
           {"median_ms", s["median_ms"]}};

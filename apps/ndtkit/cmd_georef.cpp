@@ -39,7 +39,7 @@ struct CloudScore {
   std::size_t points = 0, queries = 0;
 };
 
-CloudScore score_cloud(const io::KittiSequence& seq, const std::vector<Eigen::Isometry3d>& poses,
+CloudScore score_cloud(const io::ScanSource& seq, const std::vector<Eigen::Isometry3d>& poses,
                        const georef::CloudConfig& cc, std::size_t max_queries, int threads) {
   const PointCloud cloud = georef::accumulate_cloud(seq, poses, cc, "map", threads);
   std::vector<Eigen::Vector3d> pts(cloud.size());
@@ -81,7 +81,7 @@ struct OdometryOptions {
 
 /// D2D odometry on a local NDT map (seed 002), with the same first motion (GNSS/INS) and gyro
 /// rotation prediction as the KISS-ICP path. Fills the poses and one JSON object per scan.
-std::vector<Eigen::Isometry3d> run_local_odometry(const io::KittiSequence& seq,
+std::vector<Eigen::Isometry3d> run_local_odometry(const io::ScanSource& seq,
                                                   const std::vector<io::ImuSample>& imu,
                                                   const std::vector<io::GnssFix>& gnss,
                                                   localmap::LocalOdometryConfig lc,
@@ -89,7 +89,7 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::KittiSequence& seq,
                                                   const map::Progress& progress) {
   localmap::LocalNdtOdometry odo(lc);
   const std::size_t n = seq.size();
-  const auto stamp = [&](std::size_t k) { return seq.time(k).value_or(lc.period_s * double(k)); };
+  const auto stamp = [&](std::size_t k) { return seq.stamp(k); };
   std::optional<Eigen::Vector3d> v0;
   if (!gnss.empty() && n > 1) {
     const std::vector<double> first{stamp(0), stamp(1)};
@@ -120,15 +120,16 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::KittiSequence& seq,
 
 void run_odometry(const OdometryOptions& o) {
   const config::Config cfg = load(o.common);
-  const io::KittiSequence seq(o.sequence);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence);
+  const io::ScanSource& seq = *drive;
   odometry::KissIcpConfig oc = cfg.georef.odometry;
   oc.num_threads = cfg.georef.num_threads;
-  const auto imu = o.imu == "none" ? std::vector<io::ImuSample>{} : io::read_imu(fs::path(o.sequence) / "imu.txt");
+  const auto imu = o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
   if (!imu.empty() && !o.common.json) spdlog::info("gyro-aided ({} IMU samples)", imu.size());
   const auto progress = [&](std::size_t done, std::size_t total) {
     if (!o.quiet && !o.common.json && (done % 100 == 0 || done == total)) spdlog::info("  scan {}/{}", done, total);
   };
-  const auto gnss = sequence_gnss(o.sequence, o.gnss, o.gnss_named);
+  const auto gnss = sequence_gnss(seq, o.gnss, o.gnss_named);
   std::vector<double> stamps, ms, iters, source;
   std::vector<Eigen::Isometry3d> poses;
   nlohmann::json per_scan = nlohmann::json::array();
@@ -138,7 +139,7 @@ void run_odometry(const OdometryOptions& o) {
     lc.kind = localmap::local_map_kind_from_string(o.local_map);
     lc.period_s = oc.sweep_period_s;
     poses = run_local_odometry(seq, imu, gnss, lc, per_scan, ms, progress);
-    for (std::size_t k = 0; k < poses.size(); ++k) stamps.push_back(seq.time(k).value_or(0.1 * double(k)));
+    for (std::size_t k = 0; k < poses.size(); ++k) stamps.push_back(seq.stamp(k));
   } else {
     frames = georef::run_odometry(seq, imu, gnss, cfg.georef, progress);
   }
@@ -149,7 +150,7 @@ void run_odometry(const OdometryOptions& o) {
                         {"threshold_m", f.threshold_m}, {"time_ms", f.time_ms},
                         {"sigma_xyz_m", {std::sqrt(f.covariance(0, 0)), std::sqrt(f.covariance(1, 1)),
                                          std::sqrt(f.covariance(2, 2))}}});
-    stamps.push_back(seq.time(k).value_or(0.1 * double(k)));
+    stamps.push_back(seq.stamp(k));
     poses.push_back(f.T_odom_lidar);
     ms.push_back(f.time_ms);
     iters.push_back(f.iterations);
@@ -212,11 +213,12 @@ std::string table2(const nlohmann::json& rows) {
 
 void run_georef(const GeorefOptions& o) {
   const config::Config cfg = load(o.common);
-  const io::KittiSequence seq(o.sequence);
-  const fs::path dir(o.sequence), out(o.out);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence);
+  const io::ScanSource& seq = *drive;
+  const fs::path out(o.out);
   fs::create_directories(out / "variants");
-  const auto gnss = sequence_gnss(o.sequence, o.gnss, o.gnss_named);
-  const auto imu = io::read_imu(dir / "imu.txt");
+  const auto gnss = sequence_gnss(seq, o.gnss, o.gnss_named);
+  const auto imu = seq.imu();
   spdlog::info("georeferencing {} ({} scans, {} GNSS fixes, {} IMU samples)", o.sequence, seq.size(),
                gnss.size(), imu.size());
   auto last = std::chrono::steady_clock::now();
@@ -253,12 +255,13 @@ void run_georef(const GeorefOptions& o) {
   const int threads = cfg.georef.num_threads;
   nlohmann::json rows = nlohmann::json::array();
   const bool truth = seq.has_poses();
+  const std::vector<Eigen::Isometry3d> reference = truth ? seq.lidar_poses() : std::vector<Eigen::Isometry3d>{};
   std::vector<std::pair<std::string, const std::vector<Eigen::Isometry3d>*>> judged;
   for (const auto& v : r.variants) judged.emplace_back(v.name, &v.poses);
-  if (truth) judged.emplace_back("reference (sequence poses)", &seq.lidar_poses());
+  if (truth) judged.emplace_back("reference (sequence poses)", &reference);
   for (const auto& [name, poses] : judged) {
     nlohmann::json row{{"variant", name}};
-    if (truth) row.update(ate_json(seq.lidar_poses(), *poses));
+    if (truth) row.update(ate_json(reference, *poses));
     if (!o.no_entropy) {
       const CloudScore s = score_cloud(seq, *poses, cc, o.entropy_queries, threads);
       row.update({{"entropy", s.entropy}, {"mme", s.mme}, {"mpv", s.mpv}, {"cloud_points", s.points},
@@ -311,10 +314,10 @@ struct EntropyOptions {
 
 void run_entropy(const EntropyOptions& o) {
   const config::Config cfg = load(o.common);
-  io::KittiSequence seq(o.sequence);
-  apply_poses(o.poses, seq);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
+  const io::ScanSource& seq = *drive;
   if (!seq.has_poses()) throw InvalidArgument(o.sequence + ": no poses.txt; pass --poses");
-  const std::vector<Eigen::Isometry3d>& poses = seq.lidar_poses();
+  const std::vector<Eigen::Isometry3d> poses = seq.lidar_poses();
   georef::CloudConfig cc;
   cc.scan_stride = o.stride;
   cc.max_range_m = o.range_m;

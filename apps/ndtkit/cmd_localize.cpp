@@ -157,7 +157,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   cfg.validate();
   MapWindow window(o.map, o.tile_radius_m, o.tile_reload_m,
                    o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood);
-  io::KittiSequence seq(o.sequence);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
+  const io::ScanSource& seq = *drive;
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
     cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (seed 001 §3.3.2)
     if (!seq.has_labels()) {
@@ -167,14 +168,13 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
           o.sequence);
     }
   }
-  apply_poses(o.poses, seq);
   const auto frames = io::parse_frame_range(o.frames, seq.size());
-  const std::vector<io::GnssFix> fixes = sequence_gnss(o.sequence, o.gnss, o.gnss_named);
+  const std::vector<io::GnssFix> fixes = sequence_gnss(seq, o.gnss, o.gnss_named);
   Eigen::Isometry3d T0;
   if (o.init == "gt") {
     T0 = seq.T_lidar0_lidar(frames.front());
   } else if (o.init == "gnss") {
-    const auto f = fix_at(fixes, seq.time(frames.front()).value_or(0.0));
+    const auto f = fix_at(fixes, seq.stamp(frames.front()));
     if (!f) throw InvalidArgument("--init gnss: no GNSS fix at the first scan");
     T0 = Eigen::Isometry3d::Identity();
     T0.translation() = f->position;
@@ -216,7 +216,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   lc.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);
   localization::Localizer loc(*target, lc, cfg.registration, cfg.source, cfg.map);
   loc.set_map(target);
-  const auto stamp_of = [&](std::size_t f) { return seq.time(f).value_or(0.1 * f); };
+  const auto stamp_of = [&](std::size_t f) { return seq.stamp(f); };
   // Experiments that start from the ground truth also take its first motion as the initial
   // velocity (the vehicle is moving when positioning starts); a GNSS start estimates it from
   // the first two fixes.
@@ -235,7 +235,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   }
   loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
   const std::vector<io::ImuSample> gyro =
-      o.imu == "none" ? std::vector<io::ImuSample>{} : io::read_imu(fs::path(o.sequence) / "imu.txt");
+      o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
   if (!gyro.empty() && !o.quiet) spdlog::info("gyro-aided rotation prediction ({} samples)", gyro.size());
   double prev_t = 0.0;
   io::Trajectory traj;

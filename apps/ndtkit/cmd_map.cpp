@@ -17,7 +17,7 @@
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_file.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/map/tiles.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/update/map_update.hpp"
@@ -64,7 +64,7 @@ eandt::Labeller labeller_for(const BuildOptions& o, bool labelled) {
 
 /// The EA-NDT map's 10 cm voxels from the scans of a sequence.
 eandt::SemanticVoxels sequence_voxels(const BuildOptions& o, const config::Config& cfg,
-                                      const io::KittiSequence& seq,
+                                      const io::ScanSource& seq,
                                       const std::vector<std::size_t>& frames,
                                       map::BuildReport& rep) {
   return eandt::aggregate_scans(seq, frames, cfg.eandt, scan_filter(o, cfg),
@@ -167,8 +167,8 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
 nlohmann::json build_from_sequence(const BuildOptions& o, const config::Config& cfg,
                                    map::BuildReport& rep) {
   const auto t0 = std::chrono::steady_clock::now();
-  io::KittiSequence seq(o.sequence);
-  apply_poses(o.poses, seq);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
+  const io::ScanSource& seq = *drive;
   if (!seq.has_poses())
     throw InvalidArgument(o.sequence + ": map build needs poses.txt or --poses");
   const auto frames = io::parse_frame_range(o.frames, seq.size());
@@ -256,7 +256,8 @@ void run_score(const ScoreOptions& o) {
   config::Config cfg = load(o.common);
   const map::MapFileContent content = map::read_map_file(o.map);
   const registration::NdtTarget target = registration::make_target(content);
-  const io::KittiSequence seq(o.sequence);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence);
+  const io::ScanSource& seq = *drive;
   if (!seq.has_poses()) throw InvalidArgument(o.sequence + ": map score needs poses.txt");
   const auto frames = io::parse_frame_range(o.frames, seq.size());
   map::ScanFilter filter;
@@ -341,7 +342,8 @@ void run_update(const UpdateOptions& o) {
   cfg.update.num_threads = cfg.registration.num_threads;
   cfg.validate();
   const map::MapFileContent old = map::read_map_file(o.map);
-  const io::KittiSequence seq(o.sequence);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence);
+  const io::ScanSource& seq = *drive;
   const auto frames = io::parse_frame_range(o.frames, seq.size());
   map::ScanFilter filter;
   filter.min_range_m = cfg.source.min_range_m;

@@ -12,14 +12,15 @@
 
 namespace ndtkit::app {
 
-std::vector<io::GnssFix> sequence_gnss(const std::string& sequence, const std::string& which,
+std::vector<io::GnssFix> sequence_gnss(const io::ScanSource& seq, const std::string& which,
                                        bool named) {
   if (which == "none") return {};
-  const std::filesystem::path file = std::filesystem::path(sequence) / ("gnss_" + which + ".txt");
-  if (named && !std::filesystem::exists(file)) {
-    throw IoError("--gnss " + which + ": " + file.string() + " does not exist");
+  const io::GnssKind kind = which == "ppk" ? io::GnssKind::ppk : io::GnssKind::online;
+  try {
+    return seq.gnss(kind, named ? io::Need::required : io::Need::optional);
+  } catch (const IoError& e) {
+    throw IoError("--gnss " + which + ": " + e.what());
   }
-  return io::read_gnss(file);
 }
 
 CLI::Validator output_file() {
@@ -75,10 +76,13 @@ void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what) {
       ->check(CLI::IsMember({"tum", "kitti"}));
 }
 
-void apply_poses(const PosesOption& o, io::KittiSequence& seq) {
-  if (o.file.empty()) return;
-  seq.set_lidar_poses((o.format == "tum" ? io::read_tum(o.file) : io::read_kitti_trajectory(o.file)).poses,
-                      o.file);
+std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
+                                                    const PosesOption& poses) {
+  std::shared_ptr<const io::ScanSource> seq = io::open_scan_source(path);
+  if (poses.file.empty()) return seq;
+  const io::Trajectory t =
+      poses.format == "tum" ? io::read_tum(poses.file) : io::read_kitti_trajectory(poses.file);
+  return std::make_shared<io::WithPoses>(std::move(seq), t.poses, poses.file);
 }
 
 config::Config load(const CommonOptions& o) {

@@ -6,12 +6,13 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "ndtkit/config/config.hpp"
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/registration/types.hpp"
 
@@ -48,8 +49,10 @@ struct PosesOption {
   std::string file, format = "tum";
 };
 void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what);
-/// Applies `o` to `seq` (nothing when no file was given).
-void apply_poses(const PosesOption& o, io::KittiSequence& seq);
+/// The drive at `path` (io::open_scan_source), its reference poses replaced by the file of `poses`
+/// when one was given.
+std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
+                                                    const PosesOption& poses = {});
 
 /// "x y z roll pitch yaw" (m, deg; R = Rz(yaw) Ry(pitch) Rx(roll)).
 Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option);
@@ -66,10 +69,10 @@ struct LocalizeOptions {
   bool quiet = false;                                  ///< no per-scan progress lines
   bool gnss_named = false;  ///< --gnss given: its file must exist (see sequence_gnss)
 };
-/// The fixes of a sequence's GNSS side file DIR/gnss_WHICH.txt (`which`: ppk or online; none: no
-/// fixes). A sequence may have none (KITTI): then the list is empty, unless the user named the
-/// file (`named`, --gnss given), which makes its absence an error.
-std::vector<io::GnssFix> sequence_gnss(const std::string& sequence, const std::string& which,
+/// The GNSS fixes of a drive named by --gnss (`which`: ppk or online; none: no fixes). A drive
+/// may have none (KITTI): then the list is empty, unless the user named the stream (`named`,
+/// --gnss given), which makes its absence an error.
+std::vector<io::GnssFix> sequence_gnss(const io::ScanSource& seq, const std::string& which,
                                        bool named);
 /// A scenario name (config/scenarios/NAME.yaml, source tree or installed) or a YAML path.
 std::filesystem::path resolve_scenario(const std::string& name_or_path);

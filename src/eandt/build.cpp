@@ -203,22 +203,16 @@ const char* to_string(PrimitiveType t) {
   return "scattered";
 }
 
-EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int num_threads,
-                      EaNdtReport* report, StageDump* dump) {
-  cfg.validate();
-  if (std::abs(voxels.voxel_size() - cfg.voxel_m) > 1e-12) {
-    throw InvalidArgument("build_ea_ndt: voxel size of the input differs from voxel_m");
-  }
-  EaNdtReport rep;
-  rep.voxels = voxels.voxels();
-  rep.points = voxels.points();
-  // Instance clustering per semantic class (§3.2.2).
-  auto t0 = Clock::now();
-  // Classes are clustered in parallel, then numbered in class order.
+namespace {
+
+/// Instance clustering per semantic class (§3.2.2): the classes in parallel, then the instances
+/// numbered in class order. `voxel_instance` gets each class's voxels' instance (-1: none).
+std::vector<Instance> cluster_instances(const SemanticVoxels& voxels, const EaNdtConfig& cfg,
+                                        tbb::task_arena& arena, EaNdtReport& rep,
+                                        std::vector<std::vector<std::int32_t>>& voxel_instance) {
   std::vector<std::pair<std::uint16_t, const ClassVoxels*>> classes;
   for (const auto& [cls, cv] : voxels.classes()) classes.emplace_back(cls, &cv);
   std::vector<Clusters> clusters(classes.size());
-  tbb::task_arena arena(std::max(1, num_threads));
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, classes.size(), [&](std::size_t c) {
       const Group g = cfg.groups.group_of(classes[c].first);
@@ -237,7 +231,7 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
     });
   });
   std::vector<Instance> instances;
-  std::vector<std::vector<std::int32_t>> voxel_instance;  // per class, for the dump
+  voxel_instance.clear();
   for (std::size_t c = 0; c < classes.size(); ++c) {
     const auto [cls, cvp] = classes[c];
     const ClassVoxels& cv = *cvp;
@@ -259,24 +253,15 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
       voxel_instance.back()[i] = static_cast<std::int32_t>(first) + cl.id[i];
     }
   }
-  rep.instances = instances.size();
-  rep.time_cluster_s = seconds_since(t0);
-  // Primitives and cells per instance, in parallel; gathered in instance order.
-  t0 = Clock::now();
-  std::vector<InstanceOutput> outputs(instances.size());
-  arena.execute([&] {
-    tbb::parallel_for(std::size_t{0}, instances.size(), [&](std::size_t i) {
-      outputs[i] = InstanceModeller(instances[i], cfg, mix(cfg.seed, i)).run();
-    });
-  });
-  rep.time_primitives_s = seconds_since(t0);
-  t0 = Clock::now();
-  EaNdtMap m;
-  m.label_space = voxels.label_space();
-  m.cell_size_m = cfg.cell_size_m;
-  m.min_points_per_cell = cfg.min_points_per_cell;
-  m.min_eigen_ratio = cfg.min_eigen_ratio;
-  std::vector<std::uint32_t> prim_base(instances.size()), cell_base(instances.size());
+  return instances;
+}
+
+/// The instances' primitives and cells in instance order; prim_base and cell_base get where each
+/// instance's primitives and cells start in the map.
+void gather_outputs(std::vector<InstanceOutput>& outputs, EaNdtMap& m, EaNdtReport& rep,
+                    std::vector<std::uint32_t>& prim_base, std::vector<std::uint32_t>& cell_base) {
+  prim_base.resize(outputs.size());
+  cell_base.resize(outputs.size());
   for (std::size_t i = 0; i < outputs.size(); ++i) {
     InstanceOutput& o = outputs[i];
     prim_base[i] = static_cast<std::uint32_t>(m.primitives.size());
@@ -295,41 +280,81 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
     rep.points_unexplained += o.unexplained;
     rep.points_dropped_cells += o.dropped_cells;
   }
-  rep.cells = m.cells.size();
-  if (dump) {
-    *dump = {};
-    std::size_t class_index = 0;
-    for (const auto& [cls, cv] : voxels.classes()) {
-      const auto& vi = voxel_instance[class_index++];
-      for (std::size_t v = 0; v < cv.keys.size(); ++v) {
-        dump->pos.push_back(cv.stats[v].mean.cast<float>());
-        dump->semantic.push_back(cls);
-        dump->instance.push_back(vi[v]);
-        dump->primitive.push_back(-1);
-        dump->cell.push_back(-1);
-      }
-    }
-    // Voxel positions in the dump follow class order; members index into their class.
-    std::vector<std::size_t> class_offset;
-    std::size_t off = 0;
-    for (const auto& [cls, cv] : voxels.classes()) {
-      class_offset.push_back(off);
-      off += cv.keys.size();
-    }
-    std::map<const ClassVoxels*, std::size_t> offset_of;
-    std::size_t ci = 0;
-    for (const auto& [cls, cv] : voxels.classes()) offset_of[&cv] = class_offset[ci++];
-    for (std::size_t i = 0; i < instances.size(); ++i) {
-      const std::size_t base = offset_of.at(instances[i].voxels);
-      for (std::size_t k = 0; k < instances[i].members.size(); ++k) {
-        const std::size_t d = base + instances[i].members[k];
-        const std::int32_t lp = outputs[i].voxel_primitive[k];
-        const std::int32_t lc = outputs[i].voxel_cell[k];
-        dump->primitive[d] = lp < 0 ? -1 : static_cast<std::int32_t>(prim_base[i]) + lp;
-        dump->cell[d] = lc < 0 ? -1 : static_cast<std::int32_t>(cell_base[i]) + lc;
-      }
+}
+
+/// Every voxel with its class, instance, primitive and cell (the stage PLYs of `--dump`).
+void fill_dump(const SemanticVoxels& voxels, const std::vector<Instance>& instances,
+               const std::vector<InstanceOutput>& outputs,
+               const std::vector<std::vector<std::int32_t>>& voxel_instance,
+               const std::vector<std::uint32_t>& prim_base,
+               const std::vector<std::uint32_t>& cell_base, StageDump& dump) {
+  dump = {};
+  std::size_t class_index = 0;
+  for (const auto& [cls, cv] : voxels.classes()) {
+    const auto& vi = voxel_instance[class_index++];
+    for (std::size_t v = 0; v < cv.keys.size(); ++v) {
+      dump.pos.push_back(cv.stats[v].mean.cast<float>());
+      dump.semantic.push_back(cls);
+      dump.instance.push_back(vi[v]);
+      dump.primitive.push_back(-1);
+      dump.cell.push_back(-1);
     }
   }
+  // Voxel positions in the dump follow class order; members index into their class.
+  std::map<const ClassVoxels*, std::size_t> offset_of;
+  std::size_t off = 0;
+  for (const auto& [cls, cv] : voxels.classes()) {
+    offset_of[&cv] = off;
+    off += cv.keys.size();
+  }
+  for (std::size_t i = 0; i < instances.size(); ++i) {
+    const std::size_t base = offset_of.at(instances[i].voxels);
+    for (std::size_t k = 0; k < instances[i].members.size(); ++k) {
+      const std::size_t d = base + instances[i].members[k];
+      const std::int32_t lp = outputs[i].voxel_primitive[k];
+      const std::int32_t lc = outputs[i].voxel_cell[k];
+      dump.primitive[d] = lp < 0 ? -1 : static_cast<std::int32_t>(prim_base[i]) + lp;
+      dump.cell[d] = lc < 0 ? -1 : static_cast<std::int32_t>(cell_base[i]) + lc;
+    }
+  }
+}
+
+}  // namespace
+
+EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int num_threads,
+                      EaNdtReport* report, StageDump* dump) {
+  cfg.validate();
+  if (std::abs(voxels.voxel_size() - cfg.voxel_m) > 1e-12) {
+    throw InvalidArgument("build_ea_ndt: voxel size of the input differs from voxel_m");
+  }
+  EaNdtReport rep;
+  rep.voxels = voxels.voxels();
+  rep.points = voxels.points();
+  auto t0 = Clock::now();
+  tbb::task_arena arena(std::max(1, num_threads));
+  std::vector<std::vector<std::int32_t>> voxel_instance;  // per class, for the dump
+  const std::vector<Instance> instances = cluster_instances(voxels, cfg, arena, rep, voxel_instance);
+  rep.instances = instances.size();
+  rep.time_cluster_s = seconds_since(t0);
+  // Primitives and cells per instance, in parallel; gathered in instance order.
+  t0 = Clock::now();
+  std::vector<InstanceOutput> outputs(instances.size());
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, instances.size(), [&](std::size_t i) {
+      outputs[i] = InstanceModeller(instances[i], cfg, mix(cfg.seed, i)).run();
+    });
+  });
+  rep.time_primitives_s = seconds_since(t0);
+  t0 = Clock::now();
+  EaNdtMap m;
+  m.label_space = voxels.label_space();
+  m.cell_size_m = cfg.cell_size_m;
+  m.min_points_per_cell = cfg.min_points_per_cell;
+  m.min_eigen_ratio = cfg.min_eigen_ratio;
+  std::vector<std::uint32_t> prim_base, cell_base;
+  gather_outputs(outputs, m, rep, prim_base, cell_base);
+  rep.cells = m.cells.size();
+  if (dump) fill_dump(voxels, instances, outputs, voxel_instance, prim_base, cell_base, *dump);
   rep.time_cells_s = seconds_since(t0);
   if (report) *report = rep;
   return m;
@@ -372,13 +397,13 @@ SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerC
   return out;
 }
 
-SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
+SemanticVoxels aggregate_scans(const io::ScanSource& seq,
                                const std::vector<std::size_t>& frames, const EaNdtConfig& cfg,
                                map::ScanFilter filter, Labeller labeller, int num_threads,
                                map::BuildReport* report, const map::Progress& progress,
                                const GeometricLabellerConfig& geo) {
   if (labeller == Labeller::truth && !seq.has_labels()) {
-    throw InvalidArgument(seq.dir().string() +
+    throw InvalidArgument(seq.name() +
                           ": EA-NDT with true labels needs labels/; use the geometric labeller");
   }
   if (labeller == Labeller::geometric) {

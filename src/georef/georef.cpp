@@ -184,7 +184,7 @@ std::vector<std::optional<Eigen::Vector3d>> gnss_sweep_translations(
   return out;
 }
 
-std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
+std::vector<odometry::OdometryFrame> run_odometry(const io::ScanSource& seq,
                                                   const std::vector<io::ImuSample>& imu,
                                                   const std::vector<io::GnssFix>& gnss,
                                                   const GeorefConfig& georef_config,
@@ -196,7 +196,7 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
   std::vector<odometry::OdometryFrame> frames;
   const std::size_t n = seq.size();
   const double T = config.sweep_period_s;
-  const auto stamp = [&](std::size_t k) { return seq.time(k).value_or(T * double(k)); };
+  const auto stamp = [&](std::size_t k) { return seq.stamp(k); };
   std::optional<Eigen::Vector3d> initial_velocity;
   std::vector<std::optional<Eigen::Vector3d>> gnss_sweep(n);
   if (!gnss.empty() && n > 1) {
@@ -239,17 +239,17 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
   return frames;
 }
 
-GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::GnssFix>& gnss,
+GeorefResult georeference(const io::ScanSource& seq, const std::vector<io::GnssFix>& gnss,
                           const std::vector<io::ImuSample>& imu, const GeorefConfig& cfg_in,
                           const map::Progress& progress) {
   GeorefConfig cfg = cfg_in;
   cfg.odometry.num_threads = cfg.num_threads;
   cfg.graph.num_threads = cfg.num_threads;
   cfg.validate();
-  if (seq.size() == 0) throw InvalidArgument(seq.dir().string() + ": no scans");
+  if (seq.size() == 0) throw InvalidArgument(seq.name() + ": no scans");
   GeorefResult r;
   const std::size_t n = seq.size();
-  for (std::size_t k = 0; k < n; ++k) r.stamps.push_back(seq.time(k).value_or(0.1 * double(k)));
+  r.stamps = seq.stamps();
 
   // 1. GNSS/INS (the odometry is anchored at its first pose and starts at its velocity).
   const bool with_gnss = !gnss.empty();
@@ -315,7 +315,7 @@ GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::Gn
   return r;
 }
 
-PointCloud accumulate_cloud(const io::KittiSequence& seq, const std::vector<Eigen::Isometry3d>& poses,
+PointCloud accumulate_cloud(const io::ScanSource& seq, const std::vector<Eigen::Isometry3d>& poses,
                             const CloudConfig& cfg, const std::string& frame, int num_threads) {
   if (poses.size() > seq.size()) throw InvalidArgument("accumulate_cloud: more poses than scans");
   if (cfg.scan_stride == 0) throw InvalidArgument("accumulate_cloud: scan_stride must be >= 1");
@@ -338,7 +338,7 @@ PointCloud accumulate_cloud(const io::KittiSequence& seq, const std::vector<Eige
         const double r2 = scan.xyz[j].cast<double>().squaredNorm();
         bool ok = r2 >= lo && r2 <= hi;
         if (ok && cfg.drop_transient && scan.has_labels())
-          ok = !map::is_transient_class(Label::semantic(scan.label[j]));
+          ok = !semantic_kitti::is_transient(Label::semantic(scan.label[j]));
         keep[j] = ok;
       }
       scan = select(scan, keep);

@@ -13,7 +13,7 @@ namespace {
 
 /// The scans around `centre` in the centre's lidar frame (the odometry places them and deskews
 /// them), thinned to one point per submap voxel.
-std::vector<Eigen::Vector3d> submap(const io::KittiSequence& seq, const std::vector<Eigen::Isometry3d>& odom,
+std::vector<Eigen::Vector3d> submap(const io::ScanSource& seq, const std::vector<Eigen::Isometry3d>& odom,
                                     std::size_t centre, const odometry::KissIcpConfig& filter,
                                     const LoopClosureConfig& cfg) {
   const std::size_t h = static_cast<std::size_t>(cfg.submap_half_width);
@@ -78,7 +78,7 @@ std::vector<LoopCandidate> find_loop_candidates(const std::vector<Eigen::Vector3
   return out;
 }
 
-void verify_loop_candidates(std::vector<LoopCandidate>& candidates, const io::KittiSequence& seq,
+void verify_loop_candidates(std::vector<LoopCandidate>& candidates, const io::ScanSource& seq,
                             const std::vector<Eigen::Isometry3d>& odom,
                             const std::vector<Eigen::Isometry3d>& poses,
                             const odometry::KissIcpConfig& filter, const LoopClosureConfig& cfg,

@@ -226,18 +226,31 @@ const Eigen::Isometry3d& KittiSequence::T_lidar0_lidar(std::size_t i) const {
   return T_lidar0_lidar_.at(i);
 }
 
-void KittiSequence::set_lidar_poses(std::vector<Eigen::Isometry3d> T_lidar0_lidar,
-                                    const std::string& source) {
-  if (T_lidar0_lidar.size() != scans_.size()) {
-    throw InvalidArgument(fmt::format("{}: {} poses for the {} scans of {}", source,
-                                      T_lidar0_lidar.size(), scans_.size(), dir_.string()));
-  }
-  T_lidar0_lidar_ = std::move(T_lidar0_lidar);
+std::optional<double> KittiSequence::recorded_stamp(std::size_t i) const {
+  if (i >= scans_.size()) throw InvalidArgument(fmt::format("{}: no scan {}", dir_.string(), i));
+  if (times_.empty()) return std::nullopt;
+  return times_[i];
 }
 
-std::optional<double> KittiSequence::time(std::size_t i) const {
-  if (times_.empty()) return std::nullopt;
-  return times_.at(i);
+namespace {
+
+fs::path side_file(const fs::path& dir, const std::string& name, Need need, const std::string& what) {
+  const fs::path file = dir / name;
+  if (need == Need::required && !fs::exists(file)) {
+    throw IoError(fmt::format("{} does not exist (the sequence's {})", file.string(), what));
+  }
+  return file;
+}
+
+}  // namespace
+
+std::vector<GnssFix> KittiSequence::gnss(GnssKind kind, Need need) const {
+  const std::string k = to_string(kind);
+  return read_gnss(side_file(dir_, "gnss_" + k + ".txt", need, k + " GNSS fixes"));
+}
+
+std::vector<ImuSample> KittiSequence::imu(Need need) const {
+  return read_imu(side_file(dir_, "imu.txt", need, "IMU samples"));
 }
 
 PointCloud KittiSequence::scan(std::size_t i, ReadReport* report) const {

@@ -46,6 +46,8 @@ auto first_after(const std::vector<T>& rows, double t) {
 
 }  // namespace
 
+const char* to_string(GnssKind kind) { return kind == GnssKind::ppk ? "ppk" : "online"; }
+
 std::vector<GnssFix> read_gnss(const fs::path& path) {
   // A fix's weight in the pose graph is 1 / sigma^2: sigma must be a positive length.
   return read_rows<GnssFix>(

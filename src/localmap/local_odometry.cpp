@@ -7,7 +7,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/motion.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/target.hpp"
 

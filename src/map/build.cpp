@@ -10,18 +10,14 @@
 
 namespace ndtkit::map {
 
-bool is_transient_class(std::uint16_t c) {
-  return c == 1 || (c >= 10 && c <= 32) || (c >= 252 && c <= 259);
-}
-
 PointCloud without_transient(const PointCloud& scan) {
   if (!scan.has_labels()) return scan;
   std::vector<std::uint8_t> keep(scan.size());
-  for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !is_transient_class(Label::semantic(scan.label[i]));
+  for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !semantic_kitti::is_transient(Label::semantic(scan.label[i]));
   return select(scan, keep);
 }
 
-PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t f, const ScanFilter& filter,
+PointCloud load_map_scan(const io::ScanSource& seq, std::size_t f, const ScanFilter& filter,
                          io::ReadReport* read) {
   PointCloud scan = seq.scan(f, read);
   if (filter.weather_filter) scan = filters::dror_filter(scan, filter.dror);
@@ -32,8 +28,7 @@ PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t f, const Scan
     // Motion from this sweep start to the neighbour's, as T_f^-1 T_g (forward in time).
     const Isometry3d step =
         last ? seq.T_lidar0_lidar(g).inverse() * T : T.inverse() * seq.T_lidar0_lidar(g);
-    const double dt = std::abs(seq.time(std::max(f, g)).value_or(0.1 * std::max(f, g)) -
-                               seq.time(std::min(f, g)).value_or(0.1 * std::min(f, g)));
+    const double dt = std::abs(seq.stamp(std::max(f, g)) - seq.stamp(std::min(f, g)));
     const double k_sweep = dt > 0.0 ? filter.sweep_period_s / dt : 1.0;
     deskew(scan, lie::se3_exp(lie::se3_log(step) * k_sweep), filter.sweep_period_s);
   }
@@ -45,7 +40,7 @@ PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t f, const Scan
   for (std::size_t i = 0; i < scan.size(); ++i) {
     const Eigen::Vector3d p = scan.xyz[i].cast<double>();
     if (p.squaredNorm() < min_r2) continue;
-    if (labels && filter.drop_transient && is_transient_class(Label::semantic(scan.label[i]))) {
+    if (labels && filter.drop_transient && semantic_kitti::is_transient(Label::semantic(scan.label[i]))) {
       continue;
     }
     out.xyz.push_back((T * p).cast<float>());
@@ -89,7 +84,7 @@ class SampleMask {
 
 }  // namespace
 
-NdtMap build_ndt_map(const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+NdtMap build_ndt_map(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
                      const NdtMapConfig& config, const ScanFilter& scan_filter, int num_threads,
                      BuildReport* report, const Progress& progress) {
   config.validate();

@@ -189,9 +189,19 @@ InsertStats NdtOmMap::insert_scan(const PointCloud& scan, const Eigen::Isometry3
 InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
                                     const Eigen::Vector3d& origin) {
   InsertStats st;
+  build_scan_cells(points, origin, st);
+  begin_dense_blocks(origin);
+  mark_end_cells();
+  cast_rays(points, origin, st);
+  fuse_end_cells();
+  return st;
+}
+
+// 1. The scan's temporary NDT on the map's grid (§III-D): its statistics are exactly what RCU
+//    would get from the points one by one.
+void NdtOmMap::build_scan_cells(std::span<const Eigen::Vector3d> points,
+                                const Eigen::Vector3d& origin, InsertStats& st) {
   const double res = config_.resolution_m, max_r2 = config_.max_range_m * config_.max_range_m;
-  // 1. The scan's temporary NDT on the map's grid (§III-D): its statistics are exactly what RCU
-  //    would get from the points one by one.
   auto& cell_index = scratch_.index;
   auto& cells = scratch_.cells;
   auto& far_ends = scratch_.far_ends;
@@ -241,12 +251,13 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     sc->s2(2, 2) += qz * qz;
   }
   for (ScanCell& c : cells) c.s2 = c.s2.selfadjointView<Eigen::Upper>();
-  begin_dense_blocks(origin);
+}
 
-  // 2. Mark this scan's end cells: a voxel hit in this scan gets no free evidence from it
-  //    (occupied wins, as in occupancy grids).
+// 2. Mark this scan's end cells: a voxel hit in this scan gets no free evidence from it
+//    (occupied wins, as in occupancy grids).
+void NdtOmMap::mark_end_cells() {
   ++scan_counter_;
-  for (const ScanCell& c : cells) {
+  for (const ScanCell& c : scratch_.cells) {
     VoxelCoord bc;
     int i;
     split_voxel(c.coord, bc, i);
@@ -257,9 +268,13 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     }
     b.hit |= std::uint64_t{1} << i;
   }
+}
 
-  // 3. Ray casting with the NDT sensor model (Eq. 4-8): one ray per cluster mean weighted by its
-  //    point count, or one per point.
+// 3. Ray casting with the NDT sensor model (Eq. 4-8): one ray per cluster mean weighted by its
+//    point count, or one per point; returns beyond max_range only clear space, up to max_range.
+void NdtOmMap::cast_rays(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& origin,
+                         InsertStats& st) {
+  const double res = config_.resolution_m, max_r2 = config_.max_range_m * config_.max_range_m;
   const std::uint32_t scan = scan_counter_;
   const auto cast = [&](const Eigen::Vector3d& z, double weight) {
     ++st.rays;
@@ -283,14 +298,13 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     st.visits += visits;
   };
   if (config_.cluster_means) {
-    for (const ScanCell& c : cells) cast(c.coord.cast<double>() * res + c.s1 / c.n, c.n);
+    for (const ScanCell& c : scratch_.cells) cast(c.coord.cast<double>() * res + c.s1 / c.n, c.n);
   } else {
     for (const Eigen::Vector3d& p : points) {
       if (p.allFinite() && !(max_r2 > 0 && (p - origin).squaredNorm() > max_r2)) cast(p, 1.0);
     }
   }
-  // Returns beyond max_range only clear space, up to max_range.
-  for (const Eigen::Vector3d& z : far_ends) {
+  for (const Eigen::Vector3d& z : scratch_.far_ends) {
     traverse_segment(origin, z, inv_res_, [&](const VoxelCoord& c, int) {
       VoxelCoord bc;
       int i;
@@ -302,9 +316,12 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     });
     ++st.rays;
   }
+}
 
-  // 4. End cells: the occupancy-grid hit update, then the cluster statistics fused by RCU.
-  for (const ScanCell& c : cells) {
+// 4. End cells: the occupancy-grid hit update, then the cluster statistics fused by RCU.
+void NdtOmMap::fuse_end_cells() {
+  const double res = config_.resolution_m;
+  for (const ScanCell& c : scratch_.cells) {
     VoxelCoord bc;
     int i;
     split_voxel(c.coord, bc, i);
@@ -314,7 +331,6 @@ InsertStats NdtOmMap::insert_points(std::span<const Eigen::Vector3d> points,
     lo = static_cast<float>(std::min(config_.clamp_logodds, lo + c.n * l_hit_));
     merge_gaussian(b, i, cell_stats(c, res));
   }
-  return st;
 }
 
 void NdtOmMap::seed(const map::CellStats& stats, float logodds) {

@@ -13,7 +13,7 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/core/threads.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 
 namespace ndtkit::odometry {
 namespace {
@@ -120,7 +120,7 @@ std::vector<Eigen::Vector3d> preprocess(const PointCloud& scan, const KissIcpCon
       if (h > 0.0) p = cv * p + sv * (Eigen::Vector3d::UnitZ() * r2 - p * p.z()) / h;
     }
     if (cfg.drop_transient && scan.has_labels() &&
-        map::is_transient_class(Label::semantic(scan.label[i]))) {
+        semantic_kitti::is_transient(Label::semantic(scan.label[i]))) {
       continue;
     }
     if (deskew) {

@@ -80,18 +80,54 @@ SimScan DriveSimulator::scan(std::size_t k, SweepStats* stats) const {
   return out;
 }
 
+SimulatedDrive::SimulatedDrive(Scenario sc, std::size_t di) : sc_(std::move(sc)), di_(di) {
+  sim_ = std::make_unique<DriveSimulator>(sc_, di_);
+  const DriveSpec& drive = sc_.drives[di_];
+  const double period = sc_.lidar.period_s();
+  poses_.reserve(sim_->size());
+  for (std::size_t k = 0; k < sim_->size(); ++k) poses_.push_back(sim_->pose(k * period));
+  const PoseFn pose = [this](double t) { return sim_->pose(t); };
+  const auto truth = [&](double t) { return Eigen::Vector3d(pose(t).translation()); };
+  const auto denied = [&](double t) {
+    return in_tunnel(sc_, drive.profile.start_s_m + drive.profile.speed_mps * t);
+  };
+  ppk_ = simulate_gnss(GnssKind::ppk, sc_.gnss, drive.duration_s, truth, denied,
+                       stream_seed(sc_.seed, 7000 + di_));
+  online_ = simulate_gnss(GnssKind::online, sc_.gnss, drive.duration_s, truth, denied,
+                          stream_seed(sc_.seed, 8000 + di_));
+  imu_ = simulate_imu(sc_.imu, drive.duration_s, pose, stream_seed(sc_.seed, 9000 + di_));
+}
+
+PointCloud SimulatedDrive::scan(std::size_t i, io::ReadReport* report) const {
+  if (i >= size()) throw InvalidArgument(fmt::format("{}: no scan {}", name(), i));
+  PointCloud cloud = sim_->scan(i).cloud;
+  cloud.ring.clear();  // a written drive has none
+  if (report) *report = io::ReadReport{cloud.size(), 0};
+  return cloud;
+}
+
+std::optional<double> SimulatedDrive::recorded_stamp(std::size_t i) const {
+  if (i >= size()) throw InvalidArgument(fmt::format("{}: no scan {}", name(), i));
+  return static_cast<double>(i) * sc_.lidar.period_s();
+}
+
+std::vector<io::GnssFix> SimulatedDrive::gnss(io::GnssKind kind, io::Need) const {
+  return kind == GnssKind::ppk ? ppk_ : online_;
+}
+
+std::string SimulatedDrive::name() const {
+  return fmt::format("simulated {} drive {} ({})", sc_.name, di_, sc_.drives[di_].name);
+}
+
 DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir, int num_threads,
                         const std::function<void(std::size_t, std::size_t)>& progress) {
   if (di >= sc.drives.size()) throw InvalidArgument("write_drive: no such drive");
   const auto t_start = std::chrono::steady_clock::now();
-  const DriveSpec& drive = sc.drives[di];
   DriveReport rep;
-  rep.name = drive.name;
+  rep.name = sc.drives[di].name;
   for (const char* sub : {"velodyne", "labels", "point_times"}) fs::create_directories(dir / sub);
-  const DriveSimulator simulator(sc, di);
-  const PoseFn pose = [&](double t) { return simulator.pose(t); };
-  const double period = sc.lidar.period_s();
-  const std::size_t n_scans = simulator.size();
+  const SimulatedDrive drive(sc, di);
+  const std::size_t n_scans = drive.size();
   std::vector<std::size_t> points(n_scans), rays(n_scans), particles(n_scans);
   tbb::task_arena arena(std::max(1, num_threads));
   const std::size_t batch = 4 * static_cast<std::size_t>(std::max(1, num_threads));
@@ -100,7 +136,7 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
     arena.execute([&] {
       tbb::parallel_for(b0, b1, [&](std::size_t k) {
         SweepStats st;
-        const PointCloud cloud = simulator.scan(k, &st).cloud;
+        const PointCloud cloud = drive.simulator().scan(k, &st).cloud;
         const std::string stem = fmt::format("{:06d}", k);
         io::write_kitti_bin(dir / "velodyne" / (stem + ".bin"), cloud);
         io::write_labels(dir / "labels" / (stem + ".label"), cloud.label);
@@ -115,29 +151,20 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
     });
     if (progress) progress(b1, n_scans);
   }
-  std::vector<Eigen::Isometry3d> poses;
   std::string times;
   for (std::size_t k = 0; k < n_scans; ++k) {
-    poses.push_back(pose(k * period));
-    times += number(k * period) + "\n";
+    times += number(drive.stamp(k)) + "\n";
     rep.points += points[k];
     rep.rays += rays[k];
     rep.particle_returns += particles[k];
   }
-  io::write_kitti_poses(dir / "poses.txt", poses);
+  io::write_kitti_poses(dir / "poses.txt", drive.lidar_poses());
   io::write_file_atomic(dir / "times.txt", times);
   io::write_file_atomic(dir / "calib.txt", std::string_view(kCalib));
-  const auto truth = [&](double t) { return Eigen::Vector3d(pose(t).translation()); };
-  const auto denied = [&](double t) {
-    return in_tunnel(sc, drive.profile.start_s_m + drive.profile.speed_mps * t);
-  };
-  const auto ppk = simulate_gnss(GnssKind::ppk, sc.gnss, drive.duration_s, truth, denied,
-                                 stream_seed(sc.seed, 7000 + di));
-  const auto online = simulate_gnss(GnssKind::online, sc.gnss, drive.duration_s, truth, denied,
-                                    stream_seed(sc.seed, 8000 + di));
+  const auto ppk = drive.gnss(GnssKind::ppk), online = drive.gnss(GnssKind::online);
   write_gnss(dir / "gnss_ppk.txt", ppk, "post-processed (PPK-like)");
   write_gnss(dir / "gnss_online.txt", online, "online");
-  const auto imu = simulate_imu(sc.imu, drive.duration_s, pose, stream_seed(sc.seed, 9000 + di));
+  const auto imu = drive.imu();
   std::string imu_text = "# IMU in the lidar frame: t_s ax ay az (m/s^2, gravity included) gx gy gz (rad/s)\n";
   for (const ImuSample& m : imu) {
     imu_text += fmt::format("{} {} {} {} {} {} {}\n", number(m.t), number(m.accel.x()),

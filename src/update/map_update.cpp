@@ -47,57 +47,60 @@ void MapUpdateConfig::validate() const {
     bad("num_threads", fmt::format("must be in [1, {}]", kMaxThreads).c_str());
 }
 
-map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSequence& seq,
-                               const std::vector<std::size_t>& frames,
-                               const MapUpdateConfig& cfg_in, const map::ScanFilter& filter,
-                               MapUpdateReport* report, const map::Progress& progress) {
-  cfg_in.validate();
-  if (!seq.has_poses()) throw InvalidArgument(seq.dir().string() + ": map update needs poses.txt");
-  const auto t_start = std::chrono::steady_clock::now();
-  MapUpdateConfig cfg = cfg_in;
-  cfg.ndtom.resolution_m = old.info.cell_size_m;
-  const double res = cfg.ndtom.resolution_m, inv = 1.0 / res;
-  const std::uint32_t min_points =
-      cfg.min_points > 0 ? cfg.min_points : old.info.min_points_per_cell;
-  ndtom::NdtOmMap om(cfg.ndtom);
-  MapUpdateReport rep;
-  rep.cells_before = old.cells.size();
+namespace {
 
-  // 1. Seed: the old cells of each voxel merged into one Gaussian (Eq. 1-2), occupied a priori.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> by_voxel;
-  by_voxel.reserve(old.cells.size());
-  for (std::uint32_t i = 0; i < old.cells.size(); ++i) {
-    const VoxelCoord c = voxel_coord(old.cells[i].mean, inv);
-    if (!voxel_in_range(c))
-      throw InvalidArgument("map update: a cell lies outside the voxel key range");
-    by_voxel.emplace_back(pack_voxel(c), i);
-  }
-  std::sort(by_voxel.begin(), by_voxel.end());
-  struct OldVoxel {
+/// The old map's cells grouped by voxel: by_voxel holds (voxel key, cell index) sorted, each
+/// voxel a range of it with the cells' merged Gaussian (Eq. 1-2).
+struct OldVoxels {
+  struct Voxel {
     std::uint64_t key;
     std::uint32_t begin, end;  // range in by_voxel
     map::CellStats stats;
   };
-  std::vector<OldVoxel> voxels;
-  tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> old_index;
-  for (std::uint32_t b = 0; b < by_voxel.size();) {
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> by_voxel;
+  std::vector<Voxel> voxels;
+  tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index;  ///< key -> voxels[i]
+};
+
+/// 1. Seed: the old cells of each voxel merged into one Gaussian, occupied a priori in `om`.
+OldVoxels seed_old_cells(const map::MapFileContent& old, double inv, double prior_logodds,
+                         ndtom::NdtOmMap& om) {
+  OldVoxels o;
+  o.by_voxel.reserve(old.cells.size());
+  for (std::uint32_t i = 0; i < old.cells.size(); ++i) {
+    const VoxelCoord c = voxel_coord(old.cells[i].mean, inv);
+    if (!voxel_in_range(c))
+      throw InvalidArgument("map update: a cell lies outside the voxel key range");
+    o.by_voxel.emplace_back(pack_voxel(c), i);
+  }
+  std::sort(o.by_voxel.begin(), o.by_voxel.end());
+  for (std::uint32_t b = 0; b < o.by_voxel.size();) {
     std::uint32_t e = b;
     map::CellStats s;
-    while (e < by_voxel.size() && by_voxel[e].first == by_voxel[b].first) {
-      const map::StoredCell& c = old.cells[by_voxel[e].second];
+    while (e < o.by_voxel.size() && o.by_voxel[e].first == o.by_voxel[b].first) {
+      const map::StoredCell& c = old.cells[o.by_voxel[e].second];
       s.merge(map::CellStats::from_moments(std::max<std::uint32_t>(c.count, 1), c.mean,
                                            map::unpack_cov(c.cov), c.intensity));
       ++e;
     }
-    old_index.emplace(by_voxel[b].first, static_cast<std::uint32_t>(voxels.size()));
-    voxels.push_back({by_voxel[b].first, b, e, s});
-    om.seed(s, static_cast<float>(cfg.prior_logodds));
+    o.index.emplace(o.by_voxel[b].first, static_cast<std::uint32_t>(o.voxels.size()));
+    o.voxels.push_back({o.by_voxel[b].first, b, e, s});
+    om.seed(s, static_cast<float>(prior_logodds));
     b = e;
   }
+  return o;
+}
 
-  // 2. The new drive, scan by scan in order: ray casting and RCU, then the bookkeeping of voxels
-  //    that the old map did not have.
-  tsl::robin_map<std::uint64_t, Candidate, VoxelKeyHash> candidates;
+using Candidates = tsl::robin_map<std::uint64_t, Candidate, VoxelKeyHash>;
+
+/// 2. The new drive, scan by scan in order: ray casting and RCU, then the bookkeeping of voxels
+///    that the old map did not have (when they were hit, their intensity and class votes).
+Candidates observe_drive(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
+                         const MapUpdateConfig& cfg, const map::ScanFilter& filter,
+                         const OldVoxels& old, ndtom::NdtOmMap& om, MapUpdateReport& rep,
+                         const map::Progress& progress) {
+  const double inv = 1.0 / cfg.ndtom.resolution_m;
+  Candidates candidates;
   std::size_t next = 0;
   std::vector<Eigen::Vector3d> pts;
   map::BuildReport build;
@@ -105,7 +108,7 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
       seq, frames, filter, cfg.num_threads, [](const PointCloud& cloud) { return cloud; },
       [&](PointCloud&& cloud) {
         const std::size_t f = frames[next++];
-        const double t = seq.time(f).value_or(0.1 * static_cast<double>(f));
+        const double t = seq.stamp(f);
         // Rays start mid-sweep: the points are motion-compensated, the sensor moved meanwhile.
         Eigen::Vector3d origin = seq.T_lidar0_lidar(f).translation();
         if (f + 1 < seq.size()) origin = 0.5 * (origin + seq.T_lidar0_lidar(f + 1).translation());
@@ -115,7 +118,7 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
         rep.points += pts.size();
         for (const auto& sc : om.last_scan_cells()) {
           const std::uint64_t key = pack_voxel(sc.coord);
-          if (old_index.count(key)) continue;
+          if (old.index.count(key)) continue;
           auto [it, inserted] = candidates.try_emplace(key, Candidate{t, t});
           it.value().last_t = t;
         }
@@ -137,18 +140,24 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
       },
       &build, progress);
   rep.scans = build.scans;
+  return candidates;
+}
 
-  // 3. Decide per voxel.
-  map::MapFileContent out;
-  out.info = old.info;
+/// 3a. Each old voxel: removed when observed free enough, else kept (NDT cells take the fused
+///     Gaussian when it holds min_points; EA-NDT cells keep their shape), counted as changed when
+///     the drive's Gaussian no longer resembles it.
+void decide_old_voxels(const map::MapFileContent& old, const OldVoxels& o,
+                       const ndtom::NdtOmMap& om, const MapUpdateConfig& cfg,
+                       std::uint32_t min_points, map::MapFileContent& out, MapUpdateReport& rep) {
+  const double res = cfg.ndtom.resolution_m;
   const bool ea = old.info.type == map::MapType::ea_ndt;
-  for (const OldVoxel& v : voxels) {
+  for (const OldVoxels::Voxel& v : o.voxels) {
     ndtom::CellView c;
     const bool seen = om.cell(unpack_voxel(v.key), c);
     if (seen && c.logodds <= cfg.remove_logodds) {
       rep.removed += v.end - v.begin;
       for (std::uint32_t k = v.begin; k < v.end; ++k)
-        rep.removed_at.push_back(old.cells[by_voxel[k].second].mean);
+        rep.removed_at.push_back(old.cells[o.by_voxel[k].second].mean);
       continue;
     }
     const bool changed = seen && c.has_gaussian && similarity(v.stats, c, res) < cfg.changed_l2;
@@ -163,38 +172,59 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
       (changed ? rep.changed_at : rep.kept_at).push_back(s.mean);
     } else {
       for (std::uint32_t k = v.begin; k < v.end; ++k) {
-        out.cells.push_back(old.cells[by_voxel[k].second]);
+        out.cells.push_back(old.cells[o.by_voxel[k].second]);
         ++rep.kept;
         (changed ? rep.changed_at : rep.kept_at).push_back(out.cells.back().mean);
       }
     }
     if (changed) ++rep.changed;
   }
-  // A new voxel whose Gaussian mean an old cell already explains (within 3 sigma) is not new
-  // structure: EA-NDT cells span several voxels but seed only the voxel of their mean.
-  std::vector<Eigen::Matrix3d> old_icov(old.cells.size());
-  for (std::size_t i = 0; i < old.cells.size(); ++i) {
-    old_icov[i] = (map::unpack_cov(old.cells[i].cov) + ndtom::covariance_floor(res)).inverse();
+}
+
+/// Whether an old cell already explains a new voxel's mean `m` (within 3 sigma): EA-NDT cells
+/// span several voxels but seed only the voxel of their mean.
+class OldCellCover {
+ public:
+  OldCellCover(const map::MapFileContent& old, const OldVoxels& o, double res)
+      : old_(old), o_(o), inv_(1.0 / res), icov_(old.cells.size()) {
+    for (std::size_t i = 0; i < old.cells.size(); ++i) {
+      icov_[i] = (map::unpack_cov(old.cells[i].cov) + ndtom::covariance_floor(res)).inverse();
+    }
   }
-  const auto explained = [&](const Eigen::Vector3d& m) {
-    const VoxelCoord c = voxel_coord(m, inv);
+  bool explains(const Eigen::Vector3d& m) const {
+    const VoxelCoord c = voxel_coord(m, inv_);
     for (int dz = -2; dz <= 2; ++dz)
       for (int dy = -2; dy <= 2; ++dy)
         for (int dx = -2; dx <= 2; ++dx) {
-          const auto it = old_index.find(pack_voxel(c + VoxelCoord(dx, dy, dz)));
-          if (it == old_index.end()) continue;
-          const OldVoxel& v = voxels[it->second];
+          const auto it = o_.index.find(pack_voxel(c + VoxelCoord(dx, dy, dz)));
+          if (it == o_.index.end()) continue;
+          const OldVoxels::Voxel& v = o_.voxels[it->second];
           for (std::uint32_t k = v.begin; k < v.end; ++k) {
-            const std::uint32_t i = by_voxel[k].second;
-            const Eigen::Vector3d d = m - old.cells[i].mean;
-            if (d.dot(old_icov[i] * d) < 9.0) return true;
+            const std::uint32_t i = o_.by_voxel[k].second;
+            const Eigen::Vector3d d = m - old_.cells[i].mean;
+            if (d.dot(icov_[i] * d) < 9.0) return true;
           }
         }
     return false;
-  };
+  }
+
+ private:
+  const map::MapFileContent& old_;
+  const OldVoxels& o_;
+  double inv_;
+  std::vector<Eigen::Matrix3d> icov_;
+};
+
+/// 3b. New voxels, in key order: added when occupied enough, static long enough, of a kept
+///     class and not explained by an old cell.
+void add_new_cells(const map::MapFileContent& old, const OldVoxels& o, const Candidates& candidates,
+                   const ndtom::NdtOmMap& om, const MapUpdateConfig& cfg,
+                   std::uint32_t min_points, map::MapFileContent& out, MapUpdateReport& rep) {
+  const OldCellCover cover(old, o, cfg.ndtom.resolution_m);
   // A scan's classes are semantic: they label new cells only of a map in that label space (a
   // geometric map's new cells stay unlabelled, and match every class).
-  const bool label_new_cells = ea && old.info.label_space != map::LabelSpace::geometric;
+  const bool label_new_cells =
+      old.info.type == map::MapType::ea_ndt && old.info.label_space != map::LabelSpace::geometric;
   std::vector<std::pair<std::uint64_t, Candidate>> sorted(candidates.begin(), candidates.end());
   std::sort(sorted.begin(), sorted.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -209,7 +239,7 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
       continue;
     }
     if (cfg.keep_class && cand.vote_count > 0 && !cfg.keep_class(cand.vote)) continue;
-    if (explained(c.mean)) {
+    if (cover.explains(c.mean)) {
       ++rep.explained;
       continue;
     }
@@ -229,6 +259,30 @@ map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSe
     rep.added_at.push_back(s.mean);
     ++rep.added;
   }
+}
+
+}  // namespace
+
+map::MapFileContent update_map(const map::MapFileContent& old, const io::ScanSource& seq,
+                               const std::vector<std::size_t>& frames,
+                               const MapUpdateConfig& cfg_in, const map::ScanFilter& filter,
+                               MapUpdateReport* report, const map::Progress& progress) {
+  cfg_in.validate();
+  if (!seq.has_poses()) throw InvalidArgument(seq.name() + ": map update needs poses (poses.txt)");
+  const auto t_start = std::chrono::steady_clock::now();
+  MapUpdateConfig cfg = cfg_in;
+  cfg.ndtom.resolution_m = old.info.cell_size_m;
+  const std::uint32_t min_points =
+      cfg.min_points > 0 ? cfg.min_points : old.info.min_points_per_cell;
+  ndtom::NdtOmMap om(cfg.ndtom);
+  MapUpdateReport rep;
+  rep.cells_before = old.cells.size();
+  const OldVoxels o = seed_old_cells(old, 1.0 / cfg.ndtom.resolution_m, cfg.prior_logodds, om);
+  const Candidates candidates = observe_drive(seq, frames, cfg, filter, o, om, rep, progress);
+  map::MapFileContent out;
+  out.info = old.info;
+  decide_old_voxels(old, o, om, cfg, min_points, out, rep);
+  add_new_cells(old, o, candidates, om, cfg, min_points, out, rep);
   rep.cells_after = out.cells.size();
   rep.ndtom_cells = om.num_cells();
   rep.ndtom_bytes = om.memory_bytes();

@@ -6,6 +6,7 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/core/semantic_kitti.hpp"
 #include "ndtkit/core/voxel_key.hpp"
 
 using namespace ndtkit;
@@ -228,4 +229,28 @@ TEST(PointCloud, SelectKeepsTheMaskedPointsOfEveryChannelInOrder) {
     EXPECT_EQ(s.size(), j);
     EXPECT_NO_THROW(s.check_consistent());
   }
+}
+
+// The vocabulary against semantic-kitti.yaml: 34 named classes; the transient set is outlier,
+// the id range of the vehicle and people classes (10-32: ten named ids and the unused ones between
+// them) and the eight moving-* classes (252-259).
+TEST(SemanticKitti, NamesAndTransientClassesFollowTheDatasetTable) {
+  int named = 0, transient = 0, named_transient = 0, ground = 0;
+  for (std::uint32_t c = 0; c < 65536; ++c) {
+    const auto id = static_cast<std::uint16_t>(c);
+    const std::string_view n = semantic_kitti::name(id);
+    named += !n.empty();
+    transient += semantic_kitti::is_transient(id);
+    named_transient += semantic_kitti::is_transient(id) && !n.empty();
+    ground += semantic_kitti::is_ground(id);
+    if (semantic_kitti::is_ground(id)) EXPECT_FALSE(n.empty()) << c;
+    EXPECT_FALSE(semantic_kitti::is_transient(id) && semantic_kitti::is_ground(id)) << c;
+  }
+  EXPECT_EQ(named, 34);
+  EXPECT_EQ(transient, 1 + 23 + 8);
+  EXPECT_EQ(named_transient, 1 + 10 + 8);
+  EXPECT_EQ(ground, 6);
+  EXPECT_EQ(semantic_kitti::name(semantic_kitti::moving_car), "moving-car");
+  EXPECT_EQ(semantic_kitti::name(semantic_kitti::other_ground), "other-ground");
+  EXPECT_FALSE(semantic_kitti::is_transient(semantic_kitti::unlabeled));
 }

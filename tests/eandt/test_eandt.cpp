@@ -7,13 +7,14 @@
 #include <random>
 #include <tuple>
 
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eandt/cluster.hpp"
 #include "ndtkit/eandt/geometric_labeller.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/sim/labels.hpp"

@@ -4,6 +4,7 @@
 #include <memory>
 #include <random>
 
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
@@ -252,7 +253,7 @@ TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
   const auto imu = io::read_imu(dir / "imu.txt");
   const auto& truth = seq.lidar_poses();
   std::vector<double> stamps;
-  for (std::size_t k = 0; k < seq.size(); ++k) stamps.push_back(*seq.time(k));
+  for (std::size_t k = 0; k < seq.size(); ++k) stamps.push_back(seq.stamp(k));
   GnssDeskewConfig cfg;
   cfg.max_sigma_mps = 0.1;  // on (the default is off)
   const auto ppk = gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, cfg);

@@ -110,22 +110,39 @@ TEST(Kitti, PosesCalibAndFrameRange) {
   EXPECT_THROW(parse_frame_range("0:4:0", 5), InvalidArgument);
 }
 
-TEST(Kitti, ReplacedLidarPoses) {
+TEST(ScanSource, ReplacedPosesAndTheMissingStampRule) {
   const ndtkit::test::TempDir d("kitti_set_poses");
   fs::create_directories(d / "velodyne");
   write_kitti_bin(d / "velodyne" / "000000.bin", sample_cloud(false));
   write_kitti_bin(d / "velodyne" / "000001.bin", sample_cloud(false));
-  KittiSequence seq(d);
+  const KittiSequence seq(d);
   EXPECT_FALSE(seq.has_poses());
+  EXPECT_THROW(seq.T_lidar0_lidar(0), InvalidArgument);
+  // No times.txt: scan i is at i sweep periods, the one rule for a missing stamp.
+  EXPECT_FALSE(seq.recorded_stamp(1).has_value());
+  EXPECT_EQ(seq.stamps(), (std::vector<double>{0.0, 0.1}));
   const std::vector<Eigen::Isometry3d> P = {Eigen::Isometry3d::Identity(),
                                             lie::pose_from_xyzrpy(0.7, 0.01, 0, 0, 0, 0.02)};
-  // A count mismatch names the source and leaves the sequence as it was.
-  EXPECT_NE(error_of([&] { seq.set_lidar_poses({P[0]}, "odometry.tum"); }).find("odometry.tum: 1 poses"),
+  // A count mismatch names where the poses come from.
+  EXPECT_NE(error_of([&] { WithPoses(seq, {P[0]}, "odometry.tum"); }).find("odometry.tum: 1 poses"),
             std::string::npos);
-  EXPECT_FALSE(seq.has_poses());
-  seq.set_lidar_poses(P, "odometry.tum");
-  ASSERT_TRUE(seq.has_poses());
-  EXPECT_EQ(seq.T_lidar0_lidar(1).matrix(), P[1].matrix());
+  const WithPoses posed(seq, P, "odometry.tum");
+  ASSERT_TRUE(posed.has_poses());
+  EXPECT_EQ(posed.T_lidar0_lidar(1).matrix(), P[1].matrix());
+  EXPECT_EQ(posed.size(), 2u);
+  EXPECT_EQ(posed.scan(1).xyz, seq.scan(1).xyz);
+  EXPECT_EQ(posed.scan_name(1), (d / "velodyne" / "000001.bin").string());
+  // Side streams: absent files are empty lists, or an error naming the file when required.
+  EXPECT_TRUE(posed.gnss(GnssKind::ppk).empty());
+  EXPECT_NE(error_of([&] { posed.gnss(GnssKind::ppk, Need::required); }).find("gnss_ppk.txt does not exist"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { posed.imu(Need::required); }).find("imu.txt does not exist"),
+            std::string::npos);
+  // The factory opens the folder and names a path that is no drive.
+  EXPECT_EQ(open_scan_source(d.path())->size(), 2u);
+  EXPECT_NE(error_of([&] { open_scan_source(d / "nothing"); }).find("does not exist"), std::string::npos);
+  EXPECT_NE(error_of([&] { open_scan_source(d / "velodyne"); }).find("no velodyne/ folder"),
+            std::string::npos);
 }
 
 TEST(Kitti, RealSequenceLidarPoses) {
@@ -143,7 +160,7 @@ TEST(Kitti, RealSequenceLidarPoses) {
   const Eigen::Vector3d t15 = seq.T_lidar0_lidar(15).translation();
   EXPECT_GT(t15.x(), 12.0);
   EXPECT_LT(std::abs(t15.z()), 0.5);
-  EXPECT_NEAR(*seq.time(1) - *seq.time(0), 0.1, 0.01);
+  EXPECT_NEAR(*seq.recorded_stamp(1) - *seq.recorded_stamp(0), 0.1, 0.01);
 }
 
 TEST(CloudFile, PcdAllEncodingsRoundTrip) {

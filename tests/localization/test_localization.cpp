@@ -65,8 +65,8 @@ std::size_t scan_ahead(const io::KittiSequence& seq, std::size_t from, double m)
 /// Starts `loc` at scan 0 of `seq` with its true first motion and tracks scans 0 and 1.
 void track_first_two(localization::Localizer& loc, const io::KittiSequence& seq) {
   const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(0);
-  loc.reset(T0, *seq.time(0), T0.inverse() * seq.T_lidar0_lidar(1), 0.1);
-  for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(seq.scan(k), *seq.time(k)).ok) << k;
+  loc.reset(T0, seq.stamp(0), T0.inverse() * seq.T_lidar0_lidar(1), 0.1);
+  for (std::size_t k = 0; k < 2; ++k) ASSERT_TRUE(loc.step(seq.scan(k), seq.stamp(k)).ok) << k;
 }
 
 }  // namespace
@@ -129,7 +129,7 @@ TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
   loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
   double sse = 0.0;
   for (std::size_t k = 0; k < jun.size(); ++k) {
-    const auto est = loc.step(jun.scan(k), *jun.time(k));
+    const auto est = loc.step(jun.scan(k), jun.stamp(k));
     EXPECT_TRUE(est.ok) << k << " " << est.status;
     const Eigen::Isometry3d E = jun.T_lidar0_lidar(k).inverse() * est.T_map_lidar;
     sse += E.translation().squaredNorm();
@@ -152,7 +152,7 @@ TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
   const Eigen::Isometry3d start = jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.5, 0.3, 0, 0, 0, lie::rad(2.0));
   loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
   for (std::size_t k = 0; k < jun.size(); ++k) {
-    const auto est = loc.step(jun.scan(k), *jun.time(k));
+    const auto est = loc.step(jun.scan(k), jun.stamp(k));
     EXPECT_TRUE(est.ok) << k << " " << est.status;
     const Eigen::Isometry3d E = jun.T_lidar0_lidar(k).inverse() * est.T_map_lidar;
     EXPECT_LT(E.translation().norm(), 0.1) << k << ": " << E.translation().transpose();
@@ -175,7 +175,7 @@ TEST(Localizer, FirstScanFromAStartAlongTheRoadFindsTheRoad) {
                                     std::array{1.0, -0.5, -5.0}, std::array{2.0, 0.5, -5.0}}) {
       localization::Localizer loc(d.target, {}, {}, source, {});
       loc.reset(T0 * lie::pose_from_xyzrpy(x, y, 0, 0, 0, lie::rad(yaw)), 0.0, motion, 0.1);
-      const auto est = loc.step(jun.scan(0), *jun.time(0));
+      const auto est = loc.step(jun.scan(0), jun.stamp(0));
       EXPECT_TRUE(est.ok) << est.status;
       const Eigen::Vector3d e = (T0.inverse() * est.T_map_lidar).translation();
       EXPECT_LT(e.norm(), 0.05) << cell << " m cells from " << x << " " << y << " " << yaw << ": "
@@ -200,7 +200,7 @@ TEST(Localizer, RecoversFromAGnssFixAfterABadPrediction) {
   // Scan `far` arrives where scan 2 was due.
   const localization::GnssObservation fix{at(far).translation() + Eigen::Vector3d(0.6, -0.4, 0.2),
                                           1.0};
-  const auto est = loc.step(jun.scan(far), *jun.time(2), fix);
+  const auto est = loc.step(jun.scan(far), jun.stamp(2), fix);
   EXPECT_TRUE(est.ok) << est.status;
   EXPECT_TRUE(est.recovered) << est.status;
   EXPECT_FALSE(est.rejected.empty());  // the first fit's judgement, kept for the report
@@ -230,13 +230,13 @@ TEST(Localizer, ComesBackAfterAFitAcceptedOffAlongTheRoad) {
       return (at(k).inverse() * e.T_map_lidar).translation().norm();
     };
     // Scan `far` arrives where scan 2 was due, without a fix; the scans after it follow on.
-    const auto bad = loc.step(jun.scan(far), *jun.time(2));
+    const auto bad = loc.step(jun.scan(far), jun.stamp(2));
     ASSERT_GT(error(bad, far), 1.0) << "premise: the fit was not accepted off the road";
     std::vector<double> errors;
     for (std::size_t k = far + 1; k < far + 12; ++k) {
       const localization::GnssObservation fix{at(k).translation() + Eigen::Vector3d(0.3, -0.2, 0.1),
                                               0.3};
-      const auto est = loc.step(jun.scan(k), *jun.time(2) + 0.1 * double(k - far), fix);
+      const auto est = loc.step(jun.scan(k), jun.stamp(2) + 0.1 * double(k - far), fix);
       EXPECT_TRUE(est.ok) << k << ": " << est.status;
       errors.push_back(error(est, k));
     }

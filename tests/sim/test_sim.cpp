@@ -272,6 +272,49 @@ TEST(Drive, OutputIsByteIdenticalForAnyThreadCountAndReadable) {
                vehicle_pose(sc.route(), sc.drives[1].profile, 0.1).translation()).norm(), 0.0, 1e-9);
 }
 
+TEST(Drive, SimulatedSourceIsTheWrittenDriveWithoutTheFiles) {
+  const Scenario sc = small_scenario();
+  const ndtkit::test::TempDir d("drive_source");
+  write_drive(sc, 1, d, 2);
+  const io::KittiSequence disk(d);
+  const SimulatedDrive mem(sc, 1);
+  ASSERT_EQ(mem.size(), disk.size());
+  EXPECT_EQ(mem.has_labels(), disk.has_labels());
+  EXPECT_EQ(mem.has_point_times(), disk.has_point_times());
+  EXPECT_DOUBLE_EQ(mem.sweep_period_s(), sc.lidar.period_s());
+  for (std::size_t k = 0; k < mem.size(); ++k) {
+    io::ReadReport rm, rd;
+    const PointCloud a = mem.scan(k, &rm), b = disk.scan(k, &rd);
+    EXPECT_EQ(a.xyz, b.xyz) << k;
+    EXPECT_EQ(a.intensity, b.intensity) << k;
+    EXPECT_EQ(a.label, b.label) << k;
+    EXPECT_EQ(a.time, b.time) << k;
+    EXPECT_TRUE(a.ring.empty());
+    EXPECT_EQ(rm.points_read, rd.points_read);
+    EXPECT_EQ(mem.stamp(k), disk.stamp(k)) << k;
+    EXPECT_EQ(mem.T_lidar0_lidar(k).matrix(), disk.T_lidar0_lidar(k).matrix()) << k;
+  }
+  for (const auto kind : {GnssKind::ppk, GnssKind::online}) {
+    const auto a = mem.gnss(kind), b = disk.gnss(kind);
+    ASSERT_EQ(a.size(), b.size());
+    ASSERT_FALSE(a.empty());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].t, b[i].t);
+      EXPECT_EQ(a[i].position, b[i].position);
+      EXPECT_EQ(a[i].sigma_m, b[i].sigma_m);
+    }
+  }
+  const auto ia = mem.imu(), ib = disk.imu();
+  ASSERT_EQ(ia.size(), ib.size());
+  for (std::size_t i = 0; i < ia.size(); ++i) {
+    EXPECT_EQ(ia[i].t, ib[i].t);
+    EXPECT_EQ(ia[i].accel, ib[i].accel);
+    EXPECT_EQ(ia[i].gyro, ib[i].gyro);
+  }
+  EXPECT_THROW(mem.scan(mem.size()), InvalidArgument);
+  EXPECT_NE(mem.name().find("drive 1"), std::string::npos);
+}
+
 TEST(Drive, SecondDriveChangesTheScene) {
   const Scenario sc = load_scenario(NDTKIT_SOURCE_DIR "/config/scenarios/suburban.yaml");
   const World a = generate_static_world(sc, 0), b = generate_static_world(sc, 1);

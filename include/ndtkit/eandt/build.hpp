@@ -12,9 +12,9 @@
 #include "ndtkit/eandt/geometric_labeller.hpp"
 #include "ndtkit/eandt/primitives.hpp"
 #include "ndtkit/eandt/voxels.hpp"
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/map/map_file.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 
 namespace ndtkit::eandt {
 
@@ -80,7 +80,7 @@ enum class Labeller : std::uint8_t {
 /// Aggregates the scans in the map frame (motion-compensated, filtered as `filter` says; with
 /// Labeller::truth transient classes are dropped per point) into semantic voxels, relabelling
 /// them with the geometric labeller when asked. Scans without labels need Labeller::geometric.
-SemanticVoxels aggregate_scans(const io::KittiSequence& seq,
+SemanticVoxels aggregate_scans(const io::ScanSource& seq,
                                const std::vector<std::size_t>& frames, const EaNdtConfig& cfg,
                                map::ScanFilter filter, Labeller labeller, int num_threads,
                                map::BuildReport* report = nullptr,

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "ndtkit/core/semantic_kitti.hpp"
+
 namespace ndtkit::eandt {
 
 /// How a semantic class is modelled (seed 001 §3.2.3).
@@ -14,12 +16,13 @@ const char* to_string(Group g);
 /// Class-to-group table (SemanticKITTI ids). A class in no list is dropped: it never enters the
 /// map. Classes of the three modelled groups must be below 256 (the label vector stores a byte).
 struct ClassGroups {
-  /// road, parking, sidewalk, other-ground, lane-marking, terrain
-  std::vector<std::uint16_t> ground{40, 44, 48, 49, 60, 72};
-  /// building, fence, other-structure, vegetation, traffic-sign, other-object
-  std::vector<std::uint16_t> planar{50, 51, 52, 70, 81, 99};
-  /// trunk, pole
-  std::vector<std::uint16_t> cylindrical{71, 80};
+  std::vector<std::uint16_t> ground{semantic_kitti::road,         semantic_kitti::parking,
+                                    semantic_kitti::sidewalk,     semantic_kitti::other_ground,
+                                    semantic_kitti::lane_marking, semantic_kitti::terrain};
+  std::vector<std::uint16_t> planar{semantic_kitti::building,     semantic_kitti::fence,
+                                    semantic_kitti::other_structure, semantic_kitti::vegetation,
+                                    semantic_kitti::traffic_sign, semantic_kitti::other_object};
+  std::vector<std::uint16_t> cylindrical{semantic_kitti::trunk, semantic_kitti::pole};
   Group group_of(std::uint16_t semantic) const;
 };
 

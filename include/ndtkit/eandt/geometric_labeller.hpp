@@ -10,6 +10,7 @@
 #include <span>
 #include <vector>
 
+#include "ndtkit/core/semantic_kitti.hpp"
 #include "ndtkit/map/cell_stats.hpp"
 
 namespace ndtkit::eandt {
@@ -30,7 +31,9 @@ struct GeometricLabellerConfig {
 };
 
 /// SemanticKITTI ids the labeller assigns.
-inline constexpr std::uint16_t kGeoGround = 40, kGeoPole = 80, kGeoPlanar = 50, kGeoScattered = 70;
+inline constexpr std::uint16_t kGeoGround = semantic_kitti::road, kGeoPole = semantic_kitti::pole,
+                               kGeoPlanar = semantic_kitti::building,
+                               kGeoScattered = semantic_kitti::vegetation;
 
 /// One class per voxel, from the voxels' point statistics (any voxel size, 0.1 m intended).
 std::vector<std::uint16_t> label_geometric(std::span<const map::CellStats> stats,

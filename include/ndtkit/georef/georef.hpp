@@ -12,9 +12,9 @@
 #include "ndtkit/georef/gnss_ins.hpp"
 #include "ndtkit/georef/loop_closure.hpp"
 #include "ndtkit/georef/pose_graph.hpp"
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/io/side_files.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/odometry/kiss_icp.hpp"
 
 namespace ndtkit::georef {
@@ -94,7 +94,7 @@ std::vector<std::optional<Eigen::Vector3d>> gnss_sweep_translations(
 /// and one that starts fast may stick at zero motion (on flat ground the beam rings of
 /// consecutive scans match best unmoved). Uses config.odometry with config.num_threads, and
 /// config.gnss_ins and config.gnss_deskew.
-std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
+std::vector<odometry::OdometryFrame> run_odometry(const io::ScanSource& seq,
                                                   const std::vector<io::ImuSample>& imu,
                                                   const std::vector<io::GnssFix>& gnss,
                                                   const GeorefConfig& config,
@@ -103,7 +103,7 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::KittiSequence& seq,
 /// Runs the chain on every scan of `seq`. `gnss` (positions of the lidar, world frame) and `imu`
 /// may be empty; without GNSS the GNSS/INS and graph+GNSS variants are absent and loop candidates
 /// come from the odometry. `progress(done, total)` after each odometry scan.
-GeorefResult georeference(const io::KittiSequence& seq, const std::vector<io::GnssFix>& gnss,
+GeorefResult georeference(const io::ScanSource& seq, const std::vector<io::GnssFix>& gnss,
                           const std::vector<io::ImuSample>& imu, const GeorefConfig& config,
                           const map::Progress& progress = {});
 
@@ -117,7 +117,7 @@ struct CloudConfig {
 
 /// Points of every scan_stride-th scan placed by `poses` (deskewed by the motion to the next pose),
 /// with labels when the sequence has them: the cloud whose entropy judges the poses.
-PointCloud accumulate_cloud(const io::KittiSequence& seq, const std::vector<Eigen::Isometry3d>& poses,
+PointCloud accumulate_cloud(const io::ScanSource& seq, const std::vector<Eigen::Isometry3d>& poses,
                             const CloudConfig& config, const std::string& frame, int num_threads);
 
 }  // namespace ndtkit::georef

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/odometry/kiss_icp.hpp"
 
 namespace ndtkit::georef {
@@ -51,7 +51,7 @@ std::vector<LoopCandidate> find_loop_candidates(const std::vector<Eigen::Vector3
 
 /// Verifies candidates in place: submaps around both scans (the odometry poses place the scans of
 /// a submap relative to its centre), ICP from the guess T_match^-1 T_query of `poses`.
-void verify_loop_candidates(std::vector<LoopCandidate>& candidates, const io::KittiSequence& seq,
+void verify_loop_candidates(std::vector<LoopCandidate>& candidates, const io::ScanSource& seq,
                             const std::vector<Eigen::Isometry3d>& odometry_poses,
                             const std::vector<Eigen::Isometry3d>& poses,
                             const odometry::KissIcpConfig& scan_filter,

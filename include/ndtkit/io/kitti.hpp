@@ -11,14 +11,9 @@
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/io/scan_source.hpp"
 
 namespace ndtkit::io {
-
-/// What a reader dropped, so that nothing is lost silently.
-struct ReadReport {
-  std::size_t points_read = 0;
-  std::size_t dropped_non_finite = 0;  ///< NaN/inf coordinates (and their labels)
-};
 
 /// KITTI .bin: float32 x y z intensity per point. FormatError if the size is not a multiple of
 /// 16 bytes (truncated file). Non-finite points are dropped and counted in `report`.
@@ -47,26 +42,29 @@ Eigen::Isometry3d read_kitti_calib_tr(const std::filesystem::path& path);
 std::vector<double> read_kitti_times(const std::filesystem::path& path);
 
 /// A sequence directory in SemanticKITTI layout: velodyne/NNNNNN.bin, optional labels/*.label,
-/// poses.txt (optional), calib.txt (required with poses), times.txt (optional), and the
-/// simulator's optional point_times/NNNNNN.bin (float32 seconds since the sweep start per point).
-class KittiSequence {
+/// poses.txt (optional), calib.txt (required with poses), times.txt (optional), the simulator's
+/// optional point_times/NNNNNN.bin (float32 seconds since the sweep start per point), and the side
+/// files gnss_ppk.txt, gnss_online.txt and imu.txt (io/side_files.hpp).
+class KittiSequence final : public ScanSource {
  public:
   explicit KittiSequence(std::filesystem::path dir);
 
-  std::size_t size() const { return scans_.size(); }
-  bool has_labels() const { return has_labels_; }
-  bool has_point_times() const { return has_point_times_; }
-  bool has_poses() const { return !T_lidar0_lidar_.empty(); }
-  const std::filesystem::path& dir() const { return dir_; }
+  std::size_t size() const override { return scans_.size(); }
+  PointCloud scan(std::size_t i, ReadReport* report = nullptr) const override;
+  std::optional<double> recorded_stamp(std::size_t i) const override;
+  bool has_labels() const override { return has_labels_; }
+  bool has_point_times() const override { return has_point_times_; }
+  bool has_poses() const override { return !T_lidar0_lidar_.empty(); }
   /// Lidar pose of scan i in the first lidar frame ("lidar0"): Tr^-1 P_i Tr.
-  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const;
-  const std::vector<Eigen::Isometry3d>& lidar_poses() const { return T_lidar0_lidar_; }
-  /// Replaces the poses of poses.txt with lidar poses from elsewhere (e.g. `ndtkit georef`'s
-  /// lidar odometry), one per scan; InvalidArgument naming `source` on a count mismatch.
-  void set_lidar_poses(std::vector<Eigen::Isometry3d> T_lidar0_lidar, const std::string& source);
-  std::optional<double> time(std::size_t i) const;
-  /// Reads scan i (with labels when the sequence has them).
-  PointCloud scan(std::size_t i, ReadReport* report = nullptr) const;
+  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override;
+  /// gnss_ppk.txt or gnss_online.txt; Need::required makes an absent file an IoError naming it.
+  std::vector<GnssFix> gnss(GnssKind kind, Need need = Need::optional) const override;
+  /// imu.txt, as gnss().
+  std::vector<ImuSample> imu(Need need = Need::optional) const override;
+  std::string name() const override { return dir_.string(); }
+  std::string scan_name(std::size_t i) const override { return scans_.at(i).string(); }
+
+  const std::filesystem::path& dir() const { return dir_; }
   std::filesystem::path scan_path(std::size_t i) const { return scans_.at(i); }
 
  private:

@@ -12,6 +12,13 @@
 
 namespace ndtkit::io {
 
+/// Which GNSS solution: post-processed (PPK, the map drive's reference) or the receiver's online
+/// one (what a vehicle has while it drives).
+enum class GnssKind { ppk, online };
+
+/// "ppk" or "online".
+const char* to_string(GnssKind kind);
+
 /// One GNSS position solution.
 struct GnssFix {
   double t = 0.0;                                      ///< seconds since the drive started

@@ -22,7 +22,7 @@ namespace ndtkit::localization {
 
 struct LocalizerConfig {
   std::string method = "d2d";             ///< "d2d" or "p2d"
-  bool drop_dynamic = true;               ///< drop map::is_transient_class labels (labelled scans)
+  bool drop_dynamic = true;               ///< drop semantic_kitti::is_transient labels (labelled scans)
   /// Remove snow and rain returns first (DROR, filters/weather.hpp); off by default.
   bool weather_filter = false;
   filters::DrorConfig dror;

@@ -29,7 +29,7 @@ struct LocalOdometryConfig {
   registration::SourceConfig source;  ///< D2D source cells (2 m on the 1 m local map)
   registration::RegistrationSettings registration;
   /// Labelled scans: points of transient classes (vehicles, people, moving-*, outliers) are
-  /// dropped (map::is_transient_class). A car ahead at the ego's speed looks static and pulls a
+  /// dropped (semantic_kitti::is_transient). A car ahead at the ego's speed looks static and pulls a
   /// short window towards zero motion (measured: a 7 m stall at the suburban block's corner).
   bool drop_transient = true;
   double period_s = 0.1;  ///< sweep period for deskewing scans with per-point times, s (0 = off)

@@ -5,9 +5,9 @@
 #include <cstddef>
 #include <vector>
 
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/map/ndt_map.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 
 namespace ndtkit::map {
 
@@ -16,7 +16,7 @@ namespace ndtkit::map {
 /// transient classes dropped unless filter.drop_transient is false; labels are not kept). Scans
 /// are voxelised in parallel (num_threads) and merged in frame order, so the map is the same for
 /// any thread count.
-NdtMap build_ndt_map(const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+NdtMap build_ndt_map(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
                      const NdtMapConfig& config, const ScanFilter& filter, int num_threads,
                      BuildReport* report = nullptr, const Progress& progress = {});
 

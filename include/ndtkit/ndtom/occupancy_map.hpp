@@ -141,6 +141,14 @@ class NdtOmMap {
 
   Block& block_at(const VoxelCoord& block_coord);
   const Block* find_block(const VoxelCoord& block_coord) const;
+  /// The phases of insert_points: the scan's temporary NDT into scratch_ (returns beyond
+  /// max_range into far_ends), the end cells marked as hit, the rays cast, the end cells fused.
+  void build_scan_cells(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& origin,
+                        InsertStats& st);
+  void mark_end_cells();
+  void cast_rays(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& origin,
+                 InsertStats& st);
+  void fuse_end_cells();
   /// Free evidence for voxel i of b from one ray (Eq. 8); `free_delta` = weight * logit(beta).
   void free_update(Block& b, int i, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                    const Eigen::Vector3d& z, double weight, float free_delta, InsertStats& st) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/io/scan_source.hpp"
 
 #include "ndtkit/sim/scenario.hpp"
 
@@ -49,6 +50,38 @@ class DriveSimulator {
   std::size_t di_;
   std::size_t n_scans_;
   std::unique_ptr<Impl> impl_;
+};
+
+/// A simulated drive as a scan source: sweeps are generated on demand (nothing is written to
+/// disk), so drives of any length cost no files. Scan for scan, stamp for stamp and fix for fix it
+/// is what write_drive writes and io::KittiSequence reads back: x, y, z, intensity, labels and
+/// point times (no ring), the true poses in the world frame, PPK and online GNSS, and the IMU.
+class SimulatedDrive final : public io::ScanSource {
+ public:
+  SimulatedDrive(Scenario sc, std::size_t drive_index);
+
+  std::size_t size() const override { return poses_.size(); }
+  PointCloud scan(std::size_t i, io::ReadReport* report = nullptr) const override;
+  std::optional<double> recorded_stamp(std::size_t i) const override;
+  double sweep_period_s() const override { return sc_.lidar.period_s(); }
+  bool has_labels() const override { return true; }
+  bool has_point_times() const override { return true; }
+  bool has_poses() const override { return true; }
+  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override { return poses_.at(i); }
+  std::vector<io::GnssFix> gnss(io::GnssKind kind, io::Need need = io::Need::optional) const override;
+  std::vector<io::ImuSample> imu(io::Need need = io::Need::optional) const override { return imu_; }
+  std::string name() const override;
+
+  const Scenario& scenario() const { return sc_; }
+  const DriveSimulator& simulator() const { return *sim_; }
+
+ private:
+  Scenario sc_;
+  std::size_t di_;
+  std::unique_ptr<DriveSimulator> sim_;  // refers to sc_
+  std::vector<Eigen::Isometry3d> poses_;
+  std::vector<io::GnssFix> ppk_, online_;
+  std::vector<io::ImuSample> imu_;
 };
 
 /// Simulates drive `drive_index` of `sc` into `dir` (created). Scans run in parallel on

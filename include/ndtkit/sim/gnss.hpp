@@ -15,7 +15,7 @@ namespace ndtkit::sim {
 
 using GnssFix = io::GnssFix;
 
-enum class GnssKind { ppk, online };
+using GnssKind = io::GnssKind;
 
 /// `truth(t)` is the true antenna position, `denied(t)` says where there is no sky view.
 std::vector<GnssFix> simulate_gnss(GnssKind kind, const GnssSpec& spec, double duration_s,

@@ -10,16 +10,16 @@
 //   - kept NDT cells take the fused Gaussian (RCU, Eq. 1-3); kept EA-NDT cells keep their
 //     primitive-fitted shape and label, and count as "changed" when the drive's Gaussian in their
 //     voxel no longer resembles them (L2 similarity, Eq. 10).
-// On labelled scans transient classes are dropped before insertion (map::is_transient_class).
+// On labelled scans transient classes are dropped before insertion (semantic_kitti::is_transient).
 #pragma once
 
 #include <filesystem>
 #include <functional>
 #include <vector>
 
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/map/map_file.hpp"
-#include "ndtkit/map/scan_source.hpp"
+#include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/ndtom/occupancy_map.hpp"
 
 namespace ndtkit::update {
@@ -51,9 +51,9 @@ struct MapUpdateReport {
   std::vector<Eigen::Vector3d> removed_at, added_at, changed_at, kept_at;  ///< cell means
 };
 
-/// Updates `old` with the scans `frames` of `seq` (poses.txt in the map frame). The result has
+/// Updates `old` with the scans `frames` of `seq` at its reference poses (in the map frame). The result has
 /// the old map's type, cell size, frame and origin.
-map::MapFileContent update_map(const map::MapFileContent& old, const io::KittiSequence& seq,
+map::MapFileContent update_map(const map::MapFileContent& old, const io::ScanSource& seq,
                                const std::vector<std::size_t>& frames, const MapUpdateConfig& cfg,
                                const map::ScanFilter& filter, MapUpdateReport* report = nullptr,
                                const map::Progress& progress = {});

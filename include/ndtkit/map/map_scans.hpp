@@ -11,8 +11,9 @@
 #include <functional>
 #include <vector>
 
+#include "ndtkit/core/semantic_kitti.hpp"
 #include "ndtkit/filters/weather.hpp"
-#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_source.hpp"
 
 namespace ndtkit::map {
 
@@ -29,7 +30,7 @@ using Progress = std::function<void(std::size_t, std::size_t)>;
 struct ScanFilter {
   double min_range_m = 0.5;     ///< points closer to the sensor are skipped, metres
   double sweep_period_s = 0.1;  ///< sweep duration for motion compensation, seconds
-  /// Labelled scans: skip points of transient classes (is_transient_class).
+  /// Labelled scans: skip points of transient classes (semantic_kitti::is_transient).
   bool drop_transient = true;
   /// Strip labels from the output (the map is then built as if the scans were unlabelled).
   bool keep_labels = true;
@@ -39,25 +40,22 @@ struct ScanFilter {
   filters::DrorConfig dror{};
 };
 
-/// Classes that never enter a map when scans are labelled: outliers (1, e.g. snow and rain
-/// returns), vehicles and people (10-32) and every moving-* class (252-259).
-bool is_transient_class(std::uint16_t semantic);
-
 /// The scan without its points of transient classes; unlabelled scans are returned unchanged.
 PointCloud without_transient(const PointCloud& scan);
 
-/// Scan `frame` of `seq` in the map frame (= first lidar frame, "lidar0"): read, motion-compensated
-/// when it has per-point times (the motion between its pose and the next one, the previous one
-/// for the last scan, spread over one sweep), filtered by `filter` (DROR first, when on).
+/// Scan `frame` of `seq` in the map frame ("lidar0", io/scan_source.hpp) at its reference pose:
+/// read, motion-compensated when it has per-point times (the motion between its pose and the next
+/// one, the previous one for the last scan, spread over one sweep), filtered by `filter` (DROR
+/// first, when on).
 /// `points_read` and `dropped_non_finite` come back in `read`.
-PointCloud load_map_scan(const io::KittiSequence& seq, std::size_t frame, const ScanFilter& filter,
+PointCloud load_map_scan(const io::ScanSource& seq, std::size_t frame, const ScanFilter& filter,
                          io::ReadReport* read = nullptr);
 
 /// Loads the scans of `frames` in parallel batches (num_threads), turns each into a partial
 /// result with make(const PointCloud& cloud_map) -> P (in parallel), and hands the partials to
 /// merge(P&&) in frame order, so the result is the same for any thread count.
 template <typename Make, typename Merge>
-void accumulate_map_scans(const io::KittiSequence& seq, const std::vector<std::size_t>& frames,
+void accumulate_map_scans(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
                           const ScanFilter& filter, int num_threads, Make&& make, Merge&& merge,
                           BuildReport* report = nullptr, const Progress& progress = {}) {
   using Partial = decltype(make(std::declval<const PointCloud&>()));

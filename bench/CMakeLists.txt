@@ -35,6 +35,8 @@ target_link_libraries(ndtkit_bench_odometry PRIVATE ndtkit::odometry ndtkit::io 
   nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_odometry SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 ndtkit_target_options(ndtkit_bench_odometry)
+# GCC 12 flags Eigen's umeyama, instantiated by PCL's GICP, with a false -Warray-bounds.
+target_compile_options(ndtkit_bench_odometry PRIVATE -Wno-array-bounds)
 
 find_package(octomap REQUIRED)
 add_executable(ndtkit_bench_occupancy bench_occupancy.cpp)

@@ -3,6 +3,9 @@
 
 function(ndtkit_target_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+  if(NDTKIT_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
   if(NDTKIT_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
       -fno-sanitize-recover=undefined)

@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libtbb-dev libyaml-cpp-dev libfmt-dev libspdlog-dev nlohmann-json3-dev
   libcli11-dev robin-map-dev libnanoflann-dev zlib1g-dev libpcl-dev libembree-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev libceres-dev liboctomap-dev
-  python3-numpy python3-matplotlib
+  clang-format python3-numpy python3-matplotlib
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -3,18 +3,24 @@
 # The README's test command: install, build, run every test.
 #   scripts/test.sh             Release build in build/
 #   scripts/test.sh --sanitize  AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/
+# Both build with warnings as errors; the Release run first checks the formatting and last builds
+# and runs examples/ against the installed package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
 if [[ ${1:-} == --sanitize ]]; then
   bash scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNDTKIT_SANITIZE=ON \
-    -DNDTKIT_BUILD_TESTS=ON -DNDTKIT_BUILD_BENCH=OFF -DNDTKIT_BUILD_APPS=OFF
+    -DNDTKIT_WERROR=ON -DNDTKIT_BUILD_TESTS=ON -DNDTKIT_BUILD_BENCH=OFF -DNDTKIT_BUILD_APPS=OFF
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1
   ctest --test-dir build-asan --output-on-failure --no-tests=error -j 2
 else
   # Options named: build/ may hold run_main.sh's configuration, which leaves the tests out.
-  bash scripts/build.sh build -DNDTKIT_BUILD_TESTS=ON -DNDTKIT_BUILD_APPS=ON -DNDTKIT_BUILD_BENCH=ON
+  bash scripts/check_format.sh
+  bash scripts/build.sh build -DNDTKIT_WERROR=ON -DNDTKIT_BUILD_TESTS=ON -DNDTKIT_BUILD_APPS=ON \
+    -DNDTKIT_BUILD_BENCH=ON
   ctest --test-dir build --output-on-failure --no-tests=error -j 2
+  # ndtkit as a library: examples/ built against the installed package with find_package(ndtkit).
+  bash scripts/test_examples.sh build
   # The CLI end to end: the demo and a map round trip.
   ./build/apps/ndtkit config dump > /dev/null
   ./build/apps/ndtkit demo --out build/ci-demo --scans 9 > /dev/null

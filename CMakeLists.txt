@@ -17,11 +17,8 @@ option(NDTKIT_BUILD_APPS "Build the ndtkit command-line program" ON)
 option(NDTKIT_BUILD_BENCH "Build benchmarks (needs PCL registration)" ON)
 option(NDTKIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NDTKIT_WERROR "Treat compiler warnings as errors (scripts/test.sh turns it on)" OFF)
-# No -march=native option (there was one until session 20): AVX changes Eigen's alignment of
-# fixed-size types and of its heap blocks, so ndtkit code would no longer agree with Debian's PCL
-# and Ceres, built for plain x86-64. A native build crashed in PCL's NDT in
-# ndtkit_bench_registration, with EIGEN_MAX_ALIGN_BYTES=16 too; it gained ~10 %
-# (docs/BENCHMARK.md).
+# No -march=native option: AVX changes Eigen's alignment of fixed-size types, so ndtkit code would
+# no longer agree with Debian's PCL and Ceres, built for plain x86-64 (CHANGELOG.md).
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(NdtkitTarget)

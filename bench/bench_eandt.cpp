@@ -20,10 +20,10 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/allocator.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_scans.hpp"
@@ -125,8 +125,8 @@ nlohmann::json ea_cells_per_group(const map::MapFileContent& content) {
 }
 
 /// The geometric labeller against the true labels, per EA-NDT group, weighted by points.
-nlohmann::json labeller_agreement(const io::ScanSource& seq,
-                                  const std::vector<std::size_t>& frames, int threads) {
+nlohmann::json labeller_agreement(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
+                                  int threads) {
   const eandt::EaNdtConfig cfg;
   const auto truth = eandt::aggregate_scans(seq, frames, cfg, {}, eandt::Labeller::truth, threads);
   std::vector<map::CellStats> stats;
@@ -150,7 +150,8 @@ nlohmann::json labeller_agreement(const io::ScanSource& seq,
       total += row;
     }
     nlohmann::json r;
-    for (int g = 0; g < 4; ++g) r[eandt::to_string(static_cast<eandt::Group>(g))] = row > 0 ? m[t][g] / row : 0.0;
+    for (int g = 0; g < 4; ++g)
+      r[eandt::to_string(static_cast<eandt::Group>(g))] = row > 0 ? m[t][g] / row : 0.0;
     j["truth_" + std::string(eandt::to_string(static_cast<eandt::Group>(t)))] = r;
   }
   j["agreement_static_points"] = total > 0 ? agree / total : 0.0;
@@ -183,7 +184,8 @@ int main(int argc, char** argv) {
     const auto frames = io::parse_frame_range(frames_spec, seq.size());
     if (!variant.empty()) return build_variant(variant, seq, frames, threads, out_path);
     const auto held = io::parse_frame_range(held_spec, seq.size());
-    const fs::path dir = fs::temp_directory_path() / ("ndtkit_bench_eandt_" + std::to_string(getpid()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("ndtkit_bench_eandt_" + std::to_string(getpid()));
     fs::create_directories(dir);
     // Held-out points of the classes EA-NDT models (a fair test for both map kinds).
     const eandt::EaNdtConfig cfg;
@@ -191,7 +193,9 @@ int main(int argc, char** argv) {
     for (const auto f : held) {
       const PointCloud c = map::load_map_scan(seq, f, {});
       for (std::size_t i = 0; i < c.size(); ++i) {
-        if (c.has_labels() && cfg.groups.group_of(Label::semantic(c.label[i])) == eandt::Group::dropped) continue;
+        if (c.has_labels() &&
+            cfg.groups.group_of(Label::semantic(c.label[i])) == eandt::Group::dropped)
+          continue;
         pts.push_back(c.xyz[i].cast<double>());
       }
     }
@@ -201,14 +205,16 @@ int main(int argc, char** argv) {
     std::size_t start = 0;
     while (start < variants.size()) {
       const std::size_t comma = variants.find(',', start);
-      const std::string v = variants.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const std::string v =
+          variants.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
       start = comma == std::string::npos ? variants.size() : comma + 1;
       // Without labels there are no true labels, and nothing transient to keep.
       if ((v.rfind("ea@", 0) == 0 || v.rfind("ndt-all@", 0) == 0) && !seq.has_labels()) continue;
       const fs::path file = dir / (v + ".ndtmap");
-      nlohmann::json r = run_child(argv[0], "--sequence '" + sequence + "' --frames " + frames_spec +
-                                                " --threads " + std::to_string(threads) +
-                                                " --variant " + v + " --out '" + file.string() + "'");
+      nlohmann::json r =
+          run_child(argv[0], "--sequence '" + sequence + "' --frames " + frames_spec +
+                                 " --threads " + std::to_string(threads) + " --variant " + v +
+                                 " --out '" + file.string() + "'");
       const map::MapFileContent content = map::read_map_file(file);
       const auto target = registration::make_target(content);
       const auto ll = eval::map_log_likelihood(target, pts, threads);
@@ -247,12 +253,9 @@ int main(int argc, char** argv) {
                    r["mean_log_likelihood_covered"].get<double>(),
                    100.0 * r["coverage"].get<double>());
     }
-    nlohmann::json result{{"sequence", sequence},
-                          {"map_frames", frames_spec},
-                          {"held_out_frames", held_spec},
-                          {"held_out_points", pts.size()},
-                          {"threads", threads},
-                          {"rows", rows}};
+    nlohmann::json result{{"sequence", sequence},         {"map_frames", frames_spec},
+                          {"held_out_frames", held_spec}, {"held_out_points", pts.size()},
+                          {"threads", threads},           {"rows", rows}};
     if (seq.has_labels()) {
       // Each group's share of the NDT 1 m map against its EA-NDT cells (true labels): the
       // groups' ratios say where EA-NDT compresses and where k = area / cell area holds it.
@@ -268,8 +271,9 @@ int main(int argc, char** argv) {
         std::fprintf(table, "\n");
       }
       result["geometric_labeller"] = labeller_agreement(seq, frames, threads);
-      std::fprintf(table, "geometric labeller agrees with the true labels on %.1f %% of static points\n",
-                  100.0 * result["geometric_labeller"]["agreement_static_points"].get<double>());
+      std::fprintf(table,
+                   "geometric labeller agrees with the true labels on %.1f %% of static points\n",
+                   100.0 * result["geometric_labeller"]["agreement_static_points"].get<double>());
     }
     fs::remove_all(dir);
     if (json) std::cout << result.dump(2) << "\n";

@@ -14,7 +14,7 @@
 // cells, then 2 m combined softly, as the Localizer's fine fits combine them.
 //
 // --track [--init-perturb "x y z roll pitch yaw"]: the positioning experiment's setting instead
-// (issue 5, KITTI: "no worse than PCL against the ground truth"). The scans are tracked in order
+// (KITTI: no worse than PCL against the ground truth). The scans are tracked in order
 // from the first true pose perturbed (default 1 m, 5 deg), each predicted by constant velocity
 // from the last two estimates (the first motion from the truth, as `ndtkit localize --init gt`
 // does): ndtkit's Localizer (D2D 1/2/4 m source cells and P2D, the `ndtkit localize` path) and
@@ -38,10 +38,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/allocator.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/metrics.hpp"
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/map/build.hpp"
@@ -103,7 +103,8 @@ Eigen::Isometry3d parse_pose(const std::string& text) {
   std::istringstream in(text);
   double v[6];
   for (double& x : v)
-    if (!(in >> x)) throw std::invalid_argument("--init-perturb: expected \"x y z roll pitch yaw\" (m, deg)");
+    if (!(in >> x))
+      throw std::invalid_argument("--init-perturb: expected \"x y z roll pitch yaw\" (m, deg)");
   return lie::pose_from_xyzrpy(v[0], v[1], v[2], lie::rad(v[3]), lie::rad(v[4]), lie::rad(v[5]));
 }
 
@@ -113,7 +114,8 @@ std::vector<Series> track(const NdtTarget& target,
                           const io::ScanSource& seq, const std::vector<std::size_t>& frames,
                           const Eigen::Isometry3d& perturb, const RegistrationSettings& rs) {
   const Eigen::Isometry3d T0 = seq.T_lidar0_lidar(frames.front()) * perturb;
-  const Eigen::Isometry3d motion0 = seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
+  const Eigen::Isometry3d motion0 =
+      seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
   const auto stamp = [&](std::size_t f) { return seq.stamp(f); };
   std::vector<Series> out;
   for (const double cell : {1.0, 2.0, 4.0, 0.0}) {  // 0: P2D
@@ -136,7 +138,8 @@ std::vector<Series> track(const NdtTarget& target,
     const Eigen::Isometry3d guess = f == frames.front() ? T0 : prev * motion;
     const auto pts = prepare_p2d_source(map::without_transient(seq.scan(f)), SourceConfig{});
     auto src = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    for (const auto& q : pts) src->push_back(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())));
+    for (const auto& q : pts)
+      src->push_back(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())));
     ndt.setInputSource(src);
     pcl::PointCloud<pcl::PointXYZ> aligned;
     const auto t0 = Clock::now();
@@ -205,7 +208,8 @@ std::vector<Series> single(const NdtTarget& target,
 
 int main(int argc, char** argv) {
   ndtkit::retain_freed_memory();  // as the ndtkit program does
-  std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10", init_perturb = "1 0 0 0 0 5";
+  std::string map_seq_dir, seq_dir, map_frames = "0:", frames = "0::10",
+                                    init_perturb = "1 0 0 0 0 5";
   std::string poses_file;
   int threads = 2;
   double sample_voxel_m = map::NdtMapConfig{}.sample_voxel_m;
@@ -259,7 +263,8 @@ int main(int argc, char** argv) {
         const PointCloud c = voxel_downsample(map::load_map_scan(mseq, f, {}), 0.1);
         for (std::size_t i = 0; i < c.size(); ++i) all.push_back_from(c, i);
       }
-      for (const auto& p : voxel_downsample(all, 0.1).xyz) pcl_map->push_back({p.x(), p.y(), p.z()});
+      for (const auto& p : voxel_downsample(all, 0.1).xyz)
+        pcl_map->push_back({p.x(), p.y(), p.z()});
     }
     // --same-map-points: ndtkit's target from the points PCL gets (0.1 m voxels of all map scans
     // together) instead of every point of the map scans. On maps whose poses disagree with the
@@ -295,10 +300,12 @@ int main(int argc, char** argv) {
     nlohmann::json rows = nlohmann::json::array();
     const double pcl_median = pcl.summary(tracking)["median_ms"].get<double>();
     FILE* table = json ? stderr : stdout;
-    std::fprintf(table, "map %zu cells (PCL: %zu points); %zu scans; %d threads for ndtkit, PCL single; %s\n",
-                 target_used.size(), pcl_map->size(), pcl.ms.size(), threads,
-                 tracking ? ("tracked from a start perturbed by \"" + init_perturb + "\"").c_str()
-                          : "each scan from its true pose perturbed by 0.3 m / 1 deg");
+    std::fprintf(
+        table,
+        "map %zu cells (PCL: %zu points); %zu scans; %d threads for ndtkit, PCL single; %s\n",
+        target_used.size(), pcl_map->size(), pcl.ms.size(), threads,
+        tracking ? ("tracked from a start perturbed by \"" + init_perturb + "\"").c_str()
+                 : "each scan from its true pose perturbed by 0.3 m / 1 deg");
     std::fprintf(table, "%-20s %10s %10s %12s %12s %10s %12s %14s\n", "method", "median_ms",
                  "p95_ms", "max_err_m", "max_err_deg", "ate_m", "ate_deg", "pcl_median/ours");
     for (const Series& r : series) {

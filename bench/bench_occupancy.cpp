@@ -3,7 +3,7 @@
 // into our NDT occupancy map (ndtom/occupancy_map.hpp, cluster-mean ray casting) and into
 // OctoMap's OcTree::insertPointCloud (the peer, Debian liboctomap-dev), plain and discretised, at
 // several resolutions, in one process. Also times NDT-OM's per-ray update and reports how well
-// the cluster-mean map agrees with it (seed 003 Eq. 9).
+// the cluster-mean map agrees with it (Saarinen et al. (IROS 2013) Eq. 9).
 //   ndtkit_bench_occupancy [--sequence DIR | --scenario suburban] [--scans N] [--stride K]
 //                          [--repeat R] [--resolutions 0.2,0.4,1.0] [--no-per-ray] [--json]
 #include <fmt/format.h>
@@ -77,8 +77,8 @@ void run_octomap(const std::vector<Scan>& scans, const std::vector<octomap::Poin
   for (std::size_t k = 0; k < scans.size(); ++k) {
     const auto& o = scans[k].origin;
     const auto t0 = std::chrono::steady_clock::now();
-    tree.insertPointCloud(clouds[k], octomap::point3d(float(o.x()), float(o.y()), float(o.z())), -1.0,
-                          false, discretize);
+    tree.insertPointCloud(clouds[k], octomap::point3d(float(o.x()), float(o.y()), float(o.z())),
+                          -1.0, false, discretize);
     r.ms.push_back(ms_since(t0));
   }
   r.leaves = tree.getNumLeafNodes();
@@ -94,8 +94,10 @@ int main(int argc, char** argv) {
   int repeat = 2;
   std::vector<double> resolutions = {0.2, 0.4, 1.0};
   bool json = false, skip_per_ray = false;
-  app.add_option("--sequence", sequence, "KITTI-layout sequence with poses (default: the simulated world)");
-  app.add_option("--scenario", scenario, "simulated scenario when no --sequence (highway|suburban|FILE)");
+  app.add_option("--sequence", sequence,
+                 "KITTI-layout sequence with poses (default: the simulated world)");
+  app.add_option("--scenario", scenario,
+                 "simulated scenario when no --sequence (highway|suburban|FILE)");
   app.add_option("--scans", n_scans, "scans to insert")->check(CLI::PositiveNumber);
   app.add_option("--stride", stride, "take every K-th scan")->check(CLI::PositiveNumber);
   app.add_option("--repeat", repeat, "interleaved repetitions; times are medians over all")
@@ -109,15 +111,17 @@ int main(int argc, char** argv) {
     std::string data;
     if (!sequence.empty()) {
       const io::KittiSequence seq(sequence);
-      if (!seq.has_poses()) throw InvalidArgument(sequence + ": no poses.txt (known poses are needed)");
+      if (!seq.has_poses())
+        throw InvalidArgument(sequence + ": no poses.txt (known poses are needed)");
       for (std::size_t k = 0; k < seq.size() && scans.size() < n_scans; k += stride) {
         scans.push_back(to_scan(seq.scan(k), seq.T_lidar0_lidar(k)));
       }
       data = sequence;
     } else {
-      const std::string path = scenario.find('/') == std::string::npos && scenario.find(".yaml") == std::string::npos
-                                   ? std::string(NDTKIT_SCENARIO_DIR) + "/" + scenario + ".yaml"
-                                   : scenario;
+      const std::string path =
+          scenario.find('/') == std::string::npos && scenario.find(".yaml") == std::string::npos
+              ? std::string(NDTKIT_SCENARIO_DIR) + "/" + scenario + ".yaml"
+              : scenario;
       const sim::Scenario sc = sim::load_scenario(path);
       const sim::DriveSimulator drive(sc, 0);
       for (std::size_t k = 0; k < drive.size() && scans.size() < n_scans; k += stride) {
@@ -132,7 +136,8 @@ int main(int argc, char** argv) {
     std::vector<octomap::Pointcloud> clouds(scans.size());
     for (std::size_t k = 0; k < scans.size(); ++k) {
       clouds[k].reserve(scans[k].points.size());
-      for (const auto& p : scans[k].points) clouds[k].push_back(float(p.x()), float(p.y()), float(p.z()));
+      for (const auto& p : scans[k].points)
+        clouds[k].push_back(float(p.x()), float(p.y()), float(p.z()));
     }
 
     nlohmann::json rows = nlohmann::json::array();
@@ -150,19 +155,21 @@ int main(int argc, char** argv) {
         run_octomap(scans, clouds, res, false, oc);
         run_octomap(scans, clouds, res, true, od);
       }
-      nlohmann::json row = {{"resolution_m", res},
-                            {"ndtom_ms", eval::percentile(nd.ms, 0.5)},
-                            {"ndtom_p95_ms", eval::percentile(nd.ms, 0.95)},
-                            {"octomap_ms", eval::percentile(oc.ms, 0.5)},
-                            {"octomap_discrete_ms", eval::percentile(od.ms, 0.5)},
-                            {"bytes_per_cell", nd.bytes_per_cell},
-                            {"octomap_bytes_per_cell", oc.bytes_per_cell},
-                            {"ndtom_cells", nd.cells},
-                            {"ndtom_gaussians", nd.gaussians},
-                            {"ndtom_rays_per_scan", static_cast<double>(nd.rays) / scans.size()},
-                            {"ndtom_visits_per_scan", static_cast<double>(nd.visits) / scans.size()},
-                            {"octomap_leaves", oc.leaves}};
-      row["speedup_vs_octomap_discrete"] = row["octomap_discrete_ms"].get<double>() / row["ndtom_ms"].get<double>();
+      nlohmann::json row = {
+          {"resolution_m", res},
+          {"ndtom_ms", eval::percentile(nd.ms, 0.5)},
+          {"ndtom_p95_ms", eval::percentile(nd.ms, 0.95)},
+          {"octomap_ms", eval::percentile(oc.ms, 0.5)},
+          {"octomap_discrete_ms", eval::percentile(od.ms, 0.5)},
+          {"bytes_per_cell", nd.bytes_per_cell},
+          {"octomap_bytes_per_cell", oc.bytes_per_cell},
+          {"ndtom_cells", nd.cells},
+          {"ndtom_gaussians", nd.gaussians},
+          {"ndtom_rays_per_scan", static_cast<double>(nd.rays) / scans.size()},
+          {"ndtom_visits_per_scan", static_cast<double>(nd.visits) / scans.size()},
+          {"octomap_leaves", oc.leaves}};
+      row["speedup_vs_octomap_discrete"] =
+          row["octomap_discrete_ms"].get<double>() / row["ndtom_ms"].get<double>();
       row["speedup_vs_octomap"] = row["octomap_ms"].get<double>() / row["ndtom_ms"].get<double>();
       if (!skip_per_ray) {
         cfg.cluster_means = false;
@@ -176,19 +183,22 @@ int main(int argc, char** argv) {
       }
       rows.push_back(row);
     }
-    nlohmann::json out = {{"data", data}, {"scans", scans.size()}, {"repeat", repeat},
+    nlohmann::json out = {{"data", data},
+                          {"scans", scans.size()},
+                          {"repeat", repeat},
                           {"mean_points_per_scan", mean_points},
                           {"rows", rows}};
     if (json) {
       std::cout << out.dump(2) << "\n";
     } else {
       fmt::print("{}: {} scans, {:.0f} points per scan\n", data, scans.size(), mean_points);
-      fmt::print("{:>6} {:>9} {:>11} {:>13} {:>8} {:>9} {:>10} {:>9}\n", "res_m", "ndtom_ms", "octomap_ms",
-                 "octo_disc_ms", "speedup", "B/cell", "octo_B/cell", "per_ray");
+      fmt::print("{:>6} {:>9} {:>11} {:>13} {:>8} {:>9} {:>10} {:>9}\n", "res_m", "ndtom_ms",
+                 "octomap_ms", "octo_disc_ms", "speedup", "B/cell", "octo_B/cell", "per_ray");
       for (const auto& r : rows) {
         fmt::print("{:>6.2f} {:>9.2f} {:>11.2f} {:>13.2f} {:>7.2f}x {:>9.1f} {:>10.1f} {:>9.2f}\n",
-                   r["resolution_m"].get<double>(), r["ndtom_ms"].get<double>(), r["octomap_ms"].get<double>(),
-                   r["octomap_discrete_ms"].get<double>(), r["speedup_vs_octomap_discrete"].get<double>(),
+                   r["resolution_m"].get<double>(), r["ndtom_ms"].get<double>(),
+                   r["octomap_ms"].get<double>(), r["octomap_discrete_ms"].get<double>(),
+                   r["speedup_vs_octomap_discrete"].get<double>(),
                    r["bytes_per_cell"].get<double>(), r["octomap_bytes_per_cell"].get<double>(),
                    r.value("ndtom_per_ray_ms", 0.0));
       }

@@ -65,7 +65,8 @@ int main(int argc, char** argv) {
   app.add_option("--repeat", repeat, "runs per thread count (the median scan time over all)")
       ->check(CLI::PositiveNumber);
   double vcorr = 0.0;
-  app.add_option("--vertical-correction", vcorr, "odometry.vertical_correction_deg for every run, deg");
+  app.add_option("--vertical-correction", vcorr,
+                 "odometry.vertical_correction_deg for every run, deg");
   int orders = 0;
   app.add_option("--orders", orders,
                  "extra odometry runs, each on the scans with their points shuffled (seeds 1..N): "
@@ -104,8 +105,11 @@ int main(int argc, char** argv) {
         }
         last = odo.poses().back();
       }
-      rows.push_back({{"threads", threads}, {"median_ms", eval::percentile(total, 0.5)}, {"p95_ms", eval::percentile(total, 0.95)},
-                      {"preprocess_median_ms", eval::percentile(pre, 0.5)}, {"registration_median_ms", eval::percentile(reg, 0.5)}});
+      rows.push_back({{"threads", threads},
+                      {"median_ms", eval::percentile(total, 0.5)},
+                      {"p95_ms", eval::percentile(total, 0.95)},
+                      {"preprocess_median_ms", eval::percentile(pre, 0.5)},
+                      {"registration_median_ms", eval::percentile(reg, 0.5)}});
     }
     // The peer: PCL GICP of the last scan directly to the first, from the sequence's ground truth
     // (from identity GICP stops in a local minimum 11 m short).
@@ -131,7 +135,8 @@ int main(int argc, char** argv) {
       gicp.align(aligned, guess);
       guess = gicp.getFinalTransformation();
     }
-    const double gicp_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double gicp_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     Eigen::Isometry3d direct(gicp.getFinalTransformation().cast<double>());
     const Eigen::Isometry3d diff = direct.inverse() * last;
     // A second direct reference: robust point-to-point ICP of the dense scans (0.2 m source,
@@ -140,7 +145,8 @@ int main(int argc, char** argv) {
     dense.add(odometry::preprocess(scans.front(), dc, {}, 0.05));
     const auto src = odometry::preprocess(scans.back(), dc, {}, 0.2);
     Eigen::Isometry3d icp = direct;
-    for (const double sigma : {0.5, 0.2, 0.1}) icp = odometry::align_points(src, dense, icp, sigma, dc).T;
+    for (const double sigma : {0.5, 0.2, 0.1})
+      icp = odometry::align_points(src, dense, icp, sigma, dc).T;
     const Eigen::Isometry3d diff_icp = icp.inverse() * last;
     const Eigen::Isometry3d refs = icp.inverse() * direct;
     // The same odometry on the same points in other orders: the first point per voxel that
@@ -200,9 +206,11 @@ int main(int argc, char** argv) {
     } else {
       for (const auto& r : rows)
         std::cout << fmt::format("{} thread(s): median {:.2f} ms, p95 {:.2f} ms per scan\n",
-                                 r["threads"].get<int>(), r["median_ms"].get<double>(), r["p95_ms"].get<double>());
+                                 r["threads"].get<int>(), r["median_ms"].get<double>(),
+                                 r["p95_ms"].get<double>());
       std::cout << fmt::format("end vs direct GICP registration: {:.3f} m, {:.3f} deg\n",
-                               j["end_vs_direct_m"].get<double>(), j["end_vs_direct_deg"].get<double>());
+                               j["end_vs_direct_m"].get<double>(),
+                               j["end_vs_direct_deg"].get<double>());
       std::cout << fmt::format("end vs direct dense ICP: {:.3f} m, {:.3f} deg\n",
                                j["end_vs_direct_icp_m"].get<double>(),
                                j["end_vs_direct_icp_deg"].get<double>());

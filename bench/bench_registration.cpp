@@ -40,7 +40,9 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
-double maxv(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+double maxv(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+}
 
 }  // namespace
 
@@ -79,7 +81,7 @@ int main(int argc, char** argv) {
   const map::NdtMapConfig mc;  // 1 m target cells
   const PointCloud tgt_f = range_filtered(tgt, sc.min_range_m);
   const NdtTarget target = make_target(map::build_ndt_map(tgt_f, mc));
-  const auto pts = prepare_p2d_source(src, sc);  // 0.1 m voxel filter
+  const auto pts = prepare_p2d_source(src, sc);        // 0.1 m voxel filter
   const auto cells = prepare_d2d_source(src, sc, mc);  // 2 m source cells
   auto pcl_src = to_pcl(pts);
   auto pcl_tgt = to_pcl(registration::to_points(tgt_f));
@@ -144,7 +146,8 @@ int main(int argc, char** argv) {
     ndt.align(aligned, init.matrix().cast<float>());
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    record(row("pcl_ndt_1m", name, 1), Eigen::Isometry3d(ndt.getFinalTransformation().cast<double>()), ms);
+    record(row("pcl_ndt_1m", name, 1),
+           Eigen::Isometry3d(ndt.getFinalTransformation().cast<double>()), ms);
   }
   nlohmann::json out = nlohmann::json::array();
   FILE* table = json ? stderr : stdout;  // with --json, stdout holds only the JSON
@@ -159,11 +162,17 @@ int main(int argc, char** argv) {
     std::fprintf(table, "%-27s %-10s %3d %10.2f %11.2f %12.3f %12.2f %12.3f %12.1f\n",
                  r.method.c_str(), r.start.c_str(), r.threads, median(r.ms), 100 * maxv(r.t_err),
                  maxv(r.r_err), 100 * maxv(r.t_err2), maxv(r.r_err2), ratio);
-    out.push_back({{"method", r.method}, {"start", r.start}, {"threads", r.threads},
-                   {"median_ms", median(r.ms)}, {"max_err_m", maxv(r.t_err)},
-                   {"max_err_deg", maxv(r.r_err)}, {"median_err_m", median(r.t_err)},
-                   {"ref2_max_err_m", maxv(r.t_err2)}, {"ref2_max_err_deg", maxv(r.r_err2)},
-                   {"speedup_vs_pcl", ratio}, {"draws", r.ms.size()}});
+    out.push_back({{"method", r.method},
+                   {"start", r.start},
+                   {"threads", r.threads},
+                   {"median_ms", median(r.ms)},
+                   {"max_err_m", maxv(r.t_err)},
+                   {"max_err_deg", maxv(r.r_err)},
+                   {"median_err_m", median(r.t_err)},
+                   {"ref2_max_err_m", maxv(r.t_err2)},
+                   {"ref2_max_err_deg", maxv(r.r_err2)},
+                   {"speedup_vs_pcl", ratio},
+                   {"draws", r.ms.size()}});
   }
   if (json) std::cout << out.dump(2) << "\n";
   return 0;

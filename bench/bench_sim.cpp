@@ -28,7 +28,8 @@ void run(const std::string& scenario, int scans, int max_threads, bool json) {
   const auto t0 = std::chrono::steady_clock::now();
   const World world = generate_static_world(sc, 0);
   const Raycaster rc(world);
-  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double build_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const Route route = sc.route();
   const DriveSpec& drive = sc.drives[0];
   nlohmann::json rows = nlohmann::json::array();
@@ -57,8 +58,10 @@ void run(const std::string& scenario, int scans, int max_threads, bool json) {
     const double per_km = secs / scans * (1000.0 / drive.profile.speed_mps) * sc.lidar.rate_hz;
     std::fprintf(table, "%8d %12.2f %14.1f %16.1f\n", th, total / secs / 1e6, 1000 * secs / scans,
                  per_km);
-    rows.push_back({{"threads", th}, {"mrays_per_s", total / secs / 1e6},
-                    {"ms_per_scan", 1000 * secs / scans}, {"s_per_km", per_km}});
+    rows.push_back({{"threads", th},
+                    {"mrays_per_s", total / secs / 1e6},
+                    {"ms_per_scan", 1000 * secs / scans},
+                    {"s_per_km", per_km}});
   }
   if (json) std::cout << rows.dump(2) << "\n";
 }

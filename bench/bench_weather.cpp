@@ -32,7 +32,8 @@ int main(int argc, char** argv) {
   ndtkit::retain_freed_memory();  // as the ndtkit program does
   try {
     const io::KittiSequence seq(sequence);
-    if (!seq.has_labels()) throw std::runtime_error(sequence + ": needs labels/ to score the filter");
+    if (!seq.has_labels())
+      throw std::runtime_error(sequence + ": needs labels/ to score the filter");
     std::size_t surface = 0, surface_kept = 0, spurious = 0, spurious_removed = 0;
     std::vector<double> ms;
     std::size_t tested = 0, exact = 0;
@@ -68,10 +69,11 @@ int main(int argc, char** argv) {
     if (json) {
       std::cout << j.dump(2) << "\n";
     } else {
-      std::printf("%zu scans: surface returns kept %.3f %% of %zu, precipitation removed %.2f %% of "
-                  "%zu, %.1f ms median / %.1f ms p95 per scan\n",
-                  ms.size(), j["true_kept_pct"].get<double>(), surface,
-                  j["spurious_removed_pct"].get<double>(), spurious, q(0.5), q(0.95));
+      std::printf(
+          "%zu scans: surface returns kept %.3f %% of %zu, precipitation removed %.2f %% of "
+          "%zu, %.1f ms median / %.1f ms p95 per scan\n",
+          ms.size(), j["true_kept_pct"].get<double>(), surface,
+          j["spurious_removed_pct"].get<double>(), spurious, q(0.5), q(0.95));
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", argv[0], e.what());

@@ -27,7 +27,8 @@ int main(int argc, char** argv) {
   }
   try {
     sim::Scenario scenario = sim::load_scenario(argv[1]);
-    if (scenario.drives.size() < 2) throw InvalidArgument(std::string(argv[1]) + ": needs two drives");
+    if (scenario.drives.size() < 2)
+      throw InvalidArgument(std::string(argv[1]) + ": needs two drives");
     const double seconds = argc == 3 ? std::stod(argv[2]) : 3.0;
     for (auto& d : scenario.drives) d.duration_s = seconds;
     scenario.lidar = sim::LidarModel::hdl64();
@@ -38,7 +39,8 @@ int main(int argc, char** argv) {
     std::iota(frames.begin(), frames.end(), std::size_t{0});
     const map::NdtMapConfig cells{};
     const map::NdtMap ndt = map::build_ndt_map(map_drive, frames, cells, map::ScanFilter{}, 2);
-    const auto target = std::make_shared<const registration::NdtTarget>(registration::make_target(ndt));
+    const auto target =
+        std::make_shared<const registration::NdtTarget>(registration::make_target(ndt));
     std::printf("map: %zu cells from %zu scans of %s\n", ndt.size(), frames.size(),
                 map_drive.name().c_str());
 
@@ -51,7 +53,8 @@ int main(int argc, char** argv) {
     double sum_sq = 0.0;
     for (std::size_t k = 0; k < drive.size(); ++k) {
       const localization::ScanEstimate e = loc.step(drive.scan(k), drive.stamp(k));
-      const double err = (e.T_map_lidar.translation() - drive.T_lidar0_lidar(k).translation()).norm();
+      const double err =
+          (e.T_map_lidar.translation() - drive.T_lidar0_lidar(k).translation()).norm();
       ok += e.ok;
       sum_sq += err * err;
     }

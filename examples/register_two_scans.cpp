@@ -45,7 +45,8 @@ int main(int argc, char** argv) {
     const Eigen::Matrix4d& T = r.T_target_source.matrix();
     std::printf("converged %d after %d iterations, %zu correspondences\nT_target_source =\n",
                 int(r.converged), r.iterations, r.num_correspondences);
-    for (int i = 0; i < 4; ++i) std::printf("  %9.5f %9.5f %9.5f %9.5f\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
+    for (int i = 0; i < 4; ++i)
+      std::printf("  %9.5f %9.5f %9.5f %9.5f\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
     if (truth) {
       const Isometry3d e = truth->inverse() * r.T_target_source;
       const double err_m = e.translation().norm();

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Draws seed 003's Figures 5-6 from `ndtkit experiment occupancy` results.
+"""Draws Saarinen et al. (IROS 2013)'s Figures 5-6 from `ndtkit experiment occupancy` results.
 
 usage: /usr/bin/python3 scripts/plot_ndtom.py RESULTS_JSON OUT_DIR
 Writes fig5_consistency.png (Eq. 9 against the static ground truth) and fig6_self_test.png

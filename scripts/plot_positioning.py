@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Draws seed 001's Figure 6 and error-over-distance plots from `ndtkit experiment positioning`.
+"""Draws ROADVIEW D5.7's Figure 6 and error-over-distance plots from `ndtkit experiment positioning`.
 
 usage: /usr/bin/python3 scripts/plot_positioning.py OUT/results.json [OUT_DIR]
 Writes (into OUT_DIR, default the folder of results.json):
@@ -18,7 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-CUT_M = 1.0  # seed 001 Figure 6: outliers above 1.0 m are cut out
+CUT_M = 1.0  # ROADVIEW D5.7 Figure 6: outliers above 1.0 m are cut out
 
 
 def boxplots(rows, path, title):

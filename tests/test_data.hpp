@@ -19,9 +19,9 @@ inline std::filesystem::path data_dir() {
 }
 
 /// Path of a real-data item, or skips the test when the data is absent.
-#define NDTKIT_REQUIRE_DATA(var, rel)                                                    \
-  const std::filesystem::path var = ::ndtkit::test::data_dir() / (rel);               \
-  if (::ndtkit::test::data_dir().empty() || !std::filesystem::exists(var))            \
+#define NDTKIT_REQUIRE_DATA(var, rel)                                      \
+  const std::filesystem::path var = ::ndtkit::test::data_dir() / (rel);    \
+  if (::ndtkit::test::data_dir().empty() || !std::filesystem::exists(var)) \
   GTEST_SKIP() << "real data not found (set NDTKIT_DATA): " << (rel)
 
 /// A fresh temporary directory for one test, removed with everything in it when the object goes

@@ -40,7 +40,7 @@ struct MethodStats {
   std::vector<double> time_ms;
 };
 
-/// One results row: seed 001 Eq. 2-7 from the evaluation module, plus the median time.
+/// One results row: ROADVIEW D5.7 Eq. 2-7 from the evaluation module, plus the median time.
 nlohmann::json summarise(const MethodStats& m) {
   const eval::PositioningReport r = eval::evaluate_positioning(m.poses);
   std::vector<double> t = m.time_ms;
@@ -73,8 +73,8 @@ void run(const DemoOptions& o) {
     T_world_lidar.push_back(sim::vehicle_pose(route, sc.drives[0].profile, i * o.spacing_s));
     std::mt19937_64 rng(sim::stream_seed(o.seed, 900 + i));
     const Eigen::Isometry3d T = T_world_lidar.back();
-    scans[i] = sim::simulate_sweep(rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0,
-                                   sc.lidar, sim::Weather{}, rng);
+    scans[i] = sim::simulate_sweep(
+        rc, world, nullptr, nullptr, [&](double) { return T; }, 0.0, sc.lidar, sim::Weather{}, rng);
     if (i % 2 == 0) world_map.insert(scans[i], T);
   }
   const std::string map_path = o.out + "/map.ndtmap";
@@ -83,7 +83,8 @@ void run(const DemoOptions& o) {
   spdlog::info("map from the even scans: {} cells, {} B -> {}", info.cells, info.file_bytes,
                map_path);
   const registration::NdtTarget target = registration::make_target(map::load_ndt_map(map_path));
-  std::vector<MethodStats> methods = {{"p2d", 0.0, {}, {}}, {"d2d", cfg.source.cell_size_m, {}, {}}};
+  std::vector<MethodStats> methods = {{"p2d", 0.0, {}, {}},
+                                      {"d2d", cfg.source.cell_size_m, {}, {}}};
   std::mt19937 rng(o.seed);
   std::normal_distribution<double> g(0.0, 1.0);
   for (int i = 1; i < o.scans; i += 2) {
@@ -93,14 +94,14 @@ void run(const DemoOptions& o) {
     delta.translation() = dt.normalized() * o.perturb_m;
     const Eigen::Isometry3d init = T_world_lidar[i] * delta;
     for (MethodStats& m : methods) {
-      const auto r = m.name == "p2d"
-                         ? registration::align_p2d(
-                               target, registration::prepare_p2d_source(scans[i], cfg.source),
-                               init, cfg.registration)
-                         : registration::align_d2d(
-                               target,
-                               registration::prepare_d2d_source(scans[i], cfg.source, cfg.map),
-                               init, cfg.registration);
+      const auto r =
+          m.name == "p2d"
+              ? registration::align_p2d(target,
+                                        registration::prepare_p2d_source(scans[i], cfg.source),
+                                        init, cfg.registration)
+              : registration::align_d2d(
+                    target, registration::prepare_d2d_source(scans[i], cfg.source, cfg.map), init,
+                    cfg.registration);
       m.poses.ref.push_back(T_world_lidar[i]);
       m.poses.est.push_back(r.T_target_source);
       m.time_ms.push_back(r.time_ms);
@@ -116,12 +117,11 @@ void run(const DemoOptions& o) {
     std::cout << fmt::format("| {} | {} | {} | {:.1f} | {:.4f} | {:.4f} | {:.2f} |\n", m.name,
                              m.source_cell_m, row["scans"].get<int>(),
                              row["success_pct"].get<double>(), row["ate_pos_m"].get<double>(),
-                             row["ate_rot_deg"].get<double>(),
-                             row["median_time_ms"].get<double>());
+                             row["ate_rot_deg"].get<double>(), row["median_time_ms"].get<double>());
     rows.push_back(row);
   }
-  const nlohmann::json out{{"scenario", sc.name}, {"map", map_path}, {"map_cells", info.cells},
-                           {"rows", rows}};
+  const nlohmann::json out{
+      {"scenario", sc.name}, {"map", map_path}, {"map_cells", info.cells}, {"rows", rows}};
   io::write_file_atomic(o.out + "/results.json", out.dump(2) + "\n");
   spdlog::info("results: {}/results.json", o.out);
   if (o.common.json) std::cout << out.dump(2) << "\n";

@@ -31,7 +31,8 @@ io::Trajectory read(const std::string& path, const std::string& format, const st
 
 void run(const EvalOptions& o) {
   const io::Trajectory gt = read(o.gt, o.gt_format.empty() ? o.format : o.gt_format, o.gt_times);
-  const io::Trajectory est = read(o.est, o.est_format.empty() ? o.format : o.est_format, o.est_times);
+  const io::Trajectory est =
+      read(o.est, o.est_format.empty() ? o.format : o.est_format, o.est_times);
   eval::PosePairs pairs = eval::matched(gt, est, o.max_diff_s);
   if (o.align == "se3") eval::align_se3(pairs);
   const Eigen::Isometry3d T_ref_map = parse_pose(o.map_offset, "--map-offset");
@@ -74,7 +75,8 @@ void run(const EvalOptions& o) {
 
 void register_eval(CLI::App& app) {
   auto o = std::make_shared<EvalOptions>();
-  auto* cmd = app.add_subcommand("eval", "positioning errors (seed 001 Eq. 2-7) and evo APE/RPE");
+  auto* cmd =
+      app.add_subcommand("eval", "positioning errors (ROADVIEW D5.7 Eq. 2-7) and evo APE/RPE");
   cmd->add_option("--gt", o->gt, "reference trajectory (T_R^L)")->required();
   cmd->add_option("--est", o->est, "estimated trajectory (T_M^L)")->required();
   cmd->add_option("--format", o->format, "tum or kitti")->check(CLI::IsMember({"tum", "kitti"}));

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `ndtkit experiment positioning`: seed 001's positioning experiment (§3.3, Tables 3 and 4).
+// `ndtkit experiment positioning`: ROADVIEW D5.7's positioning experiment (§3.3, Tables 3 and 4).
 // Simulated mode: both drives of a scenario are generated; NDT and EA-NDT maps at 1 m come from
 // drive 1 and its georeferenced poses (or its true poses, --map-poses truth); drive 2 is
 // positioned with D2D at source cells of 1, 2 and 4 m; the online GNSS row is evaluated too.
@@ -40,7 +40,9 @@ struct ExperimentOptions {
 };
 
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 /// The reference trajectory of a sequence (poses at the scans' stamps).
 io::Trajectory reference(const io::ScanSource& seq, const std::vector<std::size_t>& frames) {
@@ -62,8 +64,8 @@ nlohmann::json eval_row(const io::Trajectory& gt, const io::Trajectory& est, boo
   j["ate_rot_deg"] = rotation ? nlohmann::json(r.ate_rot_deg) : nlohmann::json(nullptr);
   j["ate_rot_success_deg"] =
       rotation ? nlohmann::json(r.ate_rot_success_deg) : nlohmann::json(nullptr);
-  // Horizontal and height errors (seed 001 Figure 6), summarised and per scan with the distance
-  // travelled along the reference (for scripts/plot_positioning.py).
+  // Horizontal and height errors (ROADVIEW D5.7 Figure 6), summarised and per scan with the
+  // distance travelled along the reference (for scripts/plot_positioning.py).
   std::vector<double> h, v, dist;
   double travelled = 0.0;
   for (std::size_t i = 0; i < r.err_t.size(); ++i) {
@@ -112,9 +114,9 @@ std::string table3(const nlohmann::json& rows) {
       "| Method | Success % | ATE pos (m) | ATE rot (°) | ATE pos, successful (m) | ATE rot, "
       "successful (°) | median ms | p95 ms |\n|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
-    s += fmt::format("| {} | {:.1f} | {} | {} | {} | {} | {} | {} |\n", r["method"].get<std::string>(),
-                     r["success_pct"].get<double>(), fmt_or_dash(r["ate_pos_m"], "{:.3f}"),
-                     fmt_or_dash(r["ate_rot_deg"], "{:.3f}"),
+    s += fmt::format("| {} | {:.1f} | {} | {} | {} | {} | {} | {} |\n",
+                     r["method"].get<std::string>(), r["success_pct"].get<double>(),
+                     fmt_or_dash(r["ate_pos_m"], "{:.3f}"), fmt_or_dash(r["ate_rot_deg"], "{:.3f}"),
                      fmt_or_dash(r["ate_pos_success_m"], "{:.3f}"),
                      fmt_or_dash(r["ate_rot_success_deg"], "{:.3f}"),
                      fmt_or_dash(r.value("median_ms", nlohmann::json()), "{:.1f}"),
@@ -124,15 +126,16 @@ std::string table3(const nlohmann::json& rows) {
 }
 
 std::string table4(const nlohmann::json& maps) {
-  std::string s = "| Map | Cells | Size, Eq. 8 (bytes) | File (bytes) | Share of the NDT map |\n"
-                  "|---|---|---|---|---|\n";
+  std::string s =
+      "| Map | Cells | Size, Eq. 8 (bytes) | File (bytes) | Share of the NDT map |\n"
+      "|---|---|---|---|---|\n";
   double ndt = maps[0]["size_eq8_bytes"].get<double>();
   for (const auto& m : maps) {
     if (m["map_type"] == "ndt") ndt = m["size_eq8_bytes"].get<double>();  // share within each set
-    s += fmt::format("| {} | {} | {} | {} | {:.1f} % |\n", m["name"].get<std::string>(),
-                     m["cells"].get<std::size_t>(), m["size_eq8_bytes"].get<std::size_t>(),
-                     m["bytes"].get<std::size_t>(),
-                     100.0 * m["size_eq8_bytes"].get<double>() / ndt);
+    s +=
+        fmt::format("| {} | {} | {} | {} | {:.1f} % |\n", m["name"].get<std::string>(),
+                    m["cells"].get<std::size_t>(), m["size_eq8_bytes"].get<std::size_t>(),
+                    m["bytes"].get<std::size_t>(), 100.0 * m["size_eq8_bytes"].get<double>() / ndt);
   }
   return s;
 }
@@ -166,15 +169,21 @@ nlohmann::json build_maps(const MapSet& set, const io::ScanSource& seq,
   map::ScanFilter filter;
   filter.min_range_m = cfg.source.min_range_m;
   const auto labeller = seq.has_labels() ? eandt::Labeller::truth : eandt::Labeller::geometric;
-  const auto voxels = eandt::aggregate_scans(seq, frames, ec, filter, labeller, cfg.registration.num_threads);
+  const auto voxels =
+      eandt::aggregate_scans(seq, frames, ec, filter, labeller, cfg.registration.num_threads);
   eandt::save_ea_ndt_map(ea_path, eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads));
   spdlog::info("[maps] EA-NDT 1 m{}: {:.1f} s", set.suffix, since(t0));
   nlohmann::json maps = nlohmann::json::array();
-  for (const auto& [name, path] : {std::pair{"NDT 1 m", ndt_path}, std::pair{"EA-NDT 1 m", ea_path}}) {
+  for (const auto& [name, path] :
+       {std::pair{"NDT 1 m", ndt_path}, std::pair{"EA-NDT 1 m", ea_path}}) {
     const auto info = map::read_map_file(path).info;
-    maps.push_back({{"name", name + set.suffix}, {"map_type", map::to_string(info.type)},
-                    {"file", path.string()}, {"cells", info.cells}, {"bytes", info.file_bytes},
-                    {"size_eq8_bytes", info.cells * info.cell_bytes}, {"reference", set.reference}});
+    maps.push_back({{"name", name + set.suffix},
+                    {"map_type", map::to_string(info.type)},
+                    {"file", path.string()},
+                    {"cells", info.cells},
+                    {"bytes", info.file_bytes},
+                    {"size_eq8_bytes", info.cells * info.cell_bytes},
+                    {"reference", set.reference}});
   }
   return maps;
 }
@@ -183,7 +192,8 @@ nlohmann::json build_maps(const MapSet& set, const io::ScanSource& seq,
 /// evaluates against `ref` (Table 3 rows). `poses` replaces poses.txt as the start reference.
 nlohmann::json position(const MapSet& set, const nlohmann::json& maps, const fs::path& seq_dir,
                         const std::string& frames, const std::string& init_perturb,
-                        const std::string& gnss, const PosesOption& poses, const io::Trajectory& ref) {
+                        const std::string& gnss, const PosesOption& poses,
+                        const io::Trajectory& ref) {
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& m : maps) {
     for (const double cell : set.o.source_cells) {
@@ -217,10 +227,11 @@ nlohmann::json position(const MapSet& set, const nlohmann::json& maps, const fs:
       row["p95_tracking_ms"] = s["p95_tracking_ms"];
       row["registered"] = s["ok"];
       row["recovered"] = s["recovered"];
-      spdlog::info("[positioning] {}: success {:.1f} %, ATE {:.3f} m / {:.3f} deg, median {:.1f} ms",
-                   row["method"].get<std::string>(), row["success_pct"].get<double>(),
-                   row["ate_pos_m"].get<double>(), row["ate_rot_deg"].get<double>(),
-                   s["median_ms"].get<double>());
+      spdlog::info(
+          "[positioning] {}: success {:.1f} %, ATE {:.3f} m / {:.3f} deg, median {:.1f} ms",
+          row["method"].get<std::string>(), row["success_pct"].get<double>(),
+          row["ate_pos_m"].get<double>(), row["ate_rot_deg"].get<double>(),
+          s["median_ms"].get<double>());
       rows.push_back(row);
     }
   }
@@ -248,23 +259,31 @@ void run(const ExperimentOptions& o) {
     sc.validate();
     for (std::size_t i = 0; i < 2; ++i) {
       const auto t0 = Clock::now();
-      spdlog::info("[sim] drive {} '{}': {:.0f} s", i + 1, sc.drives[i].name, sc.drives[i].duration_s);
-      sim::write_drive(sc, i, out / "sim" / sc.drives[i].name, std::max(1, cfg.registration.num_threads));
+      spdlog::info("[sim] drive {} '{}': {:.0f} s", i + 1, sc.drives[i].name,
+                   sc.drives[i].duration_s);
+      sim::write_drive(sc, i, out / "sim" / sc.drives[i].name,
+                       std::max(1, cfg.registration.num_threads));
       spdlog::info("[sim]   done in {:.1f} s", since(t0));
     }
     map_seq_dir = out / "sim" / sc.drives[0].name;
     loc_seq_dir = out / "sim" / sc.drives[1].name;
     if (init_perturb.empty()) init_perturb = "0.5 0.3 0 0 0 2";
-    meta = {{"scenario", sc.name}, {"seed", sc.seed}, {"weather", o.weather},
-            {"duration_s", sc.drives[0].duration_s}, {"map_drive", sc.drives[0].name},
-            {"positioning_drive", sc.drives[1].name}, {"map_poses", "true poses of the map drive"}};
+    meta = {{"scenario", sc.name},
+            {"seed", sc.seed},
+            {"weather", o.weather},
+            {"duration_s", sc.drives[0].duration_s},
+            {"map_drive", sc.drives[0].name},
+            {"positioning_drive", sc.drives[1].name},
+            {"map_poses", "true poses of the map drive"}};
   } else {
     map_seq_dir = loc_seq_dir = o.sequence;
     map_frames = "0::2";
     loc_frames = "1::2";
     gnss = "none";
     if (init_perturb.empty()) init_perturb = "1 0 0 0 0 5";
-    meta = {{"sequence", o.sequence}, {"map_frames", map_frames}, {"positioning_frames", loc_frames},
+    meta = {{"sequence", o.sequence},
+            {"map_frames", map_frames},
+            {"positioning_frames", loc_frames},
             {"map_poses", "the sequence's poses.txt"}};
   }
   meta["init_perturb"] = init_perturb;
@@ -272,11 +291,11 @@ void run(const ExperimentOptions& o) {
   std::shared_ptr<const io::ScanSource> map_seq = open_sequence(map_seq_dir.string()),
                                         loc_seq = open_sequence(loc_seq_dir.string());
   if (o.sequence.empty() && o.map_poses == "georef") {
-    // Seed 001 builds its maps from the georeferenced map drive (§3.1): the graph of lidar
-    // odometry, loops and post-processed GNSS (issue 6), not from poses no survey would have.
+    // ROADVIEW D5.7 builds its maps from the georeferenced map drive (§3.1): the graph of lidar
+    // odometry, loops and post-processed GNSS, not from poses no survey would have.
     const auto t0 = Clock::now();
-    const georef::GeorefResult g = georef::georeference(
-        *map_seq, map_seq->gnss(io::GnssKind::ppk), map_seq->imu(), cfg.georef);
+    const georef::GeorefResult g = georef::georeference(*map_seq, map_seq->gnss(io::GnssKind::ppk),
+                                                        map_seq->imu(), cfg.georef);
     const georef::GeorefVariant& best = g.best();
     io::Trajectory poses;
     poses.frame = g.frame;
@@ -287,8 +306,10 @@ void run(const ExperimentOptions& o) {
     io::write_tum(file, poses);
     const io::Trajectory truth = reference(*map_seq, io::parse_frame_range("0:", map_seq->size()));
     const eval::PositioningReport e = eval::evaluate_positioning(eval::matched(truth, poses, 0.01));
-    spdlog::info("[georef] map drive: {} poses, ATE {:.3f} m / {:.3f} deg against the truth ({:.1f} s) -> {}",
-                 best.name, e.ate_pos_m, e.ate_rot_deg, since(t0), file.string());
+    spdlog::info(
+        "[georef] map drive: {} poses, ATE {:.3f} m / {:.3f} deg against the truth ({:.1f} s) -> "
+        "{}",
+        best.name, e.ate_pos_m, e.ate_rot_deg, since(t0), file.string());
     map_seq = std::make_shared<io::WithPoses>(map_seq, best.poses, file.string());
     meta["map_poses"] = fmt::format("ndtkit georef ({}, PPK GNSS) of the map drive", best.name);
     meta["map_poses_file"] = file.string();
@@ -301,30 +322,33 @@ void run(const ExperimentOptions& o) {
   nlohmann::json maps = build_maps(set, *map_seq, mframes);
   nlohmann::json rows = position(set, maps, loc_seq_dir, loc_frames, init_perturb, gnss, {}, gt);
   if (!o.sequence.empty()) {
-    // The lidar-consistent reference (issue 5): KITTI's poses do not fit its own scans exactly,
+    // The lidar-consistent reference: KITTI's poses do not fit its own scans exactly,
     // so the same experiment is repeated with maps and reference from our lidar odometry
     // (georef::run_odometry, the poses `ndtkit georef` writes) over all scans.
     const auto t0 = Clock::now();
     io::Trajectory lidar;
     lidar.frame = "lidar0";
-    for (const auto& f : georef::run_odometry(*map_seq, {}, {}, cfg.georef)) lidar.poses.push_back(f.T_odom_lidar);
+    for (const auto& f : georef::run_odometry(*map_seq, {}, {}, cfg.georef))
+      lidar.poses.push_back(f.T_odom_lidar);
     lidar.stamps = map_seq->stamps();
     const fs::path ref_file = out / "reference" / "lidar_odometry.tum";
     fs::create_directories(ref_file.parent_path());
     io::write_tum(ref_file, lidar);
-    spdlog::info("[reference] lidar odometry over {} scans: {:.1f} s -> {}", lidar.size(), since(t0),
-                 ref_file.string());
+    spdlog::info("[reference] lidar odometry over {} scans: {:.1f} s -> {}", lidar.size(),
+                 since(t0), ref_file.string());
     map_seq = std::make_shared<io::WithPoses>(map_seq, lidar.poses, ref_file.string());
     loc_seq = std::make_shared<io::WithPoses>(loc_seq, lidar.poses, ref_file.string());
     MapSet lset{cfg, o, out, " (lidar ref.)", "lidar_odometry"};
     nlohmann::json lmaps = build_maps(lset, *map_seq, mframes);
-    const nlohmann::json lrows = position(lset, lmaps, loc_seq_dir, loc_frames, init_perturb, gnss,
-                                          PosesOption{ref_file.string(), "tum"}, reference(*loc_seq, lframes));
+    const nlohmann::json lrows =
+        position(lset, lmaps, loc_seq_dir, loc_frames, init_perturb, gnss,
+                 PosesOption{ref_file.string(), "tum"}, reference(*loc_seq, lframes));
     for (const auto& m : lmaps) maps.push_back(m);
     for (const auto& r : lrows) rows.push_back(r);
     meta["lidar_reference"] = ref_file.string();
   }
-  if (const auto online = loc_seq->gnss(io::GnssKind::online); gnss == "online" && !online.empty()) {
+  if (const auto online = loc_seq->gnss(io::GnssKind::online);
+      gnss == "online" && !online.empty()) {
     const io::Trajectory g = gnss_trajectory(online, gt);
     nlohmann::json row = eval_row(gt, g, false);
     row["method"] = "Online GNSS";
@@ -336,8 +360,11 @@ void run(const ExperimentOptions& o) {
   const std::string t3 = table3(rows), t4 = table4(maps);
   io::write_file_atomic(out / "table3.md", t3);
   io::write_file_atomic(out / "table4.md", t4);
-  const nlohmann::json result{{"experiment", "positioning"}, {"setup", meta}, {"maps", maps},
-                              {"rows", rows}, {"time_s", since(t_all)}};
+  const nlohmann::json result{{"experiment", "positioning"},
+                              {"setup", meta},
+                              {"maps", maps},
+                              {"rows", rows},
+                              {"time_s", since(t_all)}};
   io::write_file_atomic(out / "results.json", result.dump(2) + "\n");
   if (o.common.json) {
     std::cout << result.dump(2) << "\n";
@@ -355,11 +382,14 @@ void register_experiment(CLI::App& app) {
   exp->require_subcommand(1);
   auto o = std::make_shared<ExperimentOptions>();
   auto* pos = exp->add_subcommand(
-      "positioning", "seed 001's positioning experiment: maps from drive 1, D2D positioning of drive 2");
-  pos->add_option("--scenario", o->scenario, "highway, suburban or a scenario YAML (default suburban)");
+      "positioning",
+      "ROADVIEW D5.7's positioning experiment: maps from drive 1, D2D positioning of drive 2");
+  pos->add_option("--scenario", o->scenario,
+                  "highway, suburban or a scenario YAML (default suburban)");
   pos->add_option("--seed", o->seed, "scene seed (default: the scenario's)")
       ->each([o](const std::string&) { o->seed_given = true; });
-  pos->add_option("--duration", o->duration, "seconds of each drive (0 = the scenario's; default 20)");
+  pos->add_option("--duration", o->duration,
+                  "seconds of each drive (0 = the scenario's; default 20)");
   pos->add_option("--weather", o->weather, "scenario (its weather) or clear")
       ->check(CLI::IsMember({"scenario", "clear"}));
   pos->add_option("--map-poses", o->map_poses,
@@ -369,8 +399,9 @@ void register_experiment(CLI::App& app) {
   pos->add_option("--sequence", o->sequence,
                   "KITTI mode: map from the even scans of this sequence, position the odd ones");
   pos->add_option("--source-cells", o->source_cells, "D2D source cell sizes, m (default 1 2 4)");
-  pos->add_option("--init-perturb", o->init_perturb,
-                  "start error \"x y z roll pitch yaw\" (default 0.5 0.3 0 0 0 2 sim, 1 0 0 0 0 5 KITTI)");
+  pos->add_option(
+      "--init-perturb", o->init_perturb,
+      "start error \"x y z roll pitch yaw\" (default 0.5 0.3 0 0 0 2 sim, 1 0 0 0 0 5 KITTI)");
   pos->add_option("--out", o->out, "output directory")->required()->check(output_dir());
   add_common(*pos, o->common);
   pos->callback([o] { run(*o); });

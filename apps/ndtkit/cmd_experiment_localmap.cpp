@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `ndtkit experiment localmap` (issue 7, seed 002): odometry over a long simulated drive on
+// `ndtkit experiment localmap` (the local-NDT survey): odometry over a long simulated drive on
 // bounded local NDT maps. The same scans go to D2D-NDT odometry on a sliding window, on keyframe
 // submaps and on a growing map (the unbounded reference), and to our KISS-ICP; all drop the
 // labelled transient classes, and all get the car's motion over the first two scans from outside
@@ -238,9 +238,10 @@ void run_localmap(const LocalMapOptions& o) {
 
 void register_experiment_localmap(CLI::App& exp) {
   auto o = std::make_shared<LocalMapOptions>();
-  auto* cmd = exp.add_subcommand("localmap",
-                                 "seed 002: D2D odometry on sliding-window / keyframe local maps "
-                                 "over a long drive, memory and drift");
+  auto* cmd = exp.add_subcommand(
+      "localmap",
+      "the local-NDT survey: D2D odometry on sliding-window / keyframe local maps "
+      "over a long drive, memory and drift");
   cmd->add_option("--scenario", o->scenario, "scenario whose drive 1 is driven (default highway)");
   cmd->add_option("--duration", o->duration,
                   "drive length, s (default 120: 2.4 laps of the highway)");

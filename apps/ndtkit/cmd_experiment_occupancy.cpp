@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `ndtkit experiment occupancy` (issue 7, seed 003 §V): the basement experiment outdoors.
+// `ndtkit experiment occupancy` (Saarinen et al. (IROS 2013) §V): the basement experiment outdoors.
 // A ground-truth NDT-OM comes from a static survey of the simulated block (no traffic, clear
 // weather). The dynamic sequence then drives three laps: the base scene with traffic, the changed
 // scene (parked cars moved, vegetation grown, buildings built and demolished) with other traffic,
@@ -22,9 +22,9 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/ndtom/consistency.hpp"
 #include "ndtkit/ndtom/tracking.hpp"
-#include "ndtkit/io/side_files.hpp"
 #include "ndtkit/sim/drive.hpp"
 #include "ndtkit/sim/gnss.hpp"
 #include "ndtkit/sim/scenario.hpp"
@@ -49,13 +49,13 @@ struct Scan {
   PointCloud cloud;  // lidar frame, motion-distorted as recorded
   Eigen::Isometry3d T_map_lidar;
   double travelled_m = 0.0;
-  double t0 = 0.0;                  // sweep start in its drive, s
+  double t0 = 0.0;                                  // sweep start in its drive, s
   const std::vector<io::ImuSample>* imu = nullptr;  // its drive's gyro
   bool lap_start = false;
 };
 
-std::vector<Scan> simulate(const sim::Scenario& sc, std::size_t drive, std::size_t stride, int threads,
-                           const std::vector<io::ImuSample>* imu = nullptr) {
+std::vector<Scan> simulate(const sim::Scenario& sc, std::size_t drive, std::size_t stride,
+                           int threads, const std::vector<io::ImuSample>* imu = nullptr) {
   const sim::DriveSimulator d(sc, drive);
   std::vector<std::size_t> ks;
   for (std::size_t k = 0; k < d.size(); k += stride) ks.push_back(k);
@@ -75,7 +75,8 @@ struct Result {
   std::size_t cells = 0, gaussians = 0;
 };
 
-Result run_config(const std::vector<Scan>& seq, const ndtom::NdtOmConfig& cfg, const ndtom::NdtOmMap& gt) {
+Result run_config(const std::vector<Scan>& seq, const ndtom::NdtOmConfig& cfg,
+                  const ndtom::NdtOmMap& gt) {
   ndtom::NdtOmMap m(cfg);
   Result r;
   double next_test = 0.0, self_sum = 0.0;
@@ -108,7 +109,8 @@ void run_occupancy(const OccupancyOptions& o) {
   sim::Scenario sc = sim::load_scenario(resolve_scenario(o.scenario));
   sc.lidar = sim::LidarModel::by_name(o.lidar);
   sc.lidar.columns = o.columns;
-  if (sc.drives.size() < 2) throw InvalidArgument(o.scenario + ": needs a drive with scene changes as drive 2");
+  if (sc.drives.size() < 2)
+    throw InvalidArgument(o.scenario + ": needs a drive with scene changes as drive 2");
   // Drives: 0 static survey; 1 the changed scene (the scenario's drive 2 changes) with traffic;
   // 2 and 3 the base scene with two other traffic draws.
   sim::DriveSpec base = sc.drives[0];
@@ -138,12 +140,15 @@ void run_occupancy(const OccupancyOptions& o) {
   std::vector<std::vector<io::ImuSample>> imus(sc.drives.size());
   for (const std::size_t d : {std::size_t{2}, std::size_t{1}, std::size_t{3}}) {
     const sim::DriveSimulator ds(sc, d);
-    imus[d] = sim::simulate_imu(sc.imu, sc.drives[d].duration_s, [&](double t) { return ds.pose(t); }, sc.seed + d);
+    imus[d] = sim::simulate_imu(
+        sc.imu, sc.drives[d].duration_s, [&](double t) { return ds.pose(t); }, sc.seed + d);
     auto part = simulate(sc, d, o.stride, threads, &imus[d]);
-    dynamic.insert(dynamic.end(), std::make_move_iterator(part.begin()), std::make_move_iterator(part.end()));
+    dynamic.insert(dynamic.end(), std::make_move_iterator(part.begin()),
+                   std::make_move_iterator(part.end()));
   }
   for (std::size_t i = 1; i < dynamic.size(); ++i) {
-    const double step = (dynamic[i].T_map_lidar.translation() - dynamic[i - 1].T_map_lidar.translation()).norm();
+    const double step =
+        (dynamic[i].T_map_lidar.translation() - dynamic[i - 1].T_map_lidar.translation()).norm();
     dynamic[i].travelled_m = dynamic[i - 1].travelled_m + (step < 5.0 ? step : 0.0);
   }
   std::size_t points = 0;
@@ -182,13 +187,17 @@ void run_occupancy(const OccupancyOptions& o) {
   });
   nlohmann::json rows = nlohmann::json::array();
   for (std::size_t j = 0; j < jobs.size(); ++j) {
-    rows.push_back({{"model", jobs[j].model}, {"clamp_logodds", jobs[j].clamp},
-                    {"max_points", jobs[j].cap >= 1e9 ? nlohmann::json(nullptr) : nlohmann::json(jobs[j].cap)},
-                    {"consistency", results[j].consistency}, {"self_test", results[j].self_test},
-                    {"ms_per_scan", results[j].ms_per_scan}, {"cells", results[j].cells},
-                    {"gaussians", results[j].gaussians}});
-    spdlog::info("[{} clamp {} M {}] consistency {:.4f}, self-test {:.4f}", jobs[j].model, jobs[j].clamp,
-                 jobs[j].cap, results[j].consistency, results[j].self_test);
+    rows.push_back(
+        {{"model", jobs[j].model},
+         {"clamp_logodds", jobs[j].clamp},
+         {"max_points", jobs[j].cap >= 1e9 ? nlohmann::json(nullptr) : nlohmann::json(jobs[j].cap)},
+         {"consistency", results[j].consistency},
+         {"self_test", results[j].self_test},
+         {"ms_per_scan", results[j].ms_per_scan},
+         {"cells", results[j].cells},
+         {"gaussians", results[j].gaussians}});
+    spdlog::info("[{} clamp {} M {}] consistency {:.4f}, self-test {:.4f}", jobs[j].model,
+                 jobs[j].clamp, jobs[j].cap, results[j].consistency, results[j].self_test);
   }
   spdlog::info("[maps] {} configurations, {:.1f} s", jobs.size(), seconds_since(t0));
 
@@ -209,7 +218,8 @@ void run_occupancy(const OccupancyOptions& o) {
   for (std::size_t i = 0; i < dynamic.size(); ++i) {
     const Scan& s = dynamic[i];
     std::optional<Eigen::Isometry3d> prior;
-    const Eigen::Isometry3d step = s.T_map_lidar.inverse() * dynamic[std::min(i + 1, dynamic.size() - 1)].T_map_lidar;
+    const Eigen::Isometry3d step =
+        s.T_map_lidar.inverse() * dynamic[std::min(i + 1, dynamic.size() - 1)].T_map_lidar;
     if (i < 2) {
       prior = step;
     } else {
@@ -227,13 +237,18 @@ void run_occupancy(const OccupancyOptions& o) {
     ins_ms.push_back(t.insert_ms);
   }
   const eval::PositioningReport pr = eval::evaluate_positioning(eval::matched(truth, est, 0.01));
-  const nlohmann::json tracking{{"scans", dynamic.size()}, {"ate_pos_m", pr.ate_pos_m}, {"ate_rot_deg", pr.ate_rot_deg},
-                                {"success_pct", pr.success_pct}, {"rejected", rejected},
+  const nlohmann::json tracking{{"scans", dynamic.size()},
+                                {"ate_pos_m", pr.ate_pos_m},
+                                {"ate_rot_deg", pr.ate_rot_deg},
+                                {"success_pct", pr.success_pct},
+                                {"rejected", rejected},
                                 {"register_median_ms", eval::percentile(reg_ms, 0.5)},
                                 {"insert_median_ms", eval::percentile(ins_ms, 0.5)}};
-  spdlog::info("[tracking] {} scans: ATE {:.3f} m / {:.3f} deg, success {:.1f} %, register {:.1f} ms, insert {:.1f} ms ({:.1f} s)",
-               dynamic.size(), pr.ate_pos_m, pr.ate_rot_deg, pr.success_pct, eval::percentile(reg_ms, 0.5),
-               eval::percentile(ins_ms, 0.5), seconds_since(t0));
+  spdlog::info(
+      "[tracking] {} scans: ATE {:.3f} m / {:.3f} deg, success {:.1f} %, register {:.1f} ms, "
+      "insert {:.1f} ms ({:.1f} s)",
+      dynamic.size(), pr.ate_pos_m, pr.ate_rot_deg, pr.success_pct, eval::percentile(reg_ms, 0.5),
+      eval::percentile(ins_ms, 0.5), seconds_since(t0));
 
   const nlohmann::json result{{"experiment", "occupancy"},
                               {"scenario", sc.name},
@@ -256,10 +271,14 @@ void run_occupancy(const OccupancyOptions& o) {
 void register_experiment_occupancy(CLI::App& exp) {
   auto o = std::make_shared<OccupancyOptions>();
   auto* cmd = exp.add_subcommand(
-      "occupancy", "seed 003 §V outdoors: NDT-OM consistency (Eq. 9, 11) over clamping and M, mapping and tracking");
-  cmd->add_option("--scenario", o->scenario, "scenario whose drive 2 holds the scene changes (default suburban)");
+      "occupancy",
+      "Saarinen et al. (IROS 2013) §V outdoors: NDT-OM consistency (Eq. 9, 11) over "
+      "clamping and M, mapping and tracking");
+  cmd->add_option("--scenario", o->scenario,
+                  "scenario whose drive 2 holds the scene changes (default suburban)");
   cmd->add_option("--duration", o->duration, "seconds per lap (default 20)");
-  cmd->add_option("--stride", o->stride, "insert every K-th scan (default 2)")->check(CLI::PositiveNumber);
+  cmd->add_option("--stride", o->stride, "insert every K-th scan (default 2)")
+      ->check(CLI::PositiveNumber);
   add_lidar_options(*cmd, o->lidar, o->columns);
   cmd->add_option("--resolution", o->resolution, "NDT-OM voxel, m (default 0.4)");
   cmd->add_option("--clamps", o->clamps, "clamping limits (default 10 50 250 1250 6250)");

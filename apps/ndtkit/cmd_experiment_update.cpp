@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `ndtkit experiment update` (issue 7): the map of drive 1 is updated with drive 2 through an NDT
+// `ndtkit experiment update`: the map of drive 1 is updated with drive 2 through an NDT
 // occupancy map, checked against the simulator's true scenes, and both maps position drive 3
 // (through drive 2's scene). Rows: NDT built and updated with labels; NDT built and updated
 // without labels (moving and parked cars must be handled by occupancy alone); EA-NDT with labels.
@@ -39,12 +39,20 @@ using Clock = std::chrono::steady_clock;
 /// Semantic class of the nearest true surface within `r` of p (14 probe rays), 0 if none.
 std::uint16_t surface_near(const sim::Raycaster& rc, const sim::World& w, const Eigen::Vector3d& p,
                            double r) {
-  static const Eigen::Vector3d dirs[14] = {
-      {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1},
-      Eigen::Vector3d(1, 1, 1).normalized(), Eigen::Vector3d(1, 1, -1).normalized(),
-      Eigen::Vector3d(1, -1, 1).normalized(), Eigen::Vector3d(1, -1, -1).normalized(),
-      Eigen::Vector3d(-1, 1, 1).normalized(), Eigen::Vector3d(-1, 1, -1).normalized(),
-      Eigen::Vector3d(-1, -1, 1).normalized(), Eigen::Vector3d(-1, -1, -1).normalized()};
+  static const Eigen::Vector3d dirs[14] = {{1, 0, 0},
+                                           {-1, 0, 0},
+                                           {0, 1, 0},
+                                           {0, -1, 0},
+                                           {0, 0, 1},
+                                           {0, 0, -1},
+                                           Eigen::Vector3d(1, 1, 1).normalized(),
+                                           Eigen::Vector3d(1, 1, -1).normalized(),
+                                           Eigen::Vector3d(1, -1, 1).normalized(),
+                                           Eigen::Vector3d(1, -1, -1).normalized(),
+                                           Eigen::Vector3d(-1, 1, 1).normalized(),
+                                           Eigen::Vector3d(-1, 1, -1).normalized(),
+                                           Eigen::Vector3d(-1, -1, 1).normalized(),
+                                           Eigen::Vector3d(-1, -1, -1).normalized()};
   double best = r;
   std::uint16_t cls = 0;
   for (const auto& d : dirs) {
@@ -62,8 +70,12 @@ struct SceneCheck {
   const sim::Raycaster& rc_before;
   const sim::Raycaster& rc_after;
   double radius;
-  std::uint16_t in_after(const Eigen::Vector3d& p) const { return surface_near(rc_after, after, p, radius); }
-  std::uint16_t in_before(const Eigen::Vector3d& p) const { return surface_near(rc_before, before, p, radius); }
+  std::uint16_t in_after(const Eigen::Vector3d& p) const {
+    return surface_near(rc_after, after, p, radius);
+  }
+  std::uint16_t in_before(const Eigen::Vector3d& p) const {
+    return surface_near(rc_before, before, p, radius);
+  }
 };
 
 /// Cells of a map with no true surface of the new scene near them, and of those the ones on a
@@ -88,13 +100,14 @@ map::NdtMap build_ndt(const io::ScanSource& seq, bool labels, const config::Conf
   f.drop_transient = labels;
   const auto frames = io::parse_frame_range("0:", seq.size());
   map::accumulate_map_scans(
-      seq, frames, f, cfg.registration.num_threads, [&](const PointCloud& c) { return map::build_ndt_map(c, mc); },
+      seq, frames, f, cfg.registration.num_threads,
+      [&](const PointCloud& c) { return map::build_ndt_map(c, mc); },
       [&](map::NdtMap&& part) { m.merge(part); });
   return m;
 }
 
-nlohmann::json position(const UpdateExperimentOptions& o, const fs::path& map, const fs::path& seq_dir,
-                        const fs::path& out_stem) {
+nlohmann::json position(const UpdateExperimentOptions& o, const fs::path& map,
+                        const fs::path& seq_dir, const fs::path& out_stem) {
   LocalizeOptions lo;
   lo.common = o.common;
   lo.common.json = false;
@@ -112,8 +125,11 @@ nlohmann::json position(const UpdateExperimentOptions& o, const fs::path& map, c
   io::Trajectory gt;
   gt.stamps = seq.stamps();
   gt.poses = seq.lidar_poses();
-  const eval::PositioningReport r = eval::evaluate_positioning(eval::matched(gt, io::read_tum(lo.output), 0.01));
-  return {{"success_pct", r.success_pct}, {"ate_pos_m", r.ate_pos_m}, {"ate_rot_deg", r.ate_rot_deg},
+  const eval::PositioningReport r =
+      eval::evaluate_positioning(eval::matched(gt, io::read_tum(lo.output), 0.01));
+  return {{"success_pct", r.success_pct},
+          {"ate_pos_m", r.ate_pos_m},
+          {"ate_rot_deg", r.ate_rot_deg},
           {"median_ms", s["median_ms"]}};
 }
 
@@ -123,7 +139,8 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
   const fs::path out = o.out;
   fs::create_directories(out / "maps");
   sim::Scenario sc = sim::load_scenario(resolve_scenario(o.scenario));
-  if (sc.drives.size() < 3) throw InvalidArgument(o.scenario + ": needs three drives (map, update, test)");
+  if (sc.drives.size() < 3)
+    throw InvalidArgument(o.scenario + ": needs three drives (map, update, test)");
   if (o.duration > 0) {
     for (auto& d : sc.drives) d.duration_s = o.duration;
   }
@@ -134,9 +151,11 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
     sim::write_drive(sc, i, data / sc.drives[i].name, std::max(1, cfg.registration.num_threads));
     spdlog::info("[sim] {}: {:.1f} s", sc.drives[i].name, seconds_since(t0));
   }
-  const fs::path d1 = data / sc.drives[0].name, d2 = data / sc.drives[1].name, d3 = data / sc.drives[2].name;
+  const fs::path d1 = data / sc.drives[0].name, d2 = data / sc.drives[1].name,
+                 d3 = data / sc.drives[2].name;
   const io::KittiSequence s1(d1), s2(d2);
-  const sim::World w_before = sim::generate_static_world(sc, 0), w_after = sim::generate_static_world(sc, 1);
+  const sim::World w_before = sim::generate_static_world(sc, 0),
+                   w_after = sim::generate_static_world(sc, 1);
   const sim::Raycaster rc_before(w_before), rc_after(w_after);
   const SceneCheck check{w_before, w_after, rc_before, rc_after, 0.75};
 
@@ -146,8 +165,9 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
     bool labels;
   };
   nlohmann::json rows = nlohmann::json::array();
-  for (const Variant v : {Variant{"NDT, labels", false, true}, Variant{"NDT, no labels", false, false},
-                          Variant{"EA-NDT, labels", true, true}}) {
+  for (const Variant v :
+       {Variant{"NDT, labels", false, true}, Variant{"NDT, no labels", false, false},
+        Variant{"EA-NDT, labels", true, true}}) {
     const std::string tag = std::string(v.ea ? "ea-ndt" : "ndt") + (v.labels ? "" : "_nolabels");
     const fs::path stale_path = out / "maps" / (tag + "_stale.ndtmap");
     const fs::path new_path = out / "maps" / (tag + "_updated.ndtmap");
@@ -157,9 +177,11 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
       ec.cell_size_m = 1.0;
       map::ScanFilter filter;
       filter.min_range_m = cfg.source.min_range_m;
-      const auto voxels = eandt::aggregate_scans(s1, io::parse_frame_range("0:", s1.size()), ec, filter,
-                                                 eandt::Labeller::truth, cfg.registration.num_threads);
-      eandt::save_ea_ndt_map(stale_path, eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads));
+      const auto voxels =
+          eandt::aggregate_scans(s1, io::parse_frame_range("0:", s1.size()), ec, filter,
+                                 eandt::Labeller::truth, cfg.registration.num_threads);
+      eandt::save_ea_ndt_map(stale_path,
+                             eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads));
     } else {
       map::save_ndt_map(stale_path, build_ndt(s1, v.labels, cfg));
     }
@@ -173,7 +195,9 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
     ucfg.ndtom = cfg.ndtom;
     ucfg.num_threads = cfg.registration.num_threads;
     if (v.ea) {
-      ucfg.keep_class = [&cfg](std::uint16_t c) { return cfg.eandt.groups.group_of(c) != eandt::Group::dropped; };
+      ucfg.keep_class = [&cfg](std::uint16_t c) {
+        return cfg.eandt.groups.group_of(c) != eandt::Group::dropped;
+      };
     }
     update::MapUpdateReport rep;
     const map::MapFileContent updated =
@@ -188,7 +212,8 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
                        {"labels", v.labels},
                        {"build_s", t_build},
                        {"update_s", rep.seconds},
-                       {"ndtom_bytes_per_cell", static_cast<double>(rep.ndtom_bytes) / std::max<std::size_t>(1, rep.ndtom_cells)},
+                       {"ndtom_bytes_per_cell", static_cast<double>(rep.ndtom_bytes) /
+                                                    std::max<std::size_t>(1, rep.ndtom_cells)},
                        {"kept", rep.kept},
                        {"changed", rep.changed},
                        {"removed", rep.removed},
@@ -199,14 +224,15 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
                        {"explained_by_old_cells", rep.explained},
                        {"stale_map", stale_cells(stale, check)},
                        {"updated_map", stale_cells(updated, check)}};
-    spdlog::info("[{}] {} -> {} cells: removed {} ({} where the new scene has no surface), added {} "
-                 "({} on a true surface), {} transient voxels rejected",
-                 v.name, rep.cells_before, rep.cells_after, rep.removed, removed_ok, rep.added,
-                 added_static, rep.rejected_transient);
+    spdlog::info(
+        "[{}] {} -> {} cells: removed {} ({} where the new scene has no surface), added {} "
+        "({} on a true surface), {} transient voxels rejected",
+        v.name, rep.cells_before, rep.cells_after, rep.removed, removed_ok, rep.added, added_static,
+        rep.rejected_transient);
     row["positioning_stale"] = position(o, stale_path, d3, out / (tag + "_stale"));
     row["positioning_updated"] = position(o, new_path, d3, out / (tag + "_updated"));
-    spdlog::info("[{}] positioning {}: stale {:.1f} % / {:.3f} m, updated {:.1f} % / {:.3f} m", v.name,
-                 sc.drives[2].name, row["positioning_stale"]["success_pct"].get<double>(),
+    spdlog::info("[{}] positioning {}: stale {:.1f} % / {:.3f} m, updated {:.1f} % / {:.3f} m",
+                 v.name, sc.drives[2].name, row["positioning_stale"]["success_pct"].get<double>(),
                  row["positioning_stale"]["ate_pos_m"].get<double>(),
                  row["positioning_updated"]["success_pct"].get<double>(),
                  row["positioning_updated"]["ate_pos_m"].get<double>());
@@ -228,12 +254,16 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
 void register_experiment_update(CLI::App& exp) {
   auto o = std::make_shared<UpdateExperimentOptions>();
   auto* cmd = exp.add_subcommand(
-      "update", "map update (issue 7): drive 1's map updated with drive 2, checked against the true scenes, "
-                "positioning drive 3 on both");
-  cmd->add_option("--scenario", o->scenario, "scenario with three drives (default suburban_update)");
-  cmd->add_option("--data", o->data, "use these simulated drives (from `ndtkit sim`) instead of simulating");
+      "update",
+      "map update: drive 1's map updated with drive 2, checked against the true scenes, "
+      "positioning drive 3 on both");
+  cmd->add_option("--scenario", o->scenario,
+                  "scenario with three drives (default suburban_update)");
+  cmd->add_option("--data", o->data,
+                  "use these simulated drives (from `ndtkit sim`) instead of simulating");
   cmd->add_option("--duration", o->duration, "seconds of each drive (0 = the scenario's)");
-  cmd->add_option("--source-cell", o->source_cell, "D2D source cell for positioning, m (default 2)");
+  cmd->add_option("--source-cell", o->source_cell,
+                  "D2D source cell for positioning, m (default 2)");
   cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
   add_common(*cmd, o->common);
   cmd->callback([o] { run_update_experiment(*o); });

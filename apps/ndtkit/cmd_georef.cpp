@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `ndtkit odometry`, `ndtkit georef` and `ndtkit entropy` (seed 001 §3.1, Table 2).
+// `ndtkit odometry`, `ndtkit georef` and `ndtkit entropy` (ROADVIEW D5.7 §3.1, Table 2).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -14,19 +14,19 @@
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/georef/georef.hpp"
 #include "ndtkit/georef/gnss_ins.hpp"
-#include "ndtkit/localmap/local_odometry.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/io/trajectory.hpp"
+#include "ndtkit/localmap/local_odometry.hpp"
 
 namespace ndtkit::app {
 namespace fs = std::filesystem;
 namespace {
 
-io::Trajectory trajectory(const std::vector<double>& stamps, const std::vector<Eigen::Isometry3d>& poses,
-                          const std::string& frame) {
+io::Trajectory trajectory(const std::vector<double>& stamps,
+                          const std::vector<Eigen::Isometry3d>& poses, const std::string& frame) {
   io::Trajectory t;
   t.frame = frame;
   t.stamps = stamps;
@@ -55,7 +55,8 @@ CloudScore score_cloud(const io::ScanSource& seq, const std::vector<Eigen::Isome
           std::min(max_queries, pts.size())};
 }
 
-nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref, const std::vector<Eigen::Isometry3d>& est) {
+nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref,
+                        const std::vector<Eigen::Isometry3d>& est) {
   eval::PosePairs p{ref, est};
   const auto pos = eval::evaluate_positioning(p, Eigen::Isometry3d::Identity(), 1.0);
   nlohmann::json j{{"ate_pos_m", pos.ate_pos_m},
@@ -79,8 +80,8 @@ struct OdometryOptions {
   bool quiet = false, gnss_named = false;
 };
 
-/// D2D odometry on a local NDT map (seed 002), with the same first motion (GNSS/INS) and gyro
-/// rotation prediction as the KISS-ICP path. Fills the poses and one JSON object per scan.
+/// D2D odometry on a local NDT map (the local-NDT survey), with the same first motion (GNSS/INS)
+/// and gyro rotation prediction as the KISS-ICP path. Fills the poses and one JSON object per scan.
 std::vector<Eigen::Isometry3d> run_local_odometry(const io::ScanSource& seq,
                                                   const std::vector<io::ImuSample>& imu,
                                                   const std::vector<io::GnssFix>& gnss,
@@ -109,10 +110,13 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::ScanSource& seq,
     const localmap::LocalOdometryStep st = odo.step(seq.scan(k), prior, sweep);
     poses.push_back(st.T_odom_lidar);
     ms.push_back(st.register_ms + st.update_ms);
-    per_scan.push_back({{"frame", k}, {"iterations", st.registration.iterations},
+    per_scan.push_back({{"frame", k},
+                        {"iterations", st.registration.iterations},
                         {"correspondences", st.registration.num_correspondences},
-                        {"rejected", st.rejected}, {"map_cells", st.map_cells},
-                        {"memory_bytes", st.memory_bytes}, {"time_ms", ms.back()}});
+                        {"rejected", st.rejected},
+                        {"map_cells", st.map_cells},
+                        {"memory_bytes", st.memory_bytes},
+                        {"time_ms", ms.back()}});
     if (progress) progress(k + 1, n);
   }
   return poses;
@@ -127,7 +131,8 @@ void run_odometry(const OdometryOptions& o) {
   const auto imu = o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
   if (!imu.empty() && !o.common.json) spdlog::info("gyro-aided ({} IMU samples)", imu.size());
   const auto progress = [&](std::size_t done, std::size_t total) {
-    if (!o.quiet && !o.common.json && (done % 100 == 0 || done == total)) spdlog::info("  scan {}/{}", done, total);
+    if (!o.quiet && !o.common.json && (done % 100 == 0 || done == total))
+      spdlog::info("  scan {}/{}", done, total);
   };
   const auto gnss = sequence_gnss(seq, o.gnss, o.gnss_named);
   std::vector<double> stamps, ms, iters, source;
@@ -145,11 +150,16 @@ void run_odometry(const OdometryOptions& o) {
   }
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const auto& f = frames[k];
-    per_scan.push_back({{"frame", k}, {"iterations", f.iterations}, {"correspondences", f.correspondences},
-                        {"source_points", f.source_points}, {"map_points", f.map_points},
-                        {"threshold_m", f.threshold_m}, {"time_ms", f.time_ms},
-                        {"sigma_xyz_m", {std::sqrt(f.covariance(0, 0)), std::sqrt(f.covariance(1, 1)),
-                                         std::sqrt(f.covariance(2, 2))}}});
+    per_scan.push_back({{"frame", k},
+                        {"iterations", f.iterations},
+                        {"correspondences", f.correspondences},
+                        {"source_points", f.source_points},
+                        {"map_points", f.map_points},
+                        {"threshold_m", f.threshold_m},
+                        {"time_ms", f.time_ms},
+                        {"sigma_xyz_m",
+                         {std::sqrt(f.covariance(0, 0)), std::sqrt(f.covariance(1, 1)),
+                          std::sqrt(f.covariance(2, 2))}}});
     stamps.push_back(seq.stamp(k));
     poses.push_back(f.T_odom_lidar);
     ms.push_back(f.time_ms);
@@ -158,12 +168,16 @@ void run_odometry(const OdometryOptions& o) {
   }
   io::write_tum(o.output, trajectory(stamps, poses, "lidar0"));
   const Eigen::Isometry3d& last = poses.back();
-  nlohmann::json j{{"sequence", o.sequence}, {"output", o.output}, {"scans", seq.size()},
-                   {"method", o.local_map == "none" ? std::string("kiss_icp") : "ndt_" + o.local_map},
-                   {"median_ms", eval::percentile(ms, 0.5)}, {"p95_ms", eval::percentile(ms, 0.95)},
-                   {"T_lidar0_last", to_json(last)},
-                   {"travel_m", last.translation().norm()},
-                   {"last_yaw_deg", lie::deg(std::atan2(last.linear()(1, 0), last.linear()(0, 0)))}};
+  nlohmann::json j{
+      {"sequence", o.sequence},
+      {"output", o.output},
+      {"scans", seq.size()},
+      {"method", o.local_map == "none" ? std::string("kiss_icp") : "ndt_" + o.local_map},
+      {"median_ms", eval::percentile(ms, 0.5)},
+      {"p95_ms", eval::percentile(ms, 0.95)},
+      {"T_lidar0_last", to_json(last)},
+      {"travel_m", last.translation().norm()},
+      {"last_yaw_deg", lie::deg(std::atan2(last.linear()(1, 0), last.linear()(0, 0)))}};
   if (frames.empty()) {  // local-map odometry
     for (const auto& p : per_scan) iters.push_back(p["iterations"].get<double>());
     std::size_t peak = 0;
@@ -182,7 +196,8 @@ void run_odometry(const OdometryOptions& o) {
   if (o.common.json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    spdlog::info("{} scans, median {:.1f} ms per scan -> {}", seq.size(), eval::percentile(ms, 0.5), o.output);
+    spdlog::info("{} scans, median {:.1f} ms per scan -> {}", seq.size(), eval::percentile(ms, 0.5),
+                 o.output);
   }
 }
 
@@ -197,12 +212,14 @@ struct GeorefOptions {
 
 std::string table2(const nlohmann::json& rows) {
   std::string s =
-      "| Poses | entropy (Eq. 1) | mean map entropy | mean plane variance (mm²) | ATE pos (m) | ATE rot (°) |\n"
+      "| Poses | entropy (Eq. 1) | mean map entropy | mean plane variance (mm²) | ATE pos (m) | "
+      "ATE rot (°) |\n"
       "|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
     const auto num = [&](const char* k, const char* f, double scale = 1.0) {
-      return r.contains(k) && !r[k].is_null() ? fmt::format(fmt::runtime(f), r[k].get<double>() * scale)
-                                              : std::string("–");
+      return r.contains(k) && !r[k].is_null()
+                 ? fmt::format(fmt::runtime(f), r[k].get<double>() * scale)
+                 : std::string("–");
     };
     s += fmt::format("| {} | {} | {} | {} | {} | {} |\n", r["variant"].get<std::string>(),
                      num("entropy", "{:.3f}"), num("mme", "{:.4f}"), num("mpv", "{:.3f}", 1e6),
@@ -219,8 +236,8 @@ void run_georef(const GeorefOptions& o) {
   fs::create_directories(out / "variants");
   const auto gnss = sequence_gnss(seq, o.gnss, o.gnss_named);
   const auto imu = seq.imu();
-  spdlog::info("georeferencing {} ({} scans, {} GNSS fixes, {} IMU samples)", o.sequence, seq.size(),
-               gnss.size(), imu.size());
+  spdlog::info("georeferencing {} ({} scans, {} GNSS fixes, {} IMU samples)", o.sequence,
+               seq.size(), gnss.size(), imu.size());
   auto last = std::chrono::steady_clock::now();
   const auto progress = [&](std::size_t done, std::size_t total) {
     const auto now = std::chrono::steady_clock::now();
@@ -234,11 +251,16 @@ void run_georef(const GeorefOptions& o) {
   nlohmann::json loops = nlohmann::json::array();
   for (const auto& l : r.loops) {
     accepted += l.accepted;
-    loops.push_back({{"query", l.query}, {"match", l.match}, {"distance_m", l.distance_m},
-                     {"accepted", l.accepted}, {"reason", l.reason},
+    loops.push_back({{"query", l.query},
+                     {"match", l.match},
+                     {"distance_m", l.distance_m},
+                     {"accepted", l.accepted},
+                     {"reason", l.reason},
                      {"overlap", l.overlap},
-                     {"correction_m", l.correction_m}, {"correction_deg", l.correction_deg},
-                     {"iterations", l.iterations}, {"T_match_query", to_json(l.T_match_query)}});
+                     {"correction_m", l.correction_m},
+                     {"correction_deg", l.correction_deg},
+                     {"iterations", l.iterations},
+                     {"T_match_query", to_json(l.T_match_query)}});
   }
   spdlog::info("loop closures: {} of {} candidates accepted", accepted, r.loops.size());
   for (const auto& v : r.variants) {
@@ -255,7 +277,8 @@ void run_georef(const GeorefOptions& o) {
   const int threads = cfg.georef.num_threads;
   nlohmann::json rows = nlohmann::json::array();
   const bool truth = seq.has_poses();
-  const std::vector<Eigen::Isometry3d> reference = truth ? seq.lidar_poses() : std::vector<Eigen::Isometry3d>{};
+  const std::vector<Eigen::Isometry3d> reference =
+      truth ? seq.lidar_poses() : std::vector<Eigen::Isometry3d>{};
   std::vector<std::pair<std::string, const std::vector<Eigen::Isometry3d>*>> judged;
   for (const auto& v : r.variants) judged.emplace_back(v.name, &v.poses);
   if (truth) judged.emplace_back("reference (sequence poses)", &reference);
@@ -264,7 +287,10 @@ void run_georef(const GeorefOptions& o) {
     if (truth) row.update(ate_json(reference, *poses));
     if (!o.no_entropy) {
       const CloudScore s = score_cloud(seq, *poses, cc, o.entropy_queries, threads);
-      row.update({{"entropy", s.entropy}, {"mme", s.mme}, {"mpv", s.mpv}, {"cloud_points", s.points},
+      row.update({{"entropy", s.entropy},
+                  {"mme", s.mme},
+                  {"mpv", s.mpv},
+                  {"cloud_points", s.points},
                   {"query_points", s.queries}});
       spdlog::info("  {}: entropy {:.3f}, mme {:.4f}", name, s.entropy, s.mme);
     }
@@ -283,14 +309,22 @@ void run_georef(const GeorefOptions& o) {
   }
   std::vector<double> ms;
   for (const auto& f : r.odometry) ms.push_back(f.time_ms);
-  nlohmann::json report{{"sequence", o.sequence}, {"frame", r.frame}, {"scans", seq.size()},
-                        {"gnss", o.gnss}, {"gnss_fixes", gnss.size()}, {"best", best.name},
+  nlohmann::json report{{"sequence", o.sequence},
+                        {"frame", r.frame},
+                        {"scans", seq.size()},
+                        {"gnss", o.gnss},
+                        {"gnss_fixes", gnss.size()},
+                        {"best", best.name},
                         {"odometry_median_ms", eval::percentile(ms, 0.5)},
-                        {"odometry_p95_ms", eval::percentile(ms, 0.95)}, {"odometry_ms", r.odometry_ms},
-                        {"loops_ms", r.loops_ms}, {"graph_ms", r.graph_ms},
-                        {"loop_candidates", r.loops.size()}, {"loops_accepted", accepted},
+                        {"odometry_p95_ms", eval::percentile(ms, 0.95)},
+                        {"odometry_ms", r.odometry_ms},
+                        {"loops_ms", r.loops_ms},
+                        {"graph_ms", r.graph_ms},
+                        {"loop_candidates", r.loops.size()},
+                        {"loops_accepted", accepted},
                         {"entropy_scan_stride", o.entropy_stride},
-                        {"entropy_max_range_m", o.entropy_range_m}, {"table2", rows}};
+                        {"entropy_max_range_m", o.entropy_range_m},
+                        {"table2", rows}};
   io::write_file_atomic(out / "loops.json", loops.dump(2) + "\n");
   io::write_file_atomic(out / "report.json", report.dump(2) + "\n");
   const std::string t2 = table2(rows);
@@ -299,7 +333,8 @@ void run_georef(const GeorefOptions& o) {
     std::cout << report.dump(2) << "\n";
   } else {
     std::cout << t2;
-    spdlog::info("poses -> {}, report -> {}", (out / "poses.tum").string(), (out / "report.json").string());
+    spdlog::info("poses -> {}, report -> {}", (out / "poses.tum").string(),
+                 (out / "report.json").string());
   }
 }
 
@@ -323,21 +358,29 @@ void run_entropy(const EntropyOptions& o) {
   cc.max_range_m = o.range_m;
   cc.sweep_period_s = cfg.georef.odometry.sweep_period_s;
   const CloudScore s = score_cloud(seq, poses, cc, o.queries, cfg.georef.num_threads);
-  const nlohmann::json j{{"sequence", o.sequence}, {"poses", o.poses.file.empty() ? "sequence" : o.poses.file},
-                         {"entropy", s.entropy}, {"mme", s.mme}, {"mpv", s.mpv},
-                         {"cloud_points", s.points}, {"query_points", s.queries},
-                         {"scan_stride", o.stride}, {"max_range_m", o.range_m}};
+  const nlohmann::json j{{"sequence", o.sequence},
+                         {"poses", o.poses.file.empty() ? "sequence" : o.poses.file},
+                         {"entropy", s.entropy},
+                         {"mme", s.mme},
+                         {"mpv", s.mpv},
+                         {"cloud_points", s.points},
+                         {"query_points", s.queries},
+                         {"scan_stride", o.stride},
+                         {"max_range_m", o.range_m}};
   if (o.common.json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    std::cout << fmt::format("entropy {:.4f}  mean map entropy {:.4f}  mean plane variance {:.3f} mm^2 ({} points)\n",
-                             s.entropy, s.mme, s.mpv * 1e6, s.points);
+    std::cout << fmt::format(
+        "entropy {:.4f}  mean map entropy {:.4f}  mean plane variance {:.3f} mm^2 ({} points)\n",
+        s.entropy, s.mme, s.mpv * 1e6, s.points);
   }
 }
 
 void add_cloud_options(CLI::App* cmd, std::size_t& stride, double& range, std::size_t& queries) {
-  cmd->add_option("--scan-stride", stride, "entropy cloud: every N-th scan")->check(CLI::PositiveNumber);
-  cmd->add_option("--max-range", range, "entropy cloud: points within this range, m")->check(CLI::PositiveNumber);
+  cmd->add_option("--scan-stride", stride, "entropy cloud: every N-th scan")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-range", range, "entropy cloud: points within this range, m")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--queries", queries, "entropy: query points (a uniform stride of the cloud)")
       ->check(CLI::PositiveNumber);
 }
@@ -348,7 +391,8 @@ void register_georef(CLI::App& app) {
   {
     auto o = std::make_shared<OdometryOptions>();
     auto* cmd = app.add_subcommand("odometry", "KISS-ICP-style lidar odometry of a sequence");
-    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
+    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")
+        ->required();
     cmd->add_option("-o,--output", o->output, "poses (TUM, frame lidar0)")
         ->required()
         ->check(output_file());
@@ -361,7 +405,8 @@ void register_georef(CLI::App& app) {
     cmd->add_option("--imu", o->imu, "auto: gyro-aided when the sequence has imu.txt; none")
         ->check(CLI::IsMember({"auto", "none"}));
     cmd->add_option("--local-map", o->local_map,
-                    "none: KISS-ICP; sliding_window or keyframes: D2D-NDT on that local NDT map (docs/localmap.md)")
+                    "none: KISS-ICP; sliding_window or keyframes: D2D-NDT on that local NDT map "
+                    "(docs/localmap.md)")
         ->check(CLI::IsMember({"none", "sliding_window", "keyframes"}));
     add_common(*cmd, o->common);
     cmd->callback([o, gnss] {
@@ -371,14 +416,17 @@ void register_georef(CLI::App& app) {
   }
   {
     auto o = std::make_shared<GeorefOptions>();
-    auto* cmd = app.add_subcommand("georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
-    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")->required();
+    auto* cmd = app.add_subcommand(
+        "georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
+    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")
+        ->required();
     cmd->add_option("-o,--out", o->out, "output folder")->required()->check(output_dir());
     CLI::Option* gnss = cmd->add_option("--gnss", o->gnss, "GNSS side file: ppk, online or none")
                             ->check(CLI::IsMember({"ppk", "online", "none"}));
     cmd->add_flag("--no-entropy", o->no_entropy, "skip Table 2's entropies");
     cmd->add_flag("--no-cloud", o->no_cloud, "do not write OUT/cloud.pcd");
-    cmd->add_option("--cloud-voxel", o->cloud_voxel_m, "OUT/cloud.pcd voxel filter, m")->check(CLI::PositiveNumber);
+    cmd->add_option("--cloud-voxel", o->cloud_voxel_m, "OUT/cloud.pcd voxel filter, m")
+        ->check(CLI::PositiveNumber);
     add_cloud_options(cmd, o->entropy_stride, o->entropy_range_m, o->entropy_queries);
     add_common(*cmd, o->common);
     cmd->callback([o, gnss] {
@@ -388,10 +436,13 @@ void register_georef(CLI::App& app) {
   }
   {
     auto o = std::make_shared<EntropyOptions>();
-    auto* cmd = app.add_subcommand("entropy", "point-cloud entropy (seed 001 Eq. 1) and mean map entropy of posed scans");
+    auto* cmd = app.add_subcommand(
+        "entropy", "point-cloud entropy (ROADVIEW D5.7 Eq. 1) and mean map entropy of posed scans");
     cmd->add_option("--sequence", o->sequence, "sequence folder")->required();
-    cmd->add_option("--poses", o->poses.file, "lidar poses of every scan (default: the sequence's poses.txt)");
-    cmd->add_option("--format", o->poses.format, "tum or kitti")->check(CLI::IsMember({"tum", "kitti"}));
+    cmd->add_option("--poses", o->poses.file,
+                    "lidar poses of every scan (default: the sequence's poses.txt)");
+    cmd->add_option("--format", o->poses.format, "tum or kitti")
+        ->check(CLI::IsMember({"tum", "kitti"}));
     add_cloud_options(cmd, o->stride, o->range_m, o->queries);
     add_common(*cmd, o->common);
     cmd->callback([o] { run_entropy(*o); });

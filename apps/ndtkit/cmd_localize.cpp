@@ -28,7 +28,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFix>& fixes, double t) {
+std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFix>& fixes,
+                                                    double t) {
   const auto f = io::nearest_fix(fixes, t, 0.2);
   if (!f) return std::nullopt;
   localization::GnssObservation obs;
@@ -46,12 +47,15 @@ std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFi
 /// about 0.1 s on the localizer's thread otherwise.
 class MapWindow {
  public:
-  MapWindow(const std::string& path, double radius_m, double reload_m, registration::Neighbourhood warm)
+  MapWindow(const std::string& path, double radius_m, double reload_m,
+            registration::Neighbourhood warm)
       : radius_m_(radius_m), reload_m_(reload_m), warm_(warm) {
     if (map::is_tile_directory(path)) {
       if (!(reload_m < radius_m)) {
-        throw InvalidArgument(fmt::format("--tile-reload ({} m) must be below --tile-radius ({} m): "
-                                          "the vehicle would leave its window first", reload_m, radius_m));
+        throw InvalidArgument(
+            fmt::format("--tile-reload ({} m) must be below --tile-radius ({} m): "
+                        "the vehicle would leave its window first",
+                        reload_m, radius_m));
       }
       tiles_.emplace(path);
       type_ = tiles_->info().type;
@@ -105,8 +109,12 @@ class MapWindow {
   nlohmann::json stats() {
     if (!tiles_) return nullptr;
     if (pending_.valid()) pending_.wait();
-    return {{"tiles", tiles_->info().tiles.size()}, {"radius_m", radius_m_}, {"reload_m", reload_m_},
-            {"reloads", reloads_}, {"stalls", stalls_}, {"max_window_cells", max_cells_.load()},
+    return {{"tiles", tiles_->info().tiles.size()},
+            {"radius_m", radius_m_},
+            {"reload_m", reload_m_},
+            {"reloads", reloads_},
+            {"stalls", stalls_},
+            {"max_window_cells", max_cells_.load()},
             {"tile_reads", tiles_->tiles_read()},
             {"map_cells", tiles_->info().cells}};
   }
@@ -155,12 +163,13 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   config::Config cfg = load(o.common);
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
   cfg.validate();
-  MapWindow window(o.map, o.tile_radius_m, o.tile_reload_m,
-                   o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood);
+  MapWindow window(
+      o.map, o.tile_radius_m, o.tile_reload_m,
+      o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood);
   const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
   const io::ScanSource& seq = *drive;
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
-    cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (seed 001 §3.3.2)
+    cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (ROADVIEW D5.7 §3.3.2)
     if (!seq.has_labels()) {
       spdlog::warn(
           "EA-NDT map but {} has no labels/: unlabelled source cells match every map cell "
@@ -236,7 +245,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
   const std::vector<io::ImuSample> gyro =
       o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
-  if (!gyro.empty() && !o.quiet) spdlog::info("gyro-aided rotation prediction ({} samples)", gyro.size());
+  if (!gyro.empty() && !o.quiet)
+    spdlog::info("gyro-aided rotation prediction ({} samples)", gyro.size());
   double prev_t = 0.0;
   io::Trajectory traj;
   traj.frame = window.frame();
@@ -309,7 +319,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   // The first scan corrects the initial pose (wider bounds and, for D2D with source cells larger
   // than the map's, a first stage with map-sized ones): tracking is judged on the scans after it
   // too.
-  const std::vector<double> tracking(times.begin() + std::min<std::size_t>(1, times.size()), times.end());
+  const std::vector<double> tracking(times.begin() + std::min<std::size_t>(1, times.size()),
+                                     times.end());
   const nlohmann::json report{
       {"map", o.map},
       {"sequence", o.sequence},
@@ -341,8 +352,10 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
 void register_localize(CLI::App& app) {
   auto o = std::make_shared<LocalizeOptions>();
   auto* cmd = app.add_subcommand("localize", "position every scan of a sequence on an NDT map");
-  cmd->add_option("--map", o->map, "NDT or EA-NDT map file (.ndtmap), or a tile directory")->required();
-  cmd->add_option("--sequence", o->sequence, "sequence directory (SemanticKITTI layout)")->required();
+  cmd->add_option("--map", o->map, "NDT or EA-NDT map file (.ndtmap), or a tile directory")
+      ->required();
+  cmd->add_option("--sequence", o->sequence, "sequence directory (SemanticKITTI layout)")
+      ->required();
   cmd->add_option("-o,--output", o->output, "estimated trajectory (TUM, T_map_lidar)")
       ->required()
       ->check(output_file());
@@ -358,16 +371,19 @@ void register_localize(CLI::App& app) {
   cmd->add_option("--d2d-match", o->d2d_match,
                   "D2D from the prediction: a source cell's terms combined by sum, best or soft")
       ->check(CLI::IsMember({"sum", "best", "soft"}));
-  cmd->add_option("--imu", o->imu, "auto: use the sequence's imu.txt gyro for the rotation "
+  cmd->add_option("--imu", o->imu,
+                  "auto: use the sequence's imu.txt gyro for the rotation "
                   "prediction when present; none: constant velocity only")
       ->check(CLI::IsMember({"auto", "none"}));
   CLI::Option* gnss =
       cmd->add_option("--gnss", o->gnss, "GNSS side file to use: online, ppk or none")
           ->check(CLI::IsMember({"online", "ppk", "none"}));
   add_poses_option(*cmd, o->poses, "the reference of --init gt");
-  cmd->add_option("--tile-radius", o->tile_radius_m, "tiled map (--map DIR of ndtkit map tile): window radius, m")
+  cmd->add_option("--tile-radius", o->tile_radius_m,
+                  "tiled map (--map DIR of ndtkit map tile): window radius, m")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--tile-reload", o->tile_reload_m, "tiled map: next window once this far from the centre, m")
+  cmd->add_option("--tile-reload", o->tile_reload_m,
+                  "tiled map: next window once this far from the centre, m")
       ->check(CLI::PositiveNumber);
   add_common(*cmd, o->common);
   cmd->callback([o, gnss] {

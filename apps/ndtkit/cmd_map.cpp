@@ -35,8 +35,8 @@ struct BuildOptions {
 };
 
 map::Progress progress_logger() {
-  auto last = std::make_shared<std::chrono::steady_clock::time_point>(
-      std::chrono::steady_clock::now());
+  auto last =
+      std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
   return [last](std::size_t done, std::size_t total) {
     const auto now = std::chrono::steady_clock::now();
     if (done == total || now - *last > std::chrono::seconds(2)) {
@@ -113,7 +113,7 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
           {"time_cells_s", er.time_cells_s}};
 }
 
-/// A map file's name, type, label space and size keys (seed 001 Eq. 8 and on disk), as
+/// A map file's name, type, label space and size keys (ROADVIEW D5.7 Eq. 8 and on disk), as
 /// `map build` and `map info` print them.
 nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) {
   return {{"map", path},
@@ -250,7 +250,7 @@ struct ScoreOptions {
   std::size_t samples = 200000;
 };
 
-/// Descriptivity of a map on held-out scans (issue 4): log-likelihood, coverage, entropy of
+/// Descriptivity of a map on held-out scans: log-likelihood, coverage, entropy of
 /// points resampled from the map.
 void run_score(const ScoreOptions& o) {
   config::Config cfg = load(o.common);
@@ -298,10 +298,11 @@ void run_score(const ScoreOptions& o) {
                          {"mean_log_likelihood_covered", ll.mean_log_likelihood_covered},
                          {"resampled_entropy", e_map},
                          {"data_entropy", e_data}};
-  spdlog::info("{}: {} cells, log-likelihood {:.3f} nats/point ({:.3f} on the {:.1f} % covered), "
-               "entropy of resampled points {:.2f} (data {:.2f})",
-               o.map, content.info.cells, ll.mean_log_likelihood, ll.mean_log_likelihood_covered,
-               100.0 * ll.coverage, e_map, e_data);
+  spdlog::info(
+      "{}: {} cells, log-likelihood {:.3f} nats/point ({:.3f} on the {:.1f} % covered), "
+      "entropy of resampled points {:.2f} (data {:.2f})",
+      o.map, content.info.cells, ll.mean_log_likelihood, ll.mean_log_likelihood_covered,
+      100.0 * ll.coverage, e_map, e_data);
   if (o.common.json) std::cout << j.dump(2) << "\n";
 }
 
@@ -317,14 +318,18 @@ void run_tile(const TileOptions& o) {
   const map::MapTilesInfo t = map::write_map_tiles(o.output, m, o.tile_size_m);
   std::size_t largest = 0;
   for (const auto& tile : t.tiles) largest = std::max<std::size_t>(largest, tile.cells);
-  const nlohmann::json j{{"map", o.map}, {"output", o.output}, {"type", map::to_string(t.type)},
-                         {"tile_size_m", t.tile_size_m}, {"tiles", t.tiles.size()}, {"cells", t.cells},
+  const nlohmann::json j{{"map", o.map},
+                         {"output", o.output},
+                         {"type", map::to_string(t.type)},
+                         {"tile_size_m", t.tile_size_m},
+                         {"tiles", t.tiles.size()},
+                         {"cells", t.cells},
                          {"largest_tile_cells", largest}};
   if (o.json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    spdlog::info("{}: {} cells in {} tiles of {:.0f} m -> {}", o.map, t.cells, t.tiles.size(), t.tile_size_m,
-                 o.output);
+    spdlog::info("{}: {} cells in {} tiles of {:.0f} m -> {}", o.map, t.cells, t.tiles.size(),
+                 t.tile_size_m, o.output);
   }
 }
 
@@ -334,7 +339,7 @@ struct UpdateOptions {
   double min_static_s = -1.0;
 };
 
-/// `ndtkit map update`: folds a drive into a map with an NDT occupancy map (issue 7).
+/// `ndtkit map update`: folds a drive into a map with an NDT occupancy map.
 void run_update(const UpdateOptions& o) {
   config::Config cfg = load(o.common);
   if (o.min_static_s >= 0) cfg.update.min_static_s = o.min_static_s;
@@ -355,7 +360,9 @@ void run_update(const UpdateOptions& o) {
                old.info.cell_size_m, frames.size(), o.sequence);
   if (old.info.type == map::MapType::ea_ndt) {
     // New EA-NDT cells only for the classes EA-NDT models.
-    cfg.update.keep_class = [&cfg](std::uint16_t c) { return cfg.eandt.groups.group_of(c) != eandt::Group::dropped; };
+    cfg.update.keep_class = [&cfg](std::uint16_t c) {
+      return cfg.eandt.groups.group_of(c) != eandt::Group::dropped;
+    };
   }
   update::MapUpdateReport rep;
   const map::MapFileContent updated =
@@ -381,10 +388,11 @@ void run_update(const UpdateOptions& o) {
                          {"time_s", rep.seconds},
                          {"png", o.png}};
   if (!o.report.empty()) io::write_file_atomic(o.report, j.dump(2) + "\n");
-  spdlog::info("wrote {}: {} -> {} cells ({} kept, {} changed, {} removed, {} added, {} transient "
-               "voxels rejected), {:.1f} s",
-               o.output, rep.cells_before, rep.cells_after, rep.kept, rep.changed, rep.removed,
-               rep.added, rep.rejected_transient, rep.seconds);
+  spdlog::info(
+      "wrote {}: {} -> {} cells ({} kept, {} changed, {} removed, {} added, {} transient "
+      "voxels rejected), {:.1f} s",
+      o.output, rep.cells_before, rep.cells_after, rep.kept, rep.changed, rep.removed, rep.added,
+      rep.rejected_transient, rep.seconds);
   if (o.common.json) std::cout << j.dump(2) << "\n";
 }
 
@@ -405,9 +413,10 @@ void register_map(CLI::App& app) {
   build->add_option("--frames", bo->frames, "A:B[:STEP], B exclusive (default: all)");
   build->add_option("--type", bo->type, "map type")->check(CLI::IsMember({"ndt", "ea-ndt"}));
   build->add_option("--cell-size", bo->cell_size, "cell size, metres (default: config)");
-  build->add_option("--labeller", bo->labeller,
-                    "EA-NDT labels: truth (the scans' labels), geometric, or auto (truth when "
-                    "the sequence has labels)")
+  build
+      ->add_option("--labeller", bo->labeller,
+                   "EA-NDT labels: truth (the scans' labels), geometric, or auto (truth when "
+                   "the sequence has labels)")
       ->check(CLI::IsMember({"auto", "truth", "geometric"}));
   build
       ->add_option(
@@ -435,9 +444,10 @@ void register_map(CLI::App& app) {
   score->add_option("--sequence", so->sequence, "posed sequence with the held-out scans")
       ->required();
   score->add_option("--frames", so->frames, "held-out scans A:B[:STEP] (default: odd, 1::2)");
-  score->add_option("--points", so->points,
-                    "mapped: only points of classes EA-NDT models (labelled data), all: every "
-                    "point")
+  score
+      ->add_option("--points", so->points,
+                   "mapped: only points of classes EA-NDT models (labelled data), all: every "
+                   "point")
       ->check(CLI::IsMember({"mapped", "all"}));
   score->add_option("--samples", so->samples, "points resampled from the map for the entropy");
   add_common(*score, so->common);
@@ -451,9 +461,11 @@ void register_map(CLI::App& app) {
   upd->add_option("-o,--output", uo->output, "updated map file")->required()->check(output_file());
   upd->add_option("--frames", uo->frames, "A:B[:STEP] of the new drive (default: all)");
   upd->add_option("--report", uo->report, "change report (JSON)");
-  upd->add_option("--png", uo->png, "top-down change image: kept grey, removed red, added green, changed orange");
-  upd->add_option("--labels", uo->labels,
-                  "use: drop the transient classes of labelled scans; ignore: treat the scans as unlabelled")
+  upd->add_option("--png", uo->png,
+                  "top-down change image: kept grey, removed red, added green, changed orange");
+  upd->add_option(
+         "--labels", uo->labels,
+         "use: drop the transient classes of labelled scans; ignore: treat the scans as unlabelled")
       ->check(CLI::IsMember({"use", "ignore"}));
   upd->add_option("--min-static-s", uo->min_static_s, "override update.min_static_s, s");
   add_common(*upd, uo->common);
@@ -473,7 +485,8 @@ void register_map(CLI::App& app) {
   tile->add_option("-o,--output", to->output, "tile directory to write")
       ->required()
       ->check(output_dir());
-  tile->add_option("--tile-size", to->tile_size_m, "tile edge, m (default 100)")->check(CLI::PositiveNumber);
+  tile->add_option("--tile-size", to->tile_size_m, "tile edge, m (default 100)")
+      ->check(CLI::PositiveNumber);
   tile->add_flag("--json", to->json, "print JSON");
   tile->callback([to] { run_tile(*to); });
 }

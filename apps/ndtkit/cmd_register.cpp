@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <iostream>
 
 #include "common.hpp"
@@ -51,6 +52,15 @@ void run(const RegisterOptions& o) {
   if (target.size() == 0) throw InvalidArgument(o.target + ": target has no usable NDT cell");
   const PointCloud scan = io::read_cloud(o.source);
   if (scan.empty()) throw InvalidArgument(o.source + ": source cloud is empty");
+  // The target's neighbour indexes are built on first use: build every one a registration may
+  // query now, so that time_ms is the registration's alone (ndtkit localize does so at load).
+  const auto t_index = std::chrono::steady_clock::now();
+  for (const auto nb : {registration::Neighbourhood::k1, registration::Neighbourhood::k7,
+                        registration::Neighbourhood::k27}) {
+    target.neighbours(nb);
+  }
+  const double index_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_index).count();
   registration::RegistrationResult r;
   if (o.method == "p2d") {
     const auto pts = registration::prepare_p2d_source(scan, cfg.source);
@@ -70,6 +80,7 @@ void run(const RegisterOptions& o) {
     j["coarse_cell_m"] =
         o.method == "d2d" && o.coarse_cell > cfg.source.cell_size_m ? o.coarse_cell : 0.0;
     j["target_cells"] = target.size();
+    j["target_index_ms"] = index_ms;  // the neighbour indexes, built before time_ms
     std::cout << j.dump(2) << "\n";
   }
 }
@@ -89,7 +100,8 @@ void register_register(CLI::App& app) {
                   "D2D from a rough start: source cells of this size first (their terms summed), "
                   "then --source-cell's, m (default 0: one stage)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--neighbourhood", o->neighbourhood, "target leaves per query for this method: 1, 7 or 27")
+  cmd->add_option("--neighbourhood", o->neighbourhood,
+                  "target leaves per query for this method: 1, 7 or 27")
       ->check(CLI::IsMember({1, 7, 27}));
   cmd->add_option("--init", o->init,
                   "initial T_target_source \"x y z roll pitch yaw\" (m, deg; R = Rz Ry Rx)");

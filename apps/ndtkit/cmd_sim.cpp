@@ -24,7 +24,8 @@ fs::path resolve_scenario(const std::string& s) {
     const fs::path p = dir / (s + ".yaml");
     if (fs::exists(p)) return p;
   }
-  throw InvalidArgument("--scenario " + s + ": neither a file nor a scenario in " NDTKIT_SCENARIO_DIR);
+  throw InvalidArgument("--scenario " + s +
+                        ": neither a file nor a scenario in " NDTKIT_SCENARIO_DIR);
 }
 
 namespace {
@@ -57,17 +58,24 @@ void run(const SimOptions& o) {
   for (std::size_t i = 0; i < sc.drives.size() && !o.png_only; ++i) {
     spdlog::info("drive {} '{}': {:.0f} s at {} m/s, {} lidar", i + 1, sc.drives[i].name,
                  sc.drives[i].duration_s, sc.drives[i].profile.speed_mps, sc.lidar.name);
-    const auto rep = sim::write_drive(sc, i, fs::path(o.output) / sc.drives[i].name, o.threads,
-                                      [&](std::size_t done, std::size_t total) {
-                                        if (done == total || done % 40 < 4 * static_cast<std::size_t>(o.threads))
-                                          spdlog::info("  scan {}/{}", done, total);
-                                      });
+    const auto rep =
+        sim::write_drive(sc, i, fs::path(o.output) / sc.drives[i].name, o.threads,
+                         [&](std::size_t done, std::size_t total) {
+                           if (done == total || done % 40 < 4 * static_cast<std::size_t>(o.threads))
+                             spdlog::info("  scan {}/{}", done, total);
+                         });
     spdlog::info("  {} scans, {} points, {:.1f} s ({:.2f} M rays/s)", rep.scans, rep.points,
                  rep.seconds, rep.rays / rep.seconds / 1e6);
-    drives.push_back({{"name", rep.name}, {"scans", rep.scans}, {"points", rep.points},
-                      {"rays", rep.rays}, {"particle_returns", rep.particle_returns},
-                      {"gnss_ppk_fixes", rep.gnss_ppk}, {"gnss_online_fixes", rep.gnss_online}, {"imu_samples", rep.imu},
-                      {"seconds", rep.seconds}, {"mrays_per_s", rep.rays / rep.seconds / 1e6}});
+    drives.push_back({{"name", rep.name},
+                      {"scans", rep.scans},
+                      {"points", rep.points},
+                      {"rays", rep.rays},
+                      {"particle_returns", rep.particle_returns},
+                      {"gnss_ppk_fixes", rep.gnss_ppk},
+                      {"gnss_online_fixes", rep.gnss_online},
+                      {"imu_samples", rep.imu},
+                      {"seconds", rep.seconds},
+                      {"mrays_per_s", rep.rays / rep.seconds / 1e6}});
   }
   if (!o.no_png) {
     const fs::path png = fs::path(o.output) / "topdown.png";
@@ -75,7 +83,9 @@ void run(const SimOptions& o) {
     spdlog::info("top-down picture: {}", png.string());
   }
   if (o.json) {
-    std::cout << nlohmann::json{{"scenario", sc.name}, {"seed", sc.seed}, {"output", o.output},
+    std::cout << nlohmann::json{{"scenario", sc.name},
+                                {"seed", sc.seed},
+                                {"output", o.output},
                                 {"drives", drives}}
                      .dump(2)
               << "\n";

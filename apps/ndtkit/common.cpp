@@ -59,7 +59,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result, bool print_json) {
+void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result,
+                   bool print_json) {
   io::write_file_atomic(out_dir / "results.json", result.dump(2) + "\n");
   if (print_json) std::cout << result.dump(2) << "\n";
 }
@@ -67,12 +68,14 @@ void write_results(const std::filesystem::path& out_dir, const nlohmann::json& r
 void add_lidar_options(CLI::App& cmd, std::string& lidar, int& columns) {
   cmd.add_option("--lidar", lidar, "vls128 or hdl64 (default " + lidar + ")")
       ->check(CLI::IsMember({"vls128", "hdl64"}));
-  cmd.add_option("--columns", columns, "lidar columns per revolution (default " + std::to_string(columns) + ")");
+  cmd.add_option("--columns", columns,
+                 "lidar columns per revolution (default " + std::to_string(columns) + ")");
 }
 
 void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what) {
   cmd.add_option("--poses", o.file, "lidar poses of every scan (" + what + "; default: poses.txt)");
-  cmd.add_option("--poses-format", o.format, "tum (default) or kitti (lidar poses, as georef writes)")
+  cmd.add_option("--poses-format", o.format,
+                 "tum (default) or kitti (lidar poses, as georef writes)")
       ->check(CLI::IsMember({"tum", "kitti"}));
 }
 

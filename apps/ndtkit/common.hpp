@@ -37,7 +37,8 @@ CLI::Validator output_dir();
 /// Seconds since t0 (steady clock).
 double seconds_since(std::chrono::steady_clock::time_point t0);
 /// Writes OUT_DIR/results.json atomically, and prints it on stdout when `print_json`.
-void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result, bool print_json);
+void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result,
+                   bool print_json);
 
 nlohmann::json to_json(const Eigen::Isometry3d& T);  ///< 16 numbers, row-major
 nlohmann::json to_json(const Eigen::Vector3d& v);    ///< [x, y, z]
@@ -65,9 +66,10 @@ struct LocalizeOptions {
   std::string d2d_match = "soft";  ///< LocalizerConfig::fine_d2d_match
   PosesOption poses;  ///< reference poses for --init gt (default: the sequence's poses.txt)
   double source_cell = 0.0;
-  double tile_radius_m = 100.0, tile_reload_m = 25.0;  ///< tiled maps (seed 002 §7: +-100 m)
-  bool quiet = false;                                  ///< no per-scan progress lines
-  bool gnss_named = false;  ///< --gnss given: its file must exist (see sequence_gnss)
+  double tile_radius_m = 100.0,
+         tile_reload_m = 25.0;  ///< tiled maps (the local-NDT survey §7: +-100 m)
+  bool quiet = false;           ///< no per-scan progress lines
+  bool gnss_named = false;      ///< --gnss given: its file must exist (see sequence_gnss)
 };
 /// The GNSS fixes of a drive named by --gnss (`which`: ppk or online; none: no fixes). A drive
 /// may have none (KITTI): then the list is empty, unless the user named the stream (`named`,

@@ -89,15 +89,18 @@ void visit(odometry::KissIcpConfig& c, V& v) {
   v("min_range_m", c.min_range_m, "points closer are dropped, m");
   v("voxel_size_m", c.voxel_size_m, "local map voxel, m; 0 = max_range_m / 100 (KISS-ICP)");
   v("max_points_per_voxel", c.max_points_per_voxel, "local map capacity per voxel");
-  v("max_map_age_scans", c.max_map_age_scans, "drop voxels unseen for this many scans (0 = never, KISS-ICP)");
-  v("initial_threshold_m", c.initial_threshold_m, "correspondence threshold before motion was seen, m");
+  v("max_map_age_scans", c.max_map_age_scans,
+    "drop voxels unseen for this many scans (0 = never, KISS-ICP)");
+  v("initial_threshold_m", c.initial_threshold_m,
+    "correspondence threshold before motion was seen, m");
   v("min_motion_m", c.min_motion_m, "model errors below this do not adapt the threshold, m");
   v("max_iterations", c.max_iterations, "ICP iterations per scan");
   v("convergence", c.convergence, "ICP stops when the update norm falls below this");
   v("deskew", c.deskew, "motion-compensate scans with per-point times");
   v("sweep_period_s", c.sweep_period_s, "sweep duration, s");
   v("drop_transient", c.drop_transient, "labelled scans: drop vehicles, people, outliers");
-  v("vertical_correction_deg", c.vertical_correction_deg, "raise elevations by this (KITTI HDL-64E: 0.205), deg");
+  v("vertical_correction_deg", c.vertical_correction_deg,
+    "raise elevations by this (KITTI HDL-64E: 0.205), deg");
 }
 
 template <typename V>
@@ -109,7 +112,8 @@ void visit(georef::LoopClosureConfig& c, V& v) {
   v("submap_voxel_m", c.submap_voxel_m, "submap thinning voxel, m");
   v("target_voxel_m", c.target_voxel_m, "voxel of the matched submap's ICP map, m");
   v("icp_thresholds_m", c.icp_thresholds_m, "ICP thresholds sigma, coarse to fine, m");
-  v("overlap_distance_m", c.overlap_distance_m, "acceptance: a query point this close to a matched one overlaps, m");
+  v("overlap_distance_m", c.overlap_distance_m,
+    "acceptance: a query point this close to a matched one overlaps, m");
   v("min_overlap", c.min_overlap, "acceptance: share of query points that overlap");
   v("max_correction_m", c.max_correction_m, "acceptance: largest correction of the guess, m");
   v("max_correction_deg", c.max_correction_deg, "acceptance: largest correction of the guess, deg");
@@ -119,20 +123,25 @@ void visit(georef::LoopClosureConfig& c, V& v) {
 
 template <typename V>
 void visit(georef::GeorefConfig& c, V& v) {
-  v("odometry_covariance_scale", c.odometry_covariance_scale, "odometry edges: ICP covariance multiplied by this");
+  v("odometry_covariance_scale", c.odometry_covariance_scale,
+    "odometry edges: ICP covariance multiplied by this");
   v("odometry_min_sigma_m", c.odometry_min_sigma_m, "odometry edge sigma floor, translation, m");
   v("odometry_min_sigma_deg", c.odometry_min_sigma_deg, "odometry edge sigma floor, rotation, deg");
-  v("gyro_sigma_deg", c.gyro_sigma_deg, "gyro edges between consecutive scans (sigma, deg; 0 = none)");
+  v("gyro_sigma_deg", c.gyro_sigma_deg,
+    "gyro edges between consecutive scans (sigma, deg; 0 = none)");
   v("gnss_min_sigma_m", c.gnss_min_sigma_m, "GNSS prior sigma floor, m");
-  v("gnss_vertical_factor", c.gnss_vertical_factor, "GNSS priors: vertical sigma = this x the fix's sigma");
+  v("gnss_vertical_factor", c.gnss_vertical_factor,
+    "GNSS priors: vertical sigma = this x the fix's sigma");
   v("start_attitude_sigma_deg", c.start_attitude_sigma_deg,
     "GNSS/INS attitude of the first scan, sigma; held only where the fixes lie on a line, deg");
   v("gnss_huber_sigmas", c.graph.gnss_huber_sigmas, "GNSS priors: Huber kink, sigmas");
   v("loop_cauchy", c.graph.loop_cauchy, "loop edges: Cauchy scale, whitened units");
   v("graph_max_iterations", c.graph.max_iterations, "pose graph solver iterations");
   v("loop_closures", c.loop_closures, "search and verify loop closures");
-  v("heading_time_constant_s", c.gnss_ins.heading_time_constant_s, "GNSS/INS: heading filter time constant, s");
-  v("gnss_deskew_window_s", c.gnss_deskew.window_s, "deskew from GNSS: velocity central-difference half window, s");
+  v("heading_time_constant_s", c.gnss_ins.heading_time_constant_s,
+    "GNSS/INS: heading filter time constant, s");
+  v("gnss_deskew_window_s", c.gnss_deskew.window_s,
+    "deskew from GNSS: velocity central-difference half window, s");
   v("gnss_deskew_max_sigma_mps", c.gnss_deskew.max_sigma_mps,
     "deskew from GNSS only where the velocity's sigma is below this, m/s (0 = never)");
 }
@@ -140,17 +149,25 @@ void visit(georef::GeorefConfig& c, V& v) {
 template <typename V>
 void visit(ndtom::NdtOmConfig& c, V& v) {
   v("resolution_m", c.resolution_m, "voxel edge, m (map update: the map's cell size)");
-  v("max_points", c.max_points, "adaptation cap M of seed 003 Eq. 3, points");
+  v("max_points", c.max_points, "adaptation cap M of Saarinen et al. (IROS 2013) Eq. 3, points");
   v("clamp_logodds", c.clamp_logodds, "occupancy clamping: |log-odds| limit");
   v("p_hit", c.p_hit, "occupancy probability of an end-point cell, per point");
-  v("beta", c.beta, "seed 003 Eq. 8: evidence for an empty cell without Gaussian, per point");
-  v("eta", c.eta, "seed 003 Eq. 8: scaling of the Gaussian-cell evidence, (0, 0.5]");
-  v("sensor_sigma_m", c.sensor_sigma_m, "seed 003 Eq. 7 sensor noise sigma_s, m");
+  v("beta", c.beta,
+    "Saarinen et al. (IROS 2013) Eq. 8: evidence for an empty cell without Gaussian, per point");
+  v("eta", c.eta,
+    "Saarinen et al. (IROS 2013) Eq. 8: scaling of the Gaussian-cell evidence, (0, 0.5]");
+  v("sensor_sigma_m", c.sensor_sigma_m,
+    "Saarinen et al. (IROS 2013) Eq. 7 sensor noise sigma_s, m");
   v("max_range_m", c.max_range_m, "longer rays only clear space up to this, m (0 = no limit)");
-  v("end_guard_m", c.end_guard_m, "no free evidence for Gaussians this close before the end point, m (0 = paper)");
-  v("ndt_sensor_model", c.ndt_sensor_model, "seed 003 Eq. 4-8 for voxels with a Gaussian (false: beta, as an occupancy grid)");
-  v("cluster_means", c.cluster_means, "seed 003 III-D: one ray per scan-cluster mean");
-  v("reset_logodds", c.reset_logodds, "a Gaussian is dropped when its voxel falls to this log-odds");
+  v("end_guard_m", c.end_guard_m,
+    "no free evidence for Gaussians this close before the end point, m (0 = paper)");
+  v("ndt_sensor_model", c.ndt_sensor_model,
+    "Saarinen et al. (IROS 2013) Eq. 4-8 for voxels with a Gaussian (false: beta, as an occupancy "
+    "grid)");
+  v("cluster_means", c.cluster_means,
+    "Saarinen et al. (IROS 2013) III-D: one ray per scan-cluster mean");
+  v("reset_logodds", c.reset_logodds,
+    "a Gaussian is dropped when its voxel falls to this log-odds");
 }
 
 template <typename V>
@@ -167,13 +184,19 @@ template <typename V>
 void visit(localmap::LocalOdometryConfig& c, V& v) {
   v("kind", c.kind, "sliding_window | keyframes: the local map D2D odometry registers to");
   v("window_scans", c.window.window_scans, "sliding window: scans kept (0 = a growing map)");
-  v("keyframe_distance_m", c.keyframes.keyframe_distance_m, "keyframes: new one after this travel, m");
-  v("keyframe_angle_deg", c.keyframes.keyframe_angle_deg, "keyframes: ... or this heading change, deg");
-  v("active_radius_m", c.keyframes.active_radius_m, "keyframes: submaps further away are dropped, m");
+  v("keyframe_distance_m", c.keyframes.keyframe_distance_m,
+    "keyframes: new one after this travel, m");
+  v("keyframe_angle_deg", c.keyframes.keyframe_angle_deg,
+    "keyframes: ... or this heading change, deg");
+  v("active_radius_m", c.keyframes.active_radius_m,
+    "keyframes: submaps further away are dropped, m");
   v("max_submaps", c.keyframes.max_submaps, "keyframes: at most this many submaps kept");
-  v("drop_transient", c.drop_transient, "labelled scans: drop vehicles, people, moving-* and outliers");
-  v("velocity_gain", c.velocity_gain, "weight of the newest motion in the smoothed velocity, (0, 1]");
-  v("max_correction_m", c.max_correction_m, "registrations moving the prediction further are rejected, m");
+  v("drop_transient", c.drop_transient,
+    "labelled scans: drop vehicles, people, moving-* and outliers");
+  v("velocity_gain", c.velocity_gain,
+    "weight of the newest motion in the smoothed velocity, (0, 1]");
+  v("max_correction_m", c.max_correction_m,
+    "registrations moving the prediction further are rejected, m");
   v("max_correction_deg", c.max_correction_deg, "... or rotating it further, deg");
 }
 
@@ -241,7 +264,7 @@ struct Loader {
       if (r != "off" && r != "hard" && r != "soft") {
         throw ConfigError(fmt::format("{}: must be off, hard or soft, got {}", key, r));
       }
-      field = r == "off" ? registration::ClassMatch::off
+      field = r == "off"    ? registration::ClassMatch::off
               : r == "hard" ? registration::ClassMatch::hard
                             : registration::ClassMatch::soft;
     } else if constexpr (std::is_same_v<T, registration::D2dMatch>) {

@@ -109,8 +109,8 @@ class InstanceModeller {
       xy[i] = {pts_.pos[all[i]].x(), pts_.pos[all[i]].y(), 0.0};
       w[i] = pts_.weight[all[i]];
     }
-    const KMeans km = kmeans_pp(xy, w, k, cfg_.kmeans_iterations,
-                                std::sqrt(cfg_.ground_area_m2), rng_);
+    const KMeans km =
+        kmeans_pp(xy, w, k, cfg_.kmeans_iterations, std::sqrt(cfg_.ground_area_m2), rng_);
     std::vector<std::vector<std::uint32_t>> parts(km.centres.size());
     for (std::size_t i = 0; i < all.size(); ++i) parts[km.assignment[i]].push_back(all[i]);
     std::erase_if(parts, [](const auto& p) { return p.empty(); });
@@ -175,7 +175,8 @@ class InstanceModeller {
         continue;
       }
       cell_index[c] = static_cast<std::int32_t>(out_.cells.size());
-      out_.cells.push_back({cells[c], map::pack_label_vector(lv), static_cast<std::uint32_t>(prim)});
+      out_.cells.push_back(
+          {cells[c], map::pack_label_vector(lv), static_cast<std::uint32_t>(prim)});
       ++p.cells;
     }
     for (std::size_t i = 0; i < members.size(); ++i) {
@@ -196,9 +197,12 @@ class InstanceModeller {
 
 const char* to_string(PrimitiveType t) {
   switch (t) {
-    case PrimitiveType::plane: return "plane";
-    case PrimitiveType::cylinder: return "cylinder";
-    case PrimitiveType::scattered: break;
+    case PrimitiveType::plane:
+      return "plane";
+    case PrimitiveType::cylinder:
+      return "cylinder";
+    case PrimitiveType::scattered:
+      break;
   }
   return "scattered";
 }
@@ -333,7 +337,8 @@ EaNdtMap build_ea_ndt(const SemanticVoxels& voxels, const EaNdtConfig& cfg, int 
   auto t0 = Clock::now();
   tbb::task_arena arena(std::max(1, num_threads));
   std::vector<std::vector<std::int32_t>> voxel_instance;  // per class, for the dump
-  const std::vector<Instance> instances = cluster_instances(voxels, cfg, arena, rep, voxel_instance);
+  const std::vector<Instance> instances =
+      cluster_instances(voxels, cfg, arena, rep, voxel_instance);
   rep.instances = instances.size();
   rep.time_cluster_s = seconds_since(t0);
   // Primitives and cells per instance, in parallel; gathered in instance order.
@@ -397,11 +402,10 @@ SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerC
   return out;
 }
 
-SemanticVoxels aggregate_scans(const io::ScanSource& seq,
-                               const std::vector<std::size_t>& frames, const EaNdtConfig& cfg,
-                               map::ScanFilter filter, Labeller labeller, int num_threads,
-                               map::BuildReport* report, const map::Progress& progress,
-                               const GeometricLabellerConfig& geo) {
+SemanticVoxels aggregate_scans(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
+                               const EaNdtConfig& cfg, map::ScanFilter filter, Labeller labeller,
+                               int num_threads, map::BuildReport* report,
+                               const map::Progress& progress, const GeometricLabellerConfig& geo) {
   if (labeller == Labeller::truth && !seq.has_labels()) {
     throw InvalidArgument(seq.name() +
                           ": EA-NDT with true labels needs labels/; use the geometric labeller");
@@ -415,8 +419,7 @@ SemanticVoxels aggregate_scans(const io::ScanSource& seq,
   // Scans are loaded in parallel; each is then added to the sharded accumulator in frame order.
   VoxelAccumulator acc(cfg.voxel_m, num_threads);
   map::accumulate_map_scans(
-      seq, frames, filter, num_threads,
-      [&](const PointCloud& cloud) { return acc.prepare(cloud); },
+      seq, frames, filter, num_threads, [&](const PointCloud& cloud) { return acc.prepare(cloud); },
       [&](VoxelAccumulator::Prepared&& p) { acc.insert(p); }, report, progress);
   SemanticVoxels all = acc.take();
   if (labeller == Labeller::geometric) return relabel_geometric(std::move(all), geo);
@@ -452,8 +455,8 @@ map::MapFileContent to_map_file_content(const EaNdtMap& m) {
   if (!m.cells.empty()) {  // origin on the cell grid near the centroid keeps floats precise
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const auto& cell : m.cells) sum += cell.stats.mean;
-    c.info.origin = (sum / static_cast<double>(m.cells.size()) / m.cell_size_m).array().floor() *
-                    m.cell_size_m;
+    c.info.origin =
+        (sum / static_cast<double>(m.cells.size()) / m.cell_size_m).array().floor() * m.cell_size_m;
   }
   for (const auto& cell : m.cells) {
     if (cell.stats.count < m.min_points_per_cell) continue;

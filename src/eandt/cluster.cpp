@@ -37,7 +37,7 @@ struct UnionFind {
 /// Elements sorted by grid cell, with each cell's range.
 struct Grid {
   std::vector<std::uint32_t> order;
-  std::vector<std::uint64_t> cell_keys;              // per cell
+  std::vector<std::uint64_t> cell_keys;                         // per cell
   std::vector<std::pair<std::uint32_t, std::uint32_t>> ranges;  // per cell, into order
 };
 

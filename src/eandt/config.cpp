@@ -12,10 +12,14 @@ namespace ndtkit::eandt {
 
 const char* to_string(Group g) {
   switch (g) {
-    case Group::ground: return "ground";
-    case Group::planar: return "planar";
-    case Group::cylindrical: return "cylindrical";
-    case Group::dropped: break;
+    case Group::ground:
+      return "ground";
+    case Group::planar:
+      return "planar";
+    case Group::cylindrical:
+      return "cylindrical";
+    case Group::dropped:
+      break;
   }
   return "dropped";
 }

@@ -20,8 +20,8 @@ namespace ndtkit::eandt {
 namespace {
 
 std::uint64_t key2(const Eigen::Vector3d& p, double inv) {
-  return pack_voxel({static_cast<int>(std::floor(p.x() * inv)),
-                     static_cast<int>(std::floor(p.y() * inv)), 0});
+  return pack_voxel(
+      {static_cast<int>(std::floor(p.x() * inv)), static_cast<int>(std::floor(p.y() * inv)), 0});
 }
 
 /// Ground flags: per tile, a RANSAC plane through the lowest voxel of every column.
@@ -69,8 +69,8 @@ std::vector<std::uint8_t> ground_flags(std::span<const Eigen::Vector3d> pos,
     const auto it = planes.find(key2(pos[i], inv_tile));
     if (it == planes.end()) continue;
     const Plane& pl = it->second;
-    const double z_plane = -(pl.normal.x() * pos[i].x() + pl.normal.y() * pos[i].y() + pl.d) /
-                           pl.normal.z();
+    const double z_plane =
+        -(pl.normal.x() * pos[i].x() + pl.normal.y() * pos[i].y() + pl.d) / pl.normal.z();
     ground[i] = std::abs(pos[i].z() - z_plane) < cfg.ground_threshold_m;
   }
   return ground;

@@ -155,8 +155,8 @@ std::vector<PlaneFit> extract_planes(const InstancePoints& inst,
         const double share = static_cast<double>(w) / static_cast<double>(sample_w);
         const double p_good = share * share * share;
         needed = p_good >= 1.0 ? 1
-                               : static_cast<int>(std::ceil(std::log(0.01) /
-                                                            std::log(std::max(1e-12, 1.0 - p_good))));
+                               : static_cast<int>(std::ceil(
+                                     std::log(0.01) / std::log(std::max(1e-12, 1.0 - p_good))));
       }
     }
     if (best_w == 0) break;
@@ -279,7 +279,9 @@ double plane_area(std::span<const Eigen::Vector3d> pos, std::span<const std::uin
                   const Plane& plane, double raster_m) {
   const Eigen::Vector3d n = plane.normal;
   const Eigen::Vector3d a =
-      (std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX()).cross(n).normalized();
+      (std::abs(n.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX())
+          .cross(n)
+          .normalized();
   const Eigen::Vector3d b = n.cross(a);
   std::vector<Eigen::Vector2d> uv;
   uv.reserve(subset.size());
@@ -291,7 +293,9 @@ double cylinder_area(std::span<const Eigen::Vector3d> pos, std::span<const std::
                      const CylinderModel& cyl, double raster_m) {
   const Eigen::Vector3d& ax = cyl.axis;
   const Eigen::Vector3d u =
-      (std::abs(ax.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX()).cross(ax).normalized();
+      (std::abs(ax.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX())
+          .cross(ax)
+          .normalized();
   const Eigen::Vector3d v = ax.cross(u);
   std::vector<Eigen::Vector2d> uv;
   uv.reserve(subset.size());

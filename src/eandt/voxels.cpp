@@ -83,7 +83,8 @@ void SemanticVoxels::insert_indexed(const PointCloud& cloud, std::span<const std
 }
 
 void SemanticVoxels::merge(SemanticVoxels&& other) {
-  if (other.voxel_m_ != voxel_m_) throw InvalidArgument("SemanticVoxels::merge: voxel sizes differ");
+  if (other.voxel_m_ != voxel_m_)
+    throw InvalidArgument("SemanticVoxels::merge: voxel sizes differ");
   for (auto& [cls, cv] : other.classes_) {
     auto it = classes_.find(cls);
     if (it == classes_.end()) {

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/eval/descriptivity.hpp"
 
-#include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
@@ -9,6 +8,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <nanoflann.hpp>
 #include <numbers>
 #include <random>
 
@@ -45,7 +45,8 @@ MapLikelihood map_log_likelihood(const registration::NdtTarget& map,
             bool any = false;
             view.for_each(points[i], [&](const registration::Gaussian& g) {
               const Eigen::Vector3d e = points[i] - g.mean;
-              p += std::exp(log_norm[static_cast<std::size_t>(&g - base)] - 0.5 * e.dot(g.icov * e));
+              p +=
+                  std::exp(log_norm[static_cast<std::size_t>(&g - base)] - 0.5 * e.dot(g.icov * e));
               any = true;
             });
             const double ll = std::log(std::max(p, kLikelihoodFloor));
@@ -98,10 +99,12 @@ struct Cloud {  // nanoflann dataset adaptor
   std::size_t kdtree_get_point_count() const { return pts.size(); }
   double kdtree_get_pt(std::size_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
   template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
+  bool kdtree_get_bbox(B&) const {
+    return false;
+  }
 };
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>,
-                                                 Cloud, 3, std::size_t>;
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud,
+                                                 3, std::size_t>;
 
 }  // namespace
 
@@ -112,7 +115,8 @@ std::vector<std::size_t> query_indices(std::size_t n, std::size_t max_points) {
   const std::size_t m = std::min(n, std::max<std::size_t>(1, max_points));
   std::vector<std::size_t> idx(m);
   const double stride = static_cast<double>(n) / static_cast<double>(m);
-  for (std::size_t i = 0; i < m; ++i) idx[i] = static_cast<std::size_t>(static_cast<double>(i) * stride);
+  for (std::size_t i = 0; i < m; ++i)
+    idx[i] = static_cast<std::size_t>(static_cast<double>(i) * stride);
   return idx;
 }
 
@@ -124,7 +128,8 @@ double point_cloud_entropy(std::span<const Eigen::Vector3d> points, const Entrop
   Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   tree.buildIndex();
   const std::vector<std::size_t> queries = query_indices(points.size(), cfg.max_points);
-  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(cfg.neighbours) + 1, points.size());
+  const std::size_t k =
+      std::min<std::size_t>(static_cast<std::size_t>(cfg.neighbours) + 1, points.size());
   const double inv_s2 = 1.0 / (cfg.sigma_m * cfg.sigma_m);
   tbb::task_arena arena(std::max(1, cfg.num_threads));
   const double sum = arena.execute([&] {
@@ -182,8 +187,9 @@ MapQuality map_quality(std::span<const Eigen::Vector3d> points, const MapQuality
             const double det = (2.0 * std::numbers::pi * std::numbers::e * C).determinant();
             if (!(det > 0.0)) continue;
             a.entropy += 0.5 * std::log(det);
-            a.plane_variance += Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly)
-                                    .eigenvalues()(0);
+            a.plane_variance +=
+                Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly)
+                    .eigenvalues()(0);
             ++a.n;
           }
           return a;

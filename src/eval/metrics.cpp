@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/eval/metrics.hpp"
 
+#include <fmt/format.h>
+
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
-#include <fmt/format.h>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
@@ -43,11 +44,11 @@ ErrorStats statistics(const std::vector<double>& e) {
   return s;
 }
 
-Eigen::Affine3d umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3d>& y,
-                        bool with_scale) {
+Eigen::Affine3d umeyama(const std::vector<Eigen::Vector3d>& x,
+                        const std::vector<Eigen::Vector3d>& y, bool with_scale) {
   if (x.size() != y.size() || x.size() < 3) {
-    throw InvalidArgument(fmt::format("umeyama: needs >= 3 matched points, got {} and {}", x.size(),
-                                      y.size()));
+    throw InvalidArgument(
+        fmt::format("umeyama: needs >= 3 matched points, got {} and {}", x.size(), y.size()));
   }
   const double n = static_cast<double>(x.size());
   Eigen::Vector3d mx = Eigen::Vector3d::Zero(), my = Eigen::Vector3d::Zero();
@@ -82,8 +83,10 @@ std::vector<std::pair<std::size_t, std::size_t>> associate(const io::Trajectory&
   std::vector<std::pair<std::size_t, std::size_t>> out;
   if (ref.stamps.empty() || est.stamps.empty()) {
     if (ref.size() != est.size()) {
-      throw InvalidArgument(fmt::format("trajectories without stamps must have equal length "
-                                        "({} vs {})", ref.size(), est.size()));
+      throw InvalidArgument(
+          fmt::format("trajectories without stamps must have equal length "
+                      "({} vs {})",
+                      ref.size(), est.size()));
     }
     for (std::size_t i = 0; i < ref.size(); ++i) out.emplace_back(i, i);
     return out;
@@ -167,8 +170,8 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
   Eigen::Vector3d st = Eigen::Vector3d::Zero(), st2 = st, sv = st, sv2 = st;
   for (std::size_t i = 0; i < p.ref.size(); ++i) {
     const Eigen::Isometry3d E = p.ref[i].inverse() * T_ref_map * p.est[i];  // Eq. 2
-    const double pe = E.translation().norm();                              // Eq. 3
-    const double re = lie::deg(lie::rotation_angle(E.linear()));           // Eq. 4
+    const double pe = E.translation().norm();                               // Eq. 3
+    const double re = lie::deg(lie::rotation_angle(E.linear()));            // Eq. 4
     r.pos_err_m.push_back(pe);
     r.rot_err_deg.push_back(re);
     r.err_t.push_back(E.translation());
@@ -187,7 +190,7 @@ PositioningReport evaluate_positioning(const PosePairs& p, const Eigen::Isometry
   }
   const double n = std::max<std::size_t>(1, r.scans), ns = std::max<std::size_t>(1, r.successful);
   r.success_pct = 100.0 * r.successful / n;
-  r.ate_pos_m = std::sqrt(sp / n);  // Eq. 6
+  r.ate_pos_m = std::sqrt(sp / n);    // Eq. 6
   r.ate_rot_deg = std::sqrt(sr / n);  // Eq. 7
   r.ate_pos_success_m = std::sqrt(sps / ns);
   r.ate_rot_success_deg = std::sqrt(srs / ns);

@@ -76,9 +76,9 @@ class Grid {
 
  private:
   float inv_;
-  std::vector<Eigen::Vector3f> pts_;  ///< grouped by cell
-  std::vector<std::uint32_t> start_;  ///< cell c holds pts_[start_[c], start_[c + 1])
-  std::vector<std::uint32_t> cell_of_;                                ///< the cell of input point k
+  std::vector<Eigen::Vector3f> pts_;    ///< grouped by cell
+  std::vector<std::uint32_t> start_;    ///< cell c holds pts_[start_[c], start_[c + 1])
+  std::vector<std::uint32_t> cell_of_;  ///< the cell of input point k
   tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> cells_;  ///< key -> c
 };
 

@@ -107,18 +107,20 @@ std::vector<RelativeEdge> odometry_edges(const GeorefResult& r, const GeorefConf
 
 /// Gyro edges k-1 -> k: the rotation between the sweep starts, integrated from the gyro (the IMU
 /// is in the lidar frame).
-std::vector<RotationEdge> gyro_edges(const std::vector<io::ImuSample>& imu, const std::vector<double>& stamps,
-                                     double sigma_deg) {
+std::vector<RotationEdge> gyro_edges(const std::vector<io::ImuSample>& imu,
+                                     const std::vector<double>& stamps, double sigma_deg) {
   std::vector<RotationEdge> edges;
   if (imu.empty() || !(sigma_deg > 0.0)) return edges;
   for (std::size_t k = 1; k < stamps.size(); ++k) {
     if (stamps[k - 1] < imu.front().t || stamps[k] > imu.back().t) continue;  // not covered
-    edges.push_back({k - 1, k, io::integrate_gyro(imu, stamps[k - 1], stamps[k]), lie::rad(sigma_deg)});
+    edges.push_back(
+        {k - 1, k, io::integrate_gyro(imu, stamps[k - 1], stamps[k]), lie::rad(sigma_deg)});
   }
   return edges;
 }
 
-std::vector<RelativeEdge> loop_edges(const std::vector<LoopCandidate>& loops, const LoopClosureConfig& c) {
+std::vector<RelativeEdge> loop_edges(const std::vector<LoopCandidate>& loops,
+                                     const LoopClosureConfig& c) {
   Matrix6d info = Matrix6d::Zero();
   info.diagonal().head<3>().setConstant(1.0 / (c.sigma_m * c.sigma_m));
   info.diagonal().tail<3>().setConstant(1.0 / std::pow(lie::rad(c.sigma_deg), 2));
@@ -142,7 +144,8 @@ void GeorefConfig::validate() const {
   gnss_deskew.validate();
   loops.validate();
   graph.validate();
-  if (!(odometry_covariance_scale > 0.0)) throw ConfigError("georef.odometry_covariance_scale must be > 0");
+  if (!(odometry_covariance_scale > 0.0))
+    throw ConfigError("georef.odometry_covariance_scale must be > 0");
   if (!(odometry_min_sigma_m > 0.0 && odometry_min_sigma_deg > 0.0))
     throw ConfigError("georef: odometry sigma floors must be > 0");
   if (!(gnss_min_sigma_m > 0.0)) throw ConfigError("georef.gnss_min_sigma_m must be > 0");
@@ -170,14 +173,16 @@ const GeorefVariant& GeorefResult::best() const {
 
 std::vector<std::optional<Eigen::Vector3d>> gnss_sweep_translations(
     const std::vector<double>& stamps, double sweep_period_s, const std::vector<io::GnssFix>& gnss,
-    const std::vector<io::ImuSample>& imu, const GnssDeskewConfig& cfg, const GnssInsConfig& gi_cfg) {
+    const std::vector<io::ImuSample>& imu, const GnssDeskewConfig& cfg,
+    const GnssInsConfig& gi_cfg) {
   cfg.validate();
   std::vector<std::optional<Eigen::Vector3d>> out(stamps.size());
   if (gnss.empty() || stamps.empty() || cfg.max_sigma_mps == 0.0) return out;
   // The GNSS/INS attitude at each sweep start turns the world velocity into the lidar frame.
   const GnssInsTrajectory gi = gnss_ins_trajectory(stamps, gnss, imu, gi_cfg);
   for (std::size_t k = 0; k < stamps.size(); ++k) {
-    const auto v = gnss_velocity(gnss, stamps[k] + 0.5 * sweep_period_s, cfg.window_s, gi_cfg.max_gap_s);
+    const auto v =
+        gnss_velocity(gnss, stamps[k] + 0.5 * sweep_period_s, cfg.window_s, gi_cfg.max_gap_s);
     if (v && v->sigma_mps <= cfg.max_sigma_mps)
       out[k] = gi.T_world_lidar[k].linear().transpose() * v->v_world * sweep_period_s;
   }
@@ -201,10 +206,12 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::ScanSource& seq,
   std::vector<std::optional<Eigen::Vector3d>> gnss_sweep(n);
   if (!gnss.empty() && n > 1) {
     const std::vector<double> first{stamp(0), stamp(1)};
-    initial_velocity = initial_velocity_of(gnss_ins_trajectory(first, gnss, imu, georef_config.gnss_ins), first);
+    initial_velocity =
+        initial_velocity_of(gnss_ins_trajectory(first, gnss, imu, georef_config.gnss_ins), first);
     std::vector<double> stamps(n);
     for (std::size_t k = 0; k < n; ++k) stamps[k] = stamp(k);
-    gnss_sweep = gnss_sweep_translations(stamps, T, gnss, imu, georef_config.gnss_deskew, georef_config.gnss_ins);
+    gnss_sweep = gnss_sweep_translations(stamps, T, gnss, imu, georef_config.gnss_deskew,
+                                         georef_config.gnss_ins);
   }
   for (std::size_t k = 0; k < n; ++k) {
     std::optional<odometry::MotionPrior> prior;
@@ -219,7 +226,8 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::ScanSource& seq,
       constexpr int kSteps = 32;
       std::vector<Eigen::Matrix3d> profile{Eigen::Matrix3d::Identity()};
       for (int i = 1; i <= kSteps; ++i) {
-        const double a = t + config.sweep_period_s * (i - 1) / kSteps, b = t + config.sweep_period_s * i / kSteps;
+        const double a = t + config.sweep_period_s * (i - 1) / kSteps,
+                     b = t + config.sweep_period_s * i / kSteps;
         profile.push_back(profile.back() * io::integrate_gyro(imu, a, b));
       }
       if (k > 0) {
@@ -230,7 +238,8 @@ std::vector<odometry::OdometryFrame> run_odometry(const io::ScanSource& seq,
       if (prior) prior->sweep_rotations = std::move(profile);
     }
     if (const auto& t_sweep = gnss_sweep[k]) {
-      if (!prior) prior = odometry::MotionPrior{k == 0 ? Eigen::Isometry3d::Identity() : cv, cv, {}};
+      if (!prior)
+        prior = odometry::MotionPrior{k == 0 ? Eigen::Isometry3d::Identity() : cv, cv, {}};
       prior->T_start_end.translation() = *t_sweep;
     }
     frames.push_back(odo.register_frame(seq.scan(k), prior));

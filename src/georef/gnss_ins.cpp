@@ -118,10 +118,11 @@ std::optional<GnssVelocity> gnss_velocity(const std::vector<io::GnssFix>& fixes,
 }
 
 std::optional<Eigen::Vector3d> initial_velocity_of(const GnssInsTrajectory& traj,
-                                                const std::vector<double>& stamps) {
+                                                   const std::vector<double>& stamps) {
   const auto& T = traj.T_world_lidar;
   if (T.size() < 2 || stamps.size() < 2 || !(stamps[1] > stamps[0])) return std::nullopt;
-  return T[0].linear().transpose() * (T[1].translation() - T[0].translation()) / (stamps[1] - stamps[0]);
+  return T[0].linear().transpose() * (T[1].translation() - T[0].translation()) /
+         (stamps[1] - stamps[0]);
 }
 
 }  // namespace ndtkit::georef

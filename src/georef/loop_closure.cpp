@@ -13,8 +13,9 @@ namespace {
 
 /// The scans around `centre` in the centre's lidar frame (the odometry places them and deskews
 /// them), thinned to one point per submap voxel.
-std::vector<Eigen::Vector3d> submap(const io::ScanSource& seq, const std::vector<Eigen::Isometry3d>& odom,
-                                    std::size_t centre, const odometry::KissIcpConfig& filter,
+std::vector<Eigen::Vector3d> submap(const io::ScanSource& seq,
+                                    const std::vector<Eigen::Isometry3d>& odom, std::size_t centre,
+                                    const odometry::KissIcpConfig& filter,
                                     const LoopClosureConfig& cfg) {
   const std::size_t h = static_cast<std::size_t>(cfg.submap_half_width);
   const std::size_t lo = centre >= h ? centre - h : 0;
@@ -25,7 +26,8 @@ std::vector<Eigen::Vector3d> submap(const io::ScanSource& seq, const std::vector
     const Eigen::Isometry3d motion =
         k + 1 < odom.size() ? odom[k].inverse() * odom[k + 1] : odom[k - 1].inverse() * odom[k];
     const Eigen::Isometry3d T = T_c_inv * odom[k];
-    for (const Eigen::Vector3d& p : odometry::preprocess(seq.scan(k), filter, {motion, {}, 0.0}, cfg.submap_voxel_m))
+    for (const Eigen::Vector3d& p :
+         odometry::preprocess(seq.scan(k), filter, {motion, {}, 0.0}, cfg.submap_voxel_m))
       all.push_back(T * p);
   }
   return odometry::voxel_first_point(all, cfg.submap_voxel_m);
@@ -44,7 +46,8 @@ void LoopClosureConfig::validate() const {
   for (const double t : icp_thresholds_m)
     if (!(t > 0.0)) throw ConfigError("loops.icp_thresholds_m must be > 0");
   if (!(overlap_distance_m > 0.0)) throw ConfigError("loops.overlap_distance_m must be > 0");
-  if (!(min_overlap >= 0.0 && min_overlap <= 1.0)) throw ConfigError("loops.min_overlap must be in [0, 1]");
+  if (!(min_overlap >= 0.0 && min_overlap <= 1.0))
+    throw ConfigError("loops.min_overlap must be in [0, 1]");
   if (!(max_correction_m > 0.0 && max_correction_deg > 0.0))
     throw ConfigError("loops: correction bounds must be > 0");
   if (!(sigma_m > 0.0 && sigma_deg > 0.0)) throw ConfigError("loops: sigmas must be > 0");
@@ -54,9 +57,11 @@ std::vector<LoopCandidate> find_loop_candidates(const std::vector<Eigen::Vector3
                                                 const std::vector<double>& stamps,
                                                 const LoopClosureConfig& cfg) {
   cfg.validate();
-  if (positions.size() != stamps.size()) throw InvalidArgument("loop candidates: positions and stamps differ in length");
+  if (positions.size() != stamps.size())
+    throw InvalidArgument("loop candidates: positions and stamps differ in length");
   std::vector<LoopCandidate> out;
-  for (std::size_t q = 0; q < positions.size(); q += static_cast<std::size_t>(cfg.candidate_stride)) {
+  for (std::size_t q = 0; q < positions.size();
+       q += static_cast<std::size_t>(cfg.candidate_stride)) {
     double best = std::numeric_limits<double>::infinity();
     std::size_t match = 0;
     for (std::size_t m = 0; m < q; ++m) {

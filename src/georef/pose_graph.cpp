@@ -81,7 +81,8 @@ struct PositionCost {
 
 Matrix6d sqrt_information(const Matrix6d& info) {
   const Eigen::LLT<Matrix6d> llt(0.5 * (info + info.transpose()));
-  if (llt.info() != Eigen::Success) throw InvalidArgument("pose graph: an edge's information is not positive definite");
+  if (llt.info() != Eigen::Success)
+    throw InvalidArgument("pose graph: an edge's information is not positive definite");
   return llt.matrixU();  // U^T U = info, so |U e|^2 = e^T info e
 }
 
@@ -120,7 +121,8 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
     problem.AddParameterBlock(q[i].coeffs().data(), 4, &quat_manifold);
   }
   for (const RelativeEdge& e : edges) {
-    if (e.from >= n || e.to >= n) throw InvalidArgument("pose graph: an edge names a node that does not exist");
+    if (e.from >= n || e.to >= n)
+      throw InvalidArgument("pose graph: an edge names a node that does not exist");
     auto* cost = new ceres::AutoDiffCostFunction<RelativeCost, 6, 3, 4, 3, 4>(new RelativeCost{
         e.T_from_to.translation(), Eigen::Quaterniond(e.T_from_to.linear()).normalized(),
         sqrt_information(e.information)});
@@ -129,8 +131,10 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
                              p[e.to].data(), q[e.to].coeffs().data());
   }
   for (const RotationEdge& e : rotations) {
-    if (e.from >= n || e.to >= n) throw InvalidArgument("pose graph: a rotation edge names a node that does not exist");
-    if (!(e.sigma_rad > 0.0)) throw InvalidArgument("pose graph: a rotation edge's sigma must be > 0");
+    if (e.from >= n || e.to >= n)
+      throw InvalidArgument("pose graph: a rotation edge names a node that does not exist");
+    if (!(e.sigma_rad > 0.0))
+      throw InvalidArgument("pose graph: a rotation edge's sigma must be > 0");
     auto* cost = new ceres::AutoDiffCostFunction<RotationCost, 3, 4, 4>(
         new RotationCost{Eigen::Quaterniond(e.R_from_to).normalized(), 1.0 / e.sigma_rad});
     problem.AddResidualBlock(cost, nullptr, q[e.from].coeffs().data(), q[e.to].coeffs().data());
@@ -152,7 +156,8 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
     const double up = pr.sigma_up_m > 0.0 ? pr.sigma_up_m : pr.sigma_m;
     auto* cost = new ceres::AutoDiffCostFunction<PositionCost, 3, 3>(
         new PositionCost{pr.position, 1.0 / pr.sigma_m, 1.0 / up});
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(config.gnss_huber_sigmas), p[pr.node].data());
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(config.gnss_huber_sigmas),
+                             p[pr.node].data());
   }
   if (priors.empty() && n > 0) {
     problem.SetParameterBlockConstant(p[0].data());
@@ -178,7 +183,8 @@ PoseGraphResult optimize_pose_graph(const std::vector<Eigen::Isometry3d>& initia
   r.final_cost = summary.final_cost;
   r.iterations = static_cast<int>(summary.iterations.size());
   r.converged = summary.termination_type == ceres::CONVERGENCE;
-  r.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  r.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
 

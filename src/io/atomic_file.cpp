@@ -46,7 +46,8 @@ void write_file_atomic(const std::filesystem::path& path, std::span<const std::u
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string why = errno_text();
     ::unlink(tmp.c_str());
-    throw IoError(fmt::format("{}: cannot rename temporary file into place: {}", path.string(), why));
+    throw IoError(
+        fmt::format("{}: cannot rename temporary file into place: {}", path.string(), why));
   }
   // The rename is durable once the directory entry is: best effort, the file is already whole.
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";

@@ -5,13 +5,13 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <unistd.h>
 
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -24,15 +24,48 @@ namespace {
 double field_value(const pcl::PCLPointCloud2& c, const pcl::PCLPointField& f, std::size_t i) {
   const std::uint8_t* p = c.data.data() + i * c.point_step + f.offset;
   switch (f.datatype) {
-    case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
-    case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy(&v, p, 1); return v; }
-    case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-    case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case pcl::PCLPointField::FLOAT32: { float v; std::memcpy(&v, p, 4); return v; }
-    case pcl::PCLPointField::FLOAT64: { double v; std::memcpy(&v, p, 8); return v; }
-    default: return std::numeric_limits<double>::quiet_NaN();
+    case pcl::PCLPointField::INT8: {
+      std::int8_t v;
+      std::memcpy(&v, p, 1);
+      return v;
+    }
+    case pcl::PCLPointField::UINT8: {
+      std::uint8_t v;
+      std::memcpy(&v, p, 1);
+      return v;
+    }
+    case pcl::PCLPointField::INT16: {
+      std::int16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case pcl::PCLPointField::UINT16: {
+      std::uint16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case pcl::PCLPointField::INT32: {
+      std::int32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case pcl::PCLPointField::UINT32: {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case pcl::PCLPointField::FLOAT32: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case pcl::PCLPointField::FLOAT64: {
+      double v;
+      std::memcpy(&v, p, 8);
+      return v;
+    }
+    default:
+      return std::numeric_limits<double>::quiet_NaN();
   }
 }
 
@@ -151,22 +184,35 @@ void check_pcd_header(const fs::path& path) {
       return x;
     };
     if (key == "VERSION" || key == "VIEWPOINT" || key == "TYPE") continue;
-    if (key == "FIELDS") { n_fields = vals.size(); have_fields = true; }
-    else if (key == "SIZE") { for (auto& v : vals) sizes.push_back(num(v)); }
-    else if (key == "COUNT") { for (auto& v : vals) counts.push_back(num(v)); }
-    else if (key == "WIDTH" && vals.size() == 1) { width = num(vals[0]); have_width = true; }
-    else if (key == "HEIGHT" && vals.size() == 1) { height = num(vals[0]); }
-    else if (key == "POINTS" && vals.size() == 1) { points = num(vals[0]); }
-    else if (key == "DATA" && vals.size() == 1) { data = vals[0]; break; }
-    else fail("unexpected header line '" + line.substr(0, 40) + "'");
+    if (key == "FIELDS") {
+      n_fields = vals.size();
+      have_fields = true;
+    } else if (key == "SIZE") {
+      for (auto& v : vals) sizes.push_back(num(v));
+    } else if (key == "COUNT") {
+      for (auto& v : vals) counts.push_back(num(v));
+    } else if (key == "WIDTH" && vals.size() == 1) {
+      width = num(vals[0]);
+      have_width = true;
+    } else if (key == "HEIGHT" && vals.size() == 1) {
+      height = num(vals[0]);
+    } else if (key == "POINTS" && vals.size() == 1) {
+      points = num(vals[0]);
+    } else if (key == "DATA" && vals.size() == 1) {
+      data = vals[0];
+      break;
+    } else
+      fail("unexpected header line '" + line.substr(0, 40) + "'");
   }
   if (!have_fields || n_fields == 0) fail("no FIELDS line");
   if (sizes.size() != n_fields) fail("SIZE does not match FIELDS");
   if (!counts.empty() && counts.size() != n_fields) fail("COUNT does not match FIELDS");
   if (!have_width) fail("no WIDTH line");
-  if (data != "ascii" && data != "binary" && data != "binary_compressed") fail("no valid DATA line");
+  if (data != "ascii" && data != "binary" && data != "binary_compressed")
+    fail("no valid DATA line");
   if (points != width * height) fail("POINTS differs from WIDTH x HEIGHT");
-  for (std::size_t i = 0; i < n_fields; ++i) point_bytes += sizes[i] * (counts.empty() ? 1 : counts[i]);
+  for (std::size_t i = 0; i < n_fields; ++i)
+    point_bytes += sizes[i] * (counts.empty() ? 1 : counts[i]);
   const std::streamoff body = in.tellg();
   const std::uintmax_t size = fs::file_size(path);
   if (data == "binary" && size - body < points * point_bytes) {
@@ -207,8 +253,8 @@ PointCloud read_pcd(const fs::path& path, CloudReadReport* report) {
   pcl::PCLPointCloud2 c;
   pcl::PCDReader reader;
   if (reader.read(path.string(), c) < 0) {
-    throw FormatError(fmt::format("{}: not a readable PCD file (bad header or truncated data)",
-                                  path.string()));
+    throw FormatError(
+        fmt::format("{}: not a readable PCD file (bad header or truncated data)", path.string()));
   }
   return from_pcl(c, path, report);
 }
@@ -219,8 +265,8 @@ PointCloud read_ply(const fs::path& path, CloudReadReport* report) {
   pcl::PCLPointCloud2 c;
   pcl::PLYReader reader;
   if (reader.read(path.string(), c) < 0) {
-    throw FormatError(fmt::format("{}: not a readable PLY file (bad header or truncated data)",
-                                  path.string()));
+    throw FormatError(
+        fmt::format("{}: not a readable PLY file (bad header or truncated data)", path.string()));
   }
   return from_pcl(c, path, report);
 }
@@ -230,8 +276,8 @@ PointCloud read_cloud(const fs::path& path, CloudReadReport* report) {
   if (ext == ".pcd") return read_pcd(path, report);
   if (ext == ".ply") return read_ply(path, report);
   if (ext == ".bin") return read_kitti_bin(path, report);
-  throw FormatError(fmt::format("{}: unknown point cloud extension '{}' (.pcd, .ply, .bin)",
-                                path.string(), ext));
+  throw FormatError(
+      fmt::format("{}: unknown point cloud extension '{}' (.pcd, .ply, .bin)", path.string(), ext));
 }
 
 namespace {
@@ -265,8 +311,14 @@ pcl::PCLPointCloud2 to_pcl(const PointCloud& cloud) {
     std::memcpy(p, cloud.xyz[i].data(), 12);
     std::memcpy(p + 12, &cloud.intensity[i], 4);
     std::uint32_t at = 16;
-    if (cloud.has_labels()) { std::memcpy(p + at, &cloud.label[i], 4); at += 4; }
-    if (cloud.has_time()) { std::memcpy(p + at, &cloud.time[i], 4); at += 4; }
+    if (cloud.has_labels()) {
+      std::memcpy(p + at, &cloud.label[i], 4);
+      at += 4;
+    }
+    if (cloud.has_time()) {
+      std::memcpy(p + at, &cloud.time[i], 4);
+      at += 4;
+    }
     if (cloud.has_ring()) std::memcpy(p + at, &cloud.ring[i], 2);
   }
   return c;
@@ -297,10 +349,12 @@ void write_pcd(const fs::path& path, const PointCloud& cloud, PcdEncoding encodi
   write_via_temp(path, [&](const std::string& tmp) {
     pcl::PCDWriter w;
     switch (encoding) {
-      case PcdEncoding::ascii: return w.writeASCII(tmp, c, Eigen::Vector4f::Zero(),
-                                                   Eigen::Quaternionf::Identity(), 9);
-      case PcdEncoding::binary: return w.writeBinary(tmp, c);
-      case PcdEncoding::binary_compressed: return w.writeBinaryCompressed(tmp, c);
+      case PcdEncoding::ascii:
+        return w.writeASCII(tmp, c, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), 9);
+      case PcdEncoding::binary:
+        return w.writeBinary(tmp, c);
+      case PcdEncoding::binary_compressed:
+        return w.writeBinaryCompressed(tmp, c);
     }
     return -1;
   });

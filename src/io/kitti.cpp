@@ -23,9 +23,10 @@ PointCloud parse_bin(const fs::path& path, const std::vector<std::uint32_t>& lab
                      ReadReport* report) {
   const std::vector<std::uint8_t> bytes = read_file_bytes(path);
   if (bytes.size() % 16 != 0) {
-    throw FormatError(fmt::format("{}: size {} B is not a multiple of 16 B (x y z i float32): "
-                                  "truncated file",
-                                  path.string(), bytes.size()));
+    throw FormatError(
+        fmt::format("{}: size {} B is not a multiple of 16 B (x y z i float32): "
+                    "truncated file",
+                    path.string(), bytes.size()));
   }
   const std::size_t n = bytes.size() / 16;
   const bool labelled = !labels.empty();
@@ -76,9 +77,9 @@ std::vector<std::uint32_t> read_labels(const fs::path& path) {
 }
 
 void write_labels(const fs::path& path, const std::vector<std::uint32_t>& labels) {
-  write_file_atomic(path, std::span<const std::uint8_t>(
-                              reinterpret_cast<const std::uint8_t*>(labels.data()),
-                              labels.size() * 4));
+  write_file_atomic(
+      path, std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(labels.data()),
+                                          labels.size() * 4));
 }
 
 PointCloud read_labelled_scan(const fs::path& bin, const fs::path& label, ReadReport* report) {
@@ -135,8 +136,8 @@ std::vector<Eigen::Isometry3d> read_kitti_poses(const fs::path& path) {
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (blank(lines[i])) continue;
     if (!detail::parse_doubles(lines[i], v) || v.size() != 12) {
-      throw FormatError(fmt::format("{}:{}: expected 12 numbers (row-major 3x4 pose)",
-                                    path.string(), i + 1));
+      throw FormatError(
+          fmt::format("{}:{}: expected 12 numbers (row-major 3x4 pose)", path.string(), i + 1));
     }
     if (!std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
       throw FormatError(fmt::format("{}:{}: non-finite value in pose", path.string(), i + 1));
@@ -215,8 +216,8 @@ KittiSequence::KittiSequence(fs::path dir) : dir_(std::move(dir)) {
   if (fs::exists(dir_ / "times.txt")) {
     times_ = read_kitti_times(dir_ / "times.txt");
     if (times_.size() != scans_.size()) {
-      throw FormatError(fmt::format("{}: {} timestamps for {} scans",
-                                    (dir_ / "times.txt").string(), times_.size(), scans_.size()));
+      throw FormatError(fmt::format("{}: {} timestamps for {} scans", (dir_ / "times.txt").string(),
+                                    times_.size(), scans_.size()));
     }
   }
 }
@@ -234,7 +235,8 @@ std::optional<double> KittiSequence::recorded_stamp(std::size_t i) const {
 
 namespace {
 
-fs::path side_file(const fs::path& dir, const std::string& name, Need need, const std::string& what) {
+fs::path side_file(const fs::path& dir, const std::string& name, Need need,
+                   const std::string& what) {
   const fs::path file = dir / name;
   if (need == Need::required && !fs::exists(file)) {
     throw IoError(fmt::format("{} does not exist (the sequence's {})", file.string(), what));
@@ -256,10 +258,10 @@ std::vector<ImuSample> KittiSequence::imu(Need need) const {
 PointCloud KittiSequence::scan(std::size_t i, ReadReport* report) const {
   const fs::path& bin = scans_.at(i);
   ReadReport rep;
-  PointCloud c = has_labels_ ? read_labelled_scan(
-                                   bin, dir_ / "labels" / bin.filename().replace_extension(".label"),
-                                   &rep)
-                             : read_kitti_bin(bin, &rep);
+  PointCloud c = has_labels_
+                     ? read_labelled_scan(
+                           bin, dir_ / "labels" / bin.filename().replace_extension(".label"), &rep)
+                     : read_kitti_bin(bin, &rep);
   if (report) *report = rep;
   c.frame = "lidar";
   if (has_point_times_) {
@@ -287,7 +289,8 @@ std::vector<std::size_t> parse_frame_range(const std::string& spec, std::size_t 
     if (!tok.empty()) {
       const auto [p, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
       if (ec != std::errc() || p != tok.data() + tok.size() || v < 0) {
-        throw InvalidArgument(fmt::format("frames '{}': '{}' is not a non-negative integer", spec, tok));
+        throw InvalidArgument(
+            fmt::format("frames '{}': '{}' is not a non-negative integer", spec, tok));
       }
     }
     parts.push_back(v);

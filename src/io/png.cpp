@@ -9,7 +9,8 @@
 
 namespace ndtkit::io {
 
-void write_png_rgb(const std::filesystem::path& png, int W, int H, std::span<const std::uint8_t> img) {
+void write_png_rgb(const std::filesystem::path& png, int W, int H,
+                   std::span<const std::uint8_t> img) {
   if (W <= 0 || H <= 0 || img.size() != static_cast<std::size_t>(W) * H * 3) {
     throw InvalidArgument(png.string() + ": image size does not match its pixels");
   }

@@ -8,7 +8,9 @@
 
 namespace ndtkit::io {
 
-std::string ScanSource::scan_name(std::size_t i) const { return fmt::format("{} scan {}", name(), i); }
+std::string ScanSource::scan_name(std::size_t i) const {
+  return fmt::format("{} scan {}", name(), i);
+}
 
 double ScanSource::stamp(std::size_t i) const {
   const std::optional<double> t = recorded_stamp(i);
@@ -45,7 +47,8 @@ WithPoses::WithPoses(std::shared_ptr<const ScanSource> base,
 }
 
 std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw IoError(fmt::format("{} does not exist", path.string()));
+  if (!std::filesystem::exists(path))
+    throw IoError(fmt::format("{} does not exist", path.string()));
   return std::make_unique<KittiSequence>(path);
 }
 

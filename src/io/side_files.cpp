@@ -58,10 +58,11 @@ std::vector<GnssFix> read_gnss(const fs::path& path) {
 }
 
 std::vector<ImuSample> read_imu(const fs::path& path) {
-  return read_rows<ImuSample>(path, "t ax ay az gx gy gz", [](std::istringstream& ls, ImuSample& s) {
-    return static_cast<bool>(ls >> s.t >> s.accel.x() >> s.accel.y() >> s.accel.z() >>
-                             s.gyro.x() >> s.gyro.y() >> s.gyro.z());
-  });
+  return read_rows<ImuSample>(
+      path, "t ax ay az gx gy gz", [](std::istringstream& ls, ImuSample& s) {
+        return static_cast<bool>(ls >> s.t >> s.accel.x() >> s.accel.y() >> s.accel.z() >>
+                                 s.gyro.x() >> s.gyro.y() >> s.gyro.z());
+      });
 }
 
 std::optional<GnssFix> nearest_fix(const std::vector<GnssFix>& fixes, double t, double max_dt_s) {

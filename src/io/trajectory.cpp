@@ -24,11 +24,12 @@ Trajectory read_tum(const fs::path& path) {
     const auto first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
     if (!detail::parse_doubles(line, v) || v.size() != 8) {
-      throw FormatError(fmt::format("{}:{}: expected 8 numbers 't tx ty tz qx qy qz qw'",
-                                    path.string(), ln));
+      throw FormatError(
+          fmt::format("{}:{}: expected 8 numbers 't tx ty tz qx qy qz qw'", path.string(), ln));
     }
     for (double x : v)
-      if (!std::isfinite(x)) throw FormatError(fmt::format("{}:{}: non-finite value", path.string(), ln));
+      if (!std::isfinite(x))
+        throw FormatError(fmt::format("{}:{}: non-finite value", path.string(), ln));
     const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     const double qn = q.norm();
     if (std::abs(qn - 1.0) > 1e-3) {
@@ -45,11 +46,11 @@ Trajectory read_tum(const fs::path& path) {
 
 void write_tum(const fs::path& path, const Trajectory& traj) {
   if (traj.stamps.size() != traj.poses.size()) {
-    throw InvalidArgument(fmt::format("{}: TUM needs one stamp per pose ({} vs {})",
-                                      path.string(), traj.stamps.size(), traj.poses.size()));
+    throw InvalidArgument(fmt::format("{}: TUM needs one stamp per pose ({} vs {})", path.string(),
+                                      traj.stamps.size(), traj.poses.size()));
   }
-  std::string s = fmt::format("# T_{}_{}: timestamp tx ty tz qx qy qz qw\n", traj.frame,
-                              traj.child_frame);
+  std::string s =
+      fmt::format("# T_{}_{}: timestamp tx ty tz qx qy qz qw\n", traj.frame, traj.child_frame);
   for (std::size_t i = 0; i < traj.size(); ++i) {
     const Eigen::Quaterniond q(traj.poses[i].linear());
     const Eigen::Vector3d t = traj.poses[i].translation();

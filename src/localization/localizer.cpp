@@ -48,19 +48,23 @@ void LocalizerConfig::validate() const {
   }
 }
 
-
 Localizer::Localizer(const registration::NdtTarget& map, LocalizerConfig config,
                      registration::RegistrationSettings settings, registration::SourceConfig source,
                      map::NdtMapConfig source_cells)
-    : map_(&map), cfg_(std::move(config)), settings_(settings), source_(source),
-      source_cells_(source_cells), velocity_(cfg_.velocity_gain) {
+    : map_(&map),
+      cfg_(std::move(config)),
+      settings_(settings),
+      source_(source),
+      source_cells_(source_cells),
+      velocity_(cfg_.velocity_gain) {
   cfg_.validate();
   settings_.validate();
   source_.validate();
 }
 
 void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
-                      const std::optional<Eigen::Isometry3d>& motion_per_scan, double scan_period_s) {
+                      const std::optional<Eigen::Isometry3d>& motion_per_scan,
+                      double scan_period_s) {
   // The first step() positions the scan at `stamp` itself: start one period earlier so that the
   // prediction lands there.
   velocity_ = SmoothedVelocity(cfg_.velocity_gain);
@@ -298,8 +302,8 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   T_ = est.T_map_lidar;
   stamp_ = stamp;
   ++steps_;
-  est.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start)
-                    .count();
+  est.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
   return est;
 }
 

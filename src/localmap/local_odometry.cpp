@@ -46,7 +46,9 @@ std::variant<SlidingWindowMap, KeyframeSubmaps> make_map(const LocalOdometryConf
 }  // namespace
 
 LocalNdtOdometry::LocalNdtOdometry(LocalOdometryConfig config)
-    : config_((config.validate(), config)), map_(make_map(config_)), velocity_(config_.velocity_gain) {}
+    : config_((config.validate(), config)),
+      map_(make_map(config_)),
+      velocity_(config_.velocity_gain) {}
 
 const map::NdtMap& LocalNdtOdometry::local_map() {
   if (auto* w = std::get_if<SlidingWindowMap>(&map_)) return w->map();
@@ -84,7 +86,8 @@ LocalOdometryStep LocalNdtOdometry::step(const PointCloud& raw,
     out.rejected = r.rejected;
     out.T_odom_lidar = r.T;
     // A rejected scan keeps the velocity (unless there is none yet).
-    if (!out.rejected || !velocity_.known()) velocity_.update(poses_.back().inverse() * out.T_odom_lidar);
+    if (!out.rejected || !velocity_.known())
+      velocity_.update(poses_.back().inverse() * out.T_odom_lidar);
   } else if (T_prev_curr) {
     velocity_.update(*T_prev_curr);
   }

@@ -13,7 +13,8 @@ namespace ndtkit::map {
 PointCloud without_transient(const PointCloud& scan) {
   if (!scan.has_labels()) return scan;
   std::vector<std::uint8_t> keep(scan.size());
-  for (std::size_t i = 0; i < scan.size(); ++i) keep[i] = !semantic_kitti::is_transient(Label::semantic(scan.label[i]));
+  for (std::size_t i = 0; i < scan.size(); ++i)
+    keep[i] = !semantic_kitti::is_transient(Label::semantic(scan.label[i]));
   return select(scan, keep);
 }
 
@@ -40,7 +41,8 @@ PointCloud load_map_scan(const io::ScanSource& seq, std::size_t f, const ScanFil
   for (std::size_t i = 0; i < scan.size(); ++i) {
     const Eigen::Vector3d p = scan.xyz[i].cast<double>();
     if (p.squaredNorm() < min_r2) continue;
-    if (labels && filter.drop_transient && semantic_kitti::is_transient(Label::semantic(scan.label[i]))) {
+    if (labels && filter.drop_transient &&
+        semantic_kitti::is_transient(Label::semantic(scan.label[i]))) {
       continue;
     }
     out.xyz.push_back((T * p).cast<float>());

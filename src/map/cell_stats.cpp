@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/map/cell_stats.hpp"
 
-#include "ndtkit/core/error.hpp"
-
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+
+#include "ndtkit/core/error.hpp"
 
 namespace ndtkit::map {
 
@@ -29,14 +29,15 @@ void CellStats::merge(const CellStats& other) {
   const double m = count, n = other.count, mn = m + n;
   const Eigen::Vector3d d = mean - other.mean;
   scatter += other.scatter + (m * n / mn) * d * d.transpose();  // Eq. 2
-  mean = (m * mean + n * other.mean) / mn;                       // Eq. 1
+  mean = (m * mean + n * other.mean) / mn;                      // Eq. 1
   intensity_mean = (m * intensity_mean + n * other.intensity_mean) / mn;
   count += other.count;
 }
 
 void CellStats::subtract(const CellStats& part) {
   if (part.count == 0) return;
-  if (part.count > count) throw InvalidArgument("CellStats::subtract: the part is larger than the cell");
+  if (part.count > count)
+    throw InvalidArgument("CellStats::subtract: the part is larger than the cell");
   if (part.count == count) {
     *this = CellStats{};
     return;
@@ -44,7 +45,7 @@ void CellStats::subtract(const CellStats& part) {
   const double n = count, m = part.count, r = n - m;
   const Eigen::Vector3d rest_mean = (n * mean - m * part.mean) / r;  // Eq. 1 solved for T_rest
   const Eigen::Vector3d d = rest_mean - part.mean;
-  scatter -= part.scatter + (r * m / n) * d * d.transpose();        // Eq. 2 solved for S_rest
+  scatter -= part.scatter + (r * m / n) * d * d.transpose();  // Eq. 2 solved for S_rest
   intensity_mean = (n * intensity_mean - m * part.intensity_mean) / r;
   mean = rest_mean;
   count -= part.count;

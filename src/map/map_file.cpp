@@ -61,8 +61,8 @@ std::uint32_t header_crc(const std::uint8_t* file, std::size_t header_bytes,
 void write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
   const MapFileInfo& info = content.info;
   if (info.frame.size() > kMaxFrameLength) {
-    throw InvalidArgument(fmt::format("{}: frame name longer than {} bytes", path.string(),
-                                      kMaxFrameLength));
+    throw InvalidArgument(
+        fmt::format("{}: frame name longer than {} bytes", path.string(), kMaxFrameLength));
   }
   const std::uint32_t cb = cell_bytes(info.type);
   const std::size_t frame_len = info.frame.size();
@@ -145,9 +145,10 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   if (!(info.cell_size_m > 0.0) || !std::isfinite(info.cell_size_m)) fail("invalid cell size");
   const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
   if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {
-    fail(fmt::format("size {} B does not match {} cells of {} B (expected {} B): truncated or "
-                     "trailing data",
-                     in.size(), info.cells, info.cell_bytes, expected));
+    fail(
+        fmt::format("size {} B does not match {} cells of {} B (expected {} B): truncated or "
+                    "trailing data",
+                    in.size(), info.cells, info.cell_bytes, expected));
   }
   if (crc(in.data() + payload_at, in.size() - payload_at) != get<std::uint32_t>(in, 72)) {
     fail("cell data checksum mismatch (corrupted file)");
@@ -156,8 +157,8 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   content.cells.resize(info.cells);
   std::size_t at = payload_at;
   for (StoredCell& c : content.cells) {
-    c.mean = info.origin + Eigen::Vector3d(get<float>(in, at), get<float>(in, at + 4),
-                                           get<float>(in, at + 8));
+    c.mean = info.origin +
+             Eigen::Vector3d(get<float>(in, at), get<float>(in, at + 4), get<float>(in, at + 8));
     c.intensity = get<float>(in, at + 12);
     for (int k = 0; k < 6; ++k) c.cov[k] = get<float>(in, at + 16 + 4 * k);
     c.count = get<std::uint32_t>(in, at + 40);

@@ -14,8 +14,9 @@ void NdtMapConfig::validate() const {
     throw ConfigError(fmt::format("cell_size_m: must be a positive number, got {}", cell_size_m));
   }
   if (min_points_per_cell < 3) {
-    throw ConfigError(fmt::format(
-        "min_points_per_cell: must be >= 3 for a full-rank covariance, got {}", min_points_per_cell));
+    throw ConfigError(
+        fmt::format("min_points_per_cell: must be >= 3 for a full-rank covariance, got {}",
+                    min_points_per_cell));
   }
   if (!(min_eigen_ratio > 0.0 && min_eigen_ratio <= 1.0)) {
     throw ConfigError(fmt::format("min_eigen_ratio: must be in (0, 1], got {}", min_eigen_ratio));
@@ -26,8 +27,7 @@ void NdtMapConfig::validate() const {
   }
 }
 
-NdtMap::NdtMap(NdtMapConfig config, std::string frame)
-    : config_(config), frame_(std::move(frame)) {
+NdtMap::NdtMap(NdtMapConfig config, std::string frame) : config_(config), frame_(std::move(frame)) {
   config_.validate();
   inv_cell_ = 1.0 / config_.cell_size_m;
 }
@@ -98,11 +98,13 @@ void NdtMap::subtract(const NdtMap& part) {
 }
 
 void NdtMap::subtract(std::span<const std::uint64_t> keys, std::span<const CellStats> part) {
-  if (keys.size() != part.size()) throw InvalidArgument("NDT map subtract: keys and cells differ in number");
+  if (keys.size() != part.size())
+    throw InvalidArgument("NDT map subtract: keys and cells differ in number");
   last_key_ = ~std::uint64_t{0};  // cells move below
   for (std::size_t j = 0; j < part.size(); ++j) {
     const auto it = index_.find(keys[j]);
-    if (it == index_.end()) throw InvalidArgument("NDT map subtract: a voxel of the part is not in the map");
+    if (it == index_.end())
+      throw InvalidArgument("NDT map subtract: a voxel of the part is not in the map");
     const std::uint32_t i = it->second;
     cells_[i].subtract(part[j]);
     if (cells_[i].count > 0) continue;

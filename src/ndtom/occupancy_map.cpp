@@ -1,14 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ndtkit/ndtom/occupancy_map.hpp"
 
-#include "ndtkit/map/map_file.hpp"
-
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/map/map_file.hpp"
 #include "ndtkit/ndtom/sensor_model.hpp"
 #include "ndtkit/ndtom/traversal.hpp"
 
@@ -55,9 +54,7 @@ NdtOmMap::NdtOmMap(NdtOmConfig config) : config_(config) {
   clamp_min_ = static_cast<float>(-config_.clamp_logodds);
 }
 
-void NdtOmMap::clear_cache() {
-  cache_.assign(kCacheSize, {~std::uint64_t{0}, 0});
-}
+void NdtOmMap::clear_cache() { cache_.assign(kCacheSize, {~std::uint64_t{0}, 0}); }
 
 std::uint32_t NdtOmMap::lookup(std::uint64_t key) {
   auto& slot = cache_[VoxelKeyHash{}(key) & (kCacheSize - 1)];
@@ -90,8 +87,10 @@ void NdtOmMap::begin_dense_blocks(const Eigen::Vector3d& origin) {
     dense_.active = false;
     return;
   }
-  const VoxelCoord lo(lo_voxel.x() >> kBlockBits, lo_voxel.y() >> kBlockBits, lo_voxel.z() >> kBlockBits);
-  const VoxelCoord hi(hi_voxel.x() >> kBlockBits, hi_voxel.y() >> kBlockBits, hi_voxel.z() >> kBlockBits);
+  const VoxelCoord lo(lo_voxel.x() >> kBlockBits, lo_voxel.y() >> kBlockBits,
+                      lo_voxel.z() >> kBlockBits);
+  const VoxelCoord hi(hi_voxel.x() >> kBlockBits, hi_voxel.y() >> kBlockBits,
+                      hi_voxel.z() >> kBlockBits);
   const VoxelCoord n = hi - lo + VoxelCoord::Ones();
   const double count = static_cast<double>(n.x()) * n.y() * n.z();
   if (count > static_cast<double>(kMaxDenseSlots)) {
@@ -104,12 +103,15 @@ void NdtOmMap::begin_dense_blocks(const Eigen::Vector3d& origin) {
   next.assign(static_cast<std::size_t>(count), kNoBlock);
   if (dense_.active) {
     const VoxelCoord a = lo.cwiseMax(dense_.lo);
-    const VoxelCoord b = hi.cwiseMin(dense_.lo + VoxelCoord(dense_.nx - 1, dense_.ny - 1, dense_.nz - 1));
+    const VoxelCoord b =
+        hi.cwiseMin(dense_.lo + VoxelCoord(dense_.nx - 1, dense_.ny - 1, dense_.nz - 1));
     for (int z = a.z(); z <= b.z(); ++z) {
       for (int y = a.y(); y <= b.y(); ++y) {
         if (a.x() > b.x()) break;
-        const std::uint32_t* from = &dense_.slots[dense_slot(VoxelCoord(a.x(), y, z) - dense_.lo, dense_.nx, dense_.ny)];
-        std::copy(from, from + (b.x() - a.x() + 1), &next[dense_slot(VoxelCoord(a.x(), y, z) - lo, n.x(), n.y())]);
+        const std::uint32_t* from =
+            &dense_.slots[dense_slot(VoxelCoord(a.x(), y, z) - dense_.lo, dense_.nx, dense_.ny)];
+        std::copy(from, from + (b.x() - a.x() + 1),
+                  &next[dense_slot(VoxelCoord(a.x(), y, z) - lo, n.x(), n.y())]);
       }
     }
   }
@@ -228,7 +230,8 @@ void NdtOmMap::build_scan_cells(std::span<const Eigen::Vector3d> points,
       // voxel: a small direct-mapped cache answers most lookups before the hash index.
       auto& slot = recent[(key ^ (key >> 21) ^ (key >> 42)) & (kRecent - 1)];
       if (slot.first != key) {
-        const auto [it, inserted] = cell_index.try_emplace(key, static_cast<std::uint32_t>(cells.size()));
+        const auto [it, inserted] =
+            cell_index.try_emplace(key, static_cast<std::uint32_t>(cells.size()));
         if (inserted) cells.push_back({c});
         slot = {key, it->second};
       }
@@ -286,7 +289,8 @@ void NdtOmMap::cast_rays(std::span<const Eigen::Vector3d> points, const Eigen::V
     std::size_t visits = 0;
     traverse_segment(origin, z, inv_res_, [&](const VoxelCoord& c, int axis) {
       // The block changes only when the stepped coordinate wraps around the block edge.
-      const int local = (c.x() & m) | ((c.y() & m) << kBlockBits) | ((c.z() & m) << (2 * kBlockBits));
+      const int local =
+          (c.x() & m) | ((c.y() & m) << kBlockBits) | ((c.z() & m) << (2 * kBlockBits));
       if (axis < 0 || (c[axis] & m) == (dir[axis] > 0 ? 0 : m)) {
         const VoxelCoord bc(c.x() >> kBlockBits, c.y() >> kBlockBits, c.z() >> kBlockBits);
         b = &block_at(bc);
@@ -340,7 +344,8 @@ void NdtOmMap::seed(const map::CellStats& stats, float logodds) {
   if (!voxel_in_range(bc)) return;
   Block& b = block_at(bc);
   b.observed |= std::uint64_t{1} << i;
-  b.logodds[i] = static_cast<float>(std::clamp<double>(logodds, -config_.clamp_logodds, config_.clamp_logodds));
+  b.logodds[i] = static_cast<float>(
+      std::clamp<double>(logodds, -config_.clamp_logodds, config_.clamp_logodds));
   drop_gaussian(b, i);
   if (stats.count > 0) merge_gaussian(b, i, stats);
 }
@@ -424,7 +429,8 @@ std::size_t NdtOmMap::scratch_bytes() const {
 }
 
 std::size_t NdtOmMap::memory_bytes() const {
-  std::size_t bytes = blocks_.capacity() * sizeof(Block) + block_keys_.capacity() * sizeof(std::uint64_t);
+  std::size_t bytes =
+      blocks_.capacity() * sizeof(Block) + block_keys_.capacity() * sizeof(std::uint64_t);
   for (const Block& b : blocks_) {
     if (b.gaussians.capacity() > 0) bytes += b.gaussians.capacity() * sizeof(Gaussian) + 16;
   }

@@ -4,7 +4,6 @@
 #include <chrono>
 
 #include "ndtkit/core/error.hpp"
-
 #include "ndtkit/registration/align.hpp"
 
 namespace ndtkit::ndtom {
@@ -18,7 +17,8 @@ registration::NdtTarget make_local_target(const NdtOmMap& map, const Eigen::Vect
     if (!c.occupied() || c.count < min_points) return;
     if ((c.mean.head<2>() - center.head<2>()).squaredNorm() > r2) return;
     registration::Gaussian g;
-    if (registration::make_gaussian(c.mean, c.cov, min_eigen_ratio, static_cast<std::uint32_t>(c.count), 0, g)) {
+    if (registration::make_gaussian(c.mean, c.cov, min_eigen_ratio,
+                                    static_cast<std::uint32_t>(c.count), 0, g)) {
       cells.push_back(g);
     }
   });
@@ -34,12 +34,14 @@ void NdtOmTracker::relocalize(const Eigen::Isometry3d& T_map_lidar_last) {
   poses_.back() = T_map_lidar_last;
 }
 
-TrackedScan NdtOmTracker::track(const PointCloud& raw, const std::optional<Eigen::Isometry3d>& T_prev_curr) {
+TrackedScan NdtOmTracker::track(const PointCloud& raw,
+                                const std::optional<Eigen::Isometry3d>& T_prev_curr) {
   using Clock = std::chrono::steady_clock;
   TrackedScan out;
   const Eigen::Isometry3d motion = T_prev_curr ? *T_prev_curr : velocity_.motion();
   // The motion over one sweep, at the same velocity.
-  const double sweep = config_.scan_interval_s > 0 ? config_.sweep_period_s / config_.scan_interval_s : 0.0;
+  const double sweep =
+      config_.scan_interval_s > 0 ? config_.sweep_period_s / config_.scan_interval_s : 0.0;
   PointCloud scan = raw;
   if (config_.sweep_period_s > 0) {
     deskew(scan, lie::se3_exp(sweep * lie::se3_log(motion)), config_.sweep_period_s,
@@ -59,7 +61,8 @@ TrackedScan NdtOmTracker::track(const PointCloud& raw, const std::optional<Eigen
     out.registration = r.result;
     out.rejected = r.rejected;
     out.T_map_lidar = r.T;
-    if (!out.rejected || !velocity_.known()) velocity_.update(poses_.back().inverse() * out.T_map_lidar);
+    if (!out.rejected || !velocity_.known())
+      velocity_.update(poses_.back().inverse() * out.T_map_lidar);
     out.register_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   }
   const auto t1 = Clock::now();

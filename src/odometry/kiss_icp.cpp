@@ -65,7 +65,8 @@ namespace {
 
 /// T_start_u: constant twist xi (a screw: an arc in a turn), the rotation from the profile if
 /// there is one.
-Eigen::Isometry3d sweep_pose(const lie::Vec6& xi, const std::vector<Eigen::Matrix3d>& rotations, double v) {
+Eigen::Isometry3d sweep_pose(const lie::Vec6& xi, const std::vector<Eigen::Matrix3d>& rotations,
+                             double v) {
   Eigen::Isometry3d T = lie::se3_exp(xi * v);
   if (rotations.size() < 2) return T;
   const double x = std::clamp(v, 0.0, 1.0) * double(rotations.size() - 1);
@@ -87,7 +88,8 @@ std::vector<Eigen::Isometry3d> Deskew::table(int steps) const {
   const lie::Vec6 xi = lie::se3_log(T_start_end);
   const Eigen::Isometry3d T_ref_inv = sweep_pose(xi, rotations, reference).inverse();
   std::vector<Eigen::Isometry3d> out(static_cast<std::size_t>(steps) + 1);
-  for (int i = 0; i <= steps; ++i) out[i] = T_ref_inv * sweep_pose(xi, rotations, double(i) / steps);
+  for (int i = 0; i <= steps; ++i)
+    out[i] = T_ref_inv * sweep_pose(xi, rotations, double(i) / steps);
   return out;
 }
 
@@ -101,7 +103,8 @@ std::vector<Eigen::Vector3d> preprocess(const PointCloud& scan, const KissIcpCon
   if (deskew) {
     table = deskew_in.table(kDeskewSteps);
   }
-  const double r2_min = cfg.min_range_m * cfg.min_range_m, r2_max = cfg.max_range_m * cfg.max_range_m;
+  const double r2_min = cfg.min_range_m * cfg.min_range_m,
+               r2_max = cfg.max_range_m * cfg.max_range_m;
   const bool thin = voxel_m > 0.0;
   const double inv = thin ? 1.0 / voxel_m : 0.0;
   tsl::robin_set<std::uint64_t, VoxelKeyHash> seen;
@@ -225,7 +228,8 @@ MotionPrior gyro_prior(const Eigen::Isometry3d& cv, const Eigen::Matrix3d& R_pre
   return p;
 }
 
-OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optional<MotionPrior>& prior) {
+OdometryFrame KissIcp::register_frame(const PointCloud& scan,
+                                      const std::optional<MotionPrior>& prior) {
   const auto t0 = std::chrono::steady_clock::now();
   const Eigen::Isometry3d last = poses_.empty() ? Eigen::Isometry3d::Identity() : poses_.back();
   // Constant velocity (§III-A): the last motion predicts this one and deskews its sweep (frame
@@ -236,15 +240,19 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optiona
   // error back into the next velocity (an along-track oscillation on weakly constrained roads).
   const bool deskew = config_.deskew && scan.has_time();
   const Eigen::Isometry3d half =
-      deskew ? Deskew{sweep, prior ? prior->sweep_rotations : std::vector<Eigen::Matrix3d>{}, 0.0}.at(0.5)
-             : Eigen::Isometry3d::Identity();
+      deskew
+          ? Deskew{sweep, prior ? prior->sweep_rotations : std::vector<Eigen::Matrix3d>{}, 0.0}.at(
+                0.5)
+          : Eigen::Isometry3d::Identity();
   // A prior's motion is sweep start to sweep start; the poses are mid-sweep. Where the turn
   // rate changes within a sweep (a turn begins) the two differ by half a sweep's rotation.
-  const Eigen::Isometry3d delta = prior ? last_half_.inverse() * prior->T_prev_curr * half : prediction();
+  const Eigen::Isometry3d delta =
+      prior ? last_half_.inverse() * prior->T_prev_curr * half : prediction();
   // Mid-sweep poses; the first scan's sweep start is the odometry frame's origin.
   const Eigen::Isometry3d guess = poses_.empty() ? half : last * delta;
   const double v = config_.voxel();
-  Deskew dk{sweep, prior ? prior->sweep_rotations : std::vector<Eigen::Matrix3d>{}, deskew ? 0.5 : 0.0};
+  Deskew dk{sweep, prior ? prior->sweep_rotations : std::vector<Eigen::Matrix3d>{},
+            deskew ? 0.5 : 0.0};
   const std::vector<Eigen::Vector3d> frame = preprocess(scan, config_, dk, 0.5 * v);
   const std::vector<Eigen::Vector3d> source = voxel_first_point(frame, 1.5 * v);
 
@@ -257,7 +265,8 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optiona
   if (!map_.empty()) {
     const IcpResult icp = align_points(source, map_, guess, out.threshold_m, config_);
     T = icp.T;
-    out.registration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    out.registration_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
     out.iterations = icp.iterations;
     out.correspondences = icp.correspondences;
     if (icp.correspondences > 6) {
@@ -291,7 +300,8 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan, const std::optiona
   last_half_ = half;
   out.T_odom_lidar = T * half.inverse();  // back to the sweep start
   out.map_points = map_.num_points();
-  out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  out.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 

@@ -23,7 +23,8 @@ void VoxelHashMap::add(std::span<const Eigen::Vector3d> points_map, std::uint32_
   for (const Eigen::Vector3d& p : points_map) {
     const VoxelCoord c = voxel_coord(p, inv_voxel_);
     if (!voxel_in_range(c)) continue;
-    const auto [it, inserted] = index_.try_emplace(pack_voxel(c), static_cast<std::uint32_t>(keys_.size()));
+    const auto [it, inserted] =
+        index_.try_emplace(pack_voxel(c), static_cast<std::uint32_t>(keys_.size()));
     if (inserted) {
       keys_.push_back(it->first);
       counts_.push_back(0);
@@ -39,7 +40,8 @@ void VoxelHashMap::add(std::span<const Eigen::Vector3d> points_map, std::uint32_
     const Eigen::Vector3f pf = p.cast<float>();
     const Eigen::Vector3f* pts = block(b);
     bool far = true;
-    for (std::uint8_t i = 0; i < counts_[b] && far; ++i) far = (pts[i] - pf).squaredNorm() >= min_spacing2_;
+    for (std::uint8_t i = 0; i < counts_[b] && far; ++i)
+      far = (pts[i] - pf).squaredNorm() >= min_spacing2_;
     if (far) block(b)[counts_[b]++] = pf;
   }
 }

@@ -125,7 +125,7 @@ template <bool kGs>
           BW[i][j] = Bv[kSym[i][0]] * W[0][j] + Bv[kSym[i][1]] * W[1][j] + Bv[kSym[i][2]] * W[2][j];
         }
       }
-      const double a = -0.5 * d2 * coef[p];  // df/ds
+      const double a = -0.5 * d2 * coef[p];                    // df/ds
       const double ac = (-0.5 * d2 * outer[p]) * (-0.5 * d2);  // = a (-d2/2) where outer = coef
       const double br2 = 2.0 * (b[0] * r[0] + b[1] * r[1] + b[2] * r[2]);
 #pragma GCC unroll 6

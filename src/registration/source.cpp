@@ -79,7 +79,8 @@ ClassMaps part_maps(const PointCloud& scan, std::size_t begin, std::size_t end, 
   return out;
 }
 
-/// Merges `part` into `into`, both in class order (seed 003 Eq. 1-2, exact up to rounding).
+/// Merges `part` into `into`, both in class order (Saarinen et al. (IROS 2013) Eq. 1-2, exact up to
+/// rounding).
 void merge_into(ClassMaps& into, ClassMaps&& part) {
   for (auto& [cls, m] : part) {
     auto it = std::lower_bound(into.begin(), into.end(), cls,

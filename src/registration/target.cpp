@@ -149,7 +149,8 @@ NdtTarget make_target(const map::MapFileContent& content) {
   for (const map::StoredCell& c : content.cells) {
     if (c.count < content.info.min_points_per_cell) continue;
     Gaussian g;
-    if (make_gaussian(c.mean, map::unpack_cov(c.cov), content.info.min_eigen_ratio, c.count, c.label, g)) {
+    if (make_gaussian(c.mean, map::unpack_cov(c.cov), content.info.min_eigen_ratio, c.count,
+                      c.label, g)) {
       cells.push_back(g);
     }
   }

@@ -45,9 +45,12 @@ void RegistrationSettings::validate() const {
 
 const char* to_string(ClassMatch m) {
   switch (m) {
-    case ClassMatch::off: return "off";
-    case ClassMatch::hard: return "hard";
-    case ClassMatch::soft: break;
+    case ClassMatch::off:
+      return "off";
+    case ClassMatch::hard:
+      return "hard";
+    case ClassMatch::soft:
+      break;
   }
   return "soft";
 }
@@ -73,10 +76,14 @@ D2dMatch d2d_match_from_string(const std::string& s) {
 
 const char* to_string(StopReason r) {
   switch (r) {
-    case StopReason::converged: return "converged";
-    case StopReason::max_iterations: return "max_iterations";
-    case StopReason::no_correspondences: return "no_correspondences";
-    case StopReason::line_search_failed: return "line_search_failed";
+    case StopReason::converged:
+      return "converged";
+    case StopReason::max_iterations:
+      return "max_iterations";
+    case StopReason::no_correspondences:
+      return "no_correspondences";
+    case StopReason::line_search_failed:
+      return "line_search_failed";
   }
   return "unknown";
 }

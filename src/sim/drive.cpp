@@ -27,8 +27,8 @@ std::string number(double v) { return fmt::format("{}", v); }
 void write_gnss(const fs::path& path, const std::vector<GnssFix>& fixes, const char* what) {
   std::string s = fmt::format("# {} GNSS solution, world frame: t_s x_m y_m z_m sigma_m\n", what);
   for (const GnssFix& f : fixes) {
-    s += fmt::format("{} {} {} {} {}\n", number(f.t), number(f.position.x()), number(f.position.y()),
-                     number(f.position.z()), number(f.sigma_m));
+    s += fmt::format("{} {} {} {} {}\n", number(f.t), number(f.position.x()),
+                     number(f.position.y()), number(f.position.z()), number(f.sigma_m));
   }
   io::write_file_atomic(path, s);
 }
@@ -45,7 +45,9 @@ struct DriveSimulator::Impl {
   Raycaster rc;
   std::vector<Actor> actors;
   Impl(const Scenario& sc, std::size_t di)
-      : route(sc.route()), world(generate_static_world(sc, di)), rc(world),
+      : route(sc.route()),
+        world(generate_static_world(sc, di)),
+        rc(world),
         actors(generate_actors(sc, di)) {}
 };
 
@@ -140,10 +142,10 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
         const std::string stem = fmt::format("{:06d}", k);
         io::write_kitti_bin(dir / "velodyne" / (stem + ".bin"), cloud);
         io::write_labels(dir / "labels" / (stem + ".label"), cloud.label);
-        io::write_file_atomic(dir / "point_times" / (stem + ".bin"),
-                              std::span<const std::uint8_t>(
-                                  reinterpret_cast<const std::uint8_t*>(cloud.time.data()),
-                                  cloud.time.size() * sizeof(float)));
+        io::write_file_atomic(
+            dir / "point_times" / (stem + ".bin"),
+            std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(cloud.time.data()),
+                                          cloud.time.size() * sizeof(float)));
         points[k] = cloud.size();
         rays[k] = st.rays;
         particles[k] = st.particle_returns;
@@ -165,7 +167,8 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
   write_gnss(dir / "gnss_ppk.txt", ppk, "post-processed (PPK-like)");
   write_gnss(dir / "gnss_online.txt", online, "online");
   const auto imu = drive.imu();
-  std::string imu_text = "# IMU in the lidar frame: t_s ax ay az (m/s^2, gravity included) gx gy gz (rad/s)\n";
+  std::string imu_text =
+      "# IMU in the lidar frame: t_s ax ay az (m/s^2, gravity included) gx gy gz (rad/s)\n";
   for (const ImuSample& m : imu) {
     imu_text += fmt::format("{} {} {} {} {} {} {}\n", number(m.t), number(m.accel.x()),
                             number(m.accel.y()), number(m.accel.z()), number(m.gyro.x()),
@@ -184,19 +187,32 @@ namespace {
 
 std::array<std::uint8_t, 3> class_colour(std::uint16_t c) {
   switch (c) {
-    case cls::road: return {80, 80, 80};
-    case cls::parking: return {120, 100, 120};
-    case cls::sidewalk: return {170, 150, 170};
-    case cls::terrain: return {150, 190, 100};
-    case cls::building: return {200, 120, 60};
-    case cls::fence: return {230, 200, 60};
-    case cls::other_structure: return {160, 60, 200};
-    case cls::vegetation: return {30, 130, 30};
-    case cls::trunk: return {110, 70, 20};
-    case cls::pole: return {250, 250, 250};
-    case cls::traffic_sign: return {255, 0, 0};
-    case cls::car: return {60, 120, 250};
-    default: return {0, 0, 0};
+    case cls::road:
+      return {80, 80, 80};
+    case cls::parking:
+      return {120, 100, 120};
+    case cls::sidewalk:
+      return {170, 150, 170};
+    case cls::terrain:
+      return {150, 190, 100};
+    case cls::building:
+      return {200, 120, 60};
+    case cls::fence:
+      return {230, 200, 60};
+    case cls::other_structure:
+      return {160, 60, 200};
+    case cls::vegetation:
+      return {30, 130, 30};
+    case cls::trunk:
+      return {110, 70, 20};
+    case cls::pole:
+      return {250, 250, 250};
+    case cls::traffic_sign:
+      return {255, 0, 0};
+    case cls::car:
+      return {60, 120, 250};
+    default:
+      return {0, 0, 0};
   }
 }
 
@@ -212,7 +228,8 @@ void write_topdown_png(const Scenario& sc, std::size_t di, const fs::path& png, 
     box.extend(route.at(s, e));
     box.extend(route.at(s, -e));
   }
-  const int W = static_cast<int>(box.sizes().x() / px) + 1, H = static_cast<int>(box.sizes().y() / px) + 1;
+  const int W = static_cast<int>(box.sizes().x() / px) + 1,
+            H = static_cast<int>(box.sizes().y() / px) + 1;
   std::vector<std::uint8_t> img(static_cast<std::size_t>(W) * H * 3, 255);
   for (int r = 0; r < H; ++r)
     for (int c = 0; c < W; ++c) {
@@ -222,16 +239,19 @@ void write_topdown_png(const Scenario& sc, std::size_t di, const fs::path& png, 
         std::copy(col.begin(), col.end(), img.begin() + 3 * (static_cast<std::size_t>(r) * W + c));
       }
     }
-  const std::array<std::array<std::uint8_t, 3>, 4> traj_col = {{{255, 0, 255}, {0, 220, 255}, {255, 140, 0}, {0, 0, 0}}};
+  const std::array<std::array<std::uint8_t, 3>, 4> traj_col = {
+      {{255, 0, 255}, {0, 220, 255}, {255, 140, 0}, {0, 0, 0}}};
   for (std::size_t d = 0; d < sc.drives.size(); ++d) {
     for (double t = 0; t < sc.drives[d].duration_s; t += 0.02) {
       const Eigen::Vector3d p = vehicle_pose(route, sc.drives[d].profile, t).translation();
-      const int c = static_cast<int>((p.x() - box.min().x()) / px), r = static_cast<int>((box.max().y() - p.y()) / px);
+      const int c = static_cast<int>((p.x() - box.min().x()) / px),
+                r = static_cast<int>((box.max().y() - p.y()) / px);
       for (int dr = -1; dr <= 1; ++dr)
         for (int dc = -1; dc <= 1; ++dc) {
           if (r + dr < 0 || r + dr >= H || c + dc < 0 || c + dc >= W) continue;
           const auto& col = traj_col[std::min<std::size_t>(d, 3)];
-          std::copy(col.begin(), col.end(), img.begin() + 3 * (static_cast<std::size_t>(r + dr) * W + c + dc));
+          std::copy(col.begin(), col.end(),
+                    img.begin() + 3 * (static_cast<std::size_t>(r + dr) * W + c + dc));
         }
     }
   }

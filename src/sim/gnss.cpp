@@ -54,7 +54,8 @@ std::vector<ImuSample> simulate_imu(const ImuSpec& spec, double duration_s,
     const double t = k * dt;
     // The trajectory starts at t = 0: the first sample's differences are centred at h instead.
     const double tc = std::max(t, h);
-    const Eigen::Isometry3d Tm = T_world_imu(tc - h), T0 = T_world_imu(tc), Tp = T_world_imu(tc + h);
+    const Eigen::Isometry3d Tm = T_world_imu(tc - h), T0 = T_world_imu(tc),
+                            Tp = T_world_imu(tc + h);
     // Central differences of the analytic trajectory: a = (p+ - 2 p0 + p-) / h^2 and
     // omega = vee(R0^T (R+ - R-) / 2h), both expressed in the sensor frame.
     const Eigen::Vector3d a_world =

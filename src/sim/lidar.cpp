@@ -114,7 +114,8 @@ PointCloud simulate_sweep(const Raycaster& static_rc, const World& static_world,
           ++st.fog_drops;
           continue;
         }
-        intensity = std::clamp(s.reflectivity * cos_inc * atten * (0.95 + 0.1 * uni(rng)), 0.0, 1.0);
+        intensity =
+            std::clamp(s.reflectivity * cos_inc * atten * (0.95 + 0.1 * uni(rng)), 0.0, 1.0);
         label = s.packed_label();
         ++st.surface_hits;
       } else {

@@ -2,10 +2,9 @@
 #include "ndtkit/sim/raycaster.hpp"
 
 #include <embree3/rtcore.h>
-
-#include <Eigen/Geometry>
 #include <fmt/format.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 
@@ -100,8 +99,9 @@ Raycaster::Raycaster(const World& world) : impl_(std::make_unique<Impl>()) {
     RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
         g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), world.vertices.size()));
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), world.triangles.size()));
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                world.triangles.size()));
     if (!v || !idx) throw Error("Embree: cannot allocate geometry buffers");
     for (std::size_t i = 0; i < world.vertices.size(); ++i)
       for (int k = 0; k < 3; ++k) v[3 * i + k] = world.vertices[i][k];

@@ -68,7 +68,8 @@ Eigen::Vector2d Route::at(double s, double d) const {
 
 Route make_stadium_route(double straight_m, double radius_m) {
   const double half = std::numbers::pi * radius_m;
-  return Route({{straight_m, 0.0}, {half, 1.0 / radius_m}, {straight_m, 0.0}, {half, 1.0 / radius_m}});
+  return Route(
+      {{straight_m, 0.0}, {half, 1.0 / radius_m}, {straight_m, 0.0}, {half, 1.0 / radius_m}});
 }
 
 Route make_block_route(double a_m, double b_m, double radius_m) {
@@ -82,7 +83,8 @@ Eigen::Isometry3d vehicle_pose(const Route& route, const DriveProfile& drive, do
   const double wobble =
       drive.yaw_wobble_rad * std::sin(2.0 * std::numbers::pi * t / drive.wobble_period_s);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(route.heading(s) + wobble, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.linear() =
+      Eigen::AngleAxisd(route.heading(s) + wobble, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(p.x(), p.y(), drive.sensor_height_m);
   return T;
 }

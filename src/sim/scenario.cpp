@@ -27,7 +27,8 @@ class Section {
     try {
       out = node_[key].as<T>();
     } catch (const YAML::Exception&) {
-      throw ConfigError(fmt::format("{}.{}: invalid value '{}'", path_, key, YAML::Dump(node_[key])));
+      throw ConfigError(
+          fmt::format("{}.{}: invalid value '{}'", path_, key, YAML::Dump(node_[key])));
     }
   }
   Section child(const char* key) {
@@ -92,7 +93,8 @@ std::vector<double> read_range(Section& s, const char* key, std::vector<double> 
   std::vector<double> v = def;
   s.get(key, v);
   if (!v.empty() && (v.size() != 2 || !(0.0 <= v[0] && v[0] < v[1] && v[1] <= 1.0))) {
-    throw ConfigError(fmt::format("{}.{}: expected [begin, end] fractions in [0, 1]", s.path(), key));
+    throw ConfigError(
+        fmt::format("{}.{}: expected [begin, end] fractions in [0, 1]", s.path(), key));
   }
   return v;
 }
@@ -130,7 +132,8 @@ void Scenario::validate() const {
       throw ConfigError("drives[].name: must be unique, non-empty and contain no '/': " + d.name);
     }
     if (d.changes.scene_of >= static_cast<int>(drives.size())) {
-      throw ConfigError(fmt::format("drives[{}].changes.scene_of: no drive {}", d.name, d.changes.scene_of));
+      throw ConfigError(
+          fmt::format("drives[{}].changes.scene_of: no drive {}", d.name, d.changes.scene_of));
     }
   }
 }
@@ -214,7 +217,8 @@ Scenario load_scenario(const std::filesystem::path& path) {
     for (std::size_t i = 0; drives && i < drives.size(); ++i) {
       DriveSpec def;
       def.name = fmt::format("drive{}", i + 1);
-      sc.drives.push_back(read_drive(Section(drives[i], fmt::format("scenario.drives[{}]", i)), def));
+      sc.drives.push_back(
+          read_drive(Section(drives[i], fmt::format("scenario.drives[{}]", i)), def));
     }
     top.finish();
     sc.validate();

@@ -39,7 +39,8 @@ void World::add_box(const Eigen::Vector3d& centre, const Eigen::Vector3d& h, dou
   };
   static constexpr int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
                                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& f : faces) add_quad(corner(f[0]), corner(f[1]), corner(f[2]), corner(f[3]), surface);
+  for (const auto& f : faces)
+    add_quad(corner(f[0]), corner(f[1]), corner(f[2]), corner(f[3]), surface);
 }
 
 void World::add_blob(const Eigen::Vector3d& centre, const Eigen::Vector3d& radii, double roughness,

@@ -14,7 +14,9 @@ namespace {
 using Rng = std::mt19937_64;
 constexpr double kStep = 2.0;  // strip discretisation along the route, m
 
-double uniform(Rng& r, double a, double b) { return std::uniform_real_distribution<double>(a, b)(r); }
+double uniform(Rng& r, double a, double b) {
+  return std::uniform_real_distribution<double>(a, b)(r);
+}
 
 bool in_range(const std::vector<double>& range, double frac) {
   return range.size() == 2 && frac >= range[0] && frac < range[1];
@@ -141,7 +143,8 @@ void add_point_objects(Builder& b, Rng& rng, double vegetation_scale) {
   scatter(rng, L, o.poles, [&](double s, int side) {
     if (!allowed(s)) return;
     const Eigen::Vector2d p = b.route.at(s, side * (E + 0.8));
-    b.w.add_cylinder({p, uniform(rng, 0.08, 0.14), 0.0, uniform(rng, 7, 10), b.surface(cls::pole, 0.5f)});
+    b.w.add_cylinder(
+        {p, uniform(rng, 0.08, 0.14), 0.0, uniform(rng, 7, 10), b.surface(cls::pole, 0.5f)});
   });
   scatter(rng, L, o.sign_posts, [&](double s, int side) {
     if (!allowed(s)) return;
@@ -162,7 +165,8 @@ void add_point_objects(Builder& b, Rng& rng, double vegetation_scale) {
   });
   scatter(rng, L, o.bushes, [&](double s, int side) {
     if (!allowed(s)) return;
-    const double d = side * (O + uniform(rng, 1, 12)), r = uniform(rng, 0.5, 1.2) * vegetation_scale;
+    const double d = side * (O + uniform(rng, 1, 12)),
+                 r = uniform(rng, 0.5, 1.2) * vegetation_scale;
     const Eigen::Vector2d p = b.route.at(s, d);
     b.w.add_blob(Eigen::Vector3d(p.x(), p.y(), 0.6 * r), Eigen::Vector3d(r, r, 0.7 * r), 0.25,
                  static_cast<std::uint32_t>(rng()), b.surface(cls::vegetation, 0.45f));
@@ -210,7 +214,8 @@ void add_parked_cars(Builder& b, Rng& rng) {
 }  // namespace
 
 std::uint64_t stream_seed(std::uint32_t seed, std::uint64_t stream) {
-  std::seed_seq seq{seed, static_cast<std::uint32_t>(stream), static_cast<std::uint32_t>(stream >> 32)};
+  std::seed_seq seq{seed, static_cast<std::uint32_t>(stream),
+                    static_cast<std::uint32_t>(stream >> 32)};
   std::uint64_t out[1];
   std::uint32_t words[2];
   seq.generate(words, words + 2);
@@ -226,7 +231,8 @@ World generate_static_world(const Scenario& sc, std::size_t drive_index) {
     }
   }
   Builder b{sc, sc.route(), {}, 1};
-  const SceneChanges ch = drive_index < sc.drives.size() ? sc.drives[drive_index].changes : SceneChanges{};
+  const SceneChanges ch =
+      drive_index < sc.drives.size() ? sc.drives[drive_index].changes : SceneChanges{};
   add_ground(b);
   Rng linear(stream_seed(sc.seed, 1)), points(stream_seed(sc.seed, 2)),
       cars(stream_seed(sc.seed, ch.parked_cars_moved ? 100 + drive_index : 3));
@@ -242,7 +248,8 @@ World generate_static_world(const Scenario& sc, std::size_t drive_index) {
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::shuffle(order.begin(), order.end(), change);
   std::vector<bool> removed(base.size(), false);
-  for (int k = 0; k < ch.structures_removed && k < static_cast<int>(order.size()); ++k) removed[order[k]] = true;
+  for (int k = 0; k < ch.structures_removed && k < static_cast<int>(order.size()); ++k)
+    removed[order[k]] = true;
   Rng added_rng(stream_seed(sc.seed, 300 + drive_index));
   std::vector<Building> added = buildings(sc, b.route, added_rng);
   added.resize(std::min<std::size_t>(added.size(), std::max(0, ch.structures_added)));
@@ -257,7 +264,8 @@ World generate_static_world(const Scenario& sc, std::size_t drive_index) {
 }
 
 std::vector<Actor> generate_actors(const Scenario& sc, std::size_t drive_index) {
-  const SceneChanges ch = drive_index < sc.drives.size() ? sc.drives[drive_index].changes : SceneChanges{};
+  const SceneChanges ch =
+      drive_index < sc.drives.size() ? sc.drives[drive_index].changes : SceneChanges{};
   if (!ch.moving_actors) return {};
   Rng rng(stream_seed(sc.seed, ch.actor_seed > 0 ? 10'000 + ch.actor_seed : 500 + drive_index));
   const Route route = sc.route();
@@ -271,14 +279,21 @@ std::vector<Actor> generate_actors(const Scenario& sc, std::size_t drive_index) 
     const bool truck = uniform(rng, 0, 1) < 0.2;
     out.push_back({{truck ? cls::moving_truck : cls::moving_car, inst++, 0.7f},
                    truck ? Eigen::Vector3d(6, 1.25, 1.7) : Eigen::Vector3d(2.2, 0.9, 0.75),
-                   uniform(rng, 0, route.length()), uniform(rng, 8, 25), d, reverse});
+                   uniform(rng, 0, route.length()),
+                   uniform(rng, 8, 25),
+                   d,
+                   reverse});
   }
   const double sw = road_edge(r) + r.parking_m + 0.5 * r.sidewalk_m;
   for (int i = 0; i < sc.objects.pedestrians; ++i) {
     const bool reverse = uniform(rng, 0, 1) < 0.5;
     const double side = uniform(rng, 0, 1) < 0.5 ? -1 : 1;
-    out.push_back({{cls::moving_person, inst++, 0.5f}, Eigen::Vector3d(0.25, 0.3, 0.87),
-                   uniform(rng, 0, route.length()), uniform(rng, 1.0, 1.8), side * sw, reverse});
+    out.push_back({{cls::moving_person, inst++, 0.5f},
+                   Eigen::Vector3d(0.25, 0.3, 0.87),
+                   uniform(rng, 0, route.length()),
+                   uniform(rng, 1.0, 1.8),
+                   side * sw,
+                   reverse});
   }
   return out;
 }

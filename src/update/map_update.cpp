@@ -218,8 +218,8 @@ class OldCellCover {
 /// 3b. New voxels, in key order: added when occupied enough, static long enough, of a kept
 ///     class and not explained by an old cell.
 void add_new_cells(const map::MapFileContent& old, const OldVoxels& o, const Candidates& candidates,
-                   const ndtom::NdtOmMap& om, const MapUpdateConfig& cfg,
-                   std::uint32_t min_points, map::MapFileContent& out, MapUpdateReport& rep) {
+                   const ndtom::NdtOmMap& om, const MapUpdateConfig& cfg, std::uint32_t min_points,
+                   map::MapFileContent& out, MapUpdateReport& rep) {
   const OldCellCover cover(old, o, cfg.ndtom.resolution_m);
   // A scan's classes are semantic: they label new cells only of a map in that label space (a
   // geometric map's new cells stay unlabelled, and match every class).

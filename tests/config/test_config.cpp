@@ -44,7 +44,8 @@ TEST(Config, PartialOverrideKeepsDefaults) {
 }
 
 TEST(Config, ErrorsNameTheKey) {
-  EXPECT_NE(error_of("map:\n  cell_size: 1\n").find("map.cell_size: unknown key"), std::string::npos);
+  EXPECT_NE(error_of("map:\n  cell_size: 1\n").find("map.cell_size: unknown key"),
+            std::string::npos);
   EXPECT_NE(error_of("mapp: {}\n").find("test.yaml: mapp: unknown key (the sections are map, "),
             std::string::npos);
   EXPECT_NE(error_of("[a, b]: 1\n").find("test.yaml: (not a name): unknown key"),

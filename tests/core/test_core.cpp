@@ -87,8 +87,8 @@ TEST(Lie, RotationAngleAndRpy) {
 }
 
 TEST(VoxelKey, PackUnpackRoundTripAndFloor) {
-  for (const VoxelCoord& c : {VoxelCoord(0, 0, 0), VoxelCoord(-1, 2, -3),
-                             VoxelCoord(-(1 << 20), (1 << 20) - 1, 12345)}) {
+  for (const VoxelCoord& c :
+       {VoxelCoord(0, 0, 0), VoxelCoord(-1, 2, -3), VoxelCoord(-(1 << 20), (1 << 20) - 1, 12345)}) {
     EXPECT_EQ(unpack_voxel(pack_voxel(c)), c);
   }
   EXPECT_EQ(voxel_coord(Vec3(-0.01, 0.99, 1.0), 1.0), VoxelCoord(-1, 0, 1));
@@ -243,7 +243,9 @@ TEST(SemanticKitti, NamesAndTransientClassesFollowTheDatasetTable) {
     transient += semantic_kitti::is_transient(id);
     named_transient += semantic_kitti::is_transient(id) && !n.empty();
     ground += semantic_kitti::is_ground(id);
-    if (semantic_kitti::is_ground(id)) EXPECT_FALSE(n.empty()) << c;
+    if (semantic_kitti::is_ground(id)) {
+      EXPECT_FALSE(n.empty()) << c;
+    }
     EXPECT_FALSE(semantic_kitti::is_transient(id) && semantic_kitti::is_ground(id)) << c;
   }
   EXPECT_EQ(named, 34);

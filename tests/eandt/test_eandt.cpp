@@ -7,11 +7,11 @@
 #include <random>
 #include <tuple>
 
-#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eandt/cluster.hpp"
 #include "ndtkit/eandt/geometric_labeller.hpp"
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_scans.hpp"
@@ -78,7 +78,8 @@ Scene make_scene() {
 }
 
 /// Labelled sweeps from a few static poses, in the world frame.
-SemanticVoxels scan_scene(const Scene& s, double voxel_m, std::vector<PointCloud>* clouds = nullptr) {
+SemanticVoxels scan_scene(const Scene& s, double voxel_m,
+                          std::vector<PointCloud>* clouds = nullptr) {
   const sim::Raycaster rc(s.world);
   sim::LidarModel lidar = sim::LidarModel::hdl64();
   lidar.columns = 1200;
@@ -88,9 +89,8 @@ SemanticVoxels scan_scene(const Scene& s, double voxel_m, std::vector<PointCloud
                                    Eigen::Vector3d(-3, 3, 1.8), Eigen::Vector3d(0, -5, 1.8)}) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = p;
-    const PointCloud c = sim::simulate_sweep(rc, s.world, nullptr, nullptr,
-                                             [&](double) { return T; }, 0.0, lidar,
-                                             sim::Weather{}, rng);
+    const PointCloud c = sim::simulate_sweep(
+        rc, s.world, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, sim::Weather{}, rng);
     PointCloud world = transformed(c, T, "world");
     v.insert(world);
     if (clouds) clouds->push_back(std::move(world));
@@ -221,7 +221,7 @@ TEST(Primitives, BothAlphaReadingsAcceptTheIdealPlane) {
     p.reading = reading;
     p.update_derived();
     EXPECT_TRUE(is_plane_inlier(pl, {1, 2, 0.05}, {0, 0, 1}, p));
-    EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.2}, {0, 0, 1}, p));   // too far
+    EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.2}, {0, 0, 1}, p));  // too far
     EXPECT_FALSE(is_plane_inlier(pl, {1, 2, 0.0}, {1, 0, 0}, p));  // normal at 90 deg
   }
   // They differ in between: a 30 deg normal at 5 cm passes the 45 deg gate but not PCL's weight
@@ -268,8 +268,8 @@ TEST_F(SimulatedScene, PlanesAndPolesMatchTheTrueGeometry) {
     std::size_t wall_planes = 0, cylinders = 0;
     std::vector<int> wall_seen(scene_->walls.size(), 0), pole_seen(scene_->poles.size(), 0);
     for (const PrimitiveInfo& p : m.primitives) {
-      if (p.type == PrimitiveType::plane && (p.semantic == cls::building || p.semantic == cls::fence) &&
-          p.points > 2000) {
+      if (p.type == PrimitiveType::plane &&
+          (p.semantic == cls::building || p.semantic == cls::fence) && p.points > 2000) {
         // Its true wall: the one of the nearest orientation (the walls differ by >= 45 deg).
         double best = 1e9;
         std::size_t k = 0;
@@ -350,7 +350,8 @@ TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
   EXPECT_EQ(back.info.type, map::MapType::ea_ndt);
   EXPECT_EQ(back.info.cell_bytes, 48u);
   EXPECT_EQ(back.info.label_space, map::LabelSpace::semantic);  // the simulator's true labels
-  EXPECT_EQ(back.info.file_bytes, map::kMapHeaderBytes + back.info.frame.size() + 48 * back.cells.size());
+  EXPECT_EQ(back.info.file_bytes,
+            map::kMapHeaderBytes + back.info.frame.size() + 48 * back.cells.size());
   ASSERT_EQ(back.cells.size(), a.cells.size());
   for (std::size_t i = 0; i < a.cells.size(); ++i) {
     EXPECT_LT((back.cells[i].mean - a.cells[i].stats.mean).norm(), 1e-5);
@@ -378,7 +379,7 @@ TEST_F(SimulatedScene, GroundCellsOfTheirOwnSizeLeaveTheOtherCellsAlone) {
   };
   const auto [ground_a, other_a] = split(a);
   const auto [ground_b, other_b] = split(b);
-  // k = observed area / cell area (seed 001 §3.2.4): a quarter of the ground cells, within
+  // k = observed area / cell area (ROADVIEW D5.7 §3.2.4): a quarter of the ground cells, within
   // rounding per primitive.
   ASSERT_GT(ground_a, 100u);
   EXPECT_NEAR(static_cast<double>(ground_b) / ground_a, 0.25, 0.05) << ground_a << " " << ground_b;
@@ -595,7 +596,8 @@ TEST(EaNdtRealData, KittiMapIsSmallLabelledAndPositionsAScan) {
   const Eigen::Isometry3d gt = seq.T_lidar0_lidar(15);
   Eigen::Isometry3d init = gt;
   init.translation() += Eigen::Vector3d(0.4, -0.3, 0.0);
-  init.linear() = init.linear() * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  init.linear() =
+      init.linear() * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const auto r = registration::align_d2d(target, source, init, {});
   // The KITTI ground truth does not fit these scans exactly and both maps carry that blur: from
   // the same start D2D ends 0.22 m / 0.60 deg from it on this EA-NDT map and 0.08 m / 0.37 deg on
@@ -627,7 +629,8 @@ TEST_F(SimulatedScene, ClassMatchedD2dPositionsANewSweepOnTheMap) {
     const auto source = registration::prepare_d2d_source(scan, sc, map::NdtMapConfig{});
     Eigen::Isometry3d init = T;
     init.translation() += Eigen::Vector3d(0.4, -0.3, 0.1);
-    init.linear() = init.linear() * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    init.linear() =
+        init.linear() * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const auto r = registration::align_d2d(target, source, init, {});
     EXPECT_LT((r.T_target_source.translation() - T.translation()).norm(), 0.05) << cell;
     EXPECT_LT(Eigen::AngleAxisd(T.linear().transpose() * r.T_target_source.linear()).angle(),

@@ -110,7 +110,8 @@ TEST(Descriptivity, LogLikelihoodOfOneGaussianIsItsLogDensity) {
   const std::vector<Eigen::Vector3d> pts{{0.5, 0.5, 0.5}, {0.7, 0.5, 0.5}, {40, 40, 40}};
   const MapLikelihood ll = map_log_likelihood(t, pts);
   const double log_norm = -0.5 * std::log(std::pow(2 * M_PI, 3) * C.determinant());
-  const double expected = (log_norm + (log_norm - 0.5 * 0.04 / 0.04) + std::log(kLikelihoodFloor)) / 3;
+  const double expected =
+      (log_norm + (log_norm - 0.5 * 0.04 / 0.04) + std::log(kLikelihoodFloor)) / 3;
   EXPECT_NEAR(ll.mean_log_likelihood, expected, 1e-9);
   EXPECT_NEAR(ll.coverage, 2.0 / 3.0, 1e-12);
   EXPECT_NEAR(ll.mean_log_likelihood_covered, log_norm - 0.25, 1e-9);
@@ -118,8 +119,10 @@ TEST(Descriptivity, LogLikelihoodOfOneGaussianIsItsLogDensity) {
 
 TEST(Descriptivity, SamplesFollowTheCellsAndEntropyPrefersCrispClouds) {
   registration::Gaussian a, b;
-  ASSERT_TRUE(registration::make_gaussian({0, 0, 0}, Eigen::Vector3d(1, 1, 1e-4).asDiagonal(), 1e-6, 30, 0, a));
-  ASSERT_TRUE(registration::make_gaussian({5, 0, 0}, Eigen::Vector3d(1, 1, 1e-4).asDiagonal(), 1e-6, 10, 0, b));
+  ASSERT_TRUE(registration::make_gaussian({0, 0, 0}, Eigen::Vector3d(1, 1, 1e-4).asDiagonal(), 1e-6,
+                                          30, 0, a));
+  ASSERT_TRUE(registration::make_gaussian({5, 0, 0}, Eigen::Vector3d(1, 1, 1e-4).asDiagonal(), 1e-6,
+                                          10, 0, b));
   const registration::NdtTarget t({a, b}, 1.0);
   const auto s = sample_map(t, 40000, 3);
   std::size_t near_a = 0;

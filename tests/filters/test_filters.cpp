@@ -26,8 +26,8 @@ TEST(Dror, RemovesSnowAndKeepsSurfacesInASimulatedSweep) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation().z() = 1.9;
   std::mt19937_64 rng(4);
-  const PointCloud scan = sim::simulate_sweep(rc, w, nullptr, nullptr, [&](double) { return T; },
-                                              0.0, lidar, snow, rng);
+  const PointCloud scan = sim::simulate_sweep(
+      rc, w, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, snow, rng);
   filters::DrorConfig cfg;
   cfg.azimuth_resolution_deg = 360.0 / lidar.columns;
   filters::DrorReport rep;

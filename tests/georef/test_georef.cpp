@@ -4,12 +4,12 @@
 #include <memory>
 #include <random>
 
-#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/georef/georef.hpp"
+#include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/sim/drive.hpp"
 #include "ndtkit/sim/scenario.hpp"
@@ -42,7 +42,8 @@ std::vector<Eigen::Isometry3d> square_loop(int side) {
 
 double ate(const std::vector<Eigen::Isometry3d>& a, const std::vector<Eigen::Isometry3d>& b) {
   double s = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) s += (a[i].translation() - b[i].translation()).squaredNorm();
+  for (std::size_t i = 0; i < a.size(); ++i)
+    s += (a[i].translation() - b[i].translation()).squaredNorm();
   return std::sqrt(s / double(a.size()));
 }
 
@@ -80,7 +81,8 @@ TEST(PoseGraph, LoopClosureRemovesOdometryDrift) {
   }
   const double before = ate(truth, odom);
   EXPECT_GT(before, 0.5);
-  edges.push_back({0, truth.size() - 1, truth.front().inverse() * truth.back(), info(0.01, lie::rad(0.05)), false});
+  edges.push_back({0, truth.size() - 1, truth.front().inverse() * truth.back(),
+                   info(0.01, lie::rad(0.05)), false});
   const PoseGraphResult r = optimize_pose_graph(odom, edges, {});
   EXPECT_TRUE(r.converged);
   EXPECT_LT(r.final_cost, r.initial_cost);
@@ -88,7 +90,8 @@ TEST(PoseGraph, LoopClosureRemovesOdometryDrift) {
   EXPECT_LT(ate(truth, r.poses), 0.3 * before);
   // A wrong loop closure (3 m off) with the robust loss barely moves the solution.
   auto with_outlier = edges;
-  with_outlier.push_back({5, 25, truth[5].inverse() * truth[25] * lie::pose_from_xyzrpy(3, 0, 0, 0, 0, 0),
+  with_outlier.push_back({5, 25,
+                          truth[5].inverse() * truth[25] * lie::pose_from_xyzrpy(3, 0, 0, 0, 0, 0),
                           info(0.05, lie::rad(0.1)), true});
   const PoseGraphResult ro = optimize_pose_graph(r.poses, with_outlier, {});
   EXPECT_LT(ate(truth, ro.poses), ate(truth, r.poses) + 0.1);
@@ -98,10 +101,12 @@ TEST(PoseGraph, GnssPriorsAnchorTheGraphAndRejectAJump) {
   const auto truth = square_loop(8);
   std::vector<RelativeEdge> edges;
   for (std::size_t k = 1; k < truth.size(); ++k)
-    edges.push_back({k - 1, k, truth[k - 1].inverse() * truth[k], info(0.01, lie::rad(0.1)), false});
+    edges.push_back(
+        {k - 1, k, truth[k - 1].inverse() * truth[k], info(0.01, lie::rad(0.1)), false});
   std::vector<PositionPrior> priors;
   for (std::size_t k = 0; k < truth.size(); ++k) {
-    Eigen::Vector3d p = truth[k].translation() + Eigen::Vector3d(5.0, -3.0, 1.0);  // a shifted frame
+    Eigen::Vector3d p =
+        truth[k].translation() + Eigen::Vector3d(5.0, -3.0, 1.0);  // a shifted frame
     if (k == 10) p += Eigen::Vector3d(3.0, 0, 0);  // a GNSS jump: Huber keeps it from pulling
     priors.push_back({k, p, 0.02});
   }
@@ -111,11 +116,15 @@ TEST(PoseGraph, GnssPriorsAnchorTheGraphAndRejectAJump) {
   for (std::size_t k = 0; k < truth.size(); ++k) init[k].linear() = truth[k].linear();
   const PoseGraphResult r = optimize_pose_graph(init, edges, priors);
   for (std::size_t k = 0; k < truth.size(); ++k) {
-    EXPECT_LT((r.poses[k].translation() - truth[k].translation() - Eigen::Vector3d(5, -3, 1)).norm(), 0.1) << k;
+    EXPECT_LT(
+        (r.poses[k].translation() - truth[k].translation() - Eigen::Vector3d(5, -3, 1)).norm(), 0.1)
+        << k;
   }
   RelativeEdge bad{0, 1, Eigen::Isometry3d::Identity(), Matrix6d::Zero(), false};
   EXPECT_THROW(optimize_pose_graph(init, {bad}, {}), InvalidArgument);
-  EXPECT_THROW(optimize_pose_graph(init, {{0, 999, Eigen::Isometry3d::Identity(), info(1, 1), false}}, {}), InvalidArgument);
+  EXPECT_THROW(
+      optimize_pose_graph(init, {{0, 999, Eigen::Isometry3d::Identity(), info(1, 1), false}}, {}),
+      InvalidArgument);
 }
 
 // Two nodes joined by a stiff edge, and two priors that disagree with it by 4 cm in x and in z.
@@ -123,13 +132,15 @@ TEST(PoseGraph, GnssPriorsAnchorTheGraphAndRejectAJump) {
 // sigmas), z 9:1 towards the second prior (the first one's vertical sigma is 3x larger).
 TEST(PoseGraph, AVerticalSigmaWeighsHeightsOnItsOwn) {
   const std::vector<Eigen::Isometry3d> init(2, Eigen::Isometry3d::Identity());
-  const std::vector<RelativeEdge> edges{{0, 1, Eigen::Isometry3d::Identity(), info(1e-4, 1e-4), false}};
+  const std::vector<RelativeEdge> edges{
+      {0, 1, Eigen::Isometry3d::Identity(), info(1e-4, 1e-4), false}};
   const std::vector<PositionPrior> priors{{0, Eigen::Vector3d(0, 0, 0), 0.02, 0.06},
                                           {1, Eigen::Vector3d(0.04, 0, 0.04), 0.02, 0.02}};
   const PoseGraphResult r = optimize_pose_graph(init, edges, priors);
   EXPECT_NEAR(r.poses[0].translation().x(), 0.02, 1e-3);        // equal weights: the midpoint
   EXPECT_NEAR(r.poses[0].translation().z(), 0.04 * 0.9, 1e-3);  // weights 1/9 : 1
-  EXPECT_THROW(optimize_pose_graph(init, edges, {{0, Eigen::Vector3d::Zero(), 0.02, -1.0}}), InvalidArgument);
+  EXPECT_THROW(optimize_pose_graph(init, edges, {{0, Eigen::Vector3d::Zero(), 0.02, -1.0}}),
+               InvalidArgument);
 }
 
 TEST(PoseGraph, GyroEdgesRemoveTheOdometrysRotationScatter) {
@@ -148,7 +159,8 @@ TEST(PoseGraph, GyroEdgesRemoveTheOdometrysRotationScatter) {
     edges.push_back({k - 1, k, z, info(0.01, lie::rad(0.2)), false});
   }
   std::vector<PositionPrior> priors;
-  for (std::size_t k = 0; k < truth.size(); ++k) priors.push_back({k, truth[k].translation(), 0.02});
+  for (std::size_t k = 0; k < truth.size(); ++k)
+    priors.push_back({k, truth[k].translation(), 0.02});
   const auto rms_yaw = [&](const std::vector<Eigen::Isometry3d>& poses) {
     double s = 0.0;
     for (std::size_t k = 0; k < poses.size(); ++k)
@@ -161,10 +173,12 @@ TEST(PoseGraph, GyroEdgesRemoveTheOdometrysRotationScatter) {
   const double with = rms_yaw(optimize_pose_graph(init, edges, priors, {}, gyro).poses);
   EXPECT_GT(without, 0.08);
   EXPECT_LT(with, 0.5 * without);
-  EXPECT_THROW(optimize_pose_graph(init, edges, priors, {}, {{0, 999, Eigen::Matrix3d::Identity(), 0.01}}),
-               InvalidArgument);
-  EXPECT_THROW(optimize_pose_graph(init, edges, priors, {}, {{0, 1, Eigen::Matrix3d::Identity(), 0.0}}),
-               InvalidArgument);
+  EXPECT_THROW(
+      optimize_pose_graph(init, edges, priors, {}, {{0, 999, Eigen::Matrix3d::Identity(), 0.01}}),
+      InvalidArgument);
+  EXPECT_THROW(
+      optimize_pose_graph(init, edges, priors, {}, {{0, 1, Eigen::Matrix3d::Identity(), 0.0}}),
+      InvalidArgument);
 }
 
 TEST(PoseGraph, AnAttitudePriorHoldsTheRollThatCollinearFixesLeaveFree) {
@@ -208,7 +222,8 @@ TEST(GnssIns, PositionsInterpolatedHeadingFromTheTrackAndGapsBridged) {
   for (int i = 0; i <= 50; ++i) {
     if (i >= 20 && i < 30) continue;  // a 1 s outage
     const double t = 0.1 * i;
-    fixes.push_back({t, Eigen::Vector3d(10.0 * t * std::cos(0.5), 10.0 * t * std::sin(0.5), 2.0), 0.02});
+    fixes.push_back(
+        {t, Eigen::Vector3d(10.0 * t * std::cos(0.5), 10.0 * t * std::sin(0.5), 2.0), 0.02});
   }
   std::vector<double> stamps;
   for (int i = 0; i <= 50; ++i) stamps.push_back(0.1 * i);
@@ -219,7 +234,8 @@ TEST(GnssIns, PositionsInterpolatedHeadingFromTheTrackAndGapsBridged) {
   EXPECT_FALSE(g.has_fix[25]);
   EXPECT_TRUE(g.has_fix[5]);
   for (std::size_t k = 0; k < stamps.size(); ++k) {
-    const Eigen::Vector3d expect(10.0 * stamps[k] * std::cos(0.5), 10.0 * stamps[k] * std::sin(0.5), 2.0);
+    const Eigen::Vector3d expect(10.0 * stamps[k] * std::cos(0.5), 10.0 * stamps[k] * std::sin(0.5),
+                                 2.0);
     EXPECT_LT((g.T_world_lidar[k].translation() - expect).norm(), 1e-6) << k;  // bridged linearly
     const Eigen::Matrix3d& R = g.T_world_lidar[k].linear();
     EXPECT_NEAR(std::atan2(R(1, 0), R(0, 0)), 0.5, 1e-6) << k;
@@ -256,7 +272,8 @@ TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
   for (std::size_t k = 0; k < seq.size(); ++k) stamps.push_back(seq.stamp(k));
   GnssDeskewConfig cfg;
   cfg.max_sigma_mps = 0.1;  // on (the default is off)
-  const auto ppk = gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, cfg);
+  const auto ppk =
+      gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, cfg);
   ASSERT_EQ(ppk.size(), seq.size());
   std::size_t used = 0;
   double worst = 0.0;
@@ -269,11 +286,13 @@ TEST(GnssDeskew, SweepTranslationsFromPpkMatchTheTruthAndOnlineGnssIsNotUsed) {
   }
   EXPECT_GE(used, seq.size() / 2);  // all but the ends of the data (the velocity window)
   EXPECT_LT(worst, 0.02);
-  const auto online = gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_online.txt"), imu, cfg);
+  const auto online =
+      gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_online.txt"), imu, cfg);
   for (const auto& t : online) EXPECT_FALSE(t);
   GnssDeskewConfig off;
   off.max_sigma_mps = 0.0;
-  for (const auto& t : gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, off))
+  for (const auto& t :
+       gnss_sweep_translations(stamps, 0.1, io::read_gnss(dir / "gnss_ppk.txt"), imu, off))
     EXPECT_FALSE(t);
 }
 
@@ -347,7 +366,8 @@ TEST(Georef, SimulatedDriveChainAndEntropySanity) {
   ASSERT_FALSE(r.loops.empty());
   for (const auto& l : r.loops) {
     if (!l.accepted) continue;
-    const Eigen::Isometry3d E = (truth[l.match].inverse() * truth[l.query]).inverse() * l.T_match_query;
+    const Eigen::Isometry3d E =
+        (truth[l.match].inverse() * truth[l.query]).inverse() * l.T_match_query;
     EXPECT_LT(E.translation().norm(), 0.05) << l.query << " -> " << l.match;
   }
   CloudConfig cc;

@@ -92,7 +92,8 @@ TEST(Kitti, PosesCalibAndFrameRange) {
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[1].matrix(), P[1].matrix());  // full precision: bit-exact
   std::ofstream(d / "bad.txt") << "1 2 3\n";
-  EXPECT_NE(error_of([&] { read_kitti_poses(d / "bad.txt"); }).find("bad.txt:1"), std::string::npos);
+  EXPECT_NE(error_of([&] { read_kitti_poses(d / "bad.txt"); }).find("bad.txt:1"),
+            std::string::npos);
   std::ofstream(d / "zero.txt") << "1 0 0 0 0 1 0 0 0 0 1 0\n0 0 0 1 0 0 0 2 0 0 0 3\n";
   EXPECT_NE(error_of([&] {
               read_kitti_poses(d / "zero.txt");
@@ -134,13 +135,16 @@ TEST(ScanSource, ReplacedPosesAndTheMissingStampRule) {
   EXPECT_EQ(posed.scan_name(1), (d / "velodyne" / "000001.bin").string());
   // Side streams: absent files are empty lists, or an error naming the file when required.
   EXPECT_TRUE(posed.gnss(GnssKind::ppk).empty());
-  EXPECT_NE(error_of([&] { posed.gnss(GnssKind::ppk, Need::required); }).find("gnss_ppk.txt does not exist"),
+  EXPECT_NE(error_of([&] {
+              posed.gnss(GnssKind::ppk, Need::required);
+            }).find("gnss_ppk.txt does not exist"),
             std::string::npos);
   EXPECT_NE(error_of([&] { posed.imu(Need::required); }).find("imu.txt does not exist"),
             std::string::npos);
   // The factory opens the folder and names a path that is no drive.
   EXPECT_EQ(open_scan_source(d.path())->size(), 2u);
-  EXPECT_NE(error_of([&] { open_scan_source(d / "nothing"); }).find("does not exist"), std::string::npos);
+  EXPECT_NE(error_of([&] { open_scan_source(d / "nothing"); }).find("does not exist"),
+            std::string::npos);
   EXPECT_NE(error_of([&] { open_scan_source(d / "velodyne"); }).find("no velodyne/ folder"),
             std::string::npos);
 }

@@ -125,7 +125,8 @@ TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
   localization::LocalizerConfig lc;
   lc.method = "p2d";
   localization::Localizer loc(d.target, lc, {}, {}, {});
-  const Eigen::Isometry3d start = jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.3, 0.2, 0, 0, 0, lie::rad(1.0));
+  const Eigen::Isometry3d start =
+      jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.3, 0.2, 0, 0, 0, lie::rad(1.0));
   loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
   double sse = 0.0;
   for (std::size_t k = 0; k < jun.size(); ++k) {
@@ -149,7 +150,8 @@ TEST(Localizer, LargeSourceCellsFromAPerturbedStartFindTheRoad) {
   registration::SourceConfig source;
   source.cell_size_m = 4.0;
   localization::Localizer loc(d.target, {}, {}, source, {});
-  const Eigen::Isometry3d start = jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.5, 0.3, 0, 0, 0, lie::rad(2.0));
+  const Eigen::Isometry3d start =
+      jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.5, 0.3, 0, 0, 0, lie::rad(2.0));
   loc.reset(start, 0.0, jun.T_lidar0_lidar(0).inverse() * jun.T_lidar0_lidar(1), 0.1);
   for (std::size_t k = 0; k < jun.size(); ++k) {
     const auto est = loc.step(jun.scan(k), jun.stamp(k));

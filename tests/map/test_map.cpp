@@ -82,7 +82,7 @@ io::KittiSequence write_sequence(const std::filesystem::path& dir,
 
 }  // namespace
 
-TEST(CellStats, MergeIsExact) {  // seed 003 Eq. 1-2
+TEST(CellStats, MergeIsExact) {  // Saarinen et al. (IROS 2013) Eq. 1-2
   const auto pts = random_points(200, 1, 0.5);
   CellStats all, a, b;
   for (std::size_t i = 0; i < pts.size(); ++i) {
@@ -237,7 +237,8 @@ TEST(NdtMap, MergeTransformedMovesGaussiansRigidly) {
   NdtMap local(cfg), moved(cfg);
   for (const auto& p : pts) local.insert_point(p, 1.0);
   Isometry3d T = Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()).toRotationMatrix();
+  T.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(20.5, -7.5, 3.5);
   moved.merge_transformed(local, T);
   NdtMap direct(cfg);  // the moved points, inserted one by one
@@ -456,7 +457,8 @@ TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
   EXPECT_EQ(w.cells.size(), expect);
   EXPECT_GT(expect, 0u);
   EXPECT_LT(expect, whole.cells.size() / 2);
-  for (const StoredCell& s : w.cells) EXPECT_LE((s.mean.head<2>() - c).norm(), r + 10.0 * std::sqrt(2.0));
+  for (const StoredCell& s : w.cells)
+    EXPECT_LE((s.mean.head<2>() - c).norm(), r + 10.0 * std::sqrt(2.0));
   EXPECT_EQ(w.info.label_space, LabelSpace::geometric);
   const MapFileContent none = tiles.load_around({500, 500}, 10);
   EXPECT_TRUE(none.cells.empty());
@@ -464,7 +466,8 @@ TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
   EXPECT_THROW(write_map_tiles(dir / "t0", whole, 0.0), InvalidArgument);
 
   // A corrupt index or a missing tile is refused, naming the file.
-  std::ofstream(tdir / "tiles.yaml", std::ios::app) << "  - {x: 99, y: 99, cells: 5, file: tile_99_99.ndtmap}\n";
+  std::ofstream(tdir / "tiles.yaml", std::ios::app)
+      << "  - {x: 99, y: 99, cells: 5, file: tile_99_99.ndtmap}\n";
   try {
     MapTiles bad(tdir);
     FAIL() << "accepted an index naming a missing tile";

@@ -113,7 +113,8 @@ TEST(NdtOm, RecursiveUpdateIsExactAndTheCapWeightsNewPoints) {
   std::normal_distribution<double> n(0, 0.1);
   std::vector<Eigen::Vector3d> all;
   for (int i = 0; i < 400; ++i) all.emplace_back(10.5 + n(rng), 0.5 + n(rng), 0.5 + 0.5 * n(rng));
-  for (auto& p : all) p = p.cwiseMax(Eigen::Vector3d(10.01, 0.01, 0.01)).cwiseMin(Eigen::Vector3d(10.99, 0.99, 0.99));
+  for (auto& p : all)
+    p = p.cwiseMax(Eigen::Vector3d(10.01, 0.01, 0.01)).cwiseMin(Eigen::Vector3d(10.99, 0.99, 0.99));
   m.insert_points(std::span(all).first(150), Eigen::Vector3d::Zero());
   m.insert_points(std::span(all).subspan(150), Eigen::Vector3d::Zero());
   map::CellStats batch;
@@ -233,7 +234,8 @@ TEST(NdtOm, TheMovingBlockIndexAddressesTheSameBlocksAsTheHashIndex) {
   for (std::size_t k = 0; k < drive.size(); ++k) {
     const sim::SimScan s = drive.scan(k);
     std::vector<Eigen::Vector3d> pts;
-    for (std::size_t i = 0; i < s.cloud.size(); ++i) pts.push_back(s.T_world_lidar * s.cloud.xyz[i].cast<double>());
+    for (std::size_t i = 0; i < s.cloud.size(); ++i)
+      pts.push_back(s.T_world_lidar * s.cloud.xyz[i].cast<double>());
     // Every fourth scan holds a return 5 km up: its box exceeds the dense index, which falls back.
     if (k % 4 == 3) pts.emplace_back(s.T_world_lidar.translation() + Eigen::Vector3d(0, 0, 5000));
     carried.insert_points(pts, s.T_world_lidar.translation());

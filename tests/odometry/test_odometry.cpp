@@ -21,10 +21,10 @@ std::vector<Eigen::Vector3d> scene(std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::vector<Eigen::Vector3d> pts;
-  for (int i = 0; i < 20000; ++i) pts.emplace_back(40 * u(rng), 40 * u(rng), -1.8);  // ground
+  for (int i = 0; i < 20000; ++i) pts.emplace_back(40 * u(rng), 40 * u(rng), -1.8);    // ground
   for (int i = 0; i < 6000; ++i) pts.emplace_back(40 * u(rng), 12.0, 2 + 2 * u(rng));  // wall
   for (int i = 0; i < 6000; ++i) pts.emplace_back(30.0, 12 * u(rng), 2 + 2 * u(rng));  // end wall
-  for (int p = 0; p < 12; ++p) {  // posts
+  for (int p = 0; p < 12; ++p) {                                                       // posts
     const Eigen::Vector2d c(35 * u(rng), 10 * u(rng));
     for (int i = 0; i < 300; ++i) {
       const double a = 3.14159 * u(rng);
@@ -34,7 +34,8 @@ std::vector<Eigen::Vector3d> scene(std::uint64_t seed) {
   return pts;
 }
 
-PointCloud as_scan(const std::vector<Eigen::Vector3d>& world, const Eigen::Isometry3d& T_world_lidar) {
+PointCloud as_scan(const std::vector<Eigen::Vector3d>& world,
+                   const Eigen::Isometry3d& T_world_lidar) {
   PointCloud c;
   const Eigen::Isometry3d T = T_world_lidar.inverse();
   for (const auto& p : world) {
@@ -95,11 +96,11 @@ TEST(VoxelHashMap, CapacitySpacingAndRemoval) {
 
 TEST(Preprocess, RangeGateTransientClassesAndThinning) {
   PointCloud c;
-  c.xyz = {Vec3f(1, 0, 0), Vec3f(10, 0, 0), Vec3f(10.1, 0, 0), Vec3f(20, 0, 0), Vec3f(200, 0, 0),
-           Vec3f(NAN, 0, 0)};
+  c.xyz = {Vec3f(1, 0, 0),  Vec3f(10, 0, 0),  Vec3f(10.1, 0, 0),
+           Vec3f(20, 0, 0), Vec3f(200, 0, 0), Vec3f(NAN, 0, 0)};
   c.intensity.assign(6, 1.0f);
   c.label = {40, 40, 40, 10, 40, 40};  // the point at 20 m is a car
-  KissIcpConfig cfg;  // 5..100 m
+  KissIcpConfig cfg;                   // 5..100 m
   const auto pts = odometry::preprocess(c, cfg, {}, 0.5);
   ASSERT_EQ(pts.size(), 1u);  // 10 and 10.1 share a 0.5 m voxel: the first is kept
   EXPECT_NEAR(pts[0].x(), 10.0, 1e-6);
@@ -146,12 +147,15 @@ TEST(AlignPoints, RecoversAKnownTransform) {
   const auto world = scene(1);
   VoxelHashMap map(1.0, 20);
   map.add(odometry::voxel_first_point(world, 0.05));
-  const Eigen::Isometry3d T_true = lie::pose_from_xyzrpy(0.6, -0.3, 0.05, 0.01, -0.01, lie::rad(2.0));
+  const Eigen::Isometry3d T_true =
+      lie::pose_from_xyzrpy(0.6, -0.3, 0.05, 0.01, -0.01, lie::rad(2.0));
   std::vector<Eigen::Vector3d> source;
-  for (const auto& p : odometry::voxel_first_point(world, 0.7)) source.push_back(T_true.inverse() * p);
+  for (const auto& p : odometry::voxel_first_point(world, 0.7))
+    source.push_back(T_true.inverse() * p);
   KissIcpConfig cfg;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (const double sigma : {1.0, 0.3, 0.1}) T = odometry::align_points(source, map, T, sigma, cfg).T;
+  for (const double sigma : {1.0, 0.3, 0.1})
+    T = odometry::align_points(source, map, T, sigma, cfg).T;
   const Eigen::Isometry3d E = T_true.inverse() * T;
   EXPECT_LT(E.translation().norm(), 0.01);
   EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 0.05);
@@ -160,7 +164,8 @@ TEST(AlignPoints, RecoversAKnownTransform) {
 TEST(KissIcp, TracksASyntheticDriveAndIsThreadCountInvariant) {
   const auto world = scene(2);
   std::vector<Eigen::Isometry3d> truth;
-  for (int k = 0; k < 15; ++k) truth.push_back(lie::pose_from_xyzrpy(0.8 * k, 0.02 * k * k, 0, 0, 0, 0.01 * k));
+  for (int k = 0; k < 15; ++k)
+    truth.push_back(lie::pose_from_xyzrpy(0.8 * k, 0.02 * k * k, 0, 0, 0, 0.01 * k));
   std::vector<std::vector<Eigen::Isometry3d>> runs;
   for (const int threads : {1, 2}) {
     KissIcpConfig cfg;
@@ -168,7 +173,8 @@ TEST(KissIcp, TracksASyntheticDriveAndIsThreadCountInvariant) {
     cfg.num_threads = threads;
     odometry::KissIcp odo(cfg);
     std::vector<Eigen::Isometry3d> est;
-    for (const auto& T : truth) est.push_back(odo.register_frame(as_scan(world, truth.front().inverse() * T)).T_odom_lidar);
+    for (const auto& T : truth)
+      est.push_back(odo.register_frame(as_scan(world, truth.front().inverse() * T)).T_odom_lidar);
     runs.push_back(est);
   }
   for (std::size_t k = 0; k < truth.size(); ++k) {
@@ -202,10 +208,12 @@ TEST(KissIcp, APriorIsTakenSweepStartToSweepStartWhenATurnBegins) {
   for (int k = 0; k < 7; ++k) {
     const double t = k * period;
     odometry::MotionPrior prior;
-    prior.T_prev_curr = k == 0 ? Eigen::Isometry3d::Identity() : pose_at(t - period).inverse() * pose_at(t);
+    prior.T_prev_curr =
+        k == 0 ? Eigen::Isometry3d::Identity() : pose_at(t - period).inverse() * pose_at(t);
     prior.T_start_end = pose_at(t).inverse() * pose_at(t + period);
     for (int i = 0; i <= 32; ++i) {
-      prior.sweep_rotations.push_back((pose_at(t).inverse() * pose_at(t + period * i / 32.0)).linear());
+      prior.sweep_rotations.push_back(
+          (pose_at(t).inverse() * pose_at(t + period * i / 32.0)).linear());
     }
     const Eigen::Isometry3d est = odo.register_frame(scan, prior).T_odom_lidar;
     const Eigen::Isometry3d E = pose_at(t).inverse() * est;
@@ -245,7 +253,8 @@ TEST(KissIcpRealData, KittiEndToEndAgainstDirectRegistration) {
   dense.add(odometry::preprocess(seq.scan(0), dc, {}, 0.05));
   const auto src = odometry::preprocess(seq.scan(seq.size() - 1), dc, {}, 0.2);
   Eigen::Isometry3d direct = last;
-  for (const double sigma : {0.5, 0.2, 0.1}) direct = odometry::align_points(src, dense, direct, sigma, dc).T;
+  for (const double sigma : {0.5, 0.2, 0.1})
+    direct = odometry::align_points(src, dense, direct, sigma, dc).T;
   const Eigen::Isometry3d E = direct.inverse() * last;
   EXPECT_LT(E.translation().norm(), 0.06);
   EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 0.2);

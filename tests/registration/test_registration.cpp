@@ -44,12 +44,14 @@ FdProblem make_fd_problem() {
     Eigen::Matrix3d A;
     for (int k = 0; k < 9; ++k) A(k / 3, k % 3) = 0.3 * u(rng);
     Gaussian g;
-    if (!make_gaussian(m, A * A.transpose() + 0.002 * Eigen::Matrix3d::Identity(), 0.01, 10, 0, g)) {
+    if (!make_gaussian(m, A * A.transpose() + 0.002 * Eigen::Matrix3d::Identity(), 0.01, 10, 0,
+                       g)) {
       continue;
     }
     target.push_back(g);
     for (int k = 0; k < 5; ++k) {
-      p.points.push_back(p.T.inverse() * (m + Eigen::Vector3d(0.2 * u(rng), 0.2 * u(rng), 0.1 * u(rng))));
+      p.points.push_back(p.T.inverse() *
+                         (m + Eigen::Vector3d(0.2 * u(rng), 0.2 * u(rng), 0.1 * u(rng))));
     }
     Gaussian s = g;
     s.mean = p.T.inverse() * (m + Eigen::Vector3d(0.1 * u(rng), 0.1 * u(rng), 0.05 * u(rng)));
@@ -90,18 +92,18 @@ TEST(NdtCost, P2dDerivativesMatchCentralDifferences) {
   const FdProblem p = make_fd_problem();
   RegistrationSettings s;
   s.neighbourhood = Neighbourhood::k27;
-  check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
-    return evaluate_p2d(*p.target, p.points, T, s, d);
-  }, p.T);
+  check_derivatives([&](const Eigen::Isometry3d& T,
+                        bool d) { return evaluate_p2d(*p.target, p.points, T, s, d); },
+                    p.T);
 }
 
 TEST(NdtCost, D2dDerivativesMatchCentralDifferences) {
   const FdProblem p = make_fd_problem();
   RegistrationSettings s;
   s.d2d_neighbourhood = Neighbourhood::k27;
-  check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
-    return evaluate_d2d(*p.target, p.cells, T, s, d);
-  }, p.T);
+  check_derivatives(
+      [&](const Eigen::Isometry3d& T, bool d) { return evaluate_d2d(*p.target, p.cells, T, s, d); },
+      p.T);
 }
 
 // EA-NDT leaves can hold many cells: here 60 target cells share the leaves around 3 source
@@ -182,14 +184,15 @@ TEST(NdtCost, SoftClassMatchedD2dDerivativesMatchCentralDifferences) {
     target[i].label = map::pack_label_vector(lv);
   }
   for (std::size_t i = 0; i < p.cells.size(); ++i) {
-    p.cells[i].label = map::pack_label_vector({static_cast<std::uint8_t>(50 + i % 2), 0, 1.0f, 0.0f});
+    p.cells[i].label =
+        map::pack_label_vector({static_cast<std::uint8_t>(50 + i % 2), 0, 1.0f, 0.0f});
   }
   const NdtTarget labelled(target, 1.0);
   RegistrationSettings s;
   s.class_match = ClassMatch::soft;
-  check_derivatives([&](const Eigen::Isometry3d& T, bool d) {
-    return evaluate_d2d(labelled, p.cells, T, s, d);
-  }, p.T);
+  check_derivatives(
+      [&](const Eigen::Isometry3d& T, bool d) { return evaluate_d2d(labelled, p.cells, T, s, d); },
+      p.T);
   // The soft weights change the cost: it is not the unweighted one.
   RegistrationSettings off = s;
   off.class_match = ClassMatch::off;

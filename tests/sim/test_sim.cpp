@@ -51,7 +51,8 @@ TEST(Raycaster, HitsPlaneAndCylinderAtTheExactRange) {
   const Eigen::Vector3d o(0, 0, 2);
   int poles = 0;
   for (int i = 0; i < 2000; ++i) {
-    const Eigen::Vector3d d = Eigen::Vector3d(u(rng), 0.2 * u(rng), -0.05 - 0.5 * std::abs(u(rng))).normalized();
+    const Eigen::Vector3d d =
+        Eigen::Vector3d(u(rng), 0.2 * u(rng), -0.05 - 0.5 * std::abs(u(rng))).normalized();
     const auto hit = rc.cast(o, d, 300.0);
     ASSERT_TRUE(hit.has_value());
     const Eigen::Vector3d x = o + hit->range * d;
@@ -93,8 +94,8 @@ TEST(Sweep, PointsLieOnTheSurfaceTheirLabelNames) {
   const Route route = sc.route();
   const Eigen::Isometry3d T = vehicle_pose(route, sc.drives[0].profile, 30.0);
   std::mt19937_64 rng(1);
-  const PointCloud c = simulate_sweep(rc, w, nullptr, nullptr, [&](double) { return T; }, 0.0,
-                                      lidar, Weather{}, rng);
+  const PointCloud c = simulate_sweep(
+      rc, w, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, Weather{}, rng);
   ASSERT_GT(c.size(), 50000u);
   // Every point, re-cast from the sensor towards itself, hits the surface its label names.
   std::size_t checked = 0;
@@ -164,8 +165,8 @@ TEST(Weather, StrengthChangesWhatItShould) {
   const auto sweep = [&](const Weather& wx) {
     std::mt19937_64 rng(3);
     SweepStats st;
-    const PointCloud c = simulate_sweep(rc, w, nullptr, nullptr, [&](double) { return T; }, 0.0,
-                                        lidar, wx, rng, &st);
+    const PointCloud c = simulate_sweep(
+        rc, w, nullptr, nullptr, [&](double) { return T; }, 0.0, lidar, wx, rng, &st);
     return std::make_pair(c, st);
   };
   const auto [clear, s0] = sweep(Weather{});
@@ -179,8 +180,8 @@ TEST(Weather, StrengthChangesWhatItShould) {
   EXPECT_GT(s2.particle_returns, 3 * s1.particle_returns);
   for (std::size_t i = 0; i < c2.size(); ++i) {
     if (Label::semantic(c2.label[i]) != cls::outlier) continue;
-    EXPECT_LT(c2.xyz[i].norm(), 25.1f);    // near range
-    EXPECT_LT(c2.intensity[i], 0.11f);     // low intensity
+    EXPECT_LT(c2.xyz[i].norm(), 25.1f);  // near range
+    EXPECT_LT(c2.intensity[i], 0.11f);   // low intensity
   }
   Weather fog;
   fog.fog = 0.8;
@@ -246,7 +247,8 @@ TEST(Imu, MeasuresGravityAndTheTurnRate) {
     const double s = d.speed_mps * m.t;
     const double k = r.curvature(s);
     const double v = d.speed_mps * (1.0 - k * d.lateral_offset_m);  // speed on the lane
-    if (std::fmod(s, r.length()) < 1.0 || std::abs(std::fmod(s, r.length()) - 100.0) < 1.0) continue;
+    if (std::fmod(s, r.length()) < 1.0 || std::abs(std::fmod(s, r.length()) - 100.0) < 1.0)
+      continue;
     EXPECT_NEAR(m.accel.z(), 9.80665, 1e-3);
     EXPECT_NEAR(m.gyro.z(), v * k / (1.0 - k * d.lateral_offset_m), 1e-4);  // = speed * curvature
     EXPECT_NEAR(m.accel.y(), k * v * v / (1.0 - k * d.lateral_offset_m), 2e-2);  // centripetal
@@ -269,7 +271,9 @@ TEST(Drive, OutputIsByteIdenticalForAnyThreadCountAndReadable) {
   const PointCloud scan = seq.scan(2);
   EXPECT_EQ(scan.size(), bytes(d1 / "point_times/000002.bin").size() / 4);
   EXPECT_NEAR((seq.T_lidar0_lidar(1).translation() -
-               vehicle_pose(sc.route(), sc.drives[1].profile, 0.1).translation()).norm(), 0.0, 1e-9);
+               vehicle_pose(sc.route(), sc.drives[1].profile, 0.1).translation())
+                  .norm(),
+              0.0, 1e-9);
 }
 
 TEST(Drive, SimulatedSourceIsTheWrittenDriveWithoutTheFiles) {
@@ -320,7 +324,8 @@ TEST(Drive, SecondDriveChangesTheScene) {
   const World a = generate_static_world(sc, 0), b = generate_static_world(sc, 1);
   const auto count = [](const World& w, std::uint16_t c) {
     std::size_t n = 0;
-    for (std::size_t i = 0; i < w.triangles.size(); ++i) n += w.surfaces[w.triangle_surface[i]].semantic == c;
+    for (std::size_t i = 0; i < w.triangles.size(); ++i)
+      n += w.surfaces[w.triangle_surface[i]].semantic == c;
     return n;
   };
   EXPECT_EQ(count(a, cls::building), count(b, cls::building));  // 2 added, 2 removed

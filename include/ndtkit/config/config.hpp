@@ -25,11 +25,11 @@ struct Config {
   SourceConfig source;
   registration::RegistrationSettings registration;
   eandt::EaNdtConfig eandt;
-  georef::GeorefConfig georef;  ///< sections odometry:, loops: and georef:
-  ndtom::NdtOmConfig ndtom;     ///< NDT occupancy maps (seed 003)
+  georef::GeorefConfig georef;     ///< sections odometry:, loops: and georef:
+  ndtom::NdtOmConfig ndtom;        ///< NDT occupancy maps (Saarinen et al. (IROS 2013))
   update::MapUpdateConfig update;  ///< map update (its ndtom part is the section above)
-  /// Local NDT maps (seed 002); their cells, source and registration come from the sections
-  /// map:, source: and registration: (local_odometry_config()).
+  /// Local NDT maps (the local-NDT survey); their cells, source and registration come from the
+  /// sections map:, source: and registration: (local_odometry_config()).
   localmap::LocalOdometryConfig localmap;
   /// Positioning on a map (`ndtkit localize`): the judgement, the prediction and the weather
   /// filter. method, weather_filter and fine_d2d_match come from the command line.

@@ -130,7 +130,7 @@ inline Eigen::Isometry3d pose_from_xyzrpy(double x, double y, double z, double r
   return T;
 }
 
-/// Rotation angle of R in radians, in [0, pi] (seed 001 Eq. 4).
+/// Rotation angle of R in radians, in [0, pi] (ROADVIEW D5.7 Eq. 4).
 inline double rotation_angle(const Mat3& R) {
   const double c = std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0);
   // acos loses precision near 0: use atan2 of |vee(R - R^T)|/2 and the cosine.

@@ -28,11 +28,11 @@ struct Label {
 /// Points in the frame named by `frame` (e.g. "lidar", "map").
 struct PointCloud {
   std::string frame = "lidar";
-  std::vector<Vec3f> xyz;                ///< metres
-  std::vector<float> intensity;          ///< sensor units; same length as xyz
-  std::vector<std::uint32_t> label;      ///< optional: SemanticKITTI raw label per point
-  std::vector<float> time;               ///< optional: seconds relative to the scan stamp
-  std::vector<std::uint16_t> ring;       ///< optional: beam index
+  std::vector<Vec3f> xyz;            ///< metres
+  std::vector<float> intensity;      ///< sensor units; same length as xyz
+  std::vector<std::uint32_t> label;  ///< optional: SemanticKITTI raw label per point
+  std::vector<float> time;           ///< optional: seconds relative to the scan stamp
+  std::vector<std::uint16_t> ring;   ///< optional: beam index
 
   std::size_t size() const { return xyz.size(); }
   bool empty() const { return xyz.empty(); }

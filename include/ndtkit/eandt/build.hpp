@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// EA-NDT HD-map building (seed 001 §3.2): semantic voxels -> instances -> primitives -> cells ->
-// Gaussians with label vectors, and its storage in the shared map file (48-byte cells, Eq. 8).
+// EA-NDT HD-map building (ROADVIEW D5.7 §3.2): semantic voxels -> instances -> primitives -> cells
+// -> Gaussians with label vectors, and its storage in the shared map file (48-byte cells, Eq. 8).
 #pragma once
 
 #include <cstdint>
@@ -29,7 +29,7 @@ struct PrimitiveInfo {
   CylinderModel cylinder;      ///< cylinder
   double area_m2 = 0.0;        ///< observed area that fixed the number of cells
   std::uint64_t points = 0;
-  std::uint32_t cells = 0;     ///< cells kept
+  std::uint32_t cells = 0;  ///< cells kept
 };
 
 /// One EA-NDT cell: exact statistics of its points and the quantised label vector.
@@ -80,10 +80,9 @@ enum class Labeller : std::uint8_t {
 /// Aggregates the scans in the map frame (motion-compensated, filtered as `filter` says; with
 /// Labeller::truth transient classes are dropped per point) into semantic voxels, relabelling
 /// them with the geometric labeller when asked. Scans without labels need Labeller::geometric.
-SemanticVoxels aggregate_scans(const io::ScanSource& seq,
-                               const std::vector<std::size_t>& frames, const EaNdtConfig& cfg,
-                               map::ScanFilter filter, Labeller labeller, int num_threads,
-                               map::BuildReport* report = nullptr,
+SemanticVoxels aggregate_scans(const io::ScanSource& seq, const std::vector<std::size_t>& frames,
+                               const EaNdtConfig& cfg, map::ScanFilter filter, Labeller labeller,
+                               int num_threads, map::BuildReport* report = nullptr,
                                const map::Progress& progress = {},
                                const GeometricLabellerConfig& geo = {});
 

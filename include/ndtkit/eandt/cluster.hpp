@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Instance clustering (Euclidean region growing, seed 001 §3.2.2) and weighted k-means++
-// (Arthur & Vassilvitskii 2007; seed 001 §3.2.3-3.2.4) on voxel means.
+// Instance clustering (Euclidean region growing, ROADVIEW D5.7 §3.2.2) and weighted k-means++
+// (Arthur & Vassilvitskii 2007; ROADVIEW D5.7 §3.2.3-3.2.4) on voxel means.
 #pragma once
 
 #include <Eigen/Core>
@@ -31,10 +31,10 @@ struct KMeans {
 
 /// Weighted k-means: k-means++ seeding (D^2 weighting times the element weight, drawn from a
 /// stride subsample of at most max(2000, 20 k) elements), then Lloyd
-/// iterations (stops early when fewer than 1 in 1000 assignments change). k is capped by the number of elements.
-/// Nearest-centre search uses a grid of edge `grid_m` around each element and falls back to all
-/// centres when the nearest one found is farther than grid_m, so it is exact.
-KMeans kmeans_pp(std::span<const Eigen::Vector3d> positions, std::span<const double> weights,
-                 int k, int iterations, double grid_m, std::mt19937_64& rng);
+/// iterations (stops early when fewer than 1 in 1000 assignments change). k is capped by the number
+/// of elements. Nearest-centre search uses a grid of edge `grid_m` around each element and falls
+/// back to all centres when the nearest one found is farther than grid_m, so it is exact.
+KMeans kmeans_pp(std::span<const Eigen::Vector3d> positions, std::span<const double> weights, int k,
+                 int iterations, double grid_m, std::mt19937_64& rng);
 
 }  // namespace ndtkit::eandt

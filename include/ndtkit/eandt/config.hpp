@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Parameters of EA-NDT map building (seed 001 §3.2; defaults from its Table 1).
+// Parameters of EA-NDT map building (ROADVIEW D5.7 §3.2; defaults from its Table 1).
 #pragma once
 
 #include <cstdint>
@@ -9,7 +9,7 @@
 
 namespace ndtkit::eandt {
 
-/// How a semantic class is modelled (seed 001 §3.2.3).
+/// How a semantic class is modelled (ROADVIEW D5.7 §3.2.3).
 enum class Group : std::uint8_t { dropped = 0, ground = 1, planar = 2, cylindrical = 3 };
 const char* to_string(Group g);
 
@@ -19,14 +19,14 @@ struct ClassGroups {
   std::vector<std::uint16_t> ground{semantic_kitti::road,         semantic_kitti::parking,
                                     semantic_kitti::sidewalk,     semantic_kitti::other_ground,
                                     semantic_kitti::lane_marking, semantic_kitti::terrain};
-  std::vector<std::uint16_t> planar{semantic_kitti::building,     semantic_kitti::fence,
+  std::vector<std::uint16_t> planar{semantic_kitti::building,        semantic_kitti::fence,
                                     semantic_kitti::other_structure, semantic_kitti::vegetation,
-                                    semantic_kitti::traffic_sign, semantic_kitti::other_object};
+                                    semantic_kitti::traffic_sign,    semantic_kitti::other_object};
   std::vector<std::uint16_t> cylindrical{semantic_kitti::trunk, semantic_kitti::pole};
   Group group_of(std::uint16_t semantic) const;
 };
 
-/// Two readings of the seed's "normal distance weight alpha = pi/4" (seed 001 Table 1):
+/// Two readings of the seed's "normal distance weight alpha = pi/4" (ROADVIEW D5.7 Table 1):
 /// pcl_weight: PCL's SACMODEL_NORMAL_PLANE distance w * angle + (1 - w) * euclidean < d_l with
 ///   w = alpha (PCL takes any value; pi/4 = 0.785 lets the angle dominate);
 /// max_angle: inlier when euclidean < d_l and the angle between the point's normal and the plane
@@ -42,11 +42,11 @@ struct EaNdtConfig {
   double cell_size_for(Group g) const {
     return g == Group::ground && ground_cell_size_m > 0.0 ? ground_cell_size_m : cell_size_m;
   }
-  double voxel_m = 0.1;      ///< averaging voxel grid before primitive extraction, m (§3.2.3)
-  double cluster_distance_m = 0.30;         ///< d_o, instance clustering, non-ground, m
-  std::uint32_t cluster_min_points = 10;    ///< n_p, non-ground
-  double ground_cluster_distance_m = 0.50;  ///< d_o, ground, m
-  std::uint32_t ground_cluster_min_points = 3000;  ///< n_p, ground
+  double voxel_m = 0.1;  ///< averaging voxel grid before primitive extraction, m (§3.2.3)
+  double cluster_distance_m = 0.30;                    ///< d_o, instance clustering, non-ground, m
+  std::uint32_t cluster_min_points = 10;               ///< n_p, non-ground
+  double ground_cluster_distance_m = 0.50;             ///< d_o, ground, m
+  std::uint32_t ground_cluster_min_points = 3000;      ///< n_p, ground
   double normal_distance_weight = 0.7853981633974483;  ///< alpha (pi/4)
   AlphaReading alpha_reading = AlphaReading::pcl_weight;
   double plane_distance_m = 0.15;         ///< d_l, non-ground, m

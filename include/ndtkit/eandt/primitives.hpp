@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Primitive extraction (seed 001 §3.2.3): normals from the 26 neighbouring voxels, RANSAC
+// Primitive extraction (ROADVIEW D5.7 §3.2.3): normals from the 26 neighbouring voxels, RANSAC
 // normal-plane fitting repeated until an instance is exhausted, vertical-ish cylinders for poles
 // and trunks, and the observed-area estimates that fix the number of cells (§3.2.4).
 #pragma once
@@ -40,7 +40,7 @@ struct InstancePoints {
 };
 
 /// Normal of every voxel from the weighted covariance of itself and its occupied 26 neighbours
-/// (3x3x3 voxels, seed 001 §3.2.3); zero where fewer than three voxels are occupied.
+/// (3x3x3 voxels, ROADVIEW D5.7 §3.2.3); zero where fewer than three voxels are occupied.
 /// `index` maps packed voxel keys to positions in pos/weight.
 std::vector<Eigen::Vector3d> voxel_normals(
     std::span<const std::uint64_t> keys, std::span<const Eigen::Vector3d> pos,
@@ -52,8 +52,8 @@ struct PlaneParams {
   double alpha = 0.7853981633974483;
   AlphaReading reading = AlphaReading::max_angle;
   int iterations = 200;
-  std::uint32_t min_points = 30;  ///< a plane's inlier weight (points) must reach this
-  std::size_t min_elements = 3;   ///< and its inlier count (voxels)
+  std::uint32_t min_points = 30;   ///< a plane's inlier weight (points) must reach this
+  std::size_t min_elements = 3;    ///< and its inlier count (voxels)
   std::size_t score_sample = 500;  ///< hypotheses are scored on this many sampled elements
 
   /// Cosines derived from alpha and distance_m for the inlier test; call after changing them.

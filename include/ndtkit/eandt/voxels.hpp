@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The aggregated, labelled point cloud of a map drive as averaging voxels per semantic class:
-// the input of EA-NDT building. Each voxel keeps the exact statistics of its points (seed 003
-// Eq. 1-2), so cells computed from voxels equal cells computed from the points.
+// the input of EA-NDT building. Each voxel keeps the exact statistics of its points (Saarinen et
+// al. (IROS 2013) Eq. 1-2), so cells computed from voxels equal cells computed from the points.
 #pragma once
 
 #include <tbb/task_arena.h>
@@ -23,8 +23,8 @@ namespace ndtkit::eandt {
 
 /// Voxels of one semantic class.
 struct ClassVoxels {
-  std::vector<std::uint64_t> keys;         ///< packed voxel coordinates
-  std::vector<map::CellStats> stats;       ///< same order
+  std::vector<std::uint64_t> keys;    ///< packed voxel coordinates
+  std::vector<map::CellStats> stats;  ///< same order
   /// key -> position; may be empty after VoxelAccumulator::take() (add() rebuilds it)
   tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index;
   std::size_t points() const;
@@ -70,8 +70,8 @@ class VoxelAccumulator {
   /// A cloud with its voxel keys computed and its points grouped by shard (thread-safe to make).
   struct Prepared {
     PointCloud cloud;
-    std::vector<std::uint64_t> keys;      ///< per point (valid where the point is used)
-    std::vector<std::uint32_t> order;     ///< point indices grouped by shard
+    std::vector<std::uint64_t> keys;                 ///< per point (valid where the point is used)
+    std::vector<std::uint32_t> order;                ///< point indices grouped by shard
     std::array<std::uint32_t, kShards + 1> begin{};  ///< shard s: order[begin[s], begin[s+1])
   };
   VoxelAccumulator(double voxel_m, int num_threads);

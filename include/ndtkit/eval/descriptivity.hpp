@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // How well a map explains the data: held-out log-likelihood under the map's Gaussians and the
-// point-cloud entropy (seed 001 Eq. 1), used to compare NDT and EA-NDT maps at equal size.
+// point-cloud entropy (ROADVIEW D5.7 Eq. 1), used to compare NDT and EA-NDT maps at equal size.
 #pragma once
 
 #include <Eigen/Core>
@@ -36,8 +36,8 @@ std::vector<Eigen::Vector3d> sample_map(const registration::NdtTarget& map, std:
                                         std::uint64_t seed);
 
 struct EntropyConfig {
-  int neighbours = 80;   ///< the k nearest neighbours each point is summed over (seed 001)
-  double sigma_m = 0.04; ///< sigma of Eq. 1, metres
+  int neighbours = 80;    ///< the k nearest neighbours each point is summed over (ROADVIEW D5.7)
+  double sigma_m = 0.04;  ///< sigma of Eq. 1, metres
   /// Query points: in clouds larger than this, every point is a neighbour candidate but only a
   /// uniform deterministic stride of max_points points is summed over; the metric is reported
   /// per query point, so it compares clouds of any size (and the same points of one cloud under
@@ -46,13 +46,14 @@ struct EntropyConfig {
   int num_threads = 1;
 };
 
-/// Seed 001 Eq. 1, E = -sum_i sum_j exp(-|x_i - x_j|^2 / sigma^2) over the k nearest neighbours
-/// j != i of each point, divided by the number of points evaluated (lower = crisper cloud).
+/// ROADVIEW D5.7 Eq. 1, E = -sum_i sum_j exp(-|x_i - x_j|^2 / sigma^2) over the k nearest
+/// neighbours j != i of each point, divided by the number of points evaluated (lower = crisper
+/// cloud).
 double point_cloud_entropy(std::span<const Eigen::Vector3d> points, const EntropyConfig& cfg = {});
 
 struct MapQualityConfig {
-  double radius_m = 0.3;      ///< neighbourhood radius, m (Razlaw et al. 2015 use 0.3 m)
-  int min_neighbours = 5;     ///< points with fewer neighbours are skipped
+  double radius_m = 0.3;            ///< neighbourhood radius, m (Razlaw et al. 2015 use 0.3 m)
+  int min_neighbours = 5;           ///< points with fewer neighbours are skipped
   std::size_t max_points = 200000;  ///< query points, chosen as in EntropyConfig
   int num_threads = 1;
 };

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Trajectory and positioning metrics: seed 001 Eq. 2-7 (registration error, ATE, success) and
+// Trajectory and positioning metrics: ROADVIEW D5.7 Eq. 2-7 (registration error, ATE, success) and
 // evo-compatible APE/RPE (translation part) with optional SE(3) Umeyama alignment.
 #pragma once
 
@@ -52,7 +52,7 @@ std::vector<double> ape_translation(const PosePairs& p);
 /// delta_m (evo's filter_pairs_by_path on the estimate): |t((ref_i^-1 ref_j)^-1 (est_i^-1 est_j))|.
 std::vector<double> rpe_translation(const PosePairs& p, double delta_m);
 
-/// Positioning evaluation of seed 001 §3.3.3.
+/// Positioning evaluation of ROADVIEW D5.7 §3.3.3.
 struct PositioningReport {
   std::size_t scans = 0, successful = 0;
   double success_pct = 0.0;
@@ -70,8 +70,8 @@ struct PositioningReport {
 };
 
 /// T_err = (T_R^L)^-1 T_R^M T_M^L (Eq. 2) for each matched pose; success when p_err < threshold.
-PositioningReport evaluate_positioning(const PosePairs& p,
-                                       const Eigen::Isometry3d& T_ref_map = Eigen::Isometry3d::Identity(),
-                                       double success_threshold_m = 1.0);
+PositioningReport evaluate_positioning(
+    const PosePairs& p, const Eigen::Isometry3d& T_ref_map = Eigen::Isometry3d::Identity(),
+    double success_threshold_m = 1.0);
 
 }  // namespace ndtkit::eval

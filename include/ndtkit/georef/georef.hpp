@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The georeferencing chain of a map drive (seed 001 §3.1): motion-compensated KISS-ICP-style
+// The georeferencing chain of a map drive (ROADVIEW D5.7 §3.1): motion-compensated KISS-ICP-style
 // odometry, loop closures, and a pose graph fusing both with GNSS, giving the variants of the
 // seed's Table 2 (GNSS/INS only, odometry only, graph with loops, graph with loops and GNSS).
 #pragma once
@@ -19,12 +19,12 @@
 
 namespace ndtkit::georef {
 
-/// Motion compensation from GNSS/INS (issue 6, "from GNSS/INS where present"): each sweep's
+/// Motion compensation from GNSS/INS: each sweep's
 /// translation is the GNSS velocity at mid-sweep, rotated into the sweep start's lidar frame by
 /// the GNSS/INS attitude; where the fixes are missing or too noisy, the odometry's constant
 /// velocity. The rotation over the sweep stays the gyro's (or constant velocity without one).
 struct GnssDeskewConfig {
-  double window_s = 0.5;       ///< half window of the velocity's central difference, s
+  double window_s = 0.5;  ///< half window of the velocity's central difference, s
   /// A velocity with a larger 1-sigma is not used, m/s (PPK: about 0.03; online GNSS: about
   /// 0.7). 0 = never deskew from GNSS, the default: on the simulated PPK drive (GNSS positions
   /// and a gyro, no full INS) the odometry's constant velocity deskews better (docs/georef.md,
@@ -42,8 +42,8 @@ struct GeorefConfig {
   /// Odometry edges: the ICP covariance is multiplied by this, then floored per axis below
   /// (measured on the simulated map drive, docs/georef.md).
   double odometry_covariance_scale = 1.0;
-  double odometry_min_sigma_m = 0.001;    ///< per-edge floor, translation, m
-  double odometry_min_sigma_deg = 0.01;   ///< per-edge floor, rotation, deg
+  double odometry_min_sigma_m = 0.001;   ///< per-edge floor, translation, m
+  double odometry_min_sigma_deg = 0.01;  ///< per-edge floor, rotation, deg
   /// GNSS priors use the receiver's sigma, floored at this, m.
   double gnss_min_sigma_m = 0.01;
   /// The vertical sigma of a GNSS prior is the receiver's (horizontal) sigma times this: GNSS
@@ -72,7 +72,7 @@ struct GeorefResult {
   std::vector<double> stamps;
   std::vector<odometry::OdometryFrame> odometry;  ///< poses in the odometry frame
   std::vector<LoopCandidate> loops;
-  std::vector<GeorefVariant> variants;  ///< in Table 2 order; only those the data allow
+  std::vector<GeorefVariant> variants;      ///< in Table 2 order; only those the data allow
   PoseGraphResult graph_loops, graph_gnss;  ///< solver summaries (poses empty if not run)
   double odometry_ms = 0.0, loops_ms = 0.0, graph_ms = 0.0;
   /// The best variant available: graph_gnss, else graph_loops, else odometry.

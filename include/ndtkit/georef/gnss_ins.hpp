@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The "GNSS/INS only" trajectory of seed 001 Table 2, from a position-only GNSS and a gyro:
+// The "GNSS/INS only" trajectory of ROADVIEW D5.7 Table 2, from a position-only GNSS and a gyro:
 // positions interpolated between fixes, attitude integrated from the gyro, its heading pulled
 // towards the GNSS track by a complementary filter, its initial tilt from the accelerometer.
 #pragma once
@@ -13,9 +13,9 @@
 namespace ndtkit::georef {
 
 struct GnssInsConfig {
-  double max_gap_s = 1.0;            ///< fixes farther apart are not interpolated across, s
-  double heading_window_s = 0.5;     ///< track heading from the positions at t +- this, s
-  double heading_min_speed_mps = 1.0;  ///< slower than this the track gives no heading
+  double max_gap_s = 1.0;                ///< fixes farther apart are not interpolated across, s
+  double heading_window_s = 0.5;         ///< track heading from the positions at t +- this, s
+  double heading_min_speed_mps = 1.0;    ///< slower than this the track gives no heading
   double heading_time_constant_s = 5.0;  ///< complementary filter: gyro short, track long
 };
 
@@ -46,6 +46,6 @@ std::optional<GnssVelocity> gnss_velocity(const std::vector<io::GnssFix>& fixes,
 /// Velocity at the first stamp in that pose's own frame (m/s): the first two poses' displacement.
 /// Empty with fewer than two stamps.
 std::optional<Eigen::Vector3d> initial_velocity_of(const GnssInsTrajectory& traj,
-                                                const std::vector<double>& stamps);
+                                                   const std::vector<double>& stamps);
 
 }  // namespace ndtkit::georef

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Loop closures of the map drive (seed 001 §3.1): candidate scan pairs that come within a radius
-// of each other but lie apart in time, each verified by robust point-to-point ICP of two local
-// submaps (coarse to fine) and an acceptance test; rejected candidates keep their reason.
+// Loop closures of the map drive (ROADVIEW D5.7 §3.1): candidate scan pairs that come within a
+// radius of each other but lie apart in time, each verified by robust point-to-point ICP of two
+// local submaps (coarse to fine) and an acceptance test; rejected candidates keep their reason.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -14,7 +14,7 @@
 namespace ndtkit::georef {
 
 struct LoopClosureConfig {
-  double search_radius_m = 25.0;  ///< candidates: positions closer than this, m (seed 001)
+  double search_radius_m = 25.0;  ///< candidates: positions closer than this, m (ROADVIEW D5.7)
   double min_time_gap_s = 20.0;   ///< ... and at least this far apart in time, s
   int candidate_stride = 10;      ///< one query scan every this many scans
   int submap_half_width = 5;      ///< a submap holds the scans within this many of its centre
@@ -28,9 +28,9 @@ struct LoopClosureConfig {
   double min_overlap = 0.5;
   double max_correction_m = 3.0;
   double max_correction_deg = 10.0;
-  double sigma_m = 0.05;    ///< loop edge standard deviation, translation, m
-  double sigma_deg = 0.1;   ///< ... rotation, deg
-  void validate() const;    ///< throws ConfigError naming the field
+  double sigma_m = 0.05;   ///< loop edge standard deviation, translation, m
+  double sigma_deg = 0.1;  ///< ... rotation, deg
+  void validate() const;   ///< throws ConfigError naming the field
 };
 
 struct LoopCandidate {

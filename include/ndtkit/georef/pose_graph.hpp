@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// A 6-DoF pose graph (seed 001 §3.1: odometry edges, loop closures and GNSS priors fused in one
-// graph; the seed used GTSAM, which Debian does not package, so Ceres solves it here). Ceres is
+// A 6-DoF pose graph (ROADVIEW D5.7 §3.1: odometry edges, loop closures and GNSS priors fused in
+// one graph; the seed used GTSAM, which Debian does not package, so Ceres solves it here). Ceres is
 // kept out of this header.
 #pragma once
 

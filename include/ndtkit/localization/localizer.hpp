@@ -21,8 +21,8 @@
 namespace ndtkit::localization {
 
 struct LocalizerConfig {
-  std::string method = "d2d";             ///< "d2d" or "p2d"
-  bool drop_dynamic = true;               ///< drop semantic_kitti::is_transient labels (labelled scans)
+  std::string method = "d2d";  ///< "d2d" or "p2d"
+  bool drop_dynamic = true;    ///< drop semantic_kitti::is_transient labels (labelled scans)
   /// Remove snow and rain returns first (DROR, filters/weather.hpp); off by default.
   bool weather_filter = false;
   filters::DrorConfig dror;
@@ -34,14 +34,14 @@ struct LocalizerConfig {
   /// combine terms differently.
   double min_score_ratio = 0.5;
   int score_window = 10;
-  double max_correction_m = 2.0;          ///< a larger jump from the prediction: failed
+  double max_correction_m = 2.0;             ///< a larger jump from the prediction: failed
   double max_rotation_correction_deg = 6.0;  ///< a larger turn away from the prediction: failed
   /// The first scan after reset() corrects the initial pose: its bounds (m, deg).
   double init_max_correction_m = 5.0;
   double init_max_rotation_correction_deg = 15.0;
-  double gnss_gate_m = 5.0;               ///< a prediction this far from a GNSS fix is re-seeded
-  double degenerate_ratio = 1e-3;         ///< translation Hessian eigenvalue ratio: degenerate
-  double sweep_period_s = 0.1;            ///< lidar revolution time (for deskewing)
+  double gnss_gate_m = 5.0;        ///< a prediction this far from a GNSS fix is re-seeded
+  double degenerate_ratio = 1e-3;  ///< translation Hessian eigenvalue ratio: degenerate
+  double sweep_period_s = 0.1;     ///< lidar revolution time (for deskewing)
   /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = no smoothing).
   double velocity_gain = 0.5;
   /// How a D2D source cell's terms combine in the fine fits: every scan from its prediction, and
@@ -49,7 +49,7 @@ struct LocalizerConfig {
   /// (registration::D2dMatch, docs/registration.md). The first scan's coarse stage and recovery
   /// keep registration.d2d_match, whose default sum has the wider basin.
   registration::D2dMatch fine_d2d_match = registration::D2dMatch::soft;
-  void validate() const;                  ///< throws ConfigError naming the field
+  void validate() const;  ///< throws ConfigError naming the field
 };
 
 struct GnssObservation {
@@ -131,10 +131,8 @@ class Localizer {
   Eigen::Isometry3d T_ = Eigen::Isometry3d::Identity();
   SmoothedVelocity velocity_;  ///< T_prev^-1 T_cur per scan
   double stamp_ = 0.0, period_ = 0.1;
-  int steps_ = 0;               ///< scans positioned since reset()
-  std::deque<double> scores_;   ///< scores of the last score_window accepted tracking fits
+  int steps_ = 0;              ///< scans positioned since reset()
+  std::deque<double> scores_;  ///< scores of the last score_window accepted tracking fits
 };
-
-
 
 }  // namespace ndtkit::localization

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Keyframe submaps (seed 002, "keyframe pose graphs"): scans are merged into the NDT submap of the
-// current keyframe, in that keyframe's frame; a new keyframe starts after a set distance or turn.
-// Submaps far from the vehicle are dropped (bounded memory), and a pose-graph correction moves a
-// submap by its keyframe pose without touching its cell statistics.
+// Keyframe submaps (the local-NDT survey, "keyframe pose graphs"): scans are merged into the NDT
+// submap of the current keyframe, in that keyframe's frame; a new keyframe starts after a set
+// distance or turn. Submaps far from the vehicle are dropped (bounded memory), and a pose-graph
+// correction moves a submap by its keyframe pose without touching its cell statistics.
 #pragma once
 
 #include <cstdint>

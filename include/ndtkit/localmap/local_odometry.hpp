@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// D2D-NDT scan-to-local-map odometry on a bounded local NDT map (seed 002): each scan is deskewed
-// with the constant-velocity motion, registered by D2D to the local map from that prediction, and
-// merged into the map at the estimated pose.
+// D2D-NDT scan-to-local-map odometry on a bounded local NDT map (the local-NDT survey): each scan
+// is deskewed with the constant-velocity motion, registered by D2D to the local map from that
+// prediction, and merged into the map at the estimated pose.
 #pragma once
 
 #include <optional>
@@ -29,8 +29,8 @@ struct LocalOdometryConfig {
   registration::SourceConfig source;  ///< D2D source cells (2 m on the 1 m local map)
   registration::RegistrationSettings registration;
   /// Labelled scans: points of transient classes (vehicles, people, moving-*, outliers) are
-  /// dropped (semantic_kitti::is_transient). A car ahead at the ego's speed looks static and pulls a
-  /// short window towards zero motion (measured: a 7 m stall at the suburban block's corner).
+  /// dropped (semantic_kitti::is_transient). A car ahead at the ego's speed looks static and pulls
+  /// a short window towards zero motion (measured: a 7 m stall at the suburban block's corner).
   bool drop_transient = true;
   double period_s = 0.1;  ///< sweep period for deskewing scans with per-point times, s (0 = off)
   /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = none). The

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// A local NDT map of the last k scans (seed 002, "sliding-window merge"): every new scan is merged
-// into the map cell by cell and the oldest is removed exactly, so the map always equals the NDT of
-// the window's points and its memory is bounded by k scans.
+// A local NDT map of the last k scans (the local-NDT survey, "sliding-window merge"): every new
+// scan is merged into the map cell by cell and the oldest is removed exactly, so the map always
+// equals the NDT of the window's points and its memory is bounded by k scans.
 #pragma once
 
 #include <cstdint>
@@ -24,7 +24,8 @@ class SlidingWindowMap {
   explicit SlidingWindowMap(SlidingWindowConfig config = {});
 
   /// Merges the finite points of `scan` (lidar frame) at T_map_lidar; when the window is full,
-  /// the oldest scan's statistics are subtracted (seed 003 Eq. 1-2 solved for the rest).
+  /// the oldest scan's statistics are subtracted (Saarinen et al. (IROS 2013) Eq. 1-2 solved for
+  /// the rest).
   void add_scan(const PointCloud& scan, const Isometry3d& T_map_lidar);
 
   const map::NdtMap& map() const { return map_; }

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "ndtkit/io/scan_source.hpp"
-#include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/map/map_scans.hpp"
+#include "ndtkit/map/ndt_map.hpp"
 
 namespace ndtkit::map {
 

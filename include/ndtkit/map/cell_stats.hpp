@@ -16,7 +16,7 @@ struct CellStats {
   /// Adds one point (Welford's update, the n = 1 case of merge()).
   void add(const Eigen::Vector3d& z, double intensity);
 
-  /// Exact merge of two point sets (seed 003 Eq. 1-2):
+  /// Exact merge of two point sets (Saarinen et al. (IROS 2013) Eq. 1-2):
   ///   mean_{1,m+n} = (T_{1,m} + T_{m+1,m+n}) / (m + n)                         (Eq. 1)
   ///   S_{1,m+n} = S_{1,m} + S_{m+1,m+n} + m/(n(m+n)) (n/m T_1 - T_2)(n/m T_1 - T_2)^T (Eq. 2)
   /// with T the point sums; the last term equals m n/(m+n) (mean_1 - mean_2)(...)^T.

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The EA-NDT cell label (seed 001 §3.2.5: "the average label vector"), quantised into the 4-byte
-// label field of a 48-byte cell (seed 001 Eq. 8).
+// The EA-NDT cell label (ROADVIEW D5.7 §3.2.5: "the average label vector"), quantised into the
+// 4-byte label field of a 48-byte cell (ROADVIEW D5.7 Eq. 8).
 //
 // Quantisation: the two most frequent classes of the cell's label histogram with their shares in
 // 1/255 steps: byte 0 class A, byte 1 share of A, byte 2 class B, byte 3 share of B. Classes are

@@ -9,8 +9,9 @@
 //   76 u32 CRC-32 of bytes 0..75, 80..87 and the frame name
 //   80 u32 label space (LabelSpace) 84 u32 reserved, 0
 // Version 1 (still read) ends the header at byte 80, without the label space.
-// Cell record, 4-byte values as in seed 001 Eq. 8: x y z (mean relative to origin, m), intensity,
-// covariance upper triangle xx xy xz yy yz zz (m^2), point count (u32); EA-NDT adds a u32 label.
+// Cell record, 4-byte values as in ROADVIEW D5.7 Eq. 8: x y z (mean relative to origin, m),
+// intensity, covariance upper triangle xx xy xz yy yz zz (m^2), point count (u32); EA-NDT adds a
+// u32 label.
 #pragma once
 
 #include <Eigen/Core>
@@ -32,7 +33,7 @@ const char* to_string(MapType t);
 inline constexpr std::uint32_t kMapFileVersion = 2;
 inline constexpr std::size_t kMapHeaderBytes = 88;    ///< version 2
 inline constexpr std::size_t kMapHeaderBytesV1 = 80;  ///< version 1
-/// Bytes per stored cell by seed 001 Eq. 8.
+/// Bytes per stored cell by ROADVIEW D5.7 Eq. 8.
 constexpr std::uint32_t cell_bytes(MapType t) { return t == MapType::ndt ? 44u : 48u; }
 
 struct MapFileInfo {

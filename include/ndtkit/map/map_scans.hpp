@@ -19,8 +19,8 @@ namespace ndtkit::map {
 
 struct BuildReport {
   std::size_t scans = 0;
-  std::size_t points_in = 0;         ///< points read
-  std::size_t points_used = 0;       ///< after range filter and drops
+  std::size_t points_in = 0;    ///< points read
+  std::size_t points_used = 0;  ///< after range filter and drops
   std::size_t dropped_non_finite = 0;
 };
 

@@ -16,15 +16,15 @@
 namespace ndtkit::map {
 
 struct NdtMapConfig {
-  double cell_size_m = 1.0;              ///< voxel edge length, metres (> 0)
+  double cell_size_m = 1.0;               ///< voxel edge length, metres (> 0)
   std::uint32_t min_points_per_cell = 5;  ///< cells with fewer points are not used as Gaussians
-  double min_eigen_ratio = 0.01;         ///< eigenvalue floor relative to the largest (Magnusson)
+  double min_eigen_ratio = 0.01;          ///< eigenvalue floor relative to the largest (Magnusson)
   /// Maps built from a scan sequence (build_ndt_map of a sequence): the surface is sampled once
   /// per voxel of this edge, metres, over all scans together (the first scan to see a voxel gives
   /// its points' mean), so a cell weighs surfaces by area, not by how often or how close the
   /// drive passed them (0 = off: every point counts).
   double sample_voxel_m = 0.0;
-  void validate() const;                 ///< throws ConfigError naming the bad field
+  void validate() const;  ///< throws ConfigError naming the bad field
 };
 
 class NdtMap {
@@ -35,7 +35,8 @@ class NdtMap {
   void insert(const PointCloud& cloud, const Isometry3d& T_map_cloud);
   /// Adds one point (map frame).
   void insert_point(const Eigen::Vector3d& p_map, double intensity);
-  /// Exact merge of another map with the same cell size (seed 003 Eq. 1-2 per cell).
+  /// Exact merge of another map with the same cell size (Saarinen et al. (IROS 2013) Eq. 1-2 per
+  /// cell).
   void merge(const NdtMap& other);
   /// Adds (merges) prepared statistics into the voxel that contains `stats.mean`.
   void merge_cell(const CellStats& stats);
@@ -49,8 +50,8 @@ class NdtMap {
   /// scatter R S R^T) into the voxel of its moved mean: submaps re-anchored after a pose update.
   void merge_transformed(const NdtMap& other, const Isometry3d& T_this_other);
   /// The map of voxels `factor` (>= 1) times as large, each cell merged from the cells of this
-  /// map's voxels inside it (exact, seed 003 Eq. 1-2): the map the same points build at that
-  /// size, up to rounding, without visiting the points again.
+  /// map's voxels inside it (exact, Saarinen et al. (IROS 2013) Eq. 1-2): the map the same points
+  /// build at that size, up to rounding, without visiting the points again.
   NdtMap coarsened(int factor) const;
   /// Heap bytes held (cells, keys and the hash index).
   std::size_t memory_bytes() const;

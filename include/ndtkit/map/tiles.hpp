@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Tiled maps for drives longer than memory (issue 5, seed 002 §7): a map split into square
+// Tiled maps for drives longer than memory (the local-NDT survey §7): a map split into square
 // ground tiles, each a checked, atomically written map file (map_file.hpp), with an index
 // DIR/tiles.yaml. A vehicle loads only the tiles around it.
 //

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Consistency scores of NDT occupancy maps (seed 003 §V-A, Eq. 9-11).
+// Consistency scores of NDT occupancy maps (Saarinen et al. (IROS 2013) §V-A, Eq. 9-11).
 #pragma once
 
 #include <Eigen/Geometry>
@@ -10,10 +10,10 @@
 namespace ndtkit::ndtom {
 
 struct ConsistencyScore {
-  double score = 0.0;            ///< Eq. 9, in [-1, 1]
-  std::size_t gt_cells = 0;      ///< observed cells of the ground-truth map
+  double score = 0.0;        ///< Eq. 9, in [-1, 1]
+  std::size_t gt_cells = 0;  ///< observed cells of the ground-truth map
   std::size_t both_occupied = 0, both_free = 0, disagree = 0, unobserved = 0;
-  double mean_l2 = 0.0;          ///< mean L2 similarity over the both-occupied cells
+  double mean_l2 = 0.0;  ///< mean L2 similarity over the both-occupied cells
 };
 
 /// Eq. 9-10: sum over the observed cells of `gt` of s(c_gt, c) (L2 similarity if both are

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// NDT occupancy map (NDT-OM, seed 003 §III): voxels with occupancy log-odds, and in occupied
-// voxels a Gaussian (mean, covariance, point count) kept by the adaptive recursive covariance
-// update. Updated from scans by ray casting, with the NDT-aware sensor model (Eq. 4-8) and
-// cluster-mean ray casting (§III-D).
+// NDT occupancy map (NDT-OM, Saarinen et al. (IROS 2013) §III): voxels with occupancy log-odds, and
+// in occupied voxels a Gaussian (mean, covariance, point count) kept by the adaptive recursive
+// covariance update. Updated from scans by ray casting, with the NDT-aware sensor model (Eq. 4-8)
+// and cluster-mean ray casting (§III-D).
 //
 // Storage (the 11 parameters of §III-A in 44 bytes, stored sparsely): voxels live in hashed
 // blocks of 4x4x4. A block holds a float log-odds per voxel, a bit mask of observed voxels and
@@ -27,26 +27,26 @@
 namespace ndtkit::ndtom {
 
 struct NdtOmConfig {
-  double resolution_m = 0.4;         ///< voxel edge, metres (> 0)
-  double max_points = 1e4;           ///< adaptation cap M of Eq. 3 (>= 2; 1e9 = plain RCU)
-  double clamp_logodds = 250.0;      ///< occupancy clamping: |log-odds| <= this (> 0)
-  double p_hit = 0.6;                ///< occupancy probability of an end-point cell, per point
-  double beta = 0.45;                ///< Eq. 8: evidence for a cell without Gaussian, per point
-  double eta = 0.3;                  ///< Eq. 8 scaling, in (0, 0.5]
-  double sensor_sigma_m = 0.1;       ///< sigma_s of Eq. 7, metres
-  double max_range_m = 0.0;          ///< longer rays only clear space up to this; 0 = no limit
+  double resolution_m = 0.4;     ///< voxel edge, metres (> 0)
+  double max_points = 1e4;       ///< adaptation cap M of Eq. 3 (>= 2; 1e9 = plain RCU)
+  double clamp_logodds = 250.0;  ///< occupancy clamping: |log-odds| <= this (> 0)
+  double p_hit = 0.6;            ///< occupancy probability of an end-point cell, per point
+  double beta = 0.45;            ///< Eq. 8: evidence for a cell without Gaussian, per point
+  double eta = 0.3;              ///< Eq. 8 scaling, in (0, 0.5]
+  double sensor_sigma_m = 0.1;   ///< sigma_s of Eq. 7, metres
+  double max_range_m = 0.0;      ///< longer rays only clear space up to this; 0 = no limit
   /// Voxels holding a Gaussian whose most likely ray point (Eq. 6) lies within this distance
   /// before the end point get no free evidence: a ray grazing a surface (the ground far away)
   /// passes within the Gaussian's thickness over the last metres before it hits, which Eq. 7's
   /// isotropic sigma_s does not cover. 0 = the paper's model. Metres (the default is ours,
   /// measured on the map-update experiment, docs/ndtom.md).
   double end_guard_m = 3.0;
-  bool cluster_means = true;         ///< §III-D: one ray per scan-cluster mean, weighted by its count
+  bool cluster_means = true;  ///< §III-D: one ray per scan-cluster mean, weighted by its count
   /// false: every passed voxel gets beta, as in an occupancy grid and the original NDT-OM [10]
-  /// (the baseline of seed 003 §V).
+  /// (the baseline of Saarinen et al. (IROS 2013) §V).
   bool ndt_sensor_model = true;
   /// A Gaussian whose voxel's log-odds falls to or below this is dropped (the structure has gone;
-  /// the next hit starts a fresh one, seed 003 Fig. 1 case D).
+  /// the next hit starts a fresh one, Saarinen et al. (IROS 2013) Fig. 1 case D).
   double reset_logodds = 0.0;
   void validate() const;  ///< throws ConfigError naming the field
 };
@@ -64,9 +64,9 @@ struct CellView {
 
 /// What one insertion did.
 struct InsertStats {
-  std::size_t points = 0;    ///< finite points inserted
-  std::size_t rays = 0;      ///< rays cast (clusters with cluster_means, else points)
-  std::size_t visits = 0;    ///< voxels passed through (not counting end cells)
+  std::size_t points = 0;           ///< finite points inserted
+  std::size_t rays = 0;             ///< rays cast (clusters with cluster_means, else points)
+  std::size_t visits = 0;           ///< voxels passed through (not counting end cells)
   std::size_t gaussian_visits = 0;  ///< of which held a Gaussian (Eq. 5-8 evaluated)
   std::size_t gaussians_reset = 0;  ///< Gaussians dropped because their voxel became free
 };
@@ -100,8 +100,8 @@ class NdtOmMap {
   template <typename Fn>
   void for_each_cell(Fn&& fn) const;
 
-  std::size_t num_cells() const;       ///< observed voxels
-  std::size_t num_gaussians() const;   ///< voxels holding a Gaussian
+  std::size_t num_cells() const;      ///< observed voxels
+  std::size_t num_gaussians() const;  ///< voxels holding a Gaussian
   std::size_t num_blocks() const { return blocks_.size(); }
   /// Heap bytes held: blocks, packed Gaussians (capacity, plus the allocator's 16 B per
   /// allocation) and the hash index, not the per-scan workspace (scratch_bytes()).

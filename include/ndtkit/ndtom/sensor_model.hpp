@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The NDT-OM sensor model for a ray through a cell that holds a Gaussian (seed 003 §III-C,
-// Eq. 4-8) and the L2 similarity of two Gaussians (seed 003 Eq. 10).
+// The NDT-OM sensor model for a ray through a cell that holds a Gaussian (Saarinen et al. (IROS
+// 2013) §III-C, Eq. 4-8) and the L2 similarity of two Gaussians (Saarinen et al. (IROS 2013) Eq.
+// 10).
 #pragma once
 
 #include <Eigen/Core>
@@ -8,11 +9,11 @@
 
 namespace ndtkit::ndtom {
 
-/// Maximum of the Gaussian likelihood along the line x(t) = origin + l t (seed 003 Eq. 4-6) and
-/// the end-point likelihood of that maximum (Eq. 7).
+/// Maximum of the Gaussian likelihood along the line x(t) = origin + l t (Saarinen et al. (IROS
+/// 2013) Eq. 4-6) and the end-point likelihood of that maximum (Eq. 7).
 struct RayLikelihood {
-  double L = 0.0;    ///< L_i = max_t exp(-1/2 (x(t) - mu)' P^-1 (x(t) - mu))      (Eq. 5-6)
-  double L_e = 0.0;  ///< L_i^e = exp(-1/2 |x(t^) - z|^2 / sigma_s^2)               (Eq. 7)
+  double L = 0.0;      ///< L_i = max_t exp(-1/2 (x(t) - mu)' P^-1 (x(t) - mu))      (Eq. 5-6)
+  double L_e = 0.0;    ///< L_i^e = exp(-1/2 |x(t^) - z|^2 / sigma_s^2)               (Eq. 7)
   double t_hat = 0.0;  ///< arg max, metres along l from origin
 };
 
@@ -42,7 +43,7 @@ inline double occupied_cell_evidence(const RayLikelihood& r, double eta) {
 inline double logit(double p) { return std::log(p / (1.0 - p)); }
 
 /// L2 similarity of two Gaussians, exp(-1/2 (mu1 - mu2)' (P1 + P2)^-1 (mu1 - mu2)) in [0, 1]
-/// (seed 003 Eq. 10).
+/// (Saarinen et al. (IROS 2013) Eq. 10).
 inline double l2_similarity(const Eigen::Vector3d& mu1, const Eigen::Matrix3d& P1,
                             const Eigen::Vector3d& mu2, const Eigen::Matrix3d& P2) {
   const Eigen::Vector3d d = mu1 - mu2;

@@ -1,12 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Mapping and tracking on an NDT occupancy map (seed 003 §V-B): every scan is registered by D2D
-// to the growing map at the most likely pose, then inserted there.
+// Mapping and tracking on an NDT occupancy map (Saarinen et al. (IROS 2013) §V-B): every scan is
+// registered by D2D to the growing map at the most likely pose, then inserted there.
 #pragma once
 
 #include <Eigen/Geometry>
-#include <vector>
-
 #include <optional>
+#include <vector>
 
 #include "ndtkit/core/motion.hpp"
 #include "ndtkit/core/point_cloud.hpp"
@@ -27,9 +26,9 @@ struct TrackingConfig {
   double target_radius_m = 60.0;      ///< map Gaussians within this radius form the target, m
   registration::SourceConfig source;  ///< D2D source cells (cell_size_m; default 2 m)
   registration::RegistrationSettings registration;
-  double sweep_period_s = 0.1;    ///< lidar sweep, s, for deskewing scans with point times (0 = off)
-  double scan_interval_s = 0.1;   ///< time between tracked scans, s (a stride of 2: 0.2)
-  double velocity_gain = 0.5;     ///< se(3) smoothing of the velocity (core/motion.hpp)
+  double sweep_period_s = 0.1;   ///< lidar sweep, s, for deskewing scans with point times (0 = off)
+  double scan_interval_s = 0.1;  ///< time between tracked scans, s (a stride of 2: 0.2)
+  double velocity_gain = 0.5;    ///< se(3) smoothing of the velocity (core/motion.hpp)
   double max_correction_m = 2.0;  ///< registrations moving the prediction further are rejected
   double max_correction_deg = 10.0;
 };

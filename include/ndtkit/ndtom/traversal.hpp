@@ -13,12 +13,12 @@
 
 namespace ndtkit::ndtom {
 
-/// Calls visit(const VoxelCoord& c, int axis) for every voxel the segment from `a` to `b` (metres) passes
-/// through, in order, starting with the voxel of `a` and stopping *before* the voxel of `b`
-/// (the end cell is the caller's: seed 003 §III-C treats it as a hit). The number of visits is
-/// exactly the Manhattan distance between the two voxels, so rounding can never skip the end
-/// voxel or loop: each step moves one axis that still has steps left, the one whose next
-/// boundary is nearest (ties go to x, then y, then z). Segments with an end outside the voxel
+/// Calls visit(const VoxelCoord& c, int axis) for every voxel the segment from `a` to `b` (metres)
+/// passes through, in order, starting with the voxel of `a` and stopping *before* the voxel of `b`
+/// (the end cell is the caller's: Saarinen et al. (IROS 2013) §III-C treats it as a hit). The
+/// number of visits is exactly the Manhattan distance between the two voxels, so rounding can never
+/// skip the end voxel or loop: each step moves one axis that still has steps left, the one whose
+/// next boundary is nearest (ties go to x, then y, then z). Segments with an end outside the voxel
 /// key space (voxel_in_range) visit nothing; otherwise every visited voxel is inside it.
 /// `axis` is the axis (0, 1, 2) stepped to reach c from the previous voxel, -1 for the first, so
 /// that a caller can update per-voxel state incrementally.

@@ -23,15 +23,16 @@ struct KissIcpConfig {
   /// Map voxel size, m; 0 = max_range_m / 100 (KISS-ICP's rule). The scan is downsampled at half
   /// this size for the map and at 1.5x for registration (§III-B).
   double voxel_size_m = 0.0;
-  int max_points_per_voxel = 20;     ///< local map capacity per voxel
+  int max_points_per_voxel = 20;  ///< local map capacity per voxel
   /// Local map of recent scans: voxels no scan of the last this many has seen are dropped (a
   /// revisit then meets no points of its own past, which would be a loop closure without a
   /// graph). 0 = keep by distance only, as KISS-ICP does.
   int max_map_age_scans = 100;
-  double initial_threshold_m = 2.0;  ///< correspondence threshold before any motion was seen (§III-D)
-  double min_motion_m = 0.1;         ///< model errors below this do not update the threshold
-  int max_iterations = 500;          ///< ICP iterations per scan
-  double convergence = 1e-4;         ///< stop when the update's norm falls below this
+  double initial_threshold_m =
+      2.0;                    ///< correspondence threshold before any motion was seen (§III-D)
+  double min_motion_m = 0.1;  ///< model errors below this do not update the threshold
+  int max_iterations = 500;   ///< ICP iterations per scan
+  double convergence = 1e-4;  ///< stop when the update's norm falls below this
   /// Motion compensation of scans with per-point times, by the constant-velocity prediction.
   bool deskew = true;
   double sweep_period_s = 0.1;  ///< sweep duration (deskew), s
@@ -40,7 +41,7 @@ struct KissIcpConfig {
   /// Raises every point's elevation by this angle, deg: the KITTI HDL-64E intrinsic correction
   /// (0.205 deg, used by KISS-ICP's and others' KITTI loaders); 0 for every other sensor.
   double vertical_correction_deg = 0.0;
-  int num_threads = 1;  ///< threads of the correspondence search (>= 1)
+  int num_threads = 1;    ///< threads of the correspondence search (>= 1)
   void validate() const;  ///< throws ConfigError naming the field
   double voxel() const { return voxel_size_m > 0.0 ? voxel_size_m : max_range_m / 100.0; }
 };
@@ -85,8 +86,8 @@ struct Deskew {
 
 /// The constant-velocity motion with its rotations replaced by gyro integrals (the gyro of the
 /// sequence's imu.txt): rotation between the scans' stamps and over this sweep.
-MotionPrior gyro_prior(const Eigen::Isometry3d& constant_velocity, const Eigen::Matrix3d& R_prev_curr,
-                       const Eigen::Matrix3d& R_sweep);
+MotionPrior gyro_prior(const Eigen::Isometry3d& constant_velocity,
+                       const Eigen::Matrix3d& R_prev_curr, const Eigen::Matrix3d& R_sweep);
 
 /// Scan-by-scan odometry; poses are in the frame of the first scan ("odom").
 class KissIcp {
@@ -113,7 +114,8 @@ class KissIcp {
   KissIcpConfig config_;
   VoxelHashMap map_;
   std::vector<Eigen::Isometry3d> poses_;
-  Eigen::Isometry3d last_half_ = Eigen::Isometry3d::Identity();  ///< last sweep start to its mid-sweep frame
+  Eigen::Isometry3d last_half_ =
+      Eigen::Isometry3d::Identity();  ///< last sweep start to its mid-sweep frame
   double model_sse_ = 0.0;
   std::size_t model_samples_ = 0;
 };

@@ -28,7 +28,8 @@ class VoxelHashMap {
   void add(std::span<const Eigen::Vector3d> points_map, std::uint32_t stamp = 0);
   /// Drops every voxel whose first point lies farther than max_distance_m from `origin`, and
   /// every voxel last seen before `min_stamp`.
-  void remove_far(const Eigen::Vector3d& origin, double max_distance_m, std::uint32_t min_stamp = 0);
+  void remove_far(const Eigen::Vector3d& origin, double max_distance_m,
+                  std::uint32_t min_stamp = 0);
 
   /// Closest map point within the 27 voxels around `q`; false if there is none. Neighbour voxels
   /// whose box lies farther than the best point found so far are not looked up.

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Scan registration entry points: P2D-NDT (points to a target NDT) and D2D-NDT (source NDT cells
-// to a target NDT, with independent source and target cell sizes, seed 001 §3.3.2).
+// to a target NDT, with independent source and target cell sizes, ROADVIEW D5.7 §3.3.2).
 #pragma once
 
 #include <Eigen/Geometry>
@@ -27,7 +27,7 @@ RegistrationResult align_d2d(const NdtTarget& target, std::span<const Gaussian> 
                              const Eigen::Isometry3d& T_target_source_init,
                              const RegistrationSettings& settings = {});
 
-/// D2D of a scan (lidar frame) from a rough start, coarse to fine with seed 001's asymmetric
+/// D2D of a scan (lidar frame) from a rough start, coarse to fine with ROADVIEW D5.7's asymmetric
 /// cells: source cells of coarse_cell_m first, their terms summed (D2dMatch::sum, the widest
 /// basin), then `source`'s cells with `settings` from where the coarse stage ends (from `init` if
 /// it found no correspondence). With coarse_cell_m <= source.cell_size_m it is one align_d2d.

@@ -12,13 +12,14 @@
 namespace ndtkit::registration {
 
 struct SourceConfig {
-  double voxel_m = 0.1;      ///< averaging voxel filter for P2D source points, m (0 = off)
-  double cell_size_m = 2.0;  ///< D2D source NDT cell size, m (seed 001: 1, 2 or 4 on a 1 m map)
+  double voxel_m = 0.1;  ///< averaging voxel filter for P2D source points, m (0 = off)
+  double cell_size_m =
+      2.0;  ///< D2D source NDT cell size, m (ROADVIEW D5.7: 1, 2 or 4 on a 1 m map)
   double min_range_m = 0.5;  ///< points closer to the sensor are dropped, m
   /// D2D on labelled scans: one source NDT per semantic class, each cell labelled with its class
-  /// (the class-matched D2D of seed 001 §3.3.2). Off: one NDT of all points, unlabelled cells.
+  /// (the class-matched D2D of ROADVIEW D5.7 §3.3.2). Off: one NDT of all points, unlabelled cells.
   bool split_by_class = false;
-  void validate() const;     ///< throws ConfigError naming the field
+  void validate() const;  ///< throws ConfigError naming the field
 };
 
 /// Drops points closer than min_range_m (and non-finite ones).
@@ -30,8 +31,8 @@ std::vector<Eigen::Vector3d> prepare_p2d_source(const PointCloud& scan, const So
 /// Range filter, then an NDT of the scan at cfg.cell_size_m (min points and eigenvalue floor of
 /// `cells`): the D2D source Gaussians. With split_by_class and a labelled scan, one NDT per class
 /// (classes 1..255 labelled one-hot, others unlabelled), in class order. The NDT is built in
-/// parts of 32 768 points on num_threads and the parts merged in order (seed 003 Eq. 1-2): the
-/// cells are the same for any thread count.
+/// parts of 32 768 points on num_threads and the parts merged in order (Saarinen et al. (IROS 2013)
+/// Eq. 1-2): the cells are the same for any thread count.
 std::vector<Gaussian> prepare_d2d_source(const PointCloud& scan, const SourceConfig& cfg,
                                          const map::NdtMapConfig& cells, int num_threads = 1);
 

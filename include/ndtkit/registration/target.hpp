@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Registration-ready Gaussians with a search grid. A leaf of the grid holds every Gaussian whose
 // mean lies inside it, so the same structure serves voxel NDT maps (one cell per leaf) and EA-NDT
-// maps (several per leaf, seed 001 §3.2.6).
+// maps (several per leaf, ROADVIEW D5.7 §3.2.6).
 #pragma once
 
 #include <tsl/robin_map.h>
@@ -98,7 +98,7 @@ void NeighbourView::for_each(const Eigen::Vector3d& p, Fn&& fn) const {
 NdtTarget make_target(const map::NdtMap& map);
 
 /// Target from a map file's cells (NDT or EA-NDT; the label vector travels in Gaussian::label);
-/// leaves of the file's cell size (the EA-NDT search grid, seed 001 §3.2.6).
+/// leaves of the file's cell size (the EA-NDT search grid, ROADVIEW D5.7 §3.2.6).
 NdtTarget make_target(const map::MapFileContent& content);
 
 /// Source Gaussians of D2D registration: the usable cells of a (source-frame) NDT map.

@@ -12,7 +12,7 @@ namespace ndtkit::registration {
 /// Which target leaves are visited around a query position.
 enum class Neighbourhood { k1 = 1, k7 = 7, k27 = 27 };
 
-/// Class-matched correspondences (seed 001 §3.3.1-3.3.2) when both cells carry a label vector:
+/// Class-matched correspondences (ROADVIEW D5.7 §3.3.1-3.3.2) when both cells carry a label vector:
 /// off: every cell pair; hard: only cells whose top classes agree; soft: every pair weighted by
 /// the label vectors' similarity (map/label_vector.hpp). Unlabelled cells always match.
 enum class ClassMatch { off = 0, hard = 1, soft = 2 };
@@ -64,10 +64,10 @@ struct RegistrationSettings {
 };
 
 enum class StopReason {
-  converged,             ///< step below both tolerances
-  max_iterations,        ///< iteration budget used up
-  no_correspondences,    ///< no source element near any target cell
-  line_search_failed,    ///< no step decreased the cost: at a (numerical) minimum
+  converged,           ///< step below both tolerances
+  max_iterations,      ///< iteration budget used up
+  no_correspondences,  ///< no source element near any target cell
+  line_search_failed,  ///< no step decreased the cost: at a (numerical) minimum
 };
 const char* to_string(StopReason r);
 

@@ -9,7 +9,6 @@
 
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/io/scan_source.hpp"
-
 #include "ndtkit/sim/scenario.hpp"
 
 namespace ndtkit::sim {
@@ -68,7 +67,8 @@ class SimulatedDrive final : public io::ScanSource {
   bool has_point_times() const override { return true; }
   bool has_poses() const override { return true; }
   const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override { return poses_.at(i); }
-  std::vector<io::GnssFix> gnss(io::GnssKind kind, io::Need need = io::Need::optional) const override;
+  std::vector<io::GnssFix> gnss(io::GnssKind kind,
+                                io::Need need = io::Need::optional) const override;
   std::vector<io::ImuSample> imu(io::Need need = io::Need::optional) const override { return imu_; }
   std::string name() const override;
 
@@ -87,8 +87,8 @@ class SimulatedDrive final : public io::ScanSource {
 /// Simulates drive `drive_index` of `sc` into `dir` (created). Scans run in parallel on
 /// `num_threads`; the bytes written do not depend on the thread count.
 /// `progress(done, total)` is called from the calling thread after each batch.
-DriveReport write_drive(const Scenario& sc, std::size_t drive_index, const std::filesystem::path& dir,
-                        int num_threads,
+DriveReport write_drive(const Scenario& sc, std::size_t drive_index,
+                        const std::filesystem::path& dir, int num_threads,
                         const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 /// Top-down PNG of the drive-`drive_index` world coloured by class, with every drive's true

@@ -12,9 +12,9 @@
 namespace ndtkit::sim {
 
 struct RayHit {
-  double range = 0.0;                                ///< metres along the unit direction
+  double range = 0.0;                                 ///< metres along the unit direction
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< unit, facing the ray origin
-  std::uint32_t surface = 0;                         ///< index into World::surfaces
+  std::uint32_t surface = 0;                          ///< index into World::surfaces
 };
 
 class Raycaster {

@@ -43,7 +43,7 @@ Route make_stadium_route(double straight_m, double radius_m);
 Route make_block_route(double a_m, double b_m, double radius_m);
 
 struct DriveProfile {
-  double speed_mps = 15.0;        ///< along the centreline
+  double speed_mps = 15.0;          ///< along the centreline
   double lateral_offset_m = -1.75;  ///< lane centre, negative = right of the centreline
   double start_s_m = 0.0;
   double sensor_height_m = 1.9;

@@ -45,12 +45,12 @@ struct HardStretches {
 
 struct SceneChanges {
   bool parked_cars_moved = false;
-  double vegetation_scale = 1.0;   ///< canopies and bushes grown (> 1) or cut (< 1)
-  int structures_added = 0;        ///< buildings / barriers present only in this drive
-  int structures_removed = 0;      ///< of the base scene's, absent in this drive
-  bool moving_actors = true;       ///< false: no moving cars or pedestrians (a static survey)
-  int scene_of = -1;               ///< >= 0: the static scene (and changes) of that drive index
-  std::uint32_t actor_seed = 0;    ///< 0: actors drawn per drive; N: the shared actor draw N
+  double vegetation_scale = 1.0;  ///< canopies and bushes grown (> 1) or cut (< 1)
+  int structures_added = 0;       ///< buildings / barriers present only in this drive
+  int structures_removed = 0;     ///< of the base scene's, absent in this drive
+  bool moving_actors = true;      ///< false: no moving cars or pedestrians (a static survey)
+  int scene_of = -1;              ///< >= 0: the static scene (and changes) of that drive index
+  std::uint32_t actor_seed = 0;   ///< 0: actors drawn per drive; N: the shared actor draw N
 };
 
 struct DriveSpec {

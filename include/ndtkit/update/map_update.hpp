@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Folding a new drive into an existing NDT or EA-NDT map with an NDT occupancy map (seed 003):
-// the old map's voxels are seeded as occupied Gaussians, the new drive is ray cast through them
-// with the NDT sensor model (Eq. 4-8), and at the end
+// Folding a new drive into an existing NDT or EA-NDT map with an NDT occupancy map (Saarinen et al.
+// (IROS 2013)): the old map's voxels are seeded as occupied Gaussians, the new drive is ray cast
+// through them with the NDT sensor model (Eq. 4-8), and at the end
 //   - old cells whose voxel was observed free enough are removed (demolished buildings, moved
 //     cars, cut vegetation);
 //   - voxels that became occupied, hold enough points, were hit over a long enough time span and
-//     that no old cell explains (mean within 3 sigma) are added as new cells (new structure). Moving objects pass through a voxel in well under
-//     a second and then leave free space behind, so they never qualify, labelled or not;
+//     that no old cell explains (mean within 3 sigma) are added as new cells (new structure).
+//     Moving objects pass through a voxel in well under a second and then leave free space behind,
+//     so they never qualify, labelled or not;
 //   - kept NDT cells take the fused Gaussian (RCU, Eq. 1-3); kept EA-NDT cells keep their
 //     primitive-fitted shape and label, and count as "changed" when the drive's Gaussian in their
 //     voxel no longer resembles them (L2 similarity, Eq. 10).
@@ -25,17 +26,17 @@
 namespace ndtkit::update {
 
 struct MapUpdateConfig {
-  ndtom::NdtOmConfig ndtom;       ///< its resolution is replaced by the map's cell size
-  double prior_logodds = 20.0;    ///< log-odds an old map voxel starts with (> 0)
-  double remove_logodds = -5.0;   ///< old voxels ending at or below this are removed (< 0)
-  double add_logodds = 10.0;      ///< new voxels need at least this log-odds at the end (> 0)
-  std::uint32_t min_points = 0;   ///< points a new cell needs; 0 = the map's min_points_per_cell
-  double min_static_s = 2.0;      ///< a new voxel must be hit over at least this time span, s
-  double changed_l2 = 0.5;        ///< kept voxels below this L2 similarity count as changed
-  int num_threads = 2;            ///< scan loading threads (insertion is sequential)
+  ndtom::NdtOmConfig ndtom;      ///< its resolution is replaced by the map's cell size
+  double prior_logodds = 20.0;   ///< log-odds an old map voxel starts with (> 0)
+  double remove_logodds = -5.0;  ///< old voxels ending at or below this are removed (< 0)
+  double add_logodds = 10.0;     ///< new voxels need at least this log-odds at the end (> 0)
+  std::uint32_t min_points = 0;  ///< points a new cell needs; 0 = the map's min_points_per_cell
+  double min_static_s = 2.0;     ///< a new voxel must be hit over at least this time span, s
+  double changed_l2 = 0.5;       ///< kept voxels below this L2 similarity count as changed
+  int num_threads = 2;           ///< scan loading threads (insertion is sequential)
   /// Labelled scans: classes new cells may have (EA-NDT maps model only some); empty = all.
   std::function<bool(std::uint16_t)> keep_class;
-  void validate() const;          ///< throws ConfigError naming the field
+  void validate() const;  ///< throws ConfigError naming the field
 };
 
 struct MapUpdateReport {
@@ -51,8 +52,8 @@ struct MapUpdateReport {
   std::vector<Eigen::Vector3d> removed_at, added_at, changed_at, kept_at;  ///< cell means
 };
 
-/// Updates `old` with the scans `frames` of `seq` at its reference poses (in the map frame). The result has
-/// the old map's type, cell size, frame and origin.
+/// Updates `old` with the scans `frames` of `seq` at its reference poses (in the map frame). The
+/// result has the old map's type, cell size, frame and origin.
 map::MapFileContent update_map(const map::MapFileContent& old, const io::ScanSource& seq,
                                const std::vector<std::size_t>& frames, const MapUpdateConfig& cfg,
                                const map::ScanFilter& filter, MapUpdateReport* report = nullptr,

@@ -46,3 +46,11 @@ target_include_directories(ndtkit_bench_occupancy SYSTEM PRIVATE ${OCTOMAP_INCLU
 target_compile_definitions(ndtkit_bench_occupancy PRIVATE
   NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
 ndtkit_target_options(ndtkit_bench_occupancy)
+
+add_executable(ndtkit_bench_pipeline bench_pipeline.cpp)
+target_link_libraries(ndtkit_bench_pipeline PRIVATE ndtkit::tracking ndtkit::sim ndtkit::io
+  CLI11::CLI11 nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+target_include_directories(ndtkit_bench_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(ndtkit_bench_pipeline PRIVATE
+  NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
+ndtkit_target_options(ndtkit_bench_pipeline)

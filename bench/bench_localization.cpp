@@ -120,7 +120,7 @@ std::vector<Series> track(const NdtTarget& target,
   std::vector<Series> out;
   for (const double cell : {1.0, 2.0, 4.0, 0.0}) {  // 0: P2D
     localization::LocalizerConfig lc;
-    lc.method = cell > 0.0 ? "d2d" : "p2d";
+    lc.method = cell > 0.0 ? registration::Method::d2d : registration::Method::p2d;
     SourceConfig sc;
     if (cell > 0.0) sc.cell_size_m = cell;
     localization::Localizer loc(target, lc, rs, sc, map::NdtMapConfig{});

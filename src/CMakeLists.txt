@@ -30,6 +30,13 @@ ndtkit_module(registration
 # OpenMP runtime (registration/d2d_pairs.hpp).
 set_source_files_properties(registration/d2d_pairs.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-ffp-contract=off")
 
+# The scan-by-scan estimators' shared stages: preprocessing, the motion model, the
+# scan-to-local-map loop.
+ndtkit_module(tracking
+  SOURCES tracking/preprocess.cpp tracking/motion_model.cpp tracking/local_map_tracker.cpp
+          tracking/map_window.cpp
+  DEPS ndtkit::core ndtkit::filters ndtkit::map ndtkit::registration)
+
 ndtkit_module(eandt
   SOURCES eandt/config.cpp eandt/voxels.cpp eandt/cluster.cpp eandt/primitives.cpp
           eandt/geometric_labeller.cpp eandt/build.cpp
@@ -59,7 +66,7 @@ ndtkit_module(georef
 
 ndtkit_module(ndtom
   SOURCES ndtom/occupancy_map.cpp ndtom/consistency.cpp ndtom/tracking.cpp
-  DEPS ndtkit::core ndtkit::map ndtkit::registration)
+  DEPS ndtkit::core ndtkit::map ndtkit::registration ndtkit::tracking)
 
 ndtkit_module(update
   SOURCES update/map_update.cpp
@@ -67,11 +74,11 @@ ndtkit_module(update
 
 ndtkit_module(localmap
   SOURCES localmap/sliding_window.cpp localmap/keyframe_submaps.cpp localmap/local_odometry.cpp
-  DEPS ndtkit::core ndtkit::map ndtkit::registration)
+  DEPS ndtkit::core ndtkit::map ndtkit::registration ndtkit::tracking)
 
 ndtkit_module(localization
   SOURCES localization/localizer.cpp
-  DEPS ndtkit::registration ndtkit::filters)
+  DEPS ndtkit::registration ndtkit::filters ndtkit::tracking)
 
 ndtkit_module(config
   SOURCES config/config.cpp
@@ -85,6 +92,6 @@ add_library(ndtkit_all INTERFACE)
 add_library(ndtkit::ndtkit ALIAS ndtkit_all)
 set_target_properties(ndtkit_all PROPERTIES EXPORT_NAME ndtkit)
 target_link_libraries(ndtkit_all INTERFACE ndtkit::core ndtkit::io ndtkit::filters ndtkit::map
-  ndtkit::registration ndtkit::eandt ndtkit::sim ndtkit::eval ndtkit::odometry ndtkit::georef
+  ndtkit::registration ndtkit::tracking ndtkit::eandt ndtkit::sim ndtkit::eval ndtkit::odometry ndtkit::georef
   ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::localization ndtkit::config)
 install(TARGETS ndtkit_all EXPORT ndtkitTargets)

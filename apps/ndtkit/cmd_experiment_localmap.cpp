@@ -151,7 +151,7 @@ void run_localmap(const LocalMapOptions& o) {
             sweep = gyro.sweep(v.ndt->prediction());  // this sweep's turn
           }
           const localmap::LocalOdometryStep st = v.ndt->step(s.cloud, prior, sweep);
-          T = st.T_odom_lidar;
+          T = st.T_map_lidar;
           mem = st.memory_bytes;
         } else {
           std::optional<odometry::MotionPrior> mp;

@@ -234,7 +234,7 @@ void run_occupancy(const OccupancyOptions& o) {
     est.stamps.push_back(static_cast<double>(i));
     est.poses.push_back(t.T_map_lidar);
     if (i > 0) reg_ms.push_back(t.register_ms);
-    ins_ms.push_back(t.insert_ms);
+    ins_ms.push_back(t.update_ms);
   }
   const eval::PositioningReport pr = eval::evaluate_positioning(eval::matched(truth, est, 0.01));
   const nlohmann::json tracking{{"scans", dynamic.size()},

@@ -108,7 +108,7 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::ScanSource& seq,
       sweep = g.sweep(cv);
     }
     const localmap::LocalOdometryStep st = odo.step(seq.scan(k), prior, sweep);
-    poses.push_back(st.T_odom_lidar);
+    poses.push_back(st.T_map_lidar);
     ms.push_back(st.register_ms + st.update_ms);
     per_scan.push_back({{"frame", k},
                         {"iterations", st.registration.iterations},

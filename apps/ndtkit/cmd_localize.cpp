@@ -2,10 +2,8 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <filesystem>
-#include <future>
 #include <iostream>
 #include <optional>
 
@@ -22,6 +20,7 @@
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/tiles.hpp"
+#include "ndtkit/tracking/map_window.hpp"
 
 namespace ndtkit::app {
 namespace fs = std::filesystem;
@@ -38,107 +37,19 @@ std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFi
   return obs;
 }
 
-/// The map a localisation runs on: one map file, or the tiles of a tile directory around the
-/// vehicle (map/tiles.hpp). The window follows the vehicle: once it is `reload_m` from the
-/// window's centre the next window is built on a worker thread and swapped in when ready, so a
-/// scan waits only if the vehicle outruns it (twice `reload_m`: counted as a stall).
-/// Each target's neighbour index for `warm` is built where the target is (at start-up, on the
-/// worker thread), not lazily in the first scan registered on it: for a 35 000-cell map that is
-/// about 0.1 s on the localizer's thread otherwise.
-class MapWindow {
- public:
-  MapWindow(const std::string& path, double radius_m, double reload_m,
-            registration::Neighbourhood warm)
-      : radius_m_(radius_m), reload_m_(reload_m), warm_(warm) {
-    if (map::is_tile_directory(path)) {
-      if (!(reload_m < radius_m)) {
-        throw InvalidArgument(
-            fmt::format("--tile-reload ({} m) must be below --tile-radius ({} m): "
-                        "the vehicle would leave its window first",
-                        reload_m, radius_m));
-      }
-      tiles_.emplace(path);
-      type_ = tiles_->info().type;
-      frame_ = tiles_->info().frame;
-      label_space_ = tiles_->info().label_space;
-    } else {
-      if (fs::is_directory(path)) {
-        throw IoError(
-            fmt::format("{}: a directory without tiles.yaml: neither a map file nor a "
-                        "tiled map (ndtkit map tile)",
-                        path));
-      }
-      const map::MapFileContent m = map::read_map_file(path);  // NDT or EA-NDT
-      type_ = m.info.type;
-      frame_ = m.info.frame;
-      label_space_ = m.info.label_space;
-      current_ = std::make_shared<const registration::NdtTarget>(registration::make_target(m));
-      current_->neighbours(warm_);
-    }
-  }
-  bool tiled() const { return tiles_.has_value(); }
-  map::MapType type() const { return type_; }
-  map::LabelSpace label_space() const { return label_space_; }
-  const std::string& frame() const { return frame_; }
-  /// The target around `p` (blocking; the first window of a tiled map).
-  std::shared_ptr<const registration::NdtTarget> initial(const Eigen::Vector3d& p) {
-    if (tiles_) {
-      current_ = load(p.head<2>());
-      center_ = p.head<2>();
-    }
-    return current_;
-  }
-  /// After each scan: a new target when the next window is ready, else null.
-  std::shared_ptr<const registration::NdtTarget> poll(const Eigen::Vector3d& p) {
-    if (!tiles_) return nullptr;
-    const double d = (p.head<2>() - center_).norm();
-    if (!pending_.valid() && d > reload_m_) {
-      pending_center_ = p.head<2>();
-      pending_ = std::async(std::launch::async, [this, c = pending_center_] { return load(c); });
-    }
-    if (!pending_.valid()) return nullptr;
-    const bool ready = pending_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
-    if (!ready && d <= 2.0 * reload_m_) return nullptr;
-    if (!ready) ++stalls_;
-    current_ = pending_.get();  // waits only on a stall
-    center_ = pending_center_;
-    ++reloads_;
-    return current_;
-  }
-  /// Reload figures (waits for a window still being built, whose reads count too).
-  nlohmann::json stats() {
-    if (!tiles_) return nullptr;
-    if (pending_.valid()) pending_.wait();
-    return {{"tiles", tiles_->info().tiles.size()},
-            {"radius_m", radius_m_},
-            {"reload_m", reload_m_},
-            {"reloads", reloads_},
-            {"stalls", stalls_},
-            {"max_window_cells", max_cells_.load()},
-            {"tile_reads", tiles_->tiles_read()},
-            {"map_cells", tiles_->info().cells}};
-  }
-
- private:
-  std::shared_ptr<const registration::NdtTarget> load(const Eigen::Vector2d& c) {
-    const map::MapFileContent m = tiles_->load_around(c, radius_m_);
-    max_cells_ = std::max<std::size_t>(max_cells_.load(), m.cells.size());
-    auto target = std::make_shared<const registration::NdtTarget>(registration::make_target(m));
-    target->neighbours(warm_);
-    return target;
-  }
-  double radius_m_, reload_m_;
-  registration::Neighbourhood warm_;
-  std::optional<map::MapTiles> tiles_;
-  map::MapType type_ = map::MapType::ndt;
-  map::LabelSpace label_space_ = map::LabelSpace::unstated;
-  std::string frame_;
-  std::shared_ptr<const registration::NdtTarget> current_;
-  Eigen::Vector2d center_ = Eigen::Vector2d::Zero(), pending_center_ = Eigen::Vector2d::Zero();
-  std::future<std::shared_ptr<const registration::NdtTarget>> pending_;
-  std::size_t reloads_ = 0, stalls_ = 0;
-  std::atomic<std::size_t> max_cells_{0};
-};
+/// The window's figures for the report (null for a single map file).
+nlohmann::json to_json(tracking::MapWindow& window) {
+  if (!window.tiled()) return nullptr;
+  const tracking::MapWindowStats s = window.stats();
+  return {{"tiles", s.tiles},
+          {"radius_m", window.config().radius_m},
+          {"reload_m", window.config().reload_m},
+          {"reloads", s.reloads},
+          {"stalls", s.stalls},
+          {"max_window_cells", s.max_window_cells},
+          {"tile_reads", s.tile_reads},
+          {"map_cells", s.map_cells}};
+}
 
 /// True when every labelled cell of the map carries one of the geometric labeller's classes
 /// (eandt/geometric_labeller.hpp). Only for map files of version 1, which do not say what their
@@ -163,9 +74,11 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   config::Config cfg = load(o.common);
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
   cfg.validate();
-  MapWindow window(
-      o.map, o.tile_radius_m, o.tile_reload_m,
-      o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood);
+  tracking::MapWindowConfig wc;
+  wc.radius_m = o.tile_radius_m;
+  wc.reload_m = o.tile_reload_m;
+  wc.warm = o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood;
+  tracking::MapWindow window(o.map, wc);
   const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
   const io::ScanSource& seq = *drive;
   if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
@@ -220,7 +133,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
                  window.tiled() ? fmt::format(" within {:.0f} m", o.tile_radius_m) : "");
   }
   localization::LocalizerConfig lc = cfg.localization;  // YAML localization:, then the flags
-  lc.method = o.method;
+  lc.method = registration::method_from_string(o.method);
   lc.weather_filter = o.weather_filter == "dror";
   lc.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);
   localization::Localizer loc(*target, lc, cfg.registration, cfg.source, cfg.map);
@@ -260,7 +173,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
     const double t = stamp_of(f);
     std::optional<localization::GyroMotion> gm;
     if (!gyro.empty() && !traj.poses.empty()) {  // from the last positioned scan
-      gm = io::gyro_motion(gyro, prev_t, t, 0.1);
+      gm = io::gyro_motion(gyro, prev_t, t, lc.sweep_period_s);
     }
     // An unreadable scan is a dropped frame: the vehicle goes on from its prediction, and the
     // run keeps every estimate made so far. The log and the report name the file and the problem.
@@ -336,7 +249,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
       {"p95_ms", pct(0.95)},
       {"first_ms", times.empty() ? 0.0 : times.front()},
       {"p95_tracking_ms", tracking.empty() ? 0.0 : eval::percentile(tracking, 0.95)},
-      {"tiles", window.stats()},
+      {"tiles", to_json(window)},
       {"per_scan", scans}};
   if (!o.report.empty()) io::write_file_atomic(o.report, report.dump(2) + "\n");
   spdlog::info(

@@ -19,9 +19,6 @@ namespace ndtkit::localization {
 using registration::RegistrationResult;
 
 void LocalizerConfig::validate() const {
-  if (method != "d2d" && method != "p2d") {
-    throw ConfigError("localization.method: must be 'd2d' or 'p2d', got '" + method + "'");
-  }
   if (!(min_correspondence_ratio >= 0.0 && min_correspondence_ratio < 1.0)) {
     throw ConfigError("localization.min_correspondence_ratio: must be in [0, 1)");
   }
@@ -56,8 +53,12 @@ Localizer::Localizer(const registration::NdtTarget& map, LocalizerConfig config,
       settings_(settings),
       source_(source),
       source_cells_(source_cells),
-      velocity_(cfg_.velocity_gain) {
-  cfg_.validate();
+      motion_((cfg_.validate(), cfg_.velocity_gain), cfg_.sweep_period_s) {
+  preprocess_.weather_filter = cfg_.weather_filter;
+  preprocess_.dror = cfg_.dror;
+  preprocess_.drop_transient = cfg_.drop_dynamic;
+  preprocess_.deskew = cfg_.deskew;
+  preprocess_.sweep_period_s = cfg_.sweep_period_s;
   settings_.validate();
   source_.validate();
 }
@@ -67,12 +68,11 @@ void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
                       double scan_period_s) {
   // The first step() positions the scan at `stamp` itself: start one period earlier so that the
   // prediction lands there.
-  velocity_ = SmoothedVelocity(cfg_.velocity_gain);
-  if (motion_per_scan) velocity_.update(*motion_per_scan);
+  const double period = scan_period_s > 0.0 ? scan_period_s : cfg_.sweep_period_s;
+  motion_.reset(motion_per_scan, period);
   scores_.clear();
-  period_ = scan_period_s;
   T_ = motion_per_scan ? T_map_lidar * motion_per_scan->inverse() : T_map_lidar;
-  stamp_ = motion_per_scan ? stamp - scan_period_s : stamp;
+  stamp_ = motion_per_scan ? stamp - period : stamp;
   steps_ = 0;  // T_ is not an estimate yet: the velocity is only updated between estimates
 }
 
@@ -91,7 +91,7 @@ RegistrationResult Localizer::align(const PointCloud& scan, const Eigen::Isometr
   } else {
     s.d2d_match = cfg_.fine_d2d_match;
   }
-  if (cfg_.method == "p2d") {
+  if (cfg_.method == registration::Method::p2d) {
     return registration::align_p2d(*map_, registration::prepare_p2d_source(scan, source_), init, s);
   }
   return registration::align_d2d(
@@ -121,7 +121,7 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
     return registration::prepare_d2d_source(scan, c, source_cells_, settings_.num_threads);
   };
   const double leaf = map_->leaf_size();
-  const bool p2d = cfg_.method == "p2d";
+  const bool p2d = cfg_.method == registration::Method::p2d;
   const double size = source_.cell_size_m;
   // D2D: the coarse and the configured cells merged from the leaf-sized ones
   // (NdtMap::coarsened) where their size is a whole multiple of the leaf, rather than built from
@@ -169,30 +169,120 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   return best;
 }
 
-std::string judge_fit(const RegistrationResult& r, const Eigen::Isometry3d& from,
-                      const JudgeBounds& b) {
-  if (r.reason == registration::StopReason::no_correspondences) return "no correspondences";
+const char* to_string(Rejection r) {
+  switch (r) {
+    case Rejection::none:
+      return "none";
+    case Rejection::no_correspondences:
+      return "no_correspondences";
+    case Rejection::correspondence_ratio:
+      return "correspondence_ratio";
+    case Rejection::not_a_minimum:
+      return "not_a_minimum";
+    case Rejection::score:
+      return "score";
+    case Rejection::correction:
+      return "correction";
+    case Rejection::rotation_correction:
+      return "rotation_correction";
+  }
+  return "none";
+}
+
+const char* to_string(Outcome o) {
+  switch (o) {
+    case Outcome::ok:
+      return "ok";
+    case Outcome::recovered:
+      return "recovered";
+    case Outcome::failed:
+      return "failed";
+  }
+  return "failed";
+}
+
+Judgement judge_fit(const RegistrationResult& r, const Eigen::Isometry3d& from,
+                    const JudgeBounds& b) {
+  if (r.reason == registration::StopReason::no_correspondences) {
+    return {Rejection::no_correspondences, "no correspondences"};
+  }
   const double ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
-  if (ratio < b.min_correspondence_ratio) return fmt::format("correspondence ratio {:.2f}", ratio);
+  if (ratio < b.min_correspondence_ratio) {
+    return {Rejection::correspondence_ratio, fmt::format("correspondence ratio {:.2f}", ratio)};
+  }
   // Conditioning: at a minimum of the cost its Hessian is positive definite.
   const double lowest =
       Eigen::SelfAdjointEigenSolver<registration::Matrix6d>(r.H, Eigen::EigenvaluesOnly)
           .eigenvalues()
           .minCoeff();
-  if (!(lowest > 0.0)) return "Hessian not positive definite";
+  if (!(lowest > 0.0)) return {Rejection::not_a_minimum, "Hessian not positive definite"};
   if (b.score_reference > 0.0 && r.score < b.min_score_ratio * b.score_reference) {
-    return fmt::format("score {:.0f}, {:.2f} of the recent median", r.score,
-                       r.score / b.score_reference);
+    return {Rejection::score, fmt::format("score {:.0f}, {:.2f} of the recent median", r.score,
+                                          r.score / b.score_reference)};
   }
   const double jump = (r.T_target_source.translation() - from.translation()).norm();
-  if (b.max_correction_m > 0.0 && jump > b.max_correction_m)
-    return fmt::format("correction {:.2f} m", jump);
+  if (b.max_correction_m > 0.0 && jump > b.max_correction_m) {
+    return {Rejection::correction, fmt::format("correction {:.2f} m", jump)};
+  }
   const double turn =
       lie::deg(lie::rotation_angle(from.linear().transpose() * r.T_target_source.linear()));
   if (b.max_rotation_correction_deg > 0.0 && turn > b.max_rotation_correction_deg) {
-    return fmt::format("rotation correction {:.2f} deg", turn);
+    return {Rejection::rotation_correction, fmt::format("rotation correction {:.2f} deg", turn)};
   }
   return {};
+}
+
+Localizer::Prediction Localizer::predict(double stamp, const std::optional<GnssObservation>& gnss,
+                                         const std::optional<GyroMotion>& gyro) const {
+  // Constant velocity, scaled to this scan's time step and to one sweep; the gyro's rotations
+  // are measured, not extrapolated.
+  Prediction p;
+  p.T_map_lidar = T_;
+  if (motion_.known()) {
+    Eigen::Isometry3d motion = motion_.over(stamp - stamp_);
+    if (gyro) motion.linear() = gyro->R_prev_curr;
+    p.T_map_lidar = T_ * motion;
+    p.sweep = motion_.over(cfg_.sweep_period_s);
+    if (gyro) p.sweep->linear() = gyro->R_sweep;
+  }
+  if (gnss && (p.T_map_lidar.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
+    p.T_map_lidar.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
+  }
+  return p;
+}
+
+Judgement Localizer::judge(const RegistrationResult& r, const Eigen::Isometry3d& from,
+                           bool tracked) const {
+  // The first scan after reset() corrects the initial pose, whose error is larger than a
+  // prediction's: it is judged against the wider initialisation bounds. Without a velocity the
+  // start is no prediction, and the corrections are not bounded.
+  const bool first = steps_ == 0, moving = motion_.known();
+  JudgeBounds b;
+  b.min_correspondence_ratio = cfg_.min_correspondence_ratio;
+  b.max_correction_m = !moving ? 0.0 : first ? cfg_.init_max_correction_m : cfg_.max_correction_m;
+  b.max_rotation_correction_deg = !moving ? 0.0
+                                  : first ? cfg_.init_max_rotation_correction_deg
+                                          : cfg_.max_rotation_correction_deg;
+  // `tracked`: a fit from the prediction, whose score compares with the recent ones' median.
+  if (tracked && !scores_.empty() && cfg_.min_score_ratio > 0.0) {
+    std::vector<double> v(scores_.begin(), scores_.end());
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    b.score_reference = v[v.size() / 2];
+  }
+  b.min_score_ratio = cfg_.min_score_ratio;
+  return judge_fit(r, from, b);
+}
+
+void Localizer::accept(const RegistrationResult& r, ScanEstimate& est) const {
+  est.ok = true;
+  est.outcome = est.recovered ? Outcome::recovered : Outcome::ok;
+  est.status = to_string(est.outcome);
+  est.T_map_lidar = r.T_target_source;
+  // Covariance from the Hessian of the cost (its inverse), and degeneracy of the translation.
+  est.covariance = r.H.inverse();  // positive definite: judged
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> et(r.H.topLeftCorner<3, 3>());
+  const Eigen::Vector3d ev = et.eigenvalues().cwiseAbs();
+  est.degenerate = ev.minCoeff() < cfg_.degenerate_ratio * ev.maxCoeff();
 }
 
 ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
@@ -201,103 +291,46 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   const auto t_start = std::chrono::steady_clock::now();
   ScanEstimate est;
   est.stamp = stamp;
-  // Prediction: constant velocity, scaled to this scan's time step.
-  Eigen::Isometry3d predicted = T_;
-  const bool moving = velocity_.known();
-  if (moving) {
-    const double k = period_ > 0.0 ? (stamp - stamp_) / period_ : 1.0;
-    Eigen::Isometry3d motion = lie::se3_exp(lie::se3_log(velocity_.motion()) * k);
-    if (gyro) motion.linear() = gyro->R_prev_curr;  // measured, not extrapolated
-    predicted = T_ * motion;
-  }
-  if (gnss && (predicted.translation() - gnss->position).norm() > cfg_.gnss_gate_m) {
-    predicted.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
-  }
-  // The scan as registered: `raw` itself where no stage changes it (a copy of a 120 k-point
-  // scan is about 0.5 ms), otherwise the last stage's output in `kept`.
-  PointCloud kept;
-  const PointCloud* scan_in = &raw;
-  if (cfg_.weather_filter) {
-    kept = filters::dror_filter(*scan_in, cfg_.dror, nullptr, settings_.num_threads);
-    scan_in = &kept;
-  }
-  if (cfg_.drop_dynamic && scan_in->has_labels()) {
-    kept = map::without_transient(*scan_in);
-    scan_in = &kept;
-  }
-  if (cfg_.deskew && moving && scan_in->has_time()) {
-    const double k = period_ > 0.0 ? cfg_.sweep_period_s / period_ : 1.0;
-    Eigen::Isometry3d sweep = lie::se3_exp(lie::se3_log(velocity_.motion()) * k);
-    if (gyro) sweep.linear() = gyro->R_sweep;
-    if (scan_in != &kept) kept = *scan_in;  // in place where an earlier stage made the copy
-    deskew(kept, sweep, cfg_.sweep_period_s, settings_.num_threads);
-    scan_in = &kept;
-  }
-  const PointCloud& scan = *scan_in;
-  // The first scan after reset() corrects the initial pose, whose error is larger than a
-  // prediction's: it is judged against the wider initialisation bounds.
+  const Prediction p = predict(stamp, gnss, gyro);
+  PointCloud work;
+  const PointCloud& scan =
+      tracking::preprocess_scan(raw, preprocess_, p.sweep, settings_.num_threads, work);
   const bool first = steps_ == 0;
-  const double max_jump = first ? cfg_.init_max_correction_m : cfg_.max_correction_m;
-  const double max_turn =
-      first ? cfg_.init_max_rotation_correction_deg : cfg_.max_rotation_correction_deg;
-  // The score's reference: the median of the recent tracked fits (0 = none yet).
-  const double score_ref = [&] {
-    if (scores_.empty() || !(cfg_.min_score_ratio > 0.0)) return 0.0;
-    std::vector<double> v(scores_.begin(), scores_.end());
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    return v[v.size() / 2];
-  }();
-  // `tracked`: the fit from the prediction, whose score compares with the recent ones.
-  const auto judge = [&](const RegistrationResult& r, const Eigen::Isometry3d& from, bool tracked) {
-    JudgeBounds b;
-    b.min_correspondence_ratio = cfg_.min_correspondence_ratio;
-    b.max_correction_m = moving ? max_jump : 0.0;
-    b.max_rotation_correction_deg = moving ? max_turn : 0.0;
-    b.score_reference = tracked ? score_ref : 0.0;
-    b.min_score_ratio = cfg_.min_score_ratio;
-    return judge_fit(r, from, b);
-  };
-  RegistrationResult r = first ? align_first(scan, predicted) : align(scan, predicted, false);
+  RegistrationResult r =
+      first ? align_first(scan, p.T_map_lidar) : align(scan, p.T_map_lidar, false);
   est.registration_ms += r.time_ms;
-  std::string why = judge(r, predicted, !first);
-  est.rejected = why;
-  if (!why.empty()) {
+  Judgement j = judge(r, p.T_map_lidar, !first);
+  est.rejection = j.reason;
+  est.rejected = j.detail;
+  if (!j.accepted()) {
     // Recovery: from the GNSS fix when there is one, with the widest search.
-    Eigen::Isometry3d seed = predicted;
+    Eigen::Isometry3d seed = p.T_map_lidar;
     if (gnss) seed.translation() = gnss->position;
     RegistrationResult r2 = align(scan, seed, true);
     est.registration_ms += r2.time_ms;
-    if (judge(r2, seed, false).empty()) {
+    if (judge(r2, seed, false).accepted()) {
       r = std::move(r2);
-      why.clear();
+      j = {};
       est.recovered = true;
     }
   }
   est.iterations = r.iterations;
   est.score = r.score;
   est.correspondence_ratio = r.num_source ? double(r.num_correspondences) / r.num_source : 0.0;
-  if (why.empty()) {
-    est.ok = true;
-    est.status = est.recovered ? "recovered" : "ok";
-    est.T_map_lidar = r.T_target_source;
-    // Covariance from the Hessian of the cost (its inverse), and degeneracy of the translation.
-    est.covariance = r.H.inverse();  // positive definite: judged
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> et(r.H.topLeftCorner<3, 3>());
-    const Eigen::Vector3d ev = et.eigenvalues().cwiseAbs();
-    est.degenerate = ev.minCoeff() < cfg_.degenerate_ratio * ev.maxCoeff();
+  if (j.accepted()) {
+    accept(r, est);
   } else {
-    est.status = "failed: " + why;
-    est.T_map_lidar = predicted;  // dead reckoning until the next scan registers
+    est.outcome = Outcome::failed;
+    est.status = "failed: " + j.detail;
+    est.T_map_lidar = p.T_map_lidar;  // dead reckoning until the next scan registers
   }
-  // A tracked scan updates the velocity and the recent scores. A failed scan keeps the last
-  // good velocity; so does a recovered one, whose pose does not follow from the last by the
-  // vehicle's motion.
+  // A tracked scan updates the velocity (smoothed on se(3), measured over this scan's time
+  // step) and the recent scores. A failed scan keeps the last good velocity; so does a
+  // recovered one, whose pose does not follow from the last by the vehicle's motion.
   if (est.ok && !first && !est.recovered) {
     scores_.push_back(r.score);
     if (scores_.size() > static_cast<std::size_t>(cfg_.score_window)) scores_.pop_front();
-    velocity_.update(T_.inverse() * est.T_map_lidar);  // smoothed on se(3) (core/motion.hpp)
-    const double dt = stamp - stamp_;
-    if (dt > 0.0) period_ = dt;
+    motion_.update(T_.inverse() * est.T_map_lidar, stamp - stamp_);
   }
   T_ = est.T_map_lidar;
   stamp_ = stamp;

@@ -39,67 +39,67 @@ void LocalOdometryConfig::validate() const {
 }
 
 namespace {
+
 std::variant<SlidingWindowMap, KeyframeSubmaps> make_map(const LocalOdometryConfig& c) {
   if (c.kind == LocalMapKind::keyframes) return KeyframeSubmaps(c.keyframes);
   return SlidingWindowMap(c.window);
 }
+
+/// The tracking loop's configuration: dynamic classes out, the deskew over one period, the
+/// source's range gate; one scan per period.
+tracking::LocalTrackerConfig tracker_config(const LocalOdometryConfig& c) {
+  c.validate();
+  tracking::LocalTrackerConfig t;
+  t.preprocess.drop_transient = c.drop_transient;
+  t.preprocess.deskew = c.period_s > 0.0;
+  t.preprocess.sweep_period_s = c.period_s > 0.0 ? c.period_s : 0.1;
+  t.preprocess.min_range_m = c.source.min_range_m;
+  t.source = c.source;
+  t.source_cells = c.window.map;
+  t.registration = c.registration;
+  t.velocity_gain = c.velocity_gain;
+  t.scan_interval_s = t.preprocess.sweep_period_s;
+  t.max_correction_m = c.max_correction_m;
+  t.max_correction_deg = c.max_correction_deg;
+  return t;
+}
+
 }  // namespace
 
+LocalNdtOdometry::Map::Map(const LocalOdometryConfig& c) : m_(make_map(c)) {}
+
+const map::NdtMap& LocalNdtOdometry::Map::local_map() {
+  if (auto* w = std::get_if<SlidingWindowMap>(&m_)) return w->map();
+  return std::get<KeyframeSubmaps>(m_).local_map();
+}
+
+registration::NdtTarget LocalNdtOdometry::Map::target(const Isometry3d&) {
+  return registration::make_target(local_map());
+}
+
+void LocalNdtOdometry::Map::add(const PointCloud& scan, const Isometry3d& T_map_lidar) {
+  std::visit([&](auto& m) { m.add_scan(scan, T_map_lidar); }, m_);
+}
+
+std::size_t LocalNdtOdometry::Map::cells() { return local_map().size(); }
+
+std::size_t LocalNdtOdometry::Map::memory_bytes() const {
+  return std::visit([](const auto& m) { return m.memory_bytes(); }, m_);
+}
+
 LocalNdtOdometry::LocalNdtOdometry(LocalOdometryConfig config)
-    : config_((config.validate(), config)),
-      map_(make_map(config_)),
-      velocity_(config_.velocity_gain) {}
+    : config_(std::move(config)),
+      map_(std::make_unique<Map>(config_)),
+      tracker_(tracker_config(config_), *map_) {}
 
-const map::NdtMap& LocalNdtOdometry::local_map() {
-  if (auto* w = std::get_if<SlidingWindowMap>(&map_)) return w->map();
-  return std::get<KeyframeSubmaps>(map_).local_map();
-}
+const map::NdtMap& LocalNdtOdometry::local_map() { return map_->local_map(); }
 
-std::size_t LocalNdtOdometry::memory_bytes() const {
-  return std::visit([](const auto& m) { return m.memory_bytes(); }, map_);
-}
+std::size_t LocalNdtOdometry::memory_bytes() const { return map_->memory_bytes(); }
 
-LocalOdometryStep LocalNdtOdometry::step(const PointCloud& raw,
+LocalOdometryStep LocalNdtOdometry::step(const PointCloud& scan,
                                          const std::optional<Isometry3d>& T_prev_curr,
                                          const std::optional<Isometry3d>& T_start_end) {
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
-  LocalOdometryStep out;
-  // Constant velocity (smoothed), unless another sensor gives the motion.
-  const std::size_t n = poses_.size();
-  const Isometry3d motion = T_prev_curr ? *T_prev_curr : velocity_.motion();
-  const Isometry3d sweep = T_start_end ? *T_start_end : motion;
-  // The class filter goes by label, so it may come first: the deskew then works in place on its
-  // copy, and the range gate sees the deskewed points.
-  PointCloud scan = config_.drop_transient ? map::without_transient(raw) : raw;
-  if (config_.period_s > 0.0)
-    deskew(scan, sweep, config_.period_s, config_.registration.num_threads);
-  const PointCloud kept = registration::range_filtered(scan, config_.source.min_range_m);
-  const Isometry3d predicted = n == 0 ? Isometry3d::Identity() : Isometry3d(poses_.back() * motion);
-  out.T_odom_lidar = predicted;
-  if (n > 0) {
-    const registration::NdtTarget target = registration::make_target(local_map());
-    const registration::GatedRegistration r = registration::align_d2d_gated(
-        target, kept, predicted, config_.source, config_.window.map, config_.registration,
-        config_.max_correction_m, config_.max_correction_deg);
-    out.registration = r.result;
-    out.rejected = r.rejected;
-    out.T_odom_lidar = r.T;
-    // A rejected scan keeps the velocity (unless there is none yet).
-    if (!out.rejected || !velocity_.known())
-      velocity_.update(poses_.back().inverse() * out.T_odom_lidar);
-  } else if (T_prev_curr) {
-    velocity_.update(*T_prev_curr);
-  }
-  const auto t1 = Clock::now();
-  std::visit([&](auto& m) { m.add_scan(kept, out.T_odom_lidar); }, map_);
-  poses_.push_back(out.T_odom_lidar);
-  out.map_cells = local_map().size();
-  out.memory_bytes = memory_bytes();
-  const auto t2 = Clock::now();
-  out.register_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  out.update_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
-  return out;
+  return tracker_.step(scan, T_prev_curr, T_start_end);
 }
 
 }  // namespace ndtkit::localmap

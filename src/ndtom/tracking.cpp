@@ -25,51 +25,47 @@ registration::NdtTarget make_local_target(const NdtOmMap& map, const Eigen::Vect
   return registration::NdtTarget(std::move(cells), map.resolution());
 }
 
-NdtOmTracker::NdtOmTracker(NdtOmConfig map_config, TrackingConfig config,
-                           const Eigen::Isometry3d& T_map_lidar0)
-    : map_(map_config), config_(config), T_first_(T_map_lidar0), velocity_(config.velocity_gain) {}
+namespace {
 
-void NdtOmTracker::relocalize(const Eigen::Isometry3d& T_map_lidar_last) {
-  if (poses_.empty()) throw InvalidArgument("NdtOmTracker::relocalize: no scan tracked yet");
-  poses_.back() = T_map_lidar_last;
+/// The tracking loop's configuration: every point kept (the occupancy map keeps moving objects
+/// out), the deskew over one sweep, the source's range gate.
+tracking::LocalTrackerConfig tracker_config(const TrackingConfig& c) {
+  tracking::LocalTrackerConfig t;
+  t.preprocess.drop_transient = false;
+  t.preprocess.deskew = c.sweep_period_s > 0.0;
+  t.preprocess.sweep_period_s = c.sweep_period_s > 0.0 ? c.sweep_period_s : 0.1;
+  t.preprocess.min_range_m = c.source.min_range_m;
+  t.source = c.source;
+  t.registration = c.registration;
+  t.velocity_gain = c.velocity_gain;
+  t.scan_interval_s = c.scan_interval_s;
+  t.max_correction_m = c.max_correction_m;
+  t.max_correction_deg = c.max_correction_deg;
+  return t;
 }
 
-TrackedScan NdtOmTracker::track(const PointCloud& raw,
+}  // namespace
+
+registration::NdtTarget NdtOmTracker::Map::target(const Eigen::Isometry3d& T_map_lidar) {
+  return make_local_target(om, T_map_lidar.translation(), radius_m);
+}
+
+void NdtOmTracker::Map::add(const PointCloud& scan, const Eigen::Isometry3d& T_map_lidar) {
+  om.insert_scan(scan, T_map_lidar);
+}
+
+NdtOmTracker::NdtOmTracker(NdtOmConfig map_config, TrackingConfig config,
+                           const Eigen::Isometry3d& T_map_lidar0)
+    : map_(std::make_unique<Map>(map_config, config.target_radius_m)),
+      tracker_(tracker_config(config), *map_, T_map_lidar0) {}
+
+void NdtOmTracker::relocalize(const Eigen::Isometry3d& T_map_lidar_last) {
+  tracker_.relocalize(T_map_lidar_last);
+}
+
+TrackedScan NdtOmTracker::track(const PointCloud& scan,
                                 const std::optional<Eigen::Isometry3d>& T_prev_curr) {
-  using Clock = std::chrono::steady_clock;
-  TrackedScan out;
-  const Eigen::Isometry3d motion = T_prev_curr ? *T_prev_curr : velocity_.motion();
-  // The motion over one sweep, at the same velocity.
-  const double sweep =
-      config_.scan_interval_s > 0 ? config_.sweep_period_s / config_.scan_interval_s : 0.0;
-  PointCloud scan = raw;
-  if (config_.sweep_period_s > 0) {
-    deskew(scan, lie::se3_exp(sweep * lie::se3_log(motion)), config_.sweep_period_s,
-           config_.registration.num_threads);
-  }
-  if (poses_.empty()) {
-    out.T_map_lidar = T_first_;
-    if (T_prev_curr) velocity_.update(*T_prev_curr);
-  } else {
-    const Eigen::Isometry3d guess = poses_.back() * motion;
-    const auto t0 = Clock::now();
-    const registration::NdtTarget target =
-        make_local_target(map_, guess.translation(), config_.target_radius_m);
-    const registration::GatedRegistration r = registration::align_d2d_gated(
-        target, scan, guess, config_.source, map::NdtMapConfig{}, config_.registration,
-        config_.max_correction_m, config_.max_correction_deg);
-    out.registration = r.result;
-    out.rejected = r.rejected;
-    out.T_map_lidar = r.T;
-    if (!out.rejected || !velocity_.known())
-      velocity_.update(poses_.back().inverse() * out.T_map_lidar);
-    out.register_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-  }
-  const auto t1 = Clock::now();
-  map_.insert_scan(registration::range_filtered(scan, config_.source.min_range_m), out.T_map_lidar);
-  out.insert_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
-  poses_.push_back(out.T_map_lidar);
-  return out;
+  return tracker_.step(scan, T_prev_curr);
 }
 
 }  // namespace ndtkit::ndtom

@@ -74,6 +74,14 @@ D2dMatch d2d_match_from_string(const std::string& s) {
   throw ConfigError(fmt::format("d2d_match: must be sum, best or soft, got {}", s));
 }
 
+const char* to_string(Method m) { return m == Method::p2d ? "p2d" : "d2d"; }
+
+Method method_from_string(const std::string& s) {
+  if (s == "p2d") return Method::p2d;
+  if (s == "d2d") return Method::d2d;
+  throw ConfigError(fmt::format("method: must be p2d or d2d, got {}", s));
+}
+
 const char* to_string(StopReason r) {
   switch (r) {
     case StopReason::converged:

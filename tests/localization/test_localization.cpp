@@ -85,34 +85,45 @@ TEST(Judge, AcceptsAGoodFitAndNamesEachReason) {
   b.max_correction_m = 2.0;
   b.max_rotation_correction_deg = 6.0;
   b.score_reference = 120.0;
-  EXPECT_EQ(localization::judge_fit(good, from, b), "");
+  EXPECT_TRUE(localization::judge_fit(good, from, b).accepted());
+  EXPECT_EQ(localization::judge_fit(good, from, b).detail, "");
   const auto why = [&](const registration::RegistrationResult& r) {
-    return localization::judge_fit(r, from, b);
+    return localization::judge_fit(r, from, b).detail;
+  };
+  const auto reason = [&](const registration::RegistrationResult& r) {
+    return localization::judge_fit(r, from, b).reason;
   };
   auto r = good;
   r.reason = registration::StopReason::no_correspondences;
   EXPECT_EQ(why(r), "no correspondences");
+  EXPECT_EQ(reason(r), localization::Rejection::no_correspondences);
   r = good;
   r.num_correspondences = 20;
   EXPECT_NE(why(r).find("correspondence ratio 0.20"), std::string::npos) << why(r);
+  EXPECT_EQ(reason(r), localization::Rejection::correspondence_ratio);
   r = good;
   r.H(4, 4) = -1.0;  // a saddle: not a minimum
   EXPECT_EQ(why(r), "Hessian not positive definite");
+  EXPECT_EQ(reason(r), localization::Rejection::not_a_minimum);
   r.H(4, 4) = 0.0;  // flat along one direction
   EXPECT_EQ(why(r), "Hessian not positive definite");
   r = good;
   r.score = 50.0;  // 0.42 of the recent median
   EXPECT_NE(why(r).find("score 50, 0.42"), std::string::npos) << why(r);
+  EXPECT_EQ(reason(r), localization::Rejection::score);
   b.score_reference = 0.0;  // no recent scores: not compared
   EXPECT_EQ(why(r), "");
   r = good;
   r.T_target_source = from * lie::pose_from_xyzrpy(2.5, 0.0, 0.0, 0.0, 0.0, 0.0);
   EXPECT_NE(why(r).find("correction 2.50 m"), std::string::npos) << why(r);
+  EXPECT_EQ(reason(r), localization::Rejection::correction);
   b.max_correction_m = 0.0;  // unbounded (the first scan's start is not a prediction)
   EXPECT_EQ(why(r), "");
   r = good;
   r.T_target_source = from * lie::pose_from_xyzrpy(0.0, 0.0, 0.0, 0.0, 0.0, lie::rad(8.0));
   EXPECT_NE(why(r).find("rotation correction 8.00 deg"), std::string::npos) << why(r);
+  EXPECT_EQ(reason(r), localization::Rejection::rotation_correction);
+  EXPECT_STREQ(localization::to_string(reason(r)), "rotation_correction");
 }
 
 // Drive 1 (snow) builds the map with its true poses; drive 2 (rain, wet road, other lane, scene
@@ -123,7 +134,7 @@ TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {
   ASSERT_TRUE(jun.has_point_times());
   EXPECT_LT(d.report.points_used, d.report.points_in);  // snow returns were dropped from the map
   localization::LocalizerConfig lc;
-  lc.method = "p2d";
+  lc.method = registration::Method::p2d;
   localization::Localizer loc(d.target, lc, {}, {}, {});
   const Eigen::Isometry3d start =
       jun.T_lidar0_lidar(0) * lie::pose_from_xyzrpy(0.3, 0.2, 0, 0, 0, lie::rad(1.0));

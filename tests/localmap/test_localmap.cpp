@@ -190,7 +190,7 @@ TEST(LocalNdtOdometry, FollowsASimulatedDrive) {
       const LocalOdometryStep step = odo.step(s.cloud, prior, sweep);
       distance += (s.T_world_lidar.translation() - last).norm();
       last = s.T_world_lidar.translation();
-      const Eigen::Vector3d est = (T_world_0 * step.T_odom_lidar).translation();
+      const Eigen::Vector3d est = (T_world_0 * step.T_map_lidar).translation();
       worst = std::max(worst, (est - s.T_world_lidar.translation()).norm());
     }
     SCOPED_TRACE(to_string(kind));

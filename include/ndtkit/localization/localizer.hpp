@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -17,12 +18,14 @@
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/registration/types.hpp"
+#include "ndtkit/tracking/motion_model.hpp"
+#include "ndtkit/tracking/preprocess.hpp"
 
 namespace ndtkit::localization {
 
 struct LocalizerConfig {
-  std::string method = "d2d";  ///< "d2d" or "p2d"
-  bool drop_dynamic = true;    ///< drop semantic_kitti::is_transient labels (labelled scans)
+  registration::Method method = registration::Method::d2d;
+  bool drop_dynamic = true;  ///< drop semantic_kitti::is_transient labels (labelled scans)
   /// Remove snow and rain returns first (DROR, filters/weather.hpp); off by default.
   bool weather_filter = false;
   filters::DrorConfig dror;
@@ -57,6 +60,30 @@ struct GnssObservation {
   double sigma_m = 1.0;
 };
 
+/// Why a registration result was not accepted (judge_fit), in the order it is checked.
+enum class Rejection : std::uint8_t {
+  none = 0,
+  no_correspondences,    ///< the fit found no source element near a map cell
+  correspondence_ratio,  ///< too few matched terms per source element
+  not_a_minimum,         ///< the Hessian is not positive definite
+  score,                 ///< far below the recent tracked scans' median score
+  correction,            ///< moved the start further than the translation bound
+  rotation_correction,   ///< turned the start further than the rotation bound
+};
+const char* to_string(Rejection r);  ///< "none", "no_correspondences", ...
+
+/// How a scan ended: registered, registered only after the recovery, or kept at the prediction.
+enum class Outcome : std::uint8_t { ok = 0, recovered, failed };
+const char* to_string(Outcome o);  ///< "ok", "recovered", "failed"
+
+/// judge_fit's verdict: the reason, and the same in words with the figure that failed
+/// ("correspondence ratio 0.12"); empty when accepted.
+struct Judgement {
+  Rejection reason = Rejection::none;
+  std::string detail;
+  bool accepted() const { return reason == Rejection::none; }
+};
+
 /// What happened to one scan.
 struct ScanEstimate {
   Eigen::Isometry3d T_map_lidar = Eigen::Isometry3d::Identity();
@@ -64,8 +91,10 @@ struct ScanEstimate {
   bool ok = false;          ///< registration accepted
   bool recovered = false;   ///< accepted only after a recovery attempt
   bool degenerate = false;  ///< weakly constrained direction (tunnel, open road)
-  std::string status;       ///< "ok", "recovered", "failed: ..." (then the prediction is kept)
-  std::string rejected;     ///< why the first fit failed its judgement ("" if it passed)
+  Outcome outcome = Outcome::failed;
+  Rejection rejection = Rejection::none;  ///< why the first fit failed its judgement
+  std::string status;    ///< in words: "ok", "recovered", "failed: <detail>" (prediction kept)
+  std::string rejected;  ///< the first fit's Judgement::detail ("" if it passed)
   int iterations = 0;
   double score = 0.0, correspondence_ratio = 0.0;
   /// The whole step (filters, deskew, source preparation, registrations, judgement), ms.
@@ -89,11 +118,11 @@ struct JudgeBounds {
   double min_score_ratio = LocalizerConfig{}.min_score_ratio;
 };
 
-/// Why `r`, started from `from`, is not accepted; empty if it is. In order: no correspondences,
+/// Whether `r`, started from `from`, is accepted, and if not why. In order: no correspondences,
 /// the correspondence ratio, a Hessian that is not positive definite (the fit did not end in a
 /// minimum), the score against the reference, the translation and rotation corrections.
-std::string judge_fit(const registration::RegistrationResult& r, const Eigen::Isometry3d& from,
-                      const JudgeBounds& bounds);
+Judgement judge_fit(const registration::RegistrationResult& r, const Eigen::Isometry3d& from,
+                    const JudgeBounds& bounds);
 
 class Localizer {
  public:
@@ -117,6 +146,19 @@ class Localizer {
                     const std::optional<GyroMotion>& gyro = std::nullopt);
 
  private:
+  /// The pose a scan at `stamp` is registered from, and the sweep's motion (none: no velocity).
+  struct Prediction {
+    Eigen::Isometry3d T_map_lidar = Eigen::Isometry3d::Identity();
+    std::optional<Eigen::Isometry3d> sweep;
+  };
+  Prediction predict(double stamp, const std::optional<GnssObservation>& gnss,
+                     const std::optional<GyroMotion>& gyro) const;
+  /// judge_fit with this scan's bounds; `tracked`: a fit from the prediction (its score is
+  /// compared with the recent ones).
+  Judgement judge(const registration::RegistrationResult& r, const Eigen::Isometry3d& from,
+                  bool tracked) const;
+  /// Fills `est` from the accepted fit `r`: the pose, the covariance, the degeneracy flag.
+  void accept(const registration::RegistrationResult& r, ScanEstimate& est) const;
   registration::RegistrationResult align(const PointCloud& scan, const Eigen::Isometry3d& init,
                                          bool wide) const;
   /// The first scan after reset(): the finest fit from two starts, the better one kept.
@@ -128,9 +170,10 @@ class Localizer {
   registration::RegistrationSettings settings_;
   registration::SourceConfig source_;
   map::NdtMapConfig source_cells_;
+  tracking::PreprocessConfig preprocess_;  ///< from cfg_
   Eigen::Isometry3d T_ = Eigen::Isometry3d::Identity();
-  SmoothedVelocity velocity_;  ///< T_prev^-1 T_cur per scan
-  double stamp_ = 0.0, period_ = 0.1;
+  tracking::MotionModel motion_;  ///< T_prev^-1 T_cur per scan interval
+  double stamp_ = 0.0;
   int steps_ = 0;              ///< scans positioned since reset()
   std::deque<double> scores_;  ///< scores of the last score_window accepted tracking fits
 };

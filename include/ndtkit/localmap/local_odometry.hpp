@@ -4,6 +4,7 @@
 // prediction, and merged into the map at the estimated pose.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <variant>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "ndtkit/localmap/sliding_window.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/types.hpp"
+#include "ndtkit/tracking/local_map_tracker.hpp"
 
 namespace ndtkit::localmap {
 
@@ -44,14 +46,8 @@ struct LocalOdometryConfig {
   void validate() const;  ///< throws ConfigError naming the bad field
 };
 
-struct LocalOdometryStep {
-  Isometry3d T_odom_lidar = Isometry3d::Identity();  ///< at the sweep start
-  registration::RegistrationResult registration;     ///< not run for the first scan
-  std::size_t map_cells = 0;                         ///< local-map voxels after the update
-  std::size_t memory_bytes = 0;                      ///< local-map heap bytes after the update
-  bool rejected = false;  ///< the registration moved too far; the prediction was kept
-  double register_ms = 0.0, update_ms = 0.0;
-};
+/// One scan of the odometry (tracking::TrackedScan; its map frame is the odometry frame).
+using LocalOdometryStep = tracking::TrackedScan;
 
 class LocalNdtOdometry {
  public:
@@ -65,19 +61,31 @@ class LocalNdtOdometry {
   LocalOdometryStep step(const PointCloud& scan,
                          const std::optional<Isometry3d>& T_prev_curr = std::nullopt,
                          const std::optional<Isometry3d>& T_start_end = std::nullopt);
-  const std::vector<Isometry3d>& poses() const { return poses_; }
+  const std::vector<Isometry3d>& poses() const { return tracker_.poses(); }
   /// The (smoothed) constant-velocity motion T_prev_curr the next scan would be predicted with;
   /// a gyro-aided caller replaces its rotation and passes it to step().
-  const Isometry3d& prediction() const { return velocity_.motion(); }
+  const Isometry3d& prediction() const { return tracker_.prediction(); }
   /// The local map the next scan is registered to (map frame = odom frame).
   const map::NdtMap& local_map();
   std::size_t memory_bytes() const;
 
  private:
+  /// The window or the submaps as the tracking loop's map.
+  class Map final : public tracking::LocalMap {
+   public:
+    explicit Map(const LocalOdometryConfig& c);
+    registration::NdtTarget target(const Isometry3d& T_map_lidar) override;
+    void add(const PointCloud& scan, const Isometry3d& T_map_lidar) override;
+    std::size_t cells() override;
+    std::size_t memory_bytes() const override;
+    const map::NdtMap& local_map();
+
+   private:
+    std::variant<SlidingWindowMap, KeyframeSubmaps> m_;
+  };
   LocalOdometryConfig config_;
-  std::variant<SlidingWindowMap, KeyframeSubmaps> map_;
-  std::vector<Isometry3d> poses_;
-  SmoothedVelocity velocity_;
+  std::unique_ptr<Map> map_;  // the tracker refers to it: not moved with the odometry
+  tracking::LocalMapTracker tracker_;
 };
 
 }  // namespace ndtkit::localmap

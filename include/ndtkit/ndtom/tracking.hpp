@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/registration/types.hpp"
+#include "ndtkit/tracking/local_map_tracker.hpp"
 
 namespace ndtkit::ndtom {
 
@@ -33,12 +35,8 @@ struct TrackingConfig {
   double max_correction_deg = 10.0;
 };
 
-struct TrackedScan {
-  Eigen::Isometry3d T_map_lidar = Eigen::Isometry3d::Identity();
-  registration::RegistrationResult registration;  ///< default (not run) for the first scan
-  bool rejected = false;  ///< the registration moved too far; the prediction was kept
-  double register_ms = 0.0, insert_ms = 0.0;
-};
+/// One tracked scan (the scan-to-local-map result type; insertion is its update_ms).
+using TrackedScan = tracking::TrackedScan;
 
 class NdtOmTracker {
  public:
@@ -52,18 +50,27 @@ class NdtOmTracker {
   /// Replaces the last tracked pose (a relocalisation, e.g. from GNSS): the next scan is
   /// predicted from it with the current velocity. InvalidArgument before the first scan.
   void relocalize(const Eigen::Isometry3d& T_map_lidar_last);
-  const NdtOmMap& map() const { return map_; }
-  const std::vector<Eigen::Isometry3d>& poses() const { return poses_; }
+  const NdtOmMap& map() const { return map_->om; }
+  const std::vector<Eigen::Isometry3d>& poses() const { return tracker_.poses(); }
   /// The smoothed motion T_prev_curr the next scan is predicted with (a gyro-aided caller
   /// replaces its rotation and passes it to track()).
-  const Eigen::Isometry3d& prediction() const { return velocity_.motion(); }
+  const Eigen::Isometry3d& prediction() const { return tracker_.prediction(); }
 
  private:
-  NdtOmMap map_;
-  TrackingConfig config_;
-  Eigen::Isometry3d T_first_;
-  std::vector<Eigen::Isometry3d> poses_;
-  SmoothedVelocity velocity_;
+  /// The occupancy map as the tracking loop's map: targets of its occupied voxels around the
+  /// prediction, scans inserted by ray casting.
+  class Map final : public tracking::LocalMap {
+   public:
+    Map(NdtOmConfig config, double target_radius_m) : om(config), radius_m(target_radius_m) {}
+    registration::NdtTarget target(const Eigen::Isometry3d& T_map_lidar) override;
+    void add(const PointCloud& scan, const Eigen::Isometry3d& T_map_lidar) override;
+    std::size_t cells() override { return om.num_cells(); }
+    std::size_t memory_bytes() const override { return om.memory_bytes(); }
+    NdtOmMap om;
+    double radius_m;
+  };
+  std::unique_ptr<Map> map_;  // the tracker refers to it: not moved with this object
+  tracking::LocalMapTracker tracker_;
 };
 
 }  // namespace ndtkit::ndtom

@@ -30,6 +30,13 @@ const char* to_string(D2dMatch m);
 /// Parses "sum", "best" or "soft"; ConfigError otherwise.
 D2dMatch d2d_match_from_string(const std::string& s);
 
+/// Scan-to-map registration: points to the map's Gaussians (P2D-NDT) or the scan's own NDT
+/// cells to them (D2D-NDT).
+enum class Method { p2d = 0, d2d = 1 };
+const char* to_string(Method m);  ///< "p2d", "d2d"
+/// Parses "p2d" or "d2d"; ConfigError otherwise.
+Method method_from_string(const std::string& s);
+
 struct RegistrationSettings {
   int max_iterations = 35;
   /// Converged when one accepted Newton step moves less than BOTH tolerances. These compare the

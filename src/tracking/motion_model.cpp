@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/tracking/motion_model.hpp"
+
+#include <fmt/format.h>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+
+namespace ndtkit::tracking {
+
+MotionModel::MotionModel(double velocity_gain, double interval_s)
+    : velocity_(velocity_gain), gain_(velocity_gain), interval_s_(interval_s) {
+  if (!(velocity_gain > 0.0 && velocity_gain <= 1.0)) {
+    throw ConfigError(fmt::format("velocity_gain: must be in (0, 1], got {}", velocity_gain));
+  }
+  if (!(interval_s > 0.0)) {
+    throw ConfigError(fmt::format("scan interval: must be > 0 s, got {}", interval_s));
+  }
+}
+
+void MotionModel::reset(const std::optional<Eigen::Isometry3d>& motion_per_scan,
+                        double interval_s) {
+  if (!(interval_s > 0.0)) {
+    throw InvalidArgument(fmt::format("MotionModel::reset: interval {} s is not > 0", interval_s));
+  }
+  velocity_ = SmoothedVelocity(gain_);
+  if (motion_per_scan) velocity_.update(*motion_per_scan);
+  interval_s_ = interval_s;
+}
+
+Eigen::Isometry3d MotionModel::scaled(const Eigen::Isometry3d& motion, double dt_s) const {
+  // Always through se(3), also for dt_s == interval_s (where it is `motion` up to rounding):
+  // the positioning on KITTI's own poses moved by up to 0.2 mm when the two cases differed.
+  return lie::se3_exp(lie::se3_log(motion) * (dt_s / interval_s_));
+}
+
+void MotionModel::update(const Eigen::Isometry3d& T_prev_curr, double dt_s) {
+  velocity_.update(T_prev_curr);
+  if (dt_s > 0.0) interval_s_ = dt_s;
+}
+
+}  // namespace ndtkit::tracking

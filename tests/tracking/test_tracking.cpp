@@ -6,11 +6,15 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/core/semantic_kitti.hpp"
+#include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/map_scans.hpp"
+#include "ndtkit/map/tiles.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/tracking/local_map_tracker.hpp"
+#include "ndtkit/tracking/map_window.hpp"
 #include "ndtkit/tracking/motion_model.hpp"
 #include "ndtkit/tracking/preprocess.hpp"
+#include "test_data.hpp"
 
 using namespace ndtkit;
 using namespace ndtkit::tracking;
@@ -184,4 +188,45 @@ TEST(LocalMapTracker, FollowsADriveAndGatesWhatTheMapDisagreesWith) {
   EXPECT_EQ(s.T_map_lidar.matrix(), predicted.matrix());
   EXPECT_TRUE(gated.prediction().isApprox(step, 1e-12));
   EXPECT_THROW(LocalMapTracker(cfg, map).relocalize(T), InvalidArgument);
+}
+
+// A tiled map's window follows the vehicle: the first window holds the tiles near the start, a
+// move past the reload distance swaps in the window around the new position (built on a worker
+// thread), and the figures count it. A single map file is one fixed target.
+TEST(MapWindow, TheTiledWindowFollowsTheVehicle) {
+  const ndtkit::test::TempDir d("map_window");
+  map::NdtMap m(map::NdtMapConfig{}, "map");
+  for (const auto& p : street()) m.insert_point(p, 0.5);
+  const map::MapFileContent content = map::to_map_file_content(m);
+  map::save_ndt_map(d / "street.ndtmap", m);
+  map::write_map_tiles(d / "tiles", content, 20.0);
+  MapWindowConfig wc;
+  wc.radius_m = 30.0;
+  wc.reload_m = 10.0;
+  MapWindow window(d / "tiles", wc);
+  ASSERT_TRUE(window.tiled());
+  const auto first = window.initial(Eigen::Vector3d(0, 0, 0));
+  ASSERT_GT(first->size(), 0u);
+  EXPECT_LT(first->size(), registration::make_target(m).size());  // 30 m of a 120 m street
+  EXPECT_EQ(window.poll(Eigen::Vector3d(5, 0, 0)), nullptr);      // within the reload distance
+  // Past twice the reload distance the vehicle has outrun the worker: poll waits for it.
+  const auto next = window.poll(Eigen::Vector3d(25, 0, 0));
+  ASSERT_NE(next, nullptr);
+  double mean_x_first = 0, mean_x_next = 0;
+  for (const auto& g : first->cells()) mean_x_first += g.mean.x() / double(first->size());
+  for (const auto& g : next->cells()) mean_x_next += g.mean.x() / double(next->size());
+  EXPECT_GT(mean_x_next, mean_x_first + 10.0);
+  EXPECT_EQ(window.poll(Eigen::Vector3d(26, 0, 0)), nullptr);  // the new centre is near
+  const MapWindowStats st = window.stats();
+  EXPECT_EQ(st.reloads, 1u);
+  EXPECT_LE(st.stalls, 1u);  // 1 unless the worker finished before the first look
+  EXPECT_EQ(st.map_cells, content.cells.size());
+  EXPECT_GT(st.tile_reads, 0u);
+  EXPECT_THROW(MapWindow(d / "tiles", MapWindowConfig{10.0, 10.0}), InvalidArgument);
+  MapWindow single(d / "street.ndtmap", wc);
+  EXPECT_FALSE(single.tiled());
+  EXPECT_EQ(single.initial(Eigen::Vector3d(50, 0, 0))->size(), registration::make_target(m).size());
+  EXPECT_EQ(single.poll(Eigen::Vector3d(500, 0, 0)), nullptr);
+  EXPECT_EQ(single.stats().reloads, 0u);
+  EXPECT_THROW(MapWindow(d.path(), wc), IoError);  // a folder without tiles.yaml
 }

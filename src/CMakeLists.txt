@@ -77,7 +77,7 @@ ndtkit_module(localmap
   DEPS ndtkit::core ndtkit::map ndtkit::registration ndtkit::tracking)
 
 ndtkit_module(localization
-  SOURCES localization/localizer.cpp
+  SOURCES localization/localizer.cpp localization/setup.cpp
   DEPS ndtkit::registration ndtkit::filters ndtkit::tracking)
 
 ndtkit_module(config

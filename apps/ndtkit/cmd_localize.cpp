@@ -10,14 +10,13 @@
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
-#include "ndtkit/eandt/geometric_labeller.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/localizer.hpp"
-#include "ndtkit/map/label_vector.hpp"
+#include "ndtkit/localization/setup.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/map/tiles.hpp"
 #include "ndtkit/tracking/map_window.hpp"
@@ -26,16 +25,6 @@ namespace ndtkit::app {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::optional<localization::GnssObservation> fix_at(const std::vector<io::GnssFix>& fixes,
-                                                    double t) {
-  const auto f = io::nearest_fix(fixes, t, 0.2);
-  if (!f) return std::nullopt;
-  localization::GnssObservation obs;
-  obs.position = f->position;
-  obs.sigma_m = f->sigma_m;
-  return obs;
-}
 
 /// The window's figures for the report (null for a single map file).
 nlohmann::json to_json(tracking::MapWindow& window) {
@@ -51,23 +40,6 @@ nlohmann::json to_json(tracking::MapWindow& window) {
           {"map_cells", s.map_cells}};
 }
 
-/// True when every labelled cell of the map carries one of the geometric labeller's classes
-/// (eandt/geometric_labeller.hpp). Only for map files of version 1, which do not say what their
-/// classes mean; newer files store it (map::LabelSpace).
-bool only_geometric_classes(const registration::NdtTarget& target) {
-  bool labelled = false;
-  for (const registration::Gaussian& g : target.cells()) {
-    if (g.label == 0) continue;
-    labelled = true;
-    const auto c = map::unpack_label_vector(g.label).top();
-    if (c != eandt::kGeoGround && c != eandt::kGeoPlanar && c != eandt::kGeoScattered &&
-        c != eandt::kGeoPole) {
-      return false;
-    }
-  }
-  return labelled;
-}
-
 }  // namespace
 
 nlohmann::json run_localize(const LocalizeOptions& o) {
@@ -81,50 +53,37 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   tracking::MapWindow window(o.map, wc);
   const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
   const io::ScanSource& seq = *drive;
-  if (window.type() == map::MapType::ea_ndt && o.method == "d2d") {
-    cfg.source.split_by_class = true;  // class-matched D2D on EA-NDT maps (ROADVIEW D5.7 §3.3.2)
-    if (!seq.has_labels()) {
-      spdlog::warn(
-          "EA-NDT map but {} has no labels/: unlabelled source cells match every map cell "
-          "(no class matching)",
-          o.sequence);
-    }
-  }
   const auto frames = io::parse_frame_range(o.frames, seq.size());
   const std::vector<io::GnssFix> fixes = sequence_gnss(seq, o.gnss, o.gnss_named);
-  Eigen::Isometry3d T0;
-  if (o.init == "gt") {
-    T0 = seq.T_lidar0_lidar(frames.front());
-  } else if (o.init == "gnss") {
-    const auto f = fix_at(fixes, seq.stamp(frames.front()));
-    if (!f) throw InvalidArgument("--init gnss: no GNSS fix at the first scan");
-    T0 = Eigen::Isometry3d::Identity();
-    T0.translation() = f->position;
-    if (seq.has_poses()) T0.linear() = seq.T_lidar0_lidar(frames.front()).linear();  // heading
-  } else {
-    T0 = parse_pose(o.init, "--init");
-  }
-  T0 = T0 * parse_pose(o.init_perturb, "--init-perturb");
-  const std::shared_ptr<const registration::NdtTarget> target = window.initial(T0.translation());
+  localization::StartConfig sc;
+  sc.from = o.init == "gt"     ? localization::StartFrom::reference
+            : o.init == "gnss" ? localization::StartFrom::gnss
+                               : localization::StartFrom::pose;
+  if (sc.from == localization::StartFrom::pose) sc.pose = parse_pose(o.init, "--init");
+  sc.perturb = parse_pose(o.init_perturb, "--init-perturb");
+  const localization::Start start = localization::start_of(seq, frames, fixes, sc);
+  const std::shared_ptr<const registration::NdtTarget> target =
+      window.initial(start.T_map_lidar.translation());
   // Labelled scans on an EA-NDT map: class-matched D2D, unless the map's classes are the
-  // geometric labeller's: a scan's sidewalk is that map's ground. The map file says so; a
-  // version-1 file is judged by its first window's classes.
-  const bool class_matched =
-      window.type() == map::MapType::ea_ndt && o.method == "d2d" && seq.has_labels();
-  const bool geometric_map =
-      window.label_space() == map::LabelSpace::geometric ||
-      (window.label_space() == map::LabelSpace::unstated && only_geometric_classes(*target));
-  if (class_matched && cfg.registration.class_match != registration::ClassMatch::off &&
-      geometric_map) {
-    // Measured on the simulated suburban drive, June on a geometric map of February: hard
-    // matching of the true scan classes 0.0045 m / 0.079 deg, off 0.0056 m / 0.0087 deg.
+  // geometric labeller's. The map file says so; a version-1 file is judged by its first window.
+  const localization::ClassMatching cm = localization::class_matching(
+      window.type(), window.label_space(), *target, seq.has_labels(),
+      registration::method_from_string(o.method), cfg.registration.class_match);
+  cfg.source.split_by_class = cm.split_source_by_class || cfg.source.split_by_class;
+  cfg.registration.class_match = cm.match;
+  if (cm.split_source_by_class && cm.unlabelled_scans) {
+    spdlog::warn(
+        "EA-NDT map but {} has no labels/: unlabelled source cells match every map cell "
+        "(no class matching)",
+        o.sequence);
+  }
+  if (cm.labelled_scans_on_geometric_map) {
     spdlog::warn(
         "{}: EA-NDT map of the geometric labeller's classes (40, 50, 70, 80): the scans' "
         "labels drop dynamic classes only, class matching is off",
         o.map);
-    cfg.registration.class_match = registration::ClassMatch::off;
   }
-  if (class_matched) {
+  if (cm.split_source_by_class && !cm.unlabelled_scans) {
     spdlog::info("EA-NDT map: class-matched D2D ({})",
                  registration::to_string(cfg.registration.class_match));
   }
@@ -139,23 +98,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   localization::Localizer loc(*target, lc, cfg.registration, cfg.source, cfg.map);
   loc.set_map(target);
   const auto stamp_of = [&](std::size_t f) { return seq.stamp(f); };
-  // Experiments that start from the ground truth also take its first motion as the initial
-  // velocity (the vehicle is moving when positioning starts); a GNSS start estimates it from
-  // the first two fixes.
-  std::optional<Eigen::Isometry3d> motion;
-  double scan_dt = 0.1;
-  if (frames.size() > 1) scan_dt = stamp_of(frames[1]) - stamp_of(frames[0]);
-  if (o.init == "gt" && frames.size() > 1) {
-    motion = seq.T_lidar0_lidar(frames[0]).inverse() * seq.T_lidar0_lidar(frames[1]);
-  } else if (o.init == "gnss" && frames.size() > 1) {
-    const auto a = fix_at(fixes, stamp_of(frames[0])), b = fix_at(fixes, stamp_of(frames[1]));
-    if (a && b) {
-      Eigen::Isometry3d v = Eigen::Isometry3d::Identity();
-      v.translation() = T0.linear().transpose() * (b->position - a->position);
-      motion = v;
-    }
-  }
-  loc.reset(T0, stamp_of(frames.front()), motion, scan_dt);
+  loc.reset(start.T_map_lidar, start.stamp, start.motion_per_scan, start.scan_period_s);
   const std::vector<io::ImuSample> gyro =
       o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
   if (!gyro.empty() && !o.quiet)
@@ -190,7 +133,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
       skip(e);
     }
     if (!raw) continue;
-    const auto est = loc.step(*raw, t, fix_at(fixes, t), gm);
+    const auto est = loc.step(*raw, t, localization::gnss_at(fixes, t), gm);
     if (auto next = window.poll(est.T_map_lidar.translation())) loc.set_map(std::move(next));
     prev_t = t;
     traj.stamps.push_back(t);

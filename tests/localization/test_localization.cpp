@@ -8,6 +8,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/localization/localizer.hpp"
+#include "ndtkit/localization/setup.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/sim/drive.hpp"
 #include "test_data.hpp"
@@ -256,4 +257,117 @@ TEST(Localizer, ComesBackAfterAFitAcceptedOffAlongTheRoad) {
     for (std::size_t i = back; i < errors.size(); ++i)
       EXPECT_LT(errors[i], 0.1) << "scan " << i + 1 << " after";
   }
+}
+
+namespace {
+
+/// A drive of three scans 0.1 s apart, moving 1 m along x per scan, turned by 10 deg.
+class ThreeScans final : public io::ScanSource {
+ public:
+  explicit ThreeScans(bool poses) {
+    for (int k = 0; k < 3 && poses; ++k) {
+      poses_.push_back(lie::pose_from_xyzrpy(k, 0.5, 0, 0, 0, lie::rad(10.0)));
+    }
+  }
+  std::size_t size() const override { return 3; }
+  PointCloud scan(std::size_t, io::ReadReport*) const override { return {}; }
+  std::optional<double> recorded_stamp(std::size_t i) const override { return 5.0 + 0.1 * i; }
+  bool has_labels() const override { return false; }
+  bool has_point_times() const override { return false; }
+  bool has_poses() const override { return !poses_.empty(); }
+  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override { return poses_.at(i); }
+  std::vector<io::GnssFix> gnss(io::GnssKind, io::Need) const override { return {}; }
+  std::vector<io::ImuSample> imu(io::Need) const override { return {}; }
+  std::string name() const override { return "three scans"; }
+
+ private:
+  std::vector<Eigen::Isometry3d> poses_;
+};
+
+registration::NdtTarget labelled_target(std::uint16_t cls) {
+  std::vector<registration::Gaussian> cells(1);
+  map::LabelVector lv;
+  lv.class_a = static_cast<std::uint8_t>(cls);
+  lv.share_a = 1.0f;
+  registration::make_gaussian(Eigen::Vector3d(0.5, 0.5, 0.5), Eigen::Matrix3d::Identity() * 0.01,
+                              0.01, 10, map::pack_label_vector(lv), cells[0]);
+  return registration::NdtTarget(std::move(cells), 1.0);
+}
+
+}  // namespace
+
+// Each start mode: the pose, the stamp, the first motion and the period as the localizer needs
+// them; the perturbation is applied in the lidar frame; missing inputs are errors.
+TEST(Start, FromTheReferenceAGnssFixOrAPose) {
+  using localization::StartFrom;
+  const ThreeScans drive(true), no_poses(false);
+  const std::vector<std::size_t> frames{0, 2};
+  localization::StartConfig sc;
+  sc.perturb = lie::pose_from_xyzrpy(0.3, 0, 0, 0, 0, 0);
+  const localization::Start ref = localization::start_of(drive, frames, {}, sc);
+  EXPECT_TRUE(ref.T_map_lidar.isApprox(drive.T_lidar0_lidar(0) * sc.perturb));
+  EXPECT_DOUBLE_EQ(ref.stamp, 5.0);
+  EXPECT_NEAR(ref.scan_period_s, 0.2, 1e-12);
+  ASSERT_TRUE(ref.motion_per_scan);
+  EXPECT_NEAR(ref.motion_per_scan->translation().norm(), 2.0, 1e-12);
+  EXPECT_THROW(localization::start_of(no_poses, frames, {}, sc), InvalidArgument);
+
+  sc.from = StartFrom::gnss;
+  std::vector<io::GnssFix> fixes{{5.0, Eigen::Vector3d(10, 20, 1), 0.02},
+                                 {5.2, Eigen::Vector3d(12, 20, 1), 0.02}};
+  const localization::Start g = localization::start_of(drive, frames, fixes, sc);
+  EXPECT_TRUE(g.T_map_lidar.linear().isApprox(drive.T_lidar0_lidar(0).linear()));  // heading
+  EXPECT_TRUE(g.T_map_lidar.translation().isApprox(
+      Eigen::Vector3d(10, 20, 1) + drive.T_lidar0_lidar(0).linear() * Eigen::Vector3d(0.3, 0, 0)));
+  ASSERT_TRUE(g.motion_per_scan);  // 2 m between the fixes, in the lidar frame
+  EXPECT_TRUE((g.T_map_lidar.linear() * g.motion_per_scan->translation())
+                  .isApprox(Eigen::Vector3d(2, 0, 0)));
+  EXPECT_THROW(localization::start_of(drive, frames, {{9.0, Eigen::Vector3d::Zero(), 0.1}}, sc),
+               InvalidArgument);
+
+  sc.from = StartFrom::pose;
+  sc.pose = lie::pose_from_xyzrpy(1, 2, 3, 0, 0, 0);
+  const localization::Start p = localization::start_of(no_poses, {1}, {}, sc);
+  EXPECT_TRUE(p.T_map_lidar.isApprox(sc.pose * sc.perturb));
+  EXPECT_FALSE(p.motion_per_scan);
+  EXPECT_DOUBLE_EQ(p.scan_period_s, no_poses.sweep_period_s());  // one scan: the sweep period
+  EXPECT_THROW(localization::start_of(drive, {}, {}, sc), InvalidArgument);
+}
+
+// D2D on an EA-NDT map is class-matched unless the map is the geometric labeller's and the scans
+// carry semantic labels; an NDT map or P2D never is; a version-1 map is judged by its classes.
+TEST(Start, ClassMatchingFollowsTheMapsLabelSpace) {
+  using map::LabelSpace;
+  using map::MapType;
+  using registration::ClassMatch;
+  using registration::Method;
+  const registration::NdtTarget road = labelled_target(semantic_kitti::road);
+  const registration::NdtTarget fence = labelled_target(semantic_kitti::fence);
+  auto c = localization::class_matching(MapType::ndt, LabelSpace::unstated, road, true, Method::d2d,
+                                        ClassMatch::hard);
+  EXPECT_FALSE(c.split_source_by_class);
+  c = localization::class_matching(MapType::ea_ndt, LabelSpace::semantic, road, true, Method::p2d,
+                                   ClassMatch::hard);
+  EXPECT_FALSE(c.split_source_by_class);
+  c = localization::class_matching(MapType::ea_ndt, LabelSpace::semantic, road, true, Method::d2d,
+                                   ClassMatch::soft);
+  EXPECT_TRUE(c.split_source_by_class);
+  EXPECT_EQ(c.match, ClassMatch::soft);
+  EXPECT_FALSE(c.labelled_scans_on_geometric_map);
+  c = localization::class_matching(MapType::ea_ndt, LabelSpace::geometric, fence, true, Method::d2d,
+                                   ClassMatch::hard);
+  EXPECT_EQ(c.match, ClassMatch::off);
+  EXPECT_TRUE(c.labelled_scans_on_geometric_map);
+  c = localization::class_matching(MapType::ea_ndt, LabelSpace::unstated, road, true, Method::d2d,
+                                   ClassMatch::hard);
+  EXPECT_EQ(c.match, ClassMatch::off);  // every cell a geometric class: a geometric map
+  c = localization::class_matching(MapType::ea_ndt, LabelSpace::unstated, fence, true, Method::d2d,
+                                   ClassMatch::hard);
+  EXPECT_EQ(c.match, ClassMatch::hard);
+  c = localization::class_matching(MapType::ea_ndt, LabelSpace::geometric, road, false, Method::d2d,
+                                   ClassMatch::hard);
+  EXPECT_TRUE(c.unlabelled_scans);
+  EXPECT_FALSE(c.labelled_scans_on_geometric_map);
+  EXPECT_TRUE(localization::only_geometric_classes(road));
+  EXPECT_FALSE(localization::only_geometric_classes(fence));
 }

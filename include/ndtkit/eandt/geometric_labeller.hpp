@@ -12,6 +12,7 @@
 
 #include "ndtkit/core/semantic_kitti.hpp"
 #include "ndtkit/map/cell_stats.hpp"
+#include "ndtkit/map/label_vector.hpp"
 
 namespace ndtkit::eandt {
 
@@ -30,10 +31,10 @@ struct GeometricLabellerConfig {
   double planar_ratio = 0.1;    ///< planar when lambda_min < ratio * lambda_mid
 };
 
-/// SemanticKITTI ids the labeller assigns.
-inline constexpr std::uint16_t kGeoGround = semantic_kitti::road, kGeoPole = semantic_kitti::pole,
-                               kGeoPlanar = semantic_kitti::building,
-                               kGeoScattered = semantic_kitti::vegetation;
+/// SemanticKITTI ids the labeller assigns (map::LabelSpace::geometric).
+inline constexpr std::uint16_t kGeoGround = map::kGeometricGround, kGeoPole = map::kGeometricPole,
+                               kGeoPlanar = map::kGeometricPlanar,
+                               kGeoScattered = map::kGeometricScattered;
 
 /// One class per voxel, from the voxels' point statistics (any voxel size, 0.1 m intended).
 std::vector<std::uint16_t> label_geometric(std::span<const map::CellStats> stats,

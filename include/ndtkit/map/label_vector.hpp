@@ -15,6 +15,7 @@
 #include <string>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/core/semantic_kitti.hpp"
 
 namespace ndtkit::map {
 
@@ -25,6 +26,17 @@ enum class LabelSpace : std::uint32_t {
   semantic = 1,   ///< SemanticKITTI classes of labelled scans
   geometric = 2,  ///< the geometric labeller's four classes (eandt/geometric_labeller.hpp)
 };
+
+/// The four classes of LabelSpace::geometric: ground, planar, scattered and pole structure, named
+/// by the SemanticKITTI classes they stand for.
+inline constexpr std::uint16_t kGeometricGround = semantic_kitti::road,
+                               kGeometricPlanar = semantic_kitti::building,
+                               kGeometricScattered = semantic_kitti::vegetation,
+                               kGeometricPole = semantic_kitti::pole;
+constexpr bool is_geometric_class(std::uint16_t c) {
+  return c == kGeometricGround || c == kGeometricPlanar || c == kGeometricScattered ||
+         c == kGeometricPole;
+}
 
 inline const char* to_string(LabelSpace s) {
   switch (s) {

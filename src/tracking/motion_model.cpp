@@ -29,8 +29,7 @@ void MotionModel::reset(const std::optional<Eigen::Isometry3d>& motion_per_scan,
 }
 
 Eigen::Isometry3d MotionModel::scaled(const Eigen::Isometry3d& motion, double dt_s) const {
-  // Always through se(3), also for dt_s == interval_s (where it is `motion` up to rounding):
-  // the positioning on KITTI's own poses moved by up to 0.2 mm when the two cases differed.
+  // Always through se(3), also where dt_s == interval_s (`motion` up to rounding): one rule.
   return lie::se3_exp(lie::se3_log(motion) * (dt_s / interval_s_));
 }
 

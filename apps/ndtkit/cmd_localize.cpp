@@ -97,7 +97,6 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   lc.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);
   localization::Localizer loc(*target, lc, cfg.registration, cfg.source, cfg.map);
   loc.set_map(target);
-  const auto stamp_of = [&](std::size_t f) { return seq.stamp(f); };
   loc.reset(start.T_map_lidar, start.stamp, start.motion_per_scan, start.scan_period_s);
   const std::vector<io::ImuSample> gyro =
       o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
@@ -113,7 +112,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   auto last = std::chrono::steady_clock::now();
   for (std::size_t k = 0; k < frames.size(); ++k) {
     const std::size_t f = frames[k];
-    const double t = stamp_of(f);
+    const double t = seq.stamp(f);
     std::optional<localization::GyroMotion> gm;
     if (!gyro.empty() && !traj.poses.empty()) {  // from the last positioned scan
       gm = io::gyro_motion(gyro, prev_t, t, lc.sweep_period_s);

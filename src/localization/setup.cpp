@@ -21,6 +21,7 @@ Start start_of(const io::ScanSource& drive, const std::vector<std::size_t>& fram
   Start s;
   s.stamp = drive.stamp(frames[0]);
   const bool two = frames.size() > 1;
+  std::optional<GnssObservation> first_fix;  // a GNSS start's
   s.scan_period_s = two ? drive.stamp(frames[1]) - s.stamp : drive.sweep_period_s();
   switch (config.from) {
     case StartFrom::reference:
@@ -32,9 +33,9 @@ Start start_of(const io::ScanSource& drive, const std::vector<std::size_t>& fram
       if (two) s.motion_per_scan = s.T_map_lidar.inverse() * drive.T_lidar0_lidar(frames[1]);
       break;
     case StartFrom::gnss: {
-      const auto f = gnss_at(fixes, s.stamp);
-      if (!f) throw InvalidArgument("GNSS start: no GNSS fix at the first scan");
-      s.T_map_lidar.translation() = f->position;
+      first_fix = gnss_at(fixes, s.stamp);
+      if (!first_fix) throw InvalidArgument("GNSS start: no GNSS fix at the first scan");
+      s.T_map_lidar.translation() = first_fix->position;
       if (drive.has_poses()) s.T_map_lidar.linear() = drive.T_lidar0_lidar(frames[0]).linear();
       break;
     }
@@ -43,11 +44,10 @@ Start start_of(const io::ScanSource& drive, const std::vector<std::size_t>& fram
       break;
   }
   s.T_map_lidar = s.T_map_lidar * config.perturb;
-  if (config.from == StartFrom::gnss && two) {  // the velocity from the first two fixes
-    const auto a = gnss_at(fixes, s.stamp), b = gnss_at(fixes, drive.stamp(frames[1]));
-    if (a && b) {
+  if (first_fix && two) {  // the velocity from the first two fixes
+    if (const auto b = gnss_at(fixes, drive.stamp(frames[1]))) {
       Eigen::Isometry3d v = Eigen::Isometry3d::Identity();
-      v.translation() = s.T_map_lidar.linear().transpose() * (b->position - a->position);
+      v.translation() = s.T_map_lidar.linear().transpose() * (b->position - first_fix->position);
       s.motion_per_scan = v;
     }
   }

@@ -6,7 +6,6 @@
 #include <chrono>
 
 #include "ndtkit/core/error.hpp"
-#include "ndtkit/core/motion.hpp"
 #include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/target.hpp"
@@ -88,9 +87,7 @@ std::size_t LocalNdtOdometry::Map::memory_bytes() const {
 }
 
 LocalNdtOdometry::LocalNdtOdometry(LocalOdometryConfig config)
-    : config_(std::move(config)),
-      map_(std::make_unique<Map>(config_)),
-      tracker_(tracker_config(config_), *map_) {}
+    : map_(std::make_unique<Map>(config)), tracker_(tracker_config(config), *map_) {}
 
 const map::NdtMap& LocalNdtOdometry::local_map() { return map_->local_map(); }
 

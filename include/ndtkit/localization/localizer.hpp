@@ -11,7 +11,6 @@
 #include <optional>
 #include <string>
 
-#include "ndtkit/core/motion.hpp"
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/filters/weather.hpp"
 #include "ndtkit/io/side_files.hpp"

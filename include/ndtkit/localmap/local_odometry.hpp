@@ -9,7 +9,6 @@
 #include <variant>
 #include <vector>
 
-#include "ndtkit/core/motion.hpp"
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/localmap/keyframe_submaps.hpp"
 #include "ndtkit/localmap/sliding_window.hpp"
@@ -83,7 +82,6 @@ class LocalNdtOdometry {
    private:
     std::variant<SlidingWindowMap, KeyframeSubmaps> m_;
   };
-  LocalOdometryConfig config_;
   std::unique_ptr<Map> map_;  // the tracker refers to it: not moved with the odometry
   tracking::LocalMapTracker tracker_;
 };

@@ -8,7 +8,6 @@
 #include <optional>
 #include <vector>
 
-#include "ndtkit/core/motion.hpp"
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/ndtom/occupancy_map.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -30,7 +29,7 @@ struct TrackingConfig {
   registration::RegistrationSettings registration;
   double sweep_period_s = 0.1;   ///< lidar sweep, s, for deskewing scans with point times (0 = off)
   double scan_interval_s = 0.1;  ///< time between tracked scans, s (a stride of 2: 0.2)
-  double velocity_gain = 0.5;    ///< se(3) smoothing of the velocity (core/motion.hpp)
+  double velocity_gain = 0.5;    ///< se(3) smoothing of the velocity (tracking::MotionModel)
   double max_correction_m = 2.0;  ///< registrations moving the prediction further are rejected
   double max_correction_deg = 10.0;
 };

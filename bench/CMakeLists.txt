@@ -48,7 +48,8 @@ target_compile_definitions(ndtkit_bench_occupancy PRIVATE
 ndtkit_target_options(ndtkit_bench_occupancy)
 
 add_executable(ndtkit_bench_pipeline bench_pipeline.cpp)
-target_link_libraries(ndtkit_bench_pipeline PRIVATE ndtkit::tracking ndtkit::sim ndtkit::io
+target_link_libraries(ndtkit_bench_pipeline PRIVATE ndtkit::tracking ndtkit::localization ndtkit::sim ndtkit::io
+  ndtkit::eval
   CLI11::CLI11 nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_include_directories(ndtkit_bench_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(ndtkit_bench_pipeline PRIVATE

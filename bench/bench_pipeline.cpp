@@ -3,6 +3,9 @@
 // a 128-beam scan (simulated on demand, VLS-128 suburban) and on a KITTI scan, at 1 and 2
 // threads; PCL's VoxelGrid, the peer of the 0.1 m averaging filter, on the same points.
 //   ndtkit_bench_pipeline [--data ../shared/data] [--repeat 15] [--json]
+// Then the localizer's whole step (`ndtkit localize`'s D2D 2 m path), median and p95 per scan at
+// 1 and 2 threads: the suburban June drive (first 3 s) on a 1 m map of February's first 5 s, and
+// KITTI's odd scans on a 1 m map of its even scans, each from its reference start.
 // The KITTI scan is skipped, with a message, when the data folder lacks kitti00_first16.
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
@@ -21,8 +24,11 @@
 
 #include "ndtkit/core/allocator.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/filters/weather.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/localization/localizer.hpp"
+#include "ndtkit/map/build.hpp"
 #include "ndtkit/map/map_scans.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/sim/drive.hpp"
@@ -96,6 +102,52 @@ nlohmann::json stages(const std::string& name, const PointCloud& scan, int repea
   return rows;
 }
 
+/// The localizer stepped over `frames` of `drive` (preloaded) on `map` from the reference start,
+/// at 1 and 2 threads: median and p95 step time of the scans after the first, and the speed-up.
+nlohmann::json localizer_steps(const std::string& name, const registration::NdtTarget& map,
+                               const io::ScanSource& drive, const std::vector<std::size_t>& frames,
+                               int repeat) {
+  std::vector<PointCloud> scans;
+  for (const std::size_t f : frames) scans.push_back(drive.scan(f));
+  nlohmann::json rows = nlohmann::json::array();
+  double median_1 = 0.0;
+  for (const int t : {1, 2}) {
+    registration::RegistrationSettings rs;
+    rs.num_threads = t;
+    std::vector<double> ms;  // every tracked scan of every repetition
+    for (int rep = 0; rep < std::max(1, repeat / 5); ++rep) {
+      localization::Localizer loc(map, {}, rs, {}, {});
+      const Eigen::Isometry3d T0 = drive.T_lidar0_lidar(frames[0]);
+      loc.reset(T0, drive.stamp(frames[0]), T0.inverse() * drive.T_lidar0_lidar(frames[1]),
+                drive.stamp(frames[1]) - drive.stamp(frames[0]));
+      for (std::size_t i = 0; i < scans.size(); ++i) {
+        const localization::ScanEstimate e = loc.step(scans[i], drive.stamp(frames[i]));
+        if (i > 0) ms.push_back(e.time_ms);
+      }
+    }
+    const double median = eval::percentile(ms, 0.5), p95 = eval::percentile(ms, 0.95);
+    if (t == 1) median_1 = median;
+    rows.push_back({{"scan", name},
+                    {"stage", "localizer step (D2D 2 m)"},
+                    {"threads", t},
+                    {"scans", ms.size()},
+                    {"median_ms", median},
+                    {"p95_ms", p95},
+                    {"speedup", median_1 / median}});
+    std::fprintf(stderr,
+                 "%-8s localizer step D2D 2 m   %d thr median %7.2f ms p95 %7.2f ms (x%.2f)\n",
+                 name.c_str(), t, median, p95, median_1 / median);
+  }
+  return rows;
+}
+
+/// A 1 m NDT target of `frames` of `drive` at its reference poses.
+registration::NdtTarget map_of(const io::ScanSource& drive,
+                               const std::vector<std::size_t>& frames) {
+  return registration::make_target(
+      map::build_ndt_map(drive, frames, map::NdtMapConfig{}, {.min_range_m = 0.5}, 2));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -111,12 +163,24 @@ int main(int argc, char** argv) {
   ndtkit::retain_freed_memory();  // as the ndtkit program does
   try {
     nlohmann::json rows = nlohmann::json::array();
-    const sim::SimulatedDrive drive(sim::load_scenario(NDTKIT_SCENARIO_DIR "/suburban.yaml"), 1);
+    sim::Scenario sc = sim::load_scenario(NDTKIT_SCENARIO_DIR "/suburban.yaml");
+    sc.drives[0].duration_s = 5.0;
+    sc.drives[1].duration_s = 3.0;
+    const sim::SimulatedDrive feb(sc, 0), drive(sc, 1);
     for (auto& r : stages("vls128", drive.scan(10), repeat)) rows.push_back(r);
+    for (auto& r : localizer_steps("vls128", map_of(feb, io::parse_frame_range("0:", feb.size())),
+                                   drive, io::parse_frame_range("0:", drive.size()), repeat)) {
+      rows.push_back(r);
+    }
     const std::filesystem::path kitti = std::filesystem::path(data) / "kitti00_first16";
     if (std::filesystem::is_directory(kitti)) {
       const io::KittiSequence seq(kitti);
       for (auto& r : stages("kitti", seq.scan(0), repeat)) rows.push_back(r);
+      for (auto& r :
+           localizer_steps("kitti", map_of(seq, io::parse_frame_range("0::2", seq.size())), seq,
+                           io::parse_frame_range("1::2", seq.size()), repeat)) {
+        rows.push_back(r);
+      }
     } else {
       std::fprintf(stderr, "%s not found: the KITTI scan is skipped\n", kitti.string().c_str());
     }

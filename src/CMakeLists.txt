@@ -77,8 +77,8 @@ ndtkit_module(localmap
   DEPS ndtkit::core ndtkit::map ndtkit::registration ndtkit::tracking)
 
 ndtkit_module(localization
-  SOURCES localization/localizer.cpp localization/setup.cpp
-  DEPS ndtkit::registration ndtkit::filters ndtkit::tracking)
+  SOURCES localization/localizer.cpp localization/setup.cpp localization/drive.cpp
+  DEPS ndtkit::registration ndtkit::filters ndtkit::tracking ndtkit::eval)
 
 ndtkit_module(config
   SOURCES config/config.cpp

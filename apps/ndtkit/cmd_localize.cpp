@@ -1,76 +1,46 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spdlog/spdlog.h>
 
-#include <algorithm>
 #include <chrono>
-#include <filesystem>
 #include <iostream>
-#include <optional>
 
 #include "common.hpp"
-#include "ndtkit/core/error.hpp"
-#include "ndtkit/core/lie.hpp"
-#include "ndtkit/eval/metrics.hpp"
-#include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
-#include "ndtkit/io/side_files.hpp"
-#include "ndtkit/io/trajectory.hpp"
-#include "ndtkit/localization/localizer.hpp"
-#include "ndtkit/localization/setup.hpp"
-#include "ndtkit/map/map_file.hpp"
-#include "ndtkit/map/tiles.hpp"
+#include "ndtkit/localization/drive.hpp"
 #include "ndtkit/tracking/map_window.hpp"
 
 namespace ndtkit::app {
-namespace fs = std::filesystem;
-
 namespace {
 
-/// The window's figures for the report (null for a single map file).
-nlohmann::json to_json(tracking::MapWindow& window) {
-  if (!window.tiled()) return nullptr;
-  const tracking::MapWindowStats s = window.stats();
-  return {{"tiles", s.tiles},
-          {"radius_m", window.config().radius_m},
-          {"reload_m", window.config().reload_m},
-          {"reloads", s.reloads},
-          {"stalls", s.stalls},
-          {"max_window_cells", s.max_window_cells},
-          {"tile_reads", s.tile_reads},
-          {"map_cells", s.map_cells}};
+struct LocalizeOptions {
+  CommonOptions common;
+  std::string map, sequence, output, report, frames = "0:", method = "d2d", init = "gt";
+  std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
+  std::string imu = "auto";
+  std::string d2d_match = "soft";  ///< LocalizerConfig::fine_d2d_match
+  PosesOption poses;  ///< reference poses for --init gt (default: the sequence's poses.txt)
+  double source_cell = 0.0;
+  double tile_radius_m = 100.0,
+         tile_reload_m = 25.0;  ///< tiled maps (the local-NDT survey §7: +-100 m)
+  bool gnss_named = false;      ///< --gnss given: its file must exist (see sequence_gnss)
+};
+
+/// The drive's settings from the configuration and the flags.
+localization::DriveConfig localize_config(const LocalizeOptions& o, const config::Config& cfg) {
+  localization::DriveConfig dc = drive_config(cfg, registration::method_from_string(o.method));
+  dc.localizer.weather_filter = o.weather_filter == "dror";
+  dc.localizer.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);
+  dc.start.from = o.init == "gt"     ? localization::StartFrom::reference
+                  : o.init == "gnss" ? localization::StartFrom::gnss
+                                     : localization::StartFrom::pose;
+  if (dc.start.from == localization::StartFrom::pose) dc.start.pose = parse_pose(o.init, "--init");
+  dc.start.perturb = parse_pose(o.init_perturb, "--init-perturb");
+  dc.gyro = o.imu != "none";
+  return dc;
 }
 
-}  // namespace
-
-nlohmann::json run_localize(const LocalizeOptions& o) {
-  config::Config cfg = load(o.common);
-  if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
-  cfg.validate();
-  tracking::MapWindowConfig wc;
-  wc.radius_m = o.tile_radius_m;
-  wc.reload_m = o.tile_reload_m;
-  wc.warm = o.method == "p2d" ? cfg.registration.neighbourhood : cfg.registration.d2d_neighbourhood;
-  tracking::MapWindow window(o.map, wc);
-  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
-  const io::ScanSource& seq = *drive;
-  const auto frames = io::parse_frame_range(o.frames, seq.size());
-  const std::vector<io::GnssFix> fixes = sequence_gnss(seq, o.gnss, o.gnss_named);
-  localization::StartConfig sc;
-  sc.from = o.init == "gt"     ? localization::StartFrom::reference
-            : o.init == "gnss" ? localization::StartFrom::gnss
-                               : localization::StartFrom::pose;
-  if (sc.from == localization::StartFrom::pose) sc.pose = parse_pose(o.init, "--init");
-  sc.perturb = parse_pose(o.init_perturb, "--init-perturb");
-  const localization::Start start = localization::start_of(seq, frames, fixes, sc);
-  const std::shared_ptr<const registration::NdtTarget> target =
-      window.initial(start.T_map_lidar.translation());
-  // Labelled scans on an EA-NDT map: class-matched D2D, unless the map's classes are the
-  // geometric labeller's. The map file says so; a version-1 file is judged by its first window.
-  const localization::ClassMatching cm = localization::class_matching(
-      window.type(), window.label_space(), *target, seq.has_labels(),
-      registration::method_from_string(o.method), cfg.registration.class_match);
-  cfg.source.split_by_class = cm.split_source_by_class || cfg.source.split_by_class;
-  cfg.registration.class_match = cm.match;
+/// Says how correspondences are matched when it is not what the user may expect.
+void log_class_matching(const localization::ClassMatching& cm, const LocalizeOptions& o) {
   if (cm.split_source_by_class && cm.unlabelled_scans) {
     spdlog::warn(
         "EA-NDT map but {} has no labels/: unlabelled source cells match every map cell "
@@ -84,125 +54,53 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
         o.map);
   }
   if (cm.split_source_by_class && !cm.unlabelled_scans) {
-    spdlog::info("EA-NDT map: class-matched D2D ({})",
-                 registration::to_string(cfg.registration.class_match));
+    spdlog::info("EA-NDT map: class-matched D2D ({})", registration::to_string(cm.match));
   }
-  if (!o.quiet) {
-    spdlog::info("localizing {} on {} ({} cells{})", o.sequence, o.map, target->size(),
-                 window.tiled() ? fmt::format(" within {:.0f} m", o.tile_radius_m) : "");
+}
+
+nlohmann::json run_localize(const LocalizeOptions& o) {
+  config::Config cfg = load(o.common);
+  if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
+  cfg.validate();
+  const registration::Method method = registration::method_from_string(o.method);
+  tracking::MapWindow window(o.map,
+                             map_window_config(cfg, method, o.tile_radius_m, o.tile_reload_m));
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
+  const auto frames = io::parse_frame_range(o.frames, drive->size());
+  localization::DriveLocalizer run(*drive, frames, sequence_gnss(*drive, o.gnss, o.gnss_named),
+                                   window, localize_config(o, cfg));
+  log_class_matching(run.class_matching(), o);
+  spdlog::info("localizing {} on {} ({} cells{})", o.sequence, o.map, run.initial_cells(),
+               window.tiled() ? fmt::format(" within {:.0f} m", o.tile_radius_m) : "");
+  if (run.gyro_samples() > 0) {
+    spdlog::info("gyro-aided rotation prediction ({} samples)", run.gyro_samples());
   }
-  localization::LocalizerConfig lc = cfg.localization;  // YAML localization:, then the flags
-  lc.method = registration::method_from_string(o.method);
-  lc.weather_filter = o.weather_filter == "dror";
-  lc.fine_d2d_match = registration::d2d_match_from_string(o.d2d_match);
-  localization::Localizer loc(*target, lc, cfg.registration, cfg.source, cfg.map);
-  loc.set_map(target);
-  loc.reset(start.T_map_lidar, start.stamp, start.motion_per_scan, start.scan_period_s);
-  const std::vector<io::ImuSample> gyro =
-      o.imu == "none" ? std::vector<io::ImuSample>{} : seq.imu();
-  if (!gyro.empty() && !o.quiet)
-    spdlog::info("gyro-aided rotation prediction ({} samples)", gyro.size());
-  double prev_t = 0.0;
-  io::Trajectory traj;
-  traj.frame = window.frame();
-  nlohmann::json scans = nlohmann::json::array();
-  std::size_t ok = 0, recovered = 0, degenerate = 0;
-  nlohmann::json skipped = nlohmann::json::array();  // scans that could not be read
-  std::vector<double> times;
   auto last = std::chrono::steady_clock::now();
-  for (std::size_t k = 0; k < frames.size(); ++k) {
-    const std::size_t f = frames[k];
-    const double t = seq.stamp(f);
-    std::optional<localization::GyroMotion> gm;
-    if (!gyro.empty() && !traj.poses.empty()) {  // from the last positioned scan
-      gm = io::gyro_motion(gyro, prev_t, t, lc.sweep_period_s);
-    }
-    // An unreadable scan is a dropped frame: the vehicle goes on from its prediction, and the
-    // run keeps every estimate made so far. The log and the report name the file and the problem.
-    std::optional<PointCloud> raw;
-    const auto skip = [&](const Error& e) {
-      spdlog::warn("scan {} skipped: {}", f, e.what());
-      skipped.push_back({{"frame", f}, {"stamp", t}, {"error", e.what()}});
-    };
-    try {
-      raw = seq.scan(f);
-    } catch (const IoError& e) {
-      skip(e);
-    } catch (const FormatError& e) {
-      skip(e);
-    }
-    if (!raw) continue;
-    const auto est = loc.step(*raw, t, localization::gnss_at(fixes, t), gm);
-    if (auto next = window.poll(est.T_map_lidar.translation())) loc.set_map(std::move(next));
-    prev_t = t;
-    traj.stamps.push_back(t);
-    traj.poses.push_back(est.T_map_lidar);
-    ok += est.ok;
-    recovered += est.recovered;
-    degenerate += est.degenerate;
-    times.push_back(est.time_ms);
-    const Eigen::Vector3d p = est.T_map_lidar.translation();
-    scans.push_back({{"frame", f},
-                     {"stamp", t},
-                     {"status", est.status},
-                     {"rejected", est.rejected},
-                     {"x", p.x()},
-                     {"y", p.y()},
-                     {"z", p.z()},
-                     {"iterations", est.iterations},
-                     {"score", est.score},
-                     {"correspondence_ratio", est.correspondence_ratio},
-                     {"degenerate", est.degenerate},
-                     {"time_ms", est.time_ms},
-                     {"registration_ms", est.registration_ms},
-                     {"sigma_xyz_m",
-                      {std::sqrt(std::max(0.0, est.covariance(0, 0))),
-                       std::sqrt(std::max(0.0, est.covariance(1, 1))),
-                       std::sqrt(std::max(0.0, est.covariance(2, 2)))}}});
-    const auto now = std::chrono::steady_clock::now();
-    if (!o.quiet && (k + 1 == frames.size() || now - last > std::chrono::seconds(2))) {
-      spdlog::info("  scan {}/{}: {}", k + 1, frames.size(), est.status);
-      last = now;
-    }
-  }
-  if (traj.poses.empty()) {
-    throw FormatError(
-        fmt::format("{}: none of the {} scans could be read", o.sequence, frames.size()));
-  }
-  io::write_tum(o.output, traj);
-  const auto pct = [&](double q) { return eval::percentile(times, q); };
-  // The first scan corrects the initial pose (wider bounds and, for D2D with source cells larger
-  // than the map's, a first stage with map-sized ones): tracking is judged on the scans after it
-  // too.
-  const std::vector<double> tracking(times.begin() + std::min<std::size_t>(1, times.size()),
-                                     times.end());
-  const nlohmann::json report{
-      {"map", o.map},
-      {"sequence", o.sequence},
-      {"method", o.method},
-      {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0},
-      {"scans", frames.size()},
-      {"ok", ok},
-      {"recovered", recovered},
-      {"skipped", skipped.size()},
-      {"skipped_scans", skipped},
-      {"degenerate", degenerate},
-      {"median_ms", pct(0.5)},
-      {"p95_ms", pct(0.95)},
-      {"first_ms", times.empty() ? 0.0 : times.front()},
-      {"p95_tracking_ms", tracking.empty() ? 0.0 : eval::percentile(tracking, 0.95)},
-      {"tiles", to_json(window)},
-      {"per_scan", scans}};
-  if (!o.report.empty()) io::write_file_atomic(o.report, report.dump(2) + "\n");
+  const localization::DriveResult r = run.run(
+      [&](std::size_t k, const localization::ScanEstimate& est) {
+        const auto now = std::chrono::steady_clock::now();
+        if (k + 1 == frames.size() || now - last > std::chrono::seconds(2)) {
+          spdlog::info("  scan {}/{}: {}", k + 1, frames.size(), est.status);
+          last = now;
+        }
+      },
+      [](const localization::SkippedScan& s) {
+        spdlog::warn("scan {} skipped: {}", s.frame, s.error);
+      });
+  const nlohmann::json header{{"map", o.map},
+                              {"sequence", o.sequence},
+                              {"method", o.method},
+                              {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0}};
+  const nlohmann::json summary = write_drive(r, window, header, o.output, o.report);
   spdlog::info(
-      "{} of {} scans registered ({} after recovery{}), median {:.1f} ms, p95 {:.1f} ms -> {}", ok,
-      frames.size(), recovered,
-      skipped.empty() ? "" : fmt::format(", {} unreadable and skipped", skipped.size()), pct(0.5),
-      pct(0.95), o.output);
-  nlohmann::json summary = report;
-  summary.erase("per_scan");
+      "{} of {} scans registered ({} after recovery{}), median {:.1f} ms, p95 {:.1f} ms -> {}",
+      r.ok, frames.size(), r.recovered,
+      r.skipped.empty() ? "" : fmt::format(", {} unreadable and skipped", r.skipped.size()),
+      r.median_ms, r.p95_ms, o.output);
   return summary;
 }
+
+}  // namespace
 
 void register_localize(CLI::App& app) {
   auto o = std::make_shared<LocalizeOptions>();

@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 
@@ -34,8 +36,14 @@ Eigen::Isometry3d MotionModel::scaled(const Eigen::Isometry3d& motion, double dt
 }
 
 void MotionModel::update(const Eigen::Isometry3d& T_prev_curr, double dt_s) {
-  velocity_.update(T_prev_curr);
-  if (dt_s > 0.0) interval_s_ = dt_s;
+  // A motion over another interval (a dropped scan, stamp jitter) is scaled to the model's own
+  // before it is smoothed in: a two-scan motion blended into a one-scan velocity as it is would
+  // under-predict the next scan by a quarter of its motion.
+  if (dt_s > 0.0 && std::abs(dt_s - interval_s_) > 1e-9) {
+    velocity_.update(lie::se3_exp(lie::se3_log(T_prev_curr) * (interval_s_ / dt_s)));
+  } else {
+    velocity_.update(T_prev_curr);
+  }
 }
 
 }  // namespace ndtkit::tracking

@@ -3,13 +3,16 @@
 
 #include <array>
 #include <random>
+#include <set>
 #include <tuple>
 
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/localization/drive.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/localization/setup.hpp"
 #include "ndtkit/map/build.hpp"
+#include "ndtkit/map/map_file.hpp"
 #include "ndtkit/sim/drive.hpp"
 #include "test_data.hpp"
 
@@ -370,4 +373,87 @@ TEST(Start, ClassMatchingFollowsTheMapsLabelSpace) {
   EXPECT_FALSE(c.labelled_scans_on_geometric_map);
   EXPECT_TRUE(localization::only_geometric_classes(road));
   EXPECT_FALSE(localization::only_geometric_classes(fence));
+}
+
+namespace {
+
+/// `base` with the scans `bad` unreadable, as truncated files would be.
+class Unreadable final : public io::ScanSource {
+ public:
+  Unreadable(const io::ScanSource& base, std::set<std::size_t> bad)
+      : base_(base), bad_(std::move(bad)) {}
+  std::size_t size() const override { return base_.size(); }
+  PointCloud scan(std::size_t i, io::ReadReport* report) const override {
+    if (bad_.count(i) > 0) throw IoError("scan " + std::to_string(i) + ": truncated");
+    return base_.scan(i, report);
+  }
+  std::optional<double> recorded_stamp(std::size_t i) const override {
+    return base_.recorded_stamp(i);
+  }
+  double sweep_period_s() const override { return base_.sweep_period_s(); }
+  bool has_labels() const override { return base_.has_labels(); }
+  bool has_point_times() const override { return base_.has_point_times(); }
+  bool has_poses() const override { return base_.has_poses(); }
+  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override {
+    return base_.T_lidar0_lidar(i);
+  }
+  std::vector<io::GnssFix> gnss(io::GnssKind kind, io::Need need) const override {
+    return base_.gnss(kind, need);
+  }
+  std::vector<io::ImuSample> imu(io::Need need) const override { return base_.imu(need); }
+  std::string name() const override { return base_.name(); }
+
+ private:
+  const io::ScanSource& base_;
+  std::set<std::size_t> bad_;
+};
+
+}  // namespace
+
+// A whole drive on a map file, generated on demand: every readable scan positioned within 5 cm
+// of the truth from a perturbed start, the unreadable one skipped (the run goes on), the figures
+// and callbacks consistent with the scans; a drive with no readable scan is an error.
+TEST(DriveLocalizer, PositionsADriveAndGoesOnPastAnUnreadableScan) {
+  const sim::Scenario sc = small_highway();
+  const ndtkit::test::TempDir dir("drive_localizer");
+  const sim::SimulatedDrive feb(sc, 0), jun(sc, 1);
+  map::save_ndt_map(dir.path() / "map.ndtmap",
+                    map::build_ndt_map(feb, io::parse_frame_range("0:", feb.size()), {},
+                                       {.min_range_m = 0.5}, 2));
+  const Unreadable drive(jun, {5});
+  const std::vector<std::size_t> frames = io::parse_frame_range("0:", drive.size());
+  localization::DriveConfig dc;
+  dc.start.perturb = lie::pose_from_xyzrpy(0.3, 0.2, 0, 0, 0, lie::rad(1.0));
+  tracking::MapWindow window(dir.path() / "map.ndtmap", {});
+  localization::DriveLocalizer loc(drive, frames, jun.gnss(io::GnssKind::online), window, dc);
+  EXPECT_GT(loc.initial_cells(), 1000u);
+  EXPECT_EQ(loc.gyro_samples(), jun.imu().size());
+  std::vector<std::size_t> seen, skipped;
+  const localization::DriveResult r =
+      loc.run([&](std::size_t k, const localization::ScanEstimate&) { seen.push_back(k); },
+              [&](const localization::SkippedScan& s) { skipped.push_back(s.frame); });
+  ASSERT_EQ(r.skipped.size(), 1u);
+  EXPECT_EQ(r.skipped[0].frame, 5u);
+  EXPECT_NE(r.skipped[0].error.find("truncated"), std::string::npos);
+  EXPECT_EQ(skipped, std::vector<std::size_t>{5});
+  ASSERT_EQ(r.scans.size(), frames.size() - 1);
+  ASSERT_EQ(seen.size(), r.scans.size());
+  EXPECT_EQ(r.ok, r.scans.size());
+  EXPECT_EQ(r.trajectory.frame, window.frame());
+  for (std::size_t i = 0; i < r.scans.size(); ++i) {
+    EXPECT_EQ(frames[seen[i]], r.frames[i]);
+    EXPECT_NE(r.frames[i], 5u);
+    EXPECT_DOUBLE_EQ(r.trajectory.stamps[i], drive.stamp(r.frames[i]));
+    const Eigen::Isometry3d E = drive.T_lidar0_lidar(r.frames[i]).inverse() * r.trajectory.poses[i];
+    EXPECT_LT(E.translation().norm(), 0.05) << r.frames[i];
+  }
+  EXPECT_GT(r.median_ms, 0.0);
+  EXPECT_GE(r.p95_ms, r.median_ms);
+  EXPECT_DOUBLE_EQ(r.first_ms, r.scans.front().time_ms);
+
+  std::set<std::size_t> all(frames.begin(), frames.end());
+  const Unreadable none(jun, all);
+  tracking::MapWindow window2(dir.path() / "map.ndtmap", {});
+  localization::DriveLocalizer nothing(none, frames, {}, window2, dc);
+  EXPECT_THROW(nothing.run(), FormatError);
 }

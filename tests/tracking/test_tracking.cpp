@@ -90,8 +90,8 @@ class StreetMap final : public LocalMap {
 
 }  // namespace
 
-// The motion over one measured interval is the measured motion itself, over two it is applied
-// twice, over none it is the identity; update() with a time step measures a new interval.
+// The motion over one interval is the measured motion itself, over two it is applied twice, over
+// none it is the identity; a motion measured over another time step is scaled to the interval.
 TEST(MotionModel, ScalesTheSmoothedVelocityToAnyTimeStep) {
   MotionModel m(0.5, 0.1);
   EXPECT_FALSE(m.known());
@@ -103,11 +103,17 @@ TEST(MotionModel, ScalesTheSmoothedVelocityToAnyTimeStep) {
   EXPECT_LT((m.over(0.2).matrix() - (v * v).matrix()).norm(), 1e-12);
   EXPECT_TRUE((m.over(0.05) * m.over(0.05)).isApprox(v, 1e-12));
   EXPECT_TRUE(m.over(0.0).isApprox(Eigen::Isometry3d::Identity(), 1e-14));
-  m.update(v, 0.2);  // the same motion measured over twice the time: half the speed
-  EXPECT_DOUBLE_EQ(m.interval_s(), 0.2);
-  EXPECT_TRUE((m.over(0.1) * m.over(0.1)).isApprox(v, 1e-12));
-  m.update(v);  // no time step: the interval stays
-  EXPECT_DOUBLE_EQ(m.interval_s(), 0.2);
+  // A dropped scan: the two-scan motion over 0.2 s is the same velocity, not a faster one.
+  m.update(v * v, 0.2);
+  EXPECT_DOUBLE_EQ(m.interval_s(), 0.1);
+  EXPECT_LT((m.over(0.1).matrix() - v.matrix()).norm(), 1e-12);
+  m.update(v);  // no time step: over the interval
+  EXPECT_LT((m.over(0.1).matrix() - v.matrix()).norm(), 1e-12);
+  // The same motion measured over twice the time is half the speed (no smoothing: gain 1).
+  MotionModel raw(1.0, 0.1);
+  raw.reset(v, 0.1);
+  raw.update(v, 0.2);
+  EXPECT_LT((raw.over(0.2).matrix() - v.matrix()).norm(), 1e-12);
   EXPECT_THROW(MotionModel(0.0, 0.1), ConfigError);
   EXPECT_THROW(MotionModel(0.5, 0.0), ConfigError);
   EXPECT_THROW(m.reset(std::nullopt, -1.0), InvalidArgument);

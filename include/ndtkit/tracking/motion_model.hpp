@@ -14,7 +14,7 @@ namespace ndtkit::tracking {
 class MotionModel {
  public:
   /// `velocity_gain`: weight of the newest motion, (0, 1]; `interval_s`: the scan interval the
-  /// motions are measured over until update() measures another (> 0).
+  /// velocity is kept over (> 0).
   explicit MotionModel(double velocity_gain = 0.5, double interval_s = 0.1);
 
   /// Forgets the velocity; `motion_per_scan` (T_prev_curr over `interval_s`) seeds it when given.
@@ -28,7 +28,8 @@ class MotionModel {
   Eigen::Isometry3d over(double dt_s) const { return scaled(per_scan(), dt_s); }
   /// `motion`, measured over interval_s(), scaled in the same way to `dt_s`.
   Eigen::Isometry3d scaled(const Eigen::Isometry3d& motion, double dt_s) const;
-  /// A measured T_prev_curr; `dt_s` > 0 also makes it the new scan interval.
+  /// A measured T_prev_curr over `dt_s` (> 0; 0: over interval_s()), scaled to interval_s() on
+  /// se(3) before it is smoothed in.
   void update(const Eigen::Isometry3d& T_prev_curr, double dt_s = 0.0);
 
  private:

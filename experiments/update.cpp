@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <iostream>
 
-#include "common.hpp"
+#include "experiments.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eval/metrics.hpp"
@@ -22,17 +22,12 @@
 #include "ndtkit/sim/raycaster.hpp"
 #include "ndtkit/sim/world_gen.hpp"
 #include "ndtkit/update/map_update.hpp"
+#include "shared.hpp"
 
-namespace ndtkit::app {
+namespace ndtkit::experiments {
+using namespace ndtkit::app;  // NOLINT: the shared app helpers
 namespace fs = std::filesystem;
 namespace {
-
-struct UpdateExperimentOptions {
-  CommonOptions common;
-  std::string scenario = "suburban_update", data, out;
-  double duration = 0.0;
-  double source_cell = 2.0;
-};
 
 using Clock = std::chrono::steady_clock;
 
@@ -106,39 +101,36 @@ map::NdtMap build_ndt(const io::ScanSource& seq, bool labels, const config::Conf
   return m;
 }
 
-nlohmann::json position(const UpdateExperimentOptions& o, const fs::path& map,
-                        const fs::path& seq_dir, const fs::path& out_stem) {
-  LocalizeOptions lo;
-  lo.common = o.common;
-  lo.common.json = false;
-  lo.map = map.string();
-  lo.sequence = seq_dir.string();
-  lo.source_cell = o.source_cell;
-  lo.init = "gt";
-  lo.init_perturb = "0.5 0.3 0 0 0 2";
-  lo.gnss = "online";
-  lo.quiet = true;
-  lo.output = out_stem.string() + ".tum";
-  lo.report = out_stem.string() + ".json";
-  const nlohmann::json s = run_localize(lo);
+nlohmann::json position(const UpdateOptions& o, const fs::path& map, const fs::path& seq_dir,
+                        const fs::path& out_stem) {
+  PositioningRun run;
+  run.map = map;
+  run.drive = seq_dir.string();
+  run.perturb = parse_pose("0.5 0.3 0 0 0 2", "start error");
+  run.source_cell_m = o.source_cell;
+  run.trajectory = out_stem.string() + ".tum";
+  run.report = out_stem.string() + ".json";
+  const nlohmann::json s = position_drive(load(o.common), run);
   const io::KittiSequence seq(seq_dir);
   io::Trajectory gt;
   gt.stamps = seq.stamps();
   gt.poses = seq.lidar_poses();
   const eval::PositioningReport r =
-      eval::evaluate_positioning(eval::matched(gt, io::read_tum(lo.output), 0.01));
+      eval::evaluate_positioning(eval::matched(gt, io::read_tum(run.trajectory), 0.01));
   return {{"success_pct", r.success_pct},
           {"ate_pos_m", r.ate_pos_m},
           {"ate_rot_deg", r.ate_rot_deg},
           {"median_ms", s["median_ms"]}};
 }
 
-void run_update_experiment(const UpdateExperimentOptions& o) {
+}  // namespace
+
+Outcome run_update(const UpdateOptions& o) {
   const auto t_all = Clock::now();
   config::Config cfg = load(o.common);
   const fs::path out = o.out;
   fs::create_directories(out / "maps");
-  sim::Scenario sc = sim::load_scenario(resolve_scenario(o.scenario));
+  sim::Scenario sc = sim::load_scenario(o.scenario);
   if (sc.drives.size() < 3)
     throw InvalidArgument(o.scenario + ": needs three drives (map, update, test)");
   if (o.duration > 0) {
@@ -246,27 +238,8 @@ void run_update_experiment(const UpdateExperimentOptions& o) {
                               {"source_cell_m", o.source_cell},
                               {"rows", rows},
                               {"time_s", seconds_since(t_all)}};
-  write_results(out, result, o.common.json);
+  write_results(out, result);
+  return {result, ""};
 }
 
-}  // namespace
-
-void register_experiment_update(CLI::App& exp) {
-  auto o = std::make_shared<UpdateExperimentOptions>();
-  auto* cmd = exp.add_subcommand(
-      "update",
-      "map update: drive 1's map updated with drive 2, checked against the true scenes, "
-      "positioning drive 3 on both");
-  cmd->add_option("--scenario", o->scenario,
-                  "scenario with three drives (default suburban_update)");
-  cmd->add_option("--data", o->data,
-                  "use these simulated drives (from `ndtkit sim`) instead of simulating");
-  cmd->add_option("--duration", o->duration, "seconds of each drive (0 = the scenario's)");
-  cmd->add_option("--source-cell", o->source_cell,
-                  "D2D source cell for positioning, m (default 2)");
-  cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
-  add_common(*cmd, o->common);
-  cmd->callback([o] { run_update_experiment(*o); });
-}
-
-}  // namespace ndtkit::app
+}  // namespace ndtkit::experiments

@@ -18,7 +18,7 @@
 #include <optional>
 #include <sstream>
 
-#include "common.hpp"
+#include "experiments.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/side_files.hpp"
@@ -28,19 +28,12 @@
 #include "ndtkit/sim/drive.hpp"
 #include "ndtkit/sim/gnss.hpp"
 #include "ndtkit/sim/scenario.hpp"
+#include "shared.hpp"
 
-namespace ndtkit::app {
+namespace ndtkit::experiments {
+using namespace ndtkit::app;  // NOLINT: the shared app helpers
 namespace fs = std::filesystem;
 namespace {
-
-struct LocalMapOptions {
-  CommonOptions common;
-  std::string scenario = "highway", out, lidar = "hdl64";
-  double duration = 120.0;
-  int columns = 1024;
-  bool clear_weather = false;
-  std::string imu = "gyro";
-};
 
 using Clock = std::chrono::steady_clock;
 
@@ -62,13 +55,15 @@ std::size_t kiss_memory(const odometry::KissIcp& icp) {
   return icp.local_map().num_voxels() * per_voxel;
 }
 
-void run_localmap(const LocalMapOptions& o) {
+}  // namespace
+
+Outcome run_localmap(const LocalMapOptions& o) {
   const auto t_all = Clock::now();
   const config::Config cfg = load(o.common);
   const int threads = std::max(1, cfg.registration.num_threads);
   const fs::path out = o.out;
   fs::create_directories(out);
-  sim::Scenario sc = sim::load_scenario(resolve_scenario(o.scenario));
+  sim::Scenario sc = sim::load_scenario(o.scenario);
   sc.lidar = sim::LidarModel::by_name(o.lidar);
   sc.lidar.columns = o.columns;
   sc.drives.resize(1);
@@ -231,28 +226,8 @@ void run_localmap(const LocalMapOptions& o) {
                               {"rows", rows},
                               {"simulation_s", sim_s},
                               {"time_s", seconds_since(t_all)}};
-  write_results(out, result, o.common.json);
+  write_results(out, result);
+  return {result, ""};
 }
 
-}  // namespace
-
-void register_experiment_localmap(CLI::App& exp) {
-  auto o = std::make_shared<LocalMapOptions>();
-  auto* cmd = exp.add_subcommand(
-      "localmap",
-      "the local-NDT survey: D2D odometry on sliding-window / keyframe local maps "
-      "over a long drive, memory and drift");
-  cmd->add_option("--scenario", o->scenario, "scenario whose drive 1 is driven (default highway)");
-  cmd->add_option("--duration", o->duration,
-                  "drive length, s (default 120: 2.4 laps of the highway)");
-  add_lidar_options(*cmd, o->lidar, o->columns);
-  cmd->add_option("--imu", o->imu,
-                  "gyro: rotation prediction and deskew from the simulated gyro; none")
-      ->check(CLI::IsMember({"gyro", "none"}));
-  cmd->add_flag("--clear-weather", o->clear_weather, "drive without the scenario's weather");
-  cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
-  add_common(*cmd, o->common);
-  cmd->callback([o] { run_localmap(*o); });
-}
-
-}  // namespace ndtkit::app
+}  // namespace ndtkit::experiments

@@ -18,7 +18,7 @@
 #include <iostream>
 #include <optional>
 
-#include "common.hpp"
+#include "experiments.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -28,20 +28,12 @@
 #include "ndtkit/sim/drive.hpp"
 #include "ndtkit/sim/gnss.hpp"
 #include "ndtkit/sim/scenario.hpp"
+#include "shared.hpp"
 
-namespace ndtkit::app {
+namespace ndtkit::experiments {
+using namespace ndtkit::app;  // NOLINT: the shared app helpers
 namespace fs = std::filesystem;
 namespace {
-
-struct OccupancyOptions {
-  CommonOptions common;
-  std::string scenario = "suburban", out, lidar = "hdl64";
-  double duration = 20.0, resolution = 0.4;
-  int columns = 1024;
-  std::size_t stride = 2;
-  std::vector<double> clamps{10, 50, 250, 1250, 6250};
-  std::vector<double> caps{100, 1000, 10000, 100000};
-};
 
 using Clock = std::chrono::steady_clock;
 
@@ -100,13 +92,15 @@ Result run_config(const std::vector<Scan>& seq, const ndtom::NdtOmConfig& cfg,
   return r;
 }
 
-void run_occupancy(const OccupancyOptions& o) {
+}  // namespace
+
+Outcome run_occupancy(const OccupancyOptions& o) {
   const auto t_all = Clock::now();
   config::Config cfg = load(o.common);
   const int threads = std::max(1, cfg.registration.num_threads);
   const fs::path out = o.out;
   fs::create_directories(out);
-  sim::Scenario sc = sim::load_scenario(resolve_scenario(o.scenario));
+  sim::Scenario sc = sim::load_scenario(o.scenario);
   sc.lidar = sim::LidarModel::by_name(o.lidar);
   sc.lidar.columns = o.columns;
   if (sc.drives.size() < 2)
@@ -263,29 +257,8 @@ void run_occupancy(const OccupancyOptions& o) {
                               {"rows", rows},
                               {"tracking", tracking},
                               {"time_s", seconds_since(t_all)}};
-  write_results(out, result, o.common.json);
+  write_results(out, result);
+  return {result, ""};
 }
 
-}  // namespace
-
-void register_experiment_occupancy(CLI::App& exp) {
-  auto o = std::make_shared<OccupancyOptions>();
-  auto* cmd = exp.add_subcommand(
-      "occupancy",
-      "Saarinen et al. (IROS 2013) §V outdoors: NDT-OM consistency (Eq. 9, 11) over "
-      "clamping and M, mapping and tracking");
-  cmd->add_option("--scenario", o->scenario,
-                  "scenario whose drive 2 holds the scene changes (default suburban)");
-  cmd->add_option("--duration", o->duration, "seconds per lap (default 20)");
-  cmd->add_option("--stride", o->stride, "insert every K-th scan (default 2)")
-      ->check(CLI::PositiveNumber);
-  add_lidar_options(*cmd, o->lidar, o->columns);
-  cmd->add_option("--resolution", o->resolution, "NDT-OM voxel, m (default 0.4)");
-  cmd->add_option("--clamps", o->clamps, "clamping limits (default 10 50 250 1250 6250)");
-  cmd->add_option("--caps", o->caps, "values of M (default 100 1000 10000 100000)");
-  cmd->add_option("--out", o->out, "output directory")->required()->check(output_dir());
-  add_common(*cmd, o->common);
-  cmd->callback([o] { run_occupancy(*o); });
-}
-
-}  // namespace ndtkit::app
+}  // namespace ndtkit::experiments

@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "app_common.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/trajectory.hpp"
+
+namespace ndtkit::app {
+
+config::Config load(const CommonOptions& o) {
+  config::Config cfg;
+  if (!o.config_path.empty()) cfg = config::load_config(o.config_path);
+  if (o.threads > 0) {
+    cfg.registration.num_threads = o.threads;
+    cfg.georef.num_threads = o.threads;
+  }
+  cfg.validate();
+  return cfg;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+nlohmann::json to_json(const Eigen::Isometry3d& T) {
+  nlohmann::json j = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) j.push_back(T.matrix()(r, c));
+  return j;
+}
+
+nlohmann::json to_json(const Eigen::Vector3d& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
+
+nlohmann::json to_json(const registration::RegistrationResult& r) {
+  nlohmann::json H = nlohmann::json::array();
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k) H.push_back(r.H(i, k));
+  return {{"T_target_source", to_json(r.T_target_source)},
+          {"converged", r.converged},
+          {"reason", registration::to_string(r.reason)},
+          {"iterations", r.iterations},
+          {"evaluations", r.evaluations},
+          {"score", r.score},
+          {"correspondences", r.num_correspondences},
+          {"source_elements", r.num_source},
+          {"hessian", H},
+          {"time_ms", r.time_ms}};
+}
+
+std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
+                                                    const PosesOption& poses) {
+  std::shared_ptr<const io::ScanSource> seq = io::open_scan_source(path);
+  if (poses.file.empty()) return seq;
+  const io::Trajectory t =
+      poses.format == "tum" ? io::read_tum(poses.file) : io::read_kitti_trajectory(poses.file);
+  return std::make_shared<io::WithPoses>(std::move(seq), t.poses, poses.file);
+}
+
+std::vector<io::GnssFix> sequence_gnss(const io::ScanSource& seq, const std::string& which,
+                                       bool named) {
+  if (which == "none") return {};
+  const io::GnssKind kind = which == "ppk" ? io::GnssKind::ppk : io::GnssKind::online;
+  try {
+    return seq.gnss(kind, named ? io::Need::required : io::Need::optional);
+  } catch (const IoError& e) {
+    throw IoError("--gnss " + which + ": " + e.what());
+  }
+}
+
+Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option) {
+  std::istringstream in(text);
+  double v[6];
+  for (double& x : v) {
+    if (!(in >> x)) {
+      throw InvalidArgument(option + ": expected six numbers \"x y z roll pitch yaw\" (m, deg)");
+    }
+  }
+  std::string rest;
+  if (in >> rest) throw InvalidArgument(option + ": more than six numbers");
+  return lie::pose_from_xyzrpy(v[0], v[1], v[2], lie::rad(v[3]), lie::rad(v[4]), lie::rad(v[5]));
+}
+
+localization::DriveConfig drive_config(const config::Config& cfg, registration::Method method) {
+  localization::DriveConfig c;
+  c.localizer = cfg.localization;
+  c.localizer.method = method;
+  c.registration = cfg.registration;
+  c.source = cfg.source;
+  c.source_cells = cfg.map;
+  return c;
+}
+
+tracking::MapWindowConfig map_window_config(const config::Config& cfg, registration::Method method,
+                                            double radius_m, double reload_m) {
+  tracking::MapWindowConfig c;
+  c.radius_m = radius_m;
+  c.reload_m = reload_m;
+  c.warm = method == registration::Method::p2d ? cfg.registration.neighbourhood
+                                               : cfg.registration.d2d_neighbourhood;
+  return c;
+}
+
+namespace {
+
+/// The window's figures for the report (null for a single map file).
+nlohmann::json to_json(tracking::MapWindow& window) {
+  if (!window.tiled()) return nullptr;
+  const tracking::MapWindowStats s = window.stats();
+  return {{"tiles", s.tiles},
+          {"radius_m", window.config().radius_m},
+          {"reload_m", window.config().reload_m},
+          {"reloads", s.reloads},
+          {"stalls", s.stalls},
+          {"max_window_cells", s.max_window_cells},
+          {"tile_reads", s.tile_reads},
+          {"map_cells", s.map_cells}};
+}
+
+nlohmann::json to_json(std::size_t frame, double stamp, const localization::ScanEstimate& e) {
+  const Eigen::Vector3d p = e.T_map_lidar.translation();
+  const auto sigma = [&](int i) { return std::sqrt(std::max(0.0, e.covariance(i, i))); };
+  return {{"frame", frame},
+          {"stamp", stamp},
+          {"status", e.status},
+          {"rejected", e.rejected},
+          {"x", p.x()},
+          {"y", p.y()},
+          {"z", p.z()},
+          {"iterations", e.iterations},
+          {"score", e.score},
+          {"correspondence_ratio", e.correspondence_ratio},
+          {"degenerate", e.degenerate},
+          {"time_ms", e.time_ms},
+          {"registration_ms", e.registration_ms},
+          {"sigma_xyz_m", {sigma(0), sigma(1), sigma(2)}}};
+}
+
+}  // namespace
+
+nlohmann::json drive_report(const localization::DriveResult& r, tracking::MapWindow& window,
+                            nlohmann::json header) {
+  nlohmann::json skipped = nlohmann::json::array();
+  for (const localization::SkippedScan& s : r.skipped) {
+    skipped.push_back({{"frame", s.frame}, {"stamp", s.stamp}, {"error", s.error}});
+  }
+  nlohmann::json scans = nlohmann::json::array();
+  for (std::size_t i = 0; i < r.scans.size(); ++i) {
+    scans.push_back(to_json(r.frames[i], r.trajectory.stamps[i], r.scans[i]));
+  }
+  nlohmann::json j = std::move(header);
+  j["scans"] = r.scans.size() + r.skipped.size();
+  j["ok"] = r.ok;
+  j["recovered"] = r.recovered;
+  j["skipped"] = r.skipped.size();
+  j["skipped_scans"] = skipped;
+  j["degenerate"] = r.degenerate;
+  j["median_ms"] = r.median_ms;
+  j["p95_ms"] = r.p95_ms;
+  j["first_ms"] = r.first_ms;
+  j["p95_tracking_ms"] = r.p95_tracking_ms;
+  j["tiles"] = to_json(window);
+  j["per_scan"] = scans;
+  return j;
+}
+
+nlohmann::json write_drive(const localization::DriveResult& r, tracking::MapWindow& window,
+                           nlohmann::json header, const std::filesystem::path& trajectory,
+                           const std::filesystem::path& report) {
+  io::write_tum(trajectory, r.trajectory);
+  nlohmann::json j = drive_report(r, window, std::move(header));
+  if (!report.empty()) io::write_file_atomic(report, j.dump(2) + "\n");
+  j.erase("per_scan");
+  return j;
+}
+
+}  // namespace ndtkit::app

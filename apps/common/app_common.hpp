@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// What the command-line program and the experiments share (not part of the library): the
+// configuration a run loads, drives opened by path, and the JSON figures and files they write.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "ndtkit/config/config.hpp"
+#include "ndtkit/io/scan_source.hpp"
+#include "ndtkit/io/side_files.hpp"
+#include "ndtkit/localization/drive.hpp"
+#include "ndtkit/registration/types.hpp"
+#include "ndtkit/tracking/map_window.hpp"
+
+namespace ndtkit::app {
+
+/// Options every figure-producing command shares.
+struct CommonOptions {
+  std::string config_path;
+  bool json = false;
+  int threads = 0;  ///< 0: keep the configured value
+};
+/// The configuration file of `o` (or the defaults), its thread counts replaced by `o.threads`.
+config::Config load(const CommonOptions& o);
+
+/// Seconds since t0 (steady clock).
+double seconds_since(std::chrono::steady_clock::time_point t0);
+
+nlohmann::json to_json(const Eigen::Isometry3d& T);  ///< 16 numbers, row-major
+nlohmann::json to_json(const Eigen::Vector3d& v);    ///< [x, y, z]
+nlohmann::json to_json(const registration::RegistrationResult& r);
+
+/// Lidar poses of every scan that replace a drive's own (e.g. OUT/poses.tum of `ndtkit georef`).
+/// KITTI-format files here hold lidar poses, as `ndtkit georef` writes them (poses_kitti.txt),
+/// not KITTI's camera poses.
+struct PosesOption {
+  std::string file, format = "tum";  ///< format: tum or kitti
+};
+/// The drive at `path` (io::open_scan_source), its reference poses replaced by the file of `poses`
+/// when one was given.
+std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
+                                                    const PosesOption& poses = {});
+/// The GNSS fixes of a drive (`which`: ppk, online or none). A drive may have none (KITTI): then
+/// the list is empty, unless the stream was asked for by name (`named`), which makes its absence
+/// an error.
+std::vector<io::GnssFix> sequence_gnss(const io::ScanSource& seq, const std::string& which,
+                                       bool named);
+
+/// "x y z roll pitch yaw" (m, deg; R = Rz(yaw) Ry(pitch) Rx(roll)); `option` names it in errors.
+Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option);
+
+/// The positioning settings of a configuration (its localization:, registration:, source: and
+/// map: sections) for `method`; the start stays the default (the reference poses).
+localization::DriveConfig drive_config(const config::Config& cfg, registration::Method method);
+/// A map window whose targets are warmed for `method`'s neighbourhood.
+tracking::MapWindowConfig map_window_config(const config::Config& cfg, registration::Method method,
+                                            double radius_m, double reload_m);
+
+/// `ndtkit localize`'s report: `header` (what was run), the run's figures, the window's and every
+/// scan's. Without "per_scan" it is the command's summary.
+nlohmann::json drive_report(const localization::DriveResult& r, tracking::MapWindow& window,
+                            nlohmann::json header);
+/// Writes the trajectory (TUM) and, unless `report` is empty, the report; both atomically.
+/// Returns the summary (the report without per_scan).
+nlohmann::json write_drive(const localization::DriveResult& r, tracking::MapWindow& window,
+                           nlohmann::json header, const std::filesystem::path& trajectory,
+                           const std::filesystem::path& report);
+
+}  // namespace ndtkit::app

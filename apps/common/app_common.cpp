@@ -161,6 +161,7 @@ nlohmann::json drive_report(const localization::DriveResult& r, tracking::MapWin
   j["skipped"] = r.skipped.size();
   j["skipped_scans"] = skipped;
   j["degenerate"] = r.degenerate;
+  j["dropped_points"] = r.dropped_points;
   j["median_ms"] = r.median_ms;
   j["p95_ms"] = r.p95_ms;
   j["first_ms"] = r.first_ms;

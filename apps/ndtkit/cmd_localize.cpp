@@ -2,10 +2,12 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 
 #include "common.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/localization/drive.hpp"
 #include "ndtkit/tracking/map_window.hpp"
 
@@ -75,9 +77,13 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   if (run.gyro_samples() > 0) {
     spdlog::info("gyro-aided rotation prediction ({} samples)", run.gyro_samples());
   }
+  // Every finished pose is on disk at once (OUTPUT.partial), so a run that dies keeps them; the
+  // output itself is written whole at the end and replaces any older one only then.
+  io::TumStream partial(o.output + ".partial", window.frame(), "lidar");
   auto last = std::chrono::steady_clock::now();
   const localization::DriveResult r = run.run(
       [&](std::size_t k, const localization::ScanEstimate& est) {
+        partial.append(drive->stamp(frames[k]), est.T_map_lidar);
         const auto now = std::chrono::steady_clock::now();
         if (k + 1 == frames.size() || now - last > std::chrono::seconds(2)) {
           spdlog::info("  scan {}/{}: {}", k + 1, frames.size(), est.status);
@@ -92,6 +98,11 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
                               {"method", o.method},
                               {"source_cell_m", o.method == "d2d" ? cfg.source.cell_size_m : 0.0}};
   const nlohmann::json summary = write_drive(r, window, header, o.output, o.report);
+  std::filesystem::remove(partial.path());
+  if (r.dropped_points > 0) {
+    spdlog::warn("dropped {} non-finite or out-of-range points when reading the scans",
+                 r.dropped_points);
+  }
   spdlog::info(
       "{} of {} scans registered ({} after recovery{}), median {:.1f} ms, p95 {:.1f} ms -> {}",
       r.ok, frames.size(), r.recovered,

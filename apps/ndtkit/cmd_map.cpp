@@ -201,8 +201,9 @@ void run_build(const BuildOptions& o) {
       o.cloud.empty() ? build_from_sequence(o, cfg, rep) : build_from_cloud(o, cfg, rep);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const map::MapFileInfo info = map::read_map_file(o.output).info;
-  if (rep.dropped_non_finite > 0) {
-    spdlog::warn("dropped {} non-finite points", rep.dropped_non_finite);
+  if (rep.dropped_non_finite + rep.dropped_out_of_range > 0) {
+    spdlog::warn("dropped {} non-finite points and {} beyond {:.0f} m", rep.dropped_non_finite,
+                 rep.dropped_out_of_range, io::kMaxReturnRange_m);
   }
   spdlog::info("wrote {}: {} cells, {} B ({:.1f} s, {:.2f} M points/s)", o.output, info.cells,
                info.file_bytes, secs, rep.points_in / secs / 1e6);
@@ -213,6 +214,7 @@ void run_build(const BuildOptions& o) {
               {"points_used", rep.points_used},
               {"weather_filter", o.weather_filter},
               {"dropped_non_finite", rep.dropped_non_finite},
+              {"dropped_out_of_range", rep.dropped_out_of_range},
               {"time_s", secs},
               {"points_per_s", rep.points_in / secs}});
     if (!o.cloud.empty()) j["cloud"] = o.cloud;

@@ -18,9 +18,10 @@ namespace fs = std::filesystem;
 namespace {
 
 /// The one parser of KITTI .bin bytes: `labels` (empty = none) must have one entry per raw point;
-/// non-finite points are dropped together with their label and counted.
+/// non-finite and out-of-range points are dropped together with their label and counted, and
+/// `kept` (when given) receives the raw index of every point kept.
 PointCloud parse_bin(const fs::path& path, const std::vector<std::uint32_t>& labels,
-                     ReadReport* report) {
+                     ReadReport* report, std::vector<std::uint32_t>* kept = nullptr) {
   const std::vector<std::uint8_t> bytes = read_file_bytes(path);
   if (bytes.size() % 16 != 0) {
     throw FormatError(
@@ -41,6 +42,12 @@ PointCloud parse_bin(const fs::path& path, const std::vector<std::uint32_t>& lab
       ++rep.dropped_non_finite;
       continue;
     }
+    const double r2 = double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2];
+    if (r2 > kMaxReturnRange_m * kMaxReturnRange_m) {
+      ++rep.dropped_out_of_range;
+      continue;
+    }
+    if (kept) kept->push_back(static_cast<std::uint32_t>(i));
     cloud.xyz.emplace_back(v[0], v[1], v[2]);
     cloud.intensity.push_back(std::isfinite(v[3]) ? v[3] : 0.0f);
     if (labelled) cloud.label.push_back(labels[i]);
@@ -82,8 +89,11 @@ void write_labels(const fs::path& path, const std::vector<std::uint32_t>& labels
                                           labels.size() * 4));
 }
 
-PointCloud read_labelled_scan(const fs::path& bin, const fs::path& label, ReadReport* report) {
-  const std::vector<std::uint32_t> labels = read_labels(label);
+namespace {
+
+/// The labels of `bin` from `label`, checked against the point count.
+std::vector<std::uint32_t> labels_of(const fs::path& bin, const fs::path& label) {
+  std::vector<std::uint32_t> labels = read_labels(label);
   std::error_code ec;
   const auto bin_bytes = fs::file_size(bin, ec);
   if (ec) throw IoError(fmt::format("{}: cannot open for reading", bin.string()));
@@ -91,7 +101,13 @@ PointCloud read_labelled_scan(const fs::path& bin, const fs::path& label, ReadRe
     throw FormatError(fmt::format("{}: {} labels for {} points in {}", label.string(),
                                   labels.size(), bin_bytes / 16, bin.string()));
   }
-  return parse_bin(bin, labels, report);
+  return labels;
+}
+
+}  // namespace
+
+PointCloud read_labelled_scan(const fs::path& bin, const fs::path& label, ReadReport* report) {
+  return parse_bin(bin, labels_of(bin, label), report);
 }
 
 namespace {
@@ -258,23 +274,35 @@ std::vector<ImuSample> KittiSequence::imu(Need need) const {
 PointCloud KittiSequence::scan(std::size_t i, ReadReport* report) const {
   const fs::path& bin = scans_.at(i);
   ReadReport rep;
-  PointCloud c = has_labels_
-                     ? read_labelled_scan(
-                           bin, dir_ / "labels" / bin.filename().replace_extension(".label"), &rep)
-                     : read_kitti_bin(bin, &rep);
+  std::vector<std::uint32_t> kept;  // raw indexes of the kept points: their times
+  PointCloud c = parse_bin(
+      bin,
+      has_labels_ ? labels_of(bin, dir_ / "labels" / bin.filename().replace_extension(".label"))
+                  : std::vector<std::uint32_t>{},
+      &rep, has_point_times_ ? &kept : nullptr);
   if (report) *report = rep;
   c.frame = "lidar";
   if (has_point_times_) {
     const fs::path tp = dir_ / "point_times" / bin.filename();
     const std::vector<std::uint8_t> bytes = read_file_bytes(tp);
     const std::size_t raw = rep.points_read;
-    // Times cannot be matched to points once non-finite points were dropped: refuse that case.
-    if (bytes.size() != 4 * raw || rep.dropped_non_finite > 0) {
+    if (bytes.size() != 4 * raw) {
       throw FormatError(fmt::format("{}: {} B of point times for {} points in {}", tp.string(),
                                     bytes.size(), raw, bin.string()));
     }
     c.time.resize(c.size());
-    std::memcpy(c.time.data(), bytes.data(), bytes.size());
+    std::size_t bad_times = 0;
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      std::memcpy(&c.time[k], bytes.data() + 4 * std::size_t{kept[k]}, 4);
+      bad_times += !std::isfinite(c.time[k]);
+    }
+    if (bad_times > 0) {  // a point without a time cannot be deskewed: dropped as non-finite
+      std::vector<std::uint8_t> keep(c.size());
+      for (std::size_t k = 0; k < c.size(); ++k) keep[k] = std::isfinite(c.time[k]);
+      c = select(c, keep);
+      rep.dropped_non_finite += bad_times;
+      if (report) *report = rep;
+    }
   }
   return c;
 }

@@ -4,34 +4,45 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
-#include <sstream>
 #include <string>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "text_util.hpp"
 
 namespace ndtkit::io {
 namespace fs = std::filesystem;
 namespace {
 
-/// Calls parse(istringstream&) -> bool on every non-comment line; checks times are monotonic.
-template <typename T, typename Parse>
-std::vector<T> read_rows(const fs::path& path, const char* layout, Parse&& parse) {
+/// Calls check(values, row) -> problem ("" = fine) on the `columns` numbers of every non-comment
+/// line (exactly that many, each finite, separated by blanks); stamps must increase.
+template <typename T, typename Check>
+std::vector<T> read_rows(const fs::path& path, const char* layout, std::size_t columns,
+                         Check&& check) {
   std::vector<T> rows;
   if (!fs::exists(path)) return rows;
   std::ifstream in(path);
   if (!in) throw IoError(fmt::format("{}: cannot open", path.string()));
   std::string line;
+  std::vector<double> v;
   for (std::size_t ln = 1; std::getline(in, line); ++ln) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ls(line);
-    T row;
-    if (!parse(ls, row)) {
-      throw FormatError(fmt::format("{}:{}: expected '{}'", path.string(), ln, layout));
+    if (line.empty() || line[0] == '#' || line == "\r") continue;
+    if (!detail::parse_doubles(line, v) || v.size() != columns) {
+      throw FormatError(
+          fmt::format("{}:{}: expected the {} numbers '{}'", path.string(), ln, columns, layout));
     }
-    if (!rows.empty() && row.t < rows.back().t) {
-      throw FormatError(fmt::format("{}:{}: time goes backwards", path.string(), ln));
+    if (!std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
+      throw FormatError(fmt::format("{}:{}: non-finite value", path.string(), ln));
+    }
+    T row;
+    if (const std::string problem = check(v, row); !problem.empty()) {
+      throw FormatError(fmt::format("{}:{}: {}", path.string(), ln, problem));
+    }
+    if (!rows.empty() && !(row.t > rows.back().t)) {
+      throw FormatError(fmt::format("{}:{}: time {} does not increase (previous row {})",
+                                    path.string(), ln, row.t, rows.back().t));
     }
     rows.push_back(row);
   }
@@ -49,19 +60,39 @@ auto first_after(const std::vector<T>& rows, double t) {
 const char* to_string(GnssKind kind) { return kind == GnssKind::ppk ? "ppk" : "online"; }
 
 std::vector<GnssFix> read_gnss(const fs::path& path) {
-  // A fix's weight in the pose graph is 1 / sigma^2: sigma must be a positive length.
   return read_rows<GnssFix>(
-      path, "t x y z sigma (sigma > 0)", [](std::istringstream& ls, GnssFix& f) {
-        return ls >> f.t >> f.position.x() >> f.position.y() >> f.position.z() >> f.sigma_m &&
-               f.sigma_m > 0.0;
+      path, "t x y z sigma", 5, [](const std::vector<double>& v, GnssFix& f) -> std::string {
+        f.t = v[0];
+        f.position = Eigen::Vector3d(v[1], v[2], v[3]);
+        f.sigma_m = v[4];
+        if (f.position.lpNorm<Eigen::Infinity>() > kMaxGnssCoordinate_m) {
+          return fmt::format("position ({}, {}, {}) beyond {:.0e} m", v[1], v[2], v[3],
+                             kMaxGnssCoordinate_m);
+        }
+        // A fix's weight in the pose graph is 1 / sigma^2: sigma must be a positive length.
+        if (!(f.sigma_m > 0.0 && f.sigma_m <= kMaxGnssSigma_m)) {
+          return fmt::format("sigma {} m is not in (0, {:.0f}]", f.sigma_m, kMaxGnssSigma_m);
+        }
+        return {};
       });
 }
 
 std::vector<ImuSample> read_imu(const fs::path& path) {
   return read_rows<ImuSample>(
-      path, "t ax ay az gx gy gz", [](std::istringstream& ls, ImuSample& s) {
-        return static_cast<bool>(ls >> s.t >> s.accel.x() >> s.accel.y() >> s.accel.z() >>
-                                 s.gyro.x() >> s.gyro.y() >> s.gyro.z());
+      path, "t ax ay az gx gy gz", 7,
+      [](const std::vector<double>& v, ImuSample& s) -> std::string {
+        s.t = v[0];
+        s.accel = Eigen::Vector3d(v[1], v[2], v[3]);
+        s.gyro = Eigen::Vector3d(v[4], v[5], v[6]);
+        if (s.accel.lpNorm<Eigen::Infinity>() > kMaxAccel_mps2) {
+          return fmt::format("acceleration ({}, {}, {}) beyond {:.0f} m/s^2", v[1], v[2], v[3],
+                             kMaxAccel_mps2);
+        }
+        if (s.gyro.lpNorm<Eigen::Infinity>() > kMaxGyro_radps) {
+          return fmt::format("angular rate ({}, {}, {}) beyond {:.0f} rad/s", v[4], v[5], v[6],
+                             kMaxGyro_radps);
+        }
+        return {};
       });
 }
 

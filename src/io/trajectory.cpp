@@ -44,23 +44,48 @@ Trajectory read_tum(const fs::path& path) {
   return traj;
 }
 
+namespace {
+
+std::string tum_header(const std::string& frame, const std::string& child_frame) {
+  return fmt::format("# T_{}_{}: timestamp tx ty tz qx qy qz qw\n", frame, child_frame);
+}
+
+/// One TUM row at full precision, appended to `s`.
+void append_tum_row(std::string& s, double stamp, const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.linear());
+  const Eigen::Vector3d t = T.translation();
+  const double vals[8] = {stamp, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
+  for (int k = 0; k < 8; ++k) {
+    detail::append_double(s, vals[k]);
+    s += k == 7 ? '\n' : ' ';
+  }
+}
+
+}  // namespace
+
 void write_tum(const fs::path& path, const Trajectory& traj) {
   if (traj.stamps.size() != traj.poses.size()) {
     throw InvalidArgument(fmt::format("{}: TUM needs one stamp per pose ({} vs {})", path.string(),
                                       traj.stamps.size(), traj.poses.size()));
   }
-  std::string s =
-      fmt::format("# T_{}_{}: timestamp tx ty tz qx qy qz qw\n", traj.frame, traj.child_frame);
-  for (std::size_t i = 0; i < traj.size(); ++i) {
-    const Eigen::Quaterniond q(traj.poses[i].linear());
-    const Eigen::Vector3d t = traj.poses[i].translation();
-    const double vals[8] = {traj.stamps[i], t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
-    for (int k = 0; k < 8; ++k) {
-      detail::append_double(s, vals[k]);
-      s += k == 7 ? '\n' : ' ';
-    }
-  }
+  std::string s = tum_header(traj.frame, traj.child_frame);
+  for (std::size_t i = 0; i < traj.size(); ++i) append_tum_row(s, traj.stamps[i], traj.poses[i]);
   write_file_atomic(path, s);
+}
+
+TumStream::TumStream(const fs::path& path, const std::string& frame, const std::string& child_frame)
+    : path_(path), out_(path, std::ios::binary | std::ios::trunc) {
+  if (!out_ || !(out_ << tum_header(frame, child_frame)) || !out_.flush()) {
+    throw IoError(fmt::format("{}: cannot open for writing", path.string()));
+  }
+}
+
+void TumStream::append(double stamp, const Eigen::Isometry3d& T) {
+  std::string s;
+  append_tum_row(s, stamp, T);
+  if (!(out_ << s) || !out_.flush()) {
+    throw IoError(fmt::format("{}: cannot write (disk full?)", path_.string()));
+  }
 }
 
 Trajectory read_kitti_trajectory(const fs::path& path, const fs::path& times) {

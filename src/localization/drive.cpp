@@ -67,8 +67,9 @@ DriveResult DriveLocalizer::run(const OnScan& on_scan, const OnSkip& on_skip) {
     // An unreadable scan is a dropped frame: the vehicle goes on from its prediction, and the
     // run keeps every estimate made so far.
     std::optional<PointCloud> raw;
+    io::ReadReport read;
     try {
-      raw = drive_->scan(f);
+      raw = drive_->scan(f, &read);
     } catch (const IoError& e) {
       r.skipped.push_back({f, t, e.what()});
     } catch (const FormatError& e) {
@@ -78,6 +79,7 @@ DriveResult DriveLocalizer::run(const OnScan& on_scan, const OnSkip& on_skip) {
       if (on_skip) on_skip(r.skipped.back());
       continue;
     }
+    r.dropped_points += read.dropped();
     const ScanEstimate est = loc.step(*raw, t, gnss_at(fixes_, t), gm);
     if (auto next = window_->poll(est.T_map_lidar.translation())) loc.set_map(std::move(next));
     prev_t = t;

@@ -61,6 +61,40 @@ TEST(Kitti, BinRoundTripAndNonFiniteDrop) {
   EXPECT_EQ(r.xyz[5], c.xyz[6]);
 }
 
+// One corrupt point never costs its scan: NaN, inf and finite values beyond any lidar's range
+// are dropped with their label and time and counted; the other points keep their own times.
+TEST(Kitti, BadPointsAreDroppedWithTheirTimes) {
+  const ndtkit::test::TempDir d("kitti_bad_points");
+  fs::create_directories(d / "velodyne");
+  fs::create_directories(d / "point_times");
+  PointCloud c = sample_cloud(false);
+  c.xyz[3].x() = 1e30f;                                       // finite, far beyond any return
+  c.xyz[5].y() = std::numeric_limits<float>::quiet_NaN();     // non-finite
+  c.xyz[8].z() = -static_cast<float>(kMaxReturnRange_m) * 2;  // beyond the bound
+  write_kitti_bin(d / "velodyne" / "000000.bin", c);
+  std::vector<float> times(c.size());
+  for (std::size_t i = 0; i < times.size(); ++i) times[i] = 0.001f * float(i);
+  times[10] = std::numeric_limits<float>::quiet_NaN();  // a point without a time
+  write_raw(d / "point_times" / "000000.bin", times.data(), 4 * times.size());
+  const KittiSequence seq(d);
+  ASSERT_TRUE(seq.has_point_times());
+  ReadReport rep;
+  const PointCloud r = seq.scan(0, &rep);
+  EXPECT_EQ(rep.points_read, 100u);
+  EXPECT_EQ(rep.dropped_non_finite, 2u);  // the NaN coordinate and the NaN time
+  EXPECT_EQ(rep.dropped_out_of_range, 2u);
+  EXPECT_EQ(rep.dropped(), 4u);
+  ASSERT_EQ(r.size(), 96u);
+  ASSERT_EQ(r.time.size(), r.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (i == 3 || i == 5 || i == 8 || i == 10) continue;
+    EXPECT_EQ(r.xyz[k], c.xyz[i]) << i;
+    EXPECT_EQ(r.time[k], times[i]) << i;
+    ++k;
+  }
+}
+
 TEST(Kitti, TruncatedBinAndLabelMismatchAreErrors) {
   const ndtkit::test::TempDir d("kitti_bad");
   const float v[5] = {1, 2, 3, 4, 5};
@@ -301,6 +335,30 @@ TEST(Trajectory, TumRoundTripFullPrecisionAndErrors) {
   EXPECT_NE(error_of([&] { read_tum(d / "q.tum"); }).find("quaternion"), std::string::npos);
 }
 
+// A trajectory streamed pose by pose is on disk after each pose, and once whole it is the file
+// write_tum writes; a folder that cannot be written is an error before the first pose.
+TEST(Trajectory, StreamedTumIsReadableAfterEveryPose) {
+  const ndtkit::test::TempDir d("tum_stream");
+  Trajectory t;
+  t.frame = "map";
+  for (int i = 0; i < 3; ++i) {
+    t.stamps.push_back(0.1 * i);
+    t.poses.push_back(lie::pose_from_xyzrpy(i, 0.5, 0, 0, 0, 0.2 * i));
+  }
+  {
+    TumStream s(d / "s.tum", "map", "lidar");
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      s.append(t.stamps[i], t.poses[i]);
+      EXPECT_EQ(read_tum(d / "s.tum").size(), i + 1);
+    }
+  }
+  write_tum(d / "w.tum", t);
+  std::ifstream a(d / "s.tum"), b(d / "w.tum");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
+            std::string(std::istreambuf_iterator<char>(b), {}));
+  EXPECT_THROW(TumStream(d / "no" / "s.tum", "map", "lidar"), IoError);
+}
+
 TEST(Trajectory, RealTumAndKittiFiles) {
   NDTKIT_REQUIRE_DATA(tum, "trajectories/fr2_desk_groundtruth.txt");
   NDTKIT_REQUIRE_DATA(kitti, "trajectories/KITTI_00_gt.txt");
@@ -323,10 +381,46 @@ TEST(SideFiles, GnssRowsAreCheckedAndNamed) {
   std::ofstream(d / "zero.txt") << "0 1 2 3 0.02\n0.1 1 2 3 0\n";
   EXPECT_NE(error_of([&] { read_gnss(d / "zero.txt"); }).find("zero.txt:2"), std::string::npos);
   std::ofstream(d / "neg.txt") << "0 1 2 3 -1\n";
-  EXPECT_NE(error_of([&] { read_gnss(d / "neg.txt"); }).find("sigma > 0"), std::string::npos);
+  EXPECT_NE(error_of([&] { read_gnss(d / "neg.txt"); }).find("sigma -1 m"), std::string::npos);
+  // Stamps increase strictly: a repeated one pairs two fixes with one scan.
   std::ofstream(d / "back.txt") << "1 1 2 3 0.1\n0.5 1 2 3 0.1\n";
-  EXPECT_NE(error_of([&] { read_gnss(d / "back.txt"); }).find("time goes backwards"),
+  EXPECT_NE(error_of([&] { read_gnss(d / "back.txt"); }).find("back.txt:2: time 0.5 does not"),
+            std::string::npos);
+  std::ofstream(d / "same.txt") << "1 1 2 3 0.1\n1 1 2 3 0.1\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "same.txt"); }).find("does not increase"),
             std::string::npos);
   std::ofstream(d / "nan.txt") << "0 nan 2 3 0.1\n";
   EXPECT_NE(error_of([&] { read_gnss(d / "nan.txt"); }).find("nan.txt:1"), std::string::npos);
+  // One absurd finite sample, an extra column, numbers glued together: refused, never read as
+  // other values.
+  std::ofstream(d / "far.txt") << "0 1 2 3 0.1\n0.1 1e300 2 3 0.1\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "far.txt"); }).find("far.txt:2: position"),
+            std::string::npos);
+  std::ofstream(d / "extra.txt") << "0 1 2 3 0.1 7\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "extra.txt"); }).find("extra.txt:1: expected the 5"),
+            std::string::npos);
+  std::ofstream(d / "glued.txt") << "0 1 2-3 0.1\n";
+  EXPECT_NE(error_of([&] { read_gnss(d / "glued.txt"); }).find("glued.txt:1"), std::string::npos);
+}
+
+// IMU rows: exactly seven finite numbers, rates and forces a vehicle's IMU can measure.
+TEST(SideFiles, ImuRowsAreCheckedAndNamed) {
+  const ndtkit::test::TempDir d("side_imu");
+  std::ofstream(d / "ok.txt") << "0 0 0 9.81 0 0 0.1\n0.01 0.1 0 9.8 0 0 0.12\n";
+  const auto imu = read_imu(d / "ok.txt");
+  ASSERT_EQ(imu.size(), 2u);
+  EXPECT_EQ(imu[1].gyro.z(), 0.12);
+  EXPECT_EQ(imu[1].accel.x(), 0.1);
+  std::ofstream(d / "gyro.txt") << "0 0 0 9.81 0 0 0.1\n0.01 0 0 9.81 1e300 0 0\n";
+  EXPECT_NE(error_of([&] { read_imu(d / "gyro.txt"); }).find("gyro.txt:2: angular rate"),
+            std::string::npos);
+  std::ofstream(d / "acc.txt") << "0 0 0 5000 0 0 0\n";
+  EXPECT_NE(error_of([&] { read_imu(d / "acc.txt"); }).find("acc.txt:1: acceleration"),
+            std::string::npos);
+  std::ofstream(d / "short.txt") << "0 0 0 9.81 0 0\n";
+  EXPECT_NE(error_of([&] { read_imu(d / "short.txt"); }).find("short.txt:1: expected the 7"),
+            std::string::npos);
+  std::ofstream(d / "inf.txt") << "0 0 0 9.81 0 inf 0\n";
+  EXPECT_NE(error_of([&] { read_imu(d / "inf.txt"); }).find("inf.txt:1: non-finite"),
+            std::string::npos);
 }

@@ -22,7 +22,14 @@ namespace ndtkit::io {
 struct ReadReport {
   std::size_t points_read = 0;
   std::size_t dropped_non_finite = 0;  ///< NaN/inf coordinates (and their labels)
+  /// Finite returns farther than kMaxReturnRange_m from the sensor (a corrupt value: no lidar
+  /// measures that far), dropped with their labels and times.
+  std::size_t dropped_out_of_range = 0;
+  std::size_t dropped() const { return dropped_non_finite + dropped_out_of_range; }
 };
+
+/// Farther than this from the sensor a scan point is not a return, m.
+inline constexpr double kMaxReturnRange_m = 10'000.0;
 
 /// Whether a side stream must exist: a required stream that the source lacks is an IoError
 /// naming what is missing (the file, the topic); an optional one is an empty list.

@@ -33,8 +33,17 @@ struct ImuSample {
   Eigen::Vector3d gyro = Eigen::Vector3d::Zero();   ///< angular rate, rad/s
 };
 
+/// Bounds past which a side-file value is a corrupt sample, not a measurement: map-frame GNSS
+/// coordinates (m; Earth-centred ones stay below 6.4e6), a fix's sigma (m), an IMU's specific
+/// force (m/s^2, 100 g) and angular rate (rad/s; automotive gyros saturate below 35).
+inline constexpr double kMaxGnssCoordinate_m = 1e8;
+inline constexpr double kMaxGnssSigma_m = 1000.0;
+inline constexpr double kMaxAccel_mps2 = 1000.0;
+inline constexpr double kMaxGyro_radps = 100.0;
+
 /// '#' lines are comments; an absent file gives an empty list (the sequence has no such sensor).
-/// FormatError names the file and line of a malformed row, or of a time going backwards.
+/// Each row holds exactly its numbers, all finite and within the bounds above, and the times
+/// increase strictly; FormatError names the file, the line and what is wrong otherwise.
 std::vector<GnssFix> read_gnss(const std::filesystem::path& path);
 std::vector<ImuSample> read_imu(const std::filesystem::path& path);
 

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,22 @@ struct Trajectory {
 /// '#' lines are comments. FormatError names file and line on a malformed row.
 Trajectory read_tum(const std::filesystem::path& path);
 void write_tum(const std::filesystem::path& path, const Trajectory& traj);
+
+/// A TUM file written pose by pose, each line flushed when added, so that a run that dies keeps
+/// every pose it finished (write_tum writes a finished trajectory atomically instead).
+class TumStream {
+ public:
+  /// Creates (truncates) `path` with its header line; IoError when it cannot be written.
+  TumStream(const std::filesystem::path& path, const std::string& frame,
+            const std::string& child_frame);
+  /// IoError when the line cannot be written (a full disk).
+  void append(double stamp, const Eigen::Isometry3d& T);
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+  std::ofstream out_;
+};
 
 /// KITTI poses; stamps from `times` when given (must have the same length).
 Trajectory read_kitti_trajectory(const std::filesystem::path& path,

@@ -44,6 +44,8 @@ struct DriveResult {
   std::vector<ScanEstimate> scans;
   std::vector<SkippedScan> skipped;
   std::size_t ok = 0, recovered = 0, degenerate = 0;
+  /// Points the reader dropped (non-finite, or beyond io::kMaxReturnRange_m), over all scans.
+  std::size_t dropped_points = 0;
   /// Step times: median and p95 of all scans, the first scan's (it corrects the initial pose),
   /// and p95 of the scans after it (tracking). Milliseconds.
   double median_ms = 0.0, p95_ms = 0.0, first_ms = 0.0, p95_tracking_ms = 0.0;

@@ -22,6 +22,7 @@ struct BuildReport {
   std::size_t points_in = 0;    ///< points read
   std::size_t points_used = 0;  ///< after range filter and drops
   std::size_t dropped_non_finite = 0;
+  std::size_t dropped_out_of_range = 0;  ///< io::ReadReport::dropped_out_of_range
 };
 
 /// Called after each scan with (done, total); must be cheap. Never called concurrently.
@@ -47,7 +48,7 @@ PointCloud without_transient(const PointCloud& scan);
 /// read, motion-compensated when it has per-point times (the motion between its pose and the next
 /// one, the previous one for the last scan, spread over one sweep), filtered by `filter` (DROR
 /// first, when on).
-/// `points_read` and `dropped_non_finite` come back in `read`.
+/// What the reader dropped comes back in `read`.
 PointCloud load_map_scan(const io::ScanSource& seq, std::size_t frame, const ScanFilter& filter,
                          io::ReadReport* read = nullptr);
 
@@ -79,6 +80,7 @@ void accumulate_map_scans(const io::ScanSource& seq, const std::vector<std::size
       merge(std::move(partial[k]));
       rep.points_in += reads[k].points_read;
       rep.dropped_non_finite += reads[k].dropped_non_finite;
+      rep.dropped_out_of_range += reads[k].dropped_out_of_range;
       rep.points_used += used[k];
       ++rep.scans;
       if (progress) progress(rep.scans, frames.size());

@@ -55,3 +55,10 @@ target_include_directories(ndtkit_bench_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DI
 target_compile_definitions(ndtkit_bench_pipeline PRIVATE
   NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
 ndtkit_target_options(ndtkit_bench_pipeline)
+
+add_executable(ndtkit_bench_integrity bench_integrity.cpp)
+target_link_libraries(ndtkit_bench_integrity PRIVATE ndtkit::localization ndtkit::sim ndtkit::map
+  ndtkit::eval CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(ndtkit_bench_integrity PRIVATE
+  NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
+ndtkit_target_options(ndtkit_bench_integrity)

@@ -139,6 +139,8 @@ nlohmann::json to_json(std::size_t frame, double stamp, const localization::Scan
           {"degenerate", e.degenerate},
           {"time_ms", e.time_ms},
           {"registration_ms", e.registration_ms},
+          {"inlier_share", e.agreement.inlier_share},
+          {"nvtl", e.agreement.nvtl},
           {"sigma_xyz_m", {sigma(0), sigma(1), sigma(2)}}};
 }
 

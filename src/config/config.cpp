@@ -212,6 +212,13 @@ void visit(localization::LocalizerConfig& c, V& v) {
   v("min_score_ratio", c.min_score_ratio,
     "judgement: a tracked fit scores at least this share of the recent median (0 = off)");
   v("score_window", c.score_window, "judgement: tracked scans in that median");
+  v("min_inlier_share", c.min_inlier_share,
+    "judgement: share of the scan's points on map surfaces at the result at least (0 = off)");
+  v("first_scan_yaw_step_deg", c.first_scan_yaw_step_deg,
+    "until a scan is accepted, a failed scan is tried from its start turned by each multiple "
+    "of this yaw (0 = off)");
+  v("turned_start_every", c.turned_start_every,
+    "the turned starts on the first scan and every N-th after it until one is accepted");
   v("max_correction_m", c.max_correction_m, "judgement: largest move of the prediction, m");
   v("max_rotation_correction_deg", c.max_rotation_correction_deg,
     "judgement: largest turn of the prediction, deg");

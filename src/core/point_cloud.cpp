@@ -141,13 +141,23 @@ PointCloud voxel_downsample(const PointCloud& cloud, double voxel_m) {
   tsl::robin_map<std::uint64_t, std::uint32_t, VoxelKeyHash> index;
   index.reserve(cloud.size() / 4 + 16);
   std::vector<Acc> acc;
+  acc.reserve(cloud.size() / 2 + 16);
+  // A scan's neighbours in memory are mostly neighbours in space: the previous point's voxel is
+  // checked before the hash table.
+  std::uint64_t last_key = ~std::uint64_t{0};
+  std::uint32_t last = 0;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3d p = cloud.xyz[i].cast<double>();
     const VoxelCoord c = voxel_coord(p, inv);
     if (!voxel_in_range(c)) continue;
-    auto [it, inserted] = index.try_emplace(pack_voxel(c), static_cast<std::uint32_t>(acc.size()));
-    if (inserted) acc.push_back({Eigen::Vector3d::Zero(), 0.0, 0, static_cast<std::uint32_t>(i)});
-    Acc& a = acc[it->second];
+    const std::uint64_t key = pack_voxel(c);
+    if (key != last_key) {
+      auto [it, inserted] = index.try_emplace(key, static_cast<std::uint32_t>(acc.size()));
+      if (inserted) acc.push_back({Eigen::Vector3d::Zero(), 0.0, 0, static_cast<std::uint32_t>(i)});
+      last_key = key;
+      last = it->second;
+    }
+    Acc& a = acc[last];
     a.sum += p;
     a.intensity += cloud.intensity[i];
     ++a.n;

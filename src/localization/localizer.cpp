@@ -33,6 +33,13 @@ void LocalizerConfig::validate() const {
     throw ConfigError("localization.min_score_ratio: must be in [0, 1)");
   }
   if (score_window < 1) throw ConfigError("localization.score_window: must be >= 1");
+  if (turned_start_every < 1) throw ConfigError("localization.turned_start_every: must be >= 1");
+  if (!(min_inlier_share >= 0.0 && min_inlier_share < 1.0)) {
+    throw ConfigError("localization.min_inlier_share: must be in [0, 1)");
+  }
+  if (!(first_scan_yaw_step_deg >= 0.0 && first_scan_yaw_step_deg <= 180.0)) {
+    throw ConfigError("localization.first_scan_yaw_step_deg: must be in [0, 180]");
+  }
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
   try {  // also when the filter is off: a configuration file may switch it on later
@@ -74,6 +81,7 @@ void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
   T_ = motion_per_scan ? T_map_lidar * motion_per_scan->inverse() : T_map_lidar;
   stamp_ = motion_per_scan ? stamp - period : stamp;
   steps_ = 0;  // T_ is not an estimate yet: the velocity is only updated between estimates
+  positioned_ = false;
 }
 
 void Localizer::set_map(std::shared_ptr<const registration::NdtTarget> map) {
@@ -169,6 +177,24 @@ RegistrationResult Localizer::align_first(const PointCloud& scan,
   return best;
 }
 
+std::optional<Localizer::Hypothesis> Localizer::turned_starts(const PointCloud& scan,
+                                                              const Eigen::Isometry3d& seed) const {
+  if (!(cfg_.first_scan_yaw_step_deg > 0.0)) return std::nullopt;
+  const int steps = static_cast<int>(std::floor(360.0 / cfg_.first_scan_yaw_step_deg + 1e-9));
+  std::optional<Hypothesis> best;
+  double ms = 0.0;
+  for (int k = 1; k < steps; ++k) {
+    const double yaw = lie::rad(k * cfg_.first_scan_yaw_step_deg);
+    const Eigen::Isometry3d from = seed * lie::pose_from_xyzrpy(0, 0, 0, 0, 0, yaw);
+    Hypothesis h{align_first(scan, from), {}};
+    ms += h.fit.time_ms;
+    if (!judge(h.fit, from, false, scan, h.agreement).accepted()) continue;
+    if (!best || h.agreement.inlier_share > best->agreement.inlier_share) best = std::move(h);
+  }
+  if (best) best->fit.time_ms = ms;
+  return best;
+}
+
 const char* to_string(Rejection r) {
   switch (r) {
     case Rejection::none:
@@ -185,6 +211,8 @@ const char* to_string(Rejection r) {
       return "correction";
     case Rejection::rotation_correction:
       return "rotation_correction";
+    case Rejection::map_agreement:
+      return "map_agreement";
   }
   return "none";
 }
@@ -202,7 +230,7 @@ const char* to_string(Outcome o) {
 }
 
 Judgement judge_fit(const RegistrationResult& r, const Eigen::Isometry3d& from,
-                    const JudgeBounds& b) {
+                    const JudgeBounds& b, const MapAgreement* agreement) {
   if (r.reason == registration::StopReason::no_correspondences) {
     return {Rejection::no_correspondences, "no correspondences"};
   }
@@ -229,6 +257,10 @@ Judgement judge_fit(const RegistrationResult& r, const Eigen::Isometry3d& from,
   if (b.max_rotation_correction_deg > 0.0 && turn > b.max_rotation_correction_deg) {
     return {Rejection::rotation_correction, fmt::format("rotation correction {:.2f} deg", turn)};
   }
+  if (agreement && b.min_inlier_share > 0.0 && agreement->inlier_share < b.min_inlier_share) {
+    return {Rejection::map_agreement,
+            fmt::format("{:.2f} of the points on the map", agreement->inlier_share)};
+  }
   return {};
 }
 
@@ -251,8 +283,8 @@ Localizer::Prediction Localizer::predict(double stamp, const std::optional<GnssO
   return p;
 }
 
-Judgement Localizer::judge(const RegistrationResult& r, const Eigen::Isometry3d& from,
-                           bool tracked) const {
+Judgement Localizer::judge(const RegistrationResult& r, const Eigen::Isometry3d& from, bool tracked,
+                           const PointCloud& scan, MapAgreement& agreement) const {
   // The first scan after reset() corrects the initial pose, whose error is larger than a
   // prediction's: it is judged against the wider initialisation bounds. Without a velocity the
   // start is no prediction, and the corrections are not bounded.
@@ -270,7 +302,14 @@ Judgement Localizer::judge(const RegistrationResult& r, const Eigen::Isometry3d&
     b.score_reference = v[v.size() / 2];
   }
   b.min_score_ratio = cfg_.min_score_ratio;
-  return judge_fit(r, from, b);
+  b.min_inlier_share = cfg_.min_inlier_share;
+  AgreementConfig ac;
+  ac.neighbourhood = cfg_.method == registration::Method::p2d ? settings_.neighbourhood
+                                                              : settings_.d2d_neighbourhood;
+  agreement = r.reason == registration::StopReason::no_correspondences
+                  ? MapAgreement{}
+                  : map_agreement(*map_, scan, r.T_target_source, ac);
+  return judge_fit(r, from, b, &agreement);
 }
 
 void Localizer::accept(const RegistrationResult& r, ScanEstimate& est) const {
@@ -299,19 +338,31 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   RegistrationResult r =
       first ? align_first(scan, p.T_map_lidar) : align(scan, p.T_map_lidar, false);
   est.registration_ms += r.time_ms;
-  Judgement j = judge(r, p.T_map_lidar, !first);
+  MapAgreement agreement;
+  Judgement j = judge(r, p.T_map_lidar, !first, scan, agreement);
   est.rejection = j.reason;
   est.rejected = j.detail;
   if (!j.accepted()) {
-    // Recovery: from the GNSS fix when there is one, with the widest search.
+    // Recovery: from the GNSS fix when there is one, with the widest search; until a scan is
+    // accepted also from the start turned by each yaw step (a heading that may be anything).
     Eigen::Isometry3d seed = p.T_map_lidar;
     if (gnss) seed.translation() = gnss->position;
     RegistrationResult r2 = align(scan, seed, true);
     est.registration_ms += r2.time_ms;
-    if (judge(r2, seed, false).accepted()) {
+    MapAgreement a2;
+    if (judge(r2, seed, false, scan, a2).accepted()) {
       r = std::move(r2);
+      agreement = a2;
       j = {};
       est.recovered = true;
+    } else if (!positioned_ && steps_ % cfg_.turned_start_every == 0) {
+      if (std::optional<Hypothesis> h = turned_starts(scan, seed)) {
+        est.registration_ms += h->fit.time_ms;
+        r = std::move(h->fit);
+        agreement = h->agreement;
+        j = {};
+        est.recovered = true;
+      }
     }
   }
   est.iterations = r.iterations;
@@ -332,6 +383,8 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     if (scores_.size() > static_cast<std::size_t>(cfg_.score_window)) scores_.pop_front();
     motion_.update(T_.inverse() * est.T_map_lidar, stamp - stamp_);
   }
+  est.agreement = agreement;  // at the accepted fit, or the last one tried
+  positioned_ = positioned_ || est.ok;
   T_ = est.T_map_lidar;
   stamp_ = stamp;
   ++steps_;

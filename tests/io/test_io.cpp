@@ -414,7 +414,7 @@ TEST(SideFiles, ImuRowsAreCheckedAndNamed) {
   std::ofstream(d / "gyro.txt") << "0 0 0 9.81 0 0 0.1\n0.01 0 0 9.81 1e300 0 0\n";
   EXPECT_NE(error_of([&] { read_imu(d / "gyro.txt"); }).find("gyro.txt:2: angular rate"),
             std::string::npos);
-  std::ofstream(d / "acc.txt") << "0 0 0 5000 0 0 0\n";
+  std::ofstream(d / "acc.txt") << "0 0 0 50000 0 0 0\n";
   EXPECT_NE(error_of([&] { read_imu(d / "acc.txt"); }).find("acc.txt:1: acceleration"),
             std::string::npos);
   std::ofstream(d / "short.txt") << "0 0 0 9.81 0 0\n";

@@ -9,6 +9,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/localization/drive.hpp"
+#include "ndtkit/localization/integrity.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/localization/setup.hpp"
 #include "ndtkit/map/build.hpp"
@@ -128,6 +129,59 @@ TEST(Judge, AcceptsAGoodFitAndNamesEachReason) {
   EXPECT_NE(why(r).find("rotation correction 8.00 deg"), std::string::npos) << why(r);
   EXPECT_EQ(reason(r), localization::Rejection::rotation_correction);
   EXPECT_STREQ(localization::to_string(reason(r)), "rotation_correction");
+  // The scan's points off the map at the result: failed, however good the fit's own figures.
+  localization::MapAgreement off;
+  off.points = 100;
+  off.inlier_share = 0.2;
+  b.min_inlier_share = 0.5;
+  EXPECT_TRUE(localization::judge_fit(good, from, b).accepted());  // no agreement given
+  const localization::Judgement j = localization::judge_fit(good, from, b, &off);
+  EXPECT_EQ(j.reason, localization::Rejection::map_agreement);
+  EXPECT_EQ(j.detail, "0.20 of the points on the map");
+  off.inlier_share = 0.9;
+  EXPECT_TRUE(localization::judge_fit(good, from, b, &off).accepted());
+}
+
+// A scan agrees with the map at its true pose, not metres off or as random points; a scan of
+// random points is not reported usable, and a start turned by 90 degrees is corrected on the
+// first scan.
+TEST(Localizer, FlagsJunkAndCorrectsATurnedStart) {
+  const TwoDrives d(small_highway(), "integrity");
+  const io::KittiSequence& jun = d.jun;
+  const PointCloud scan = jun.scan(3);
+  const Eigen::Isometry3d T = jun.T_lidar0_lidar(3);
+  const localization::MapAgreement at_truth = localization::map_agreement(d.target, scan, T);
+  EXPECT_GT(at_truth.inlier_share, 0.75);
+  EXPECT_GT(at_truth.nvtl, 0.2);
+  EXPECT_LE(at_truth.points, localization::AgreementConfig{}.max_points);
+  EXPECT_GT(at_truth.points, localization::AgreementConfig{}.max_points / 2);
+  const localization::MapAgreement off =
+      localization::map_agreement(d.target, scan, T * lie::pose_from_xyzrpy(0, 3.0, 0, 0, 0, 0));
+  EXPECT_LT(off.inlier_share, 0.5 * at_truth.inlier_share);
+
+  localization::Localizer loc(d.target, {}, {}, {}, {});
+  track_first_two(loc, jun);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-50.0f, 50.0f);
+  PointCloud junk;
+  for (int i = 0; i < 20000; ++i) {
+    junk.xyz.emplace_back(u(rng), u(rng), 0.1f * u(rng));
+    junk.intensity.push_back(0.0f);
+  }
+  const localization::ScanEstimate e = loc.step(junk, jun.stamp(2));
+  EXPECT_FALSE(e.ok) << e.status;
+  EXPECT_LT(e.agreement.inlier_share, 0.1);
+
+  localization::Localizer turned(d.target, {}, {}, {}, {});
+  const Eigen::Isometry3d T0 = jun.T_lidar0_lidar(0);
+  turned.reset(T0 * lie::pose_from_xyzrpy(0, 0, 0, 0, 0, lie::rad(90.0)), jun.stamp(0),
+               T0.inverse() * jun.T_lidar0_lidar(1), 0.1);
+  const localization::ScanEstimate first = turned.step(jun.scan(0), jun.stamp(0));
+  ASSERT_TRUE(first.ok) << first.status;
+  EXPECT_TRUE(first.recovered);
+  const Eigen::Isometry3d E = T0.inverse() * first.T_map_lidar;
+  EXPECT_LT(E.translation().norm(), 0.1);
+  EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 0.5);
 }
 
 // Drive 1 (snow) builds the map with its true poses; drive 2 (rain, wet road, other lane, scene

@@ -35,10 +35,10 @@ struct ImuSample {
 
 /// Bounds past which a side-file value is a corrupt sample, not a measurement: map-frame GNSS
 /// coordinates (m; Earth-centred ones stay below 6.4e6), a fix's sigma (m), an IMU's specific
-/// force (m/s^2, 100 g) and angular rate (rad/s; automotive gyros saturate below 35).
+/// force (m/s^2, 1 000 g) and angular rate (rad/s; automotive gyros saturate below 35).
 inline constexpr double kMaxGnssCoordinate_m = 1e8;
 inline constexpr double kMaxGnssSigma_m = 1000.0;
-inline constexpr double kMaxAccel_mps2 = 1000.0;
+inline constexpr double kMaxAccel_mps2 = 10000.0;
 inline constexpr double kMaxGyro_radps = 100.0;
 
 /// '#' lines are comments; an absent file gives an empty list (the sequence has no such sensor).

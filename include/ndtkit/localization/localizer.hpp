@@ -14,6 +14,7 @@
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/filters/weather.hpp"
 #include "ndtkit/io/side_files.hpp"
+#include "ndtkit/localization/integrity.hpp"
 #include "ndtkit/registration/source.hpp"
 #include "ndtkit/registration/target.hpp"
 #include "ndtkit/registration/types.hpp"
@@ -36,6 +37,15 @@ struct LocalizerConfig {
   /// combine terms differently.
   double min_score_ratio = 0.5;
   int score_window = 10;
+  /// A fit whose scan has a smaller share of its points on map surfaces (integrity.hpp) is
+  /// failed, whatever its start (0 = off). Clean drives stay above 0.72 (simulated suburban
+  /// worlds) and 0.95 (KITTI); a scan of junk scores about 0.01 (bench/bench_integrity.cpp).
+  double min_inlier_share = 0.6;
+  /// Until a scan is accepted after reset(), the first scan and every turned_start_every-th after
+  /// it, when they fail, are tried again from their start turned by each multiple of this yaw
+  /// step (0 = off); the hypothesis agreeing best with the map is kept.
+  double first_scan_yaw_step_deg = 45.0;
+  int turned_start_every = 10;
   double max_correction_m = 2.0;             ///< a larger jump from the prediction: failed
   double max_rotation_correction_deg = 6.0;  ///< a larger turn away from the prediction: failed
   /// The first scan after reset() corrects the initial pose: its bounds (m, deg).
@@ -68,6 +78,7 @@ enum class Rejection : std::uint8_t {
   score,                 ///< far below the recent tracked scans' median score
   correction,            ///< moved the start further than the translation bound
   rotation_correction,   ///< turned the start further than the rotation bound
+  map_agreement,         ///< too few of the scan's points on map surfaces at the result
 };
 const char* to_string(Rejection r);  ///< "none", "no_correspondences", ...
 
@@ -100,6 +111,8 @@ struct ScanEstimate {
   double time_ms = 0.0;
   double registration_ms = 0.0;  ///< of which the registrations (align calls), ms
   registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
+  /// The preprocessed scan's agreement with the map at T_map_lidar (integrity.hpp).
+  MapAgreement agreement;
 };
 
 /// The gyro's rotations for a scan (io/side_files.hpp): they replace the constant-velocity
@@ -115,13 +128,15 @@ struct JudgeBounds {
   double score_reference = 0.0;              ///< recent scores' median to compare with; 0 = none
   /// share of score_reference the score must reach (the localizer's default)
   double min_score_ratio = LocalizerConfig{}.min_score_ratio;
+  double min_inlier_share = 0.0;  ///< MapAgreement::inlier_share at least; 0 = not judged
 };
 
 /// Whether `r`, started from `from`, is accepted, and if not why. In order: no correspondences,
 /// the correspondence ratio, a Hessian that is not positive definite (the fit did not end in a
-/// minimum), the score against the reference, the translation and rotation corrections.
+/// minimum), the score against the reference, the translation and rotation corrections, and
+/// the scan's agreement with the map at the result when `agreement` is given.
 Judgement judge_fit(const registration::RegistrationResult& r, const Eigen::Isometry3d& from,
-                    const JudgeBounds& bounds);
+                    const JudgeBounds& bounds, const MapAgreement* agreement = nullptr);
 
 class Localizer {
  public:
@@ -154,8 +169,18 @@ class Localizer {
                      const std::optional<GyroMotion>& gyro) const;
   /// judge_fit with this scan's bounds; `tracked`: a fit from the prediction (its score is
   /// compared with the recent ones).
+  /// `scan` (preprocessed) is placed at the result for the map agreement, which comes back in
+  /// `agreement`.
   Judgement judge(const registration::RegistrationResult& r, const Eigen::Isometry3d& from,
-                  bool tracked) const;
+                  bool tracked, const PointCloud& scan, MapAgreement& agreement) const;
+  /// A scan that failed from `seed` before any was accepted: the fits from `seed` turned by each
+  /// yaw step, the accepted one agreeing best with the map (none: nullopt).
+  struct Hypothesis {
+    registration::RegistrationResult fit;
+    MapAgreement agreement;
+  };
+  std::optional<Hypothesis> turned_starts(const PointCloud& scan,
+                                          const Eigen::Isometry3d& seed) const;
   /// Fills `est` from the accepted fit `r`: the pose, the covariance, the degeneracy flag.
   void accept(const registration::RegistrationResult& r, ScanEstimate& est) const;
   registration::RegistrationResult align(const PointCloud& scan, const Eigen::Isometry3d& init,
@@ -174,6 +199,7 @@ class Localizer {
   tracking::MotionModel motion_;  ///< T_prev^-1 T_cur per scan interval
   double stamp_ = 0.0;
   int steps_ = 0;              ///< scans positioned since reset()
+  bool positioned_ = false;    ///< a scan was accepted since reset()
   std::deque<double> scores_;  ///< scores of the last score_window accepted tracking fits
 };
 

@@ -142,6 +142,11 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
   cloud.frame = o.cloud_frame;
   rep.points_in = read.points_read;
   rep.dropped_non_finite = read.dropped_non_finite;
+  if (read.invalid_labels + read.invalid_rings > 0) {
+    spdlog::warn(
+        "{}: {} labels that are no label id and {} rings that are no ring number read as 0",
+        o.cloud, read.invalid_labels, read.invalid_rings);
+  }
   const bool ea = o.type == "ea-ndt";
   spdlog::info("building {} map from {} ({} points{}) at {} m", o.type, o.cloud, cloud.size(),
                cloud.has_labels() ? ", labelled" : "",

@@ -7,6 +7,7 @@
 #include <pcl/io/ply_io.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -100,18 +101,32 @@ PointCloud from_pcl(const pcl::PCLPointCloud2& c, const fs::path& path, CloudRea
   }
   PointCloud out;
   out.reserve(n, fl != nullptr, ft != nullptr, fr != nullptr);
+  // An integer id in [0, max], else 0 and counted (a cast of anything else is undefined).
+  const auto id = [](double v, double max, std::size_t& invalid) {
+    if (v >= 0.0 && v <= max && v == std::floor(v)) return v;
+    ++invalid;
+    return 0.0;
+  };
   for (std::size_t i = 0; i < n; ++i) {
-    const double x = field_value(c, *fx, i), y = field_value(c, *fy, i), z = field_value(c, *fz, i);
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
+    // Finite as stored: a FLOAT64 beyond float range would become inf.
+    const Eigen::Vector3f p(float(field_value(c, *fx, i)), float(field_value(c, *fy, i)),
+                            float(field_value(c, *fz, i)));
+    if (!p.allFinite()) {
       ++rep.dropped_non_finite;
       continue;
     }
-    out.xyz.emplace_back(float(x), float(y), float(z));
-    const double in = fi ? field_value(c, *fi, i) : 0.0;
-    out.intensity.push_back(std::isfinite(in) ? float(in) : 0.0f);
-    if (fl) out.label.push_back(static_cast<std::uint32_t>(field_value(c, *fl, i)));
+    out.xyz.push_back(p);
+    const float in = fi ? float(field_value(c, *fi, i)) : 0.0f;
+    out.intensity.push_back(std::isfinite(in) ? in : 0.0f);
+    if (fl) {
+      out.label.push_back(
+          static_cast<std::uint32_t>(id(field_value(c, *fl, i), 4294967295.0, rep.invalid_labels)));
+    }
     if (ft) out.time.push_back(float(field_value(c, *ft, i)));
-    if (fr) out.ring.push_back(static_cast<std::uint16_t>(field_value(c, *fr, i)));
+    if (fr) {
+      out.ring.push_back(
+          static_cast<std::uint16_t>(id(field_value(c, *fr, i), 65535.0, rep.invalid_rings)));
+    }
   }
   if (report) *report = rep;
   return out;
@@ -155,6 +170,25 @@ void check_ascii_end(std::ifstream& in, std::streamoff body, std::uintmax_t size
   for (std::string v; last >> v;) ++n;
   if (n != values) {
     fail(fmt::format("the last ASCII point has {} values, not {}: truncated", n, values));
+  }
+}
+
+/// PCL's PCD reader goes on reading header keywords (FIELDS, or its alias COLUMNS, as a prefix)
+/// in the ASCII data, and then parses a layout other than the one checked: every data line must
+/// start like a number.
+template <typename Fail>
+void check_ascii_numbers(std::ifstream& in, std::streamoff body, const Fail& fail) {
+  if (body < 0) return;
+  in.clear();
+  in.seekg(body);
+  std::string line;
+  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
+    const std::size_t k = line.find_first_not_of(" \t\r");
+    if (k == std::string::npos) continue;
+    const char ch = line[k];
+    const bool number = std::isdigit(static_cast<unsigned char>(ch)) || ch == '-' || ch == '+' ||
+                        ch == '.' || ch == 'n' || ch == 'N' || ch == 'i' || ch == 'I';
+    if (!number) fail(fmt::format("data line {} is not numbers: '{}'", ln, line.substr(k, 20)));
   }
 }
 
@@ -219,13 +253,79 @@ void check_pcd_header(const fs::path& path) {
     fail(fmt::format("binary data holds {} B for {} points of {} B: truncated", size - body, points,
                      point_bytes));
   }
-  if (data == "ascii") check_ascii_end(in, body, size, values_per_point(counts, n_fields), fail);
+  if (data == "ascii") {
+    check_ascii_end(in, body, size, values_per_point(counts, n_fields), fail);
+    check_ascii_numbers(in, body, fail);
+  }
   if (data == "binary_compressed") {
     std::uint32_t sz[2] = {0, 0};
     if (!in.read(reinterpret_cast<char*>(sz), 8) || size - body - 8 < sz[0]) {
       fail("compressed data truncated");
     }
     if (sz[1] != points * point_bytes) fail("compressed data size does not match the points");
+  }
+}
+
+/// The bytes one item of a PLY property type takes; 0 for an unknown type.
+std::size_t ply_type_bytes(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" ||
+      t == "float32") {
+    return 4;
+  }
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+/// PCL's PLY parser loops over an element's count even when it has no properties (a hang for
+/// 1e12) and allocates a point cloud for a vertex count before reading a byte (85 GB): every
+/// element with items must have properties, and the smallest size of its items (a list's count
+/// only; an ASCII item is at least two bytes) must fit in the bytes after the header.
+void check_ply_counts(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const auto fail = [&](const std::string& why) {
+    throw FormatError(fmt::format("{}: not a valid PLY file: {}", path.string(), why));
+  };
+  bool ascii = false;
+  std::string name;
+  double count = 0.0, item_bytes = 0.0, need = 0.0;
+  std::size_t properties = 0;
+  const auto close = [&] {
+    if (count > 0 && properties == 0) fail(fmt::format("element {} has no properties", name));
+    need += count * (ascii ? 2.0 : item_bytes);
+  };
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key == "format") {
+      std::string f;
+      ls >> f;
+      ascii = f == "ascii";
+    } else if (key == "element") {
+      if (!name.empty()) close();
+      ls >> name >> count;
+      if (!ls || count < 0) fail("element line '" + line.substr(0, 40) + "'");
+      item_bytes = 0.0;
+      properties = 0;
+    } else if (key == "property") {
+      std::string type;
+      ls >> type;
+      if (type == "list") ls >> type;  // the count's type: a list takes at least its count
+      item_bytes += static_cast<double>(ply_type_bytes(type));
+      ++properties;
+    } else if (key == "end_header") {
+      if (!name.empty()) close();
+      const double data =
+          static_cast<double>(fs::file_size(path)) - static_cast<double>(in.tellg());
+      if (need > data) {
+        fail(fmt::format("its elements need at least {:.0f} B, the data holds {:.0f} B", need,
+                         data));
+      }
+      return;
+    }
   }
 }
 
@@ -261,6 +361,7 @@ PointCloud read_pcd(const fs::path& path, CloudReadReport* report) {
 
 PointCloud read_ply(const fs::path& path, CloudReadReport* report) {
   check_readable(path);
+  check_ply_counts(path);
   check_ply_ascii_end(path);
   pcl::PCLPointCloud2 c;
   pcl::PLYReader reader;

@@ -224,6 +224,8 @@ Scenario load_scenario(const std::filesystem::path& path) {
     sc.validate();
   } catch (const ConfigError& e) {
     throw ConfigError(fmt::format("{}: {}", path.string(), e.what()));
+  } catch (const YAML::Exception& e) {  // e.g. a key that is not a scalar
+    throw ConfigError(fmt::format("{}: not a scenario: {}", path.string(), e.what()));
   }
   return sc;
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
 
 #include "ndtkit/core/error.hpp"
@@ -272,6 +273,63 @@ std::size_t refused_cuts(const fs::path& full, const fs::path& cut, const PointC
 }
 
 }  // namespace
+
+// What fuzzing found in PCL's readers, refused or read correctly: header keywords in the ASCII
+// data (PCL parsed another layout and overflowed the heap), a PLY element without properties (a
+// 1e12-step loop) or with more items than bytes (an 85 GB allocation), labels and rings that are
+// no ids (undefined casts), a FLOAT64 beyond float range (read as inf).
+TEST(CloudFile, WhatFuzzingFoundIsRefusedOrReadCorrectly) {
+  const ndtkit::test::TempDir d("fuzz_found");
+  std::ofstream(d / "cols.pcd")
+      << "FIELDS x y z\nSIZE 4 4 4\nWIDTH 0\nDATA ascii\nCOLUMNS9\n1 2 3\n";
+  EXPECT_NE(error_of([&] { read_pcd(d / "cols.pcd"); }).find("data line 1 is not numbers"),
+            std::string::npos);
+  std::ofstream(d / "hang.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
+                                   "property float x\nproperty float y\nproperty float z\n"
+                                   "element face 999999999990\nend_header\n123456789012";
+  EXPECT_NE(error_of([&] { read_ply(d / "hang.ply"); }).find("element face has no properties"),
+            std::string::npos);
+  std::ofstream(d / "oom.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex "
+                                  "4294967285\nproperty float x\nproperty float y\nproperty "
+                                  "float z\nend_header\n0123456789abcdef";
+  EXPECT_NE(error_of([&] { read_ply(d / "oom.ply"); }).find("the data holds 16 B"),
+            std::string::npos);
+  std::ofstream(d / "ids.pcd") << "VERSION 0.7\nFIELDS x y z label ring\nSIZE 4 4 4 4 4\n"
+                                  "TYPE F F F I F\nCOUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\n"
+                                  "DATA ascii\n1 2 3 -1 1e6\n1 2 3 40 7\n1e39 0 0 1 1\n";
+  CloudReadReport rep;
+  const PointCloud c = read_pcd(d / "ids.pcd", &rep);
+  ASSERT_EQ(c.size(), 2u);  // the third point is beyond float range
+  EXPECT_EQ(rep.dropped_non_finite, 1u);
+  EXPECT_EQ(c.label[0], 0u);
+  EXPECT_EQ(c.ring[0], 0);
+  EXPECT_EQ(c.label[1], 40u);
+  EXPECT_EQ(c.ring[1], 7);
+  EXPECT_EQ(rep.invalid_labels, 1u);
+  EXPECT_EQ(rep.invalid_rings, 1u);
+}
+
+// The minimised inputs that broke the readers (shared/data/bad_inputs): each is refused with an
+// ndtkit error naming the file, or read, never a crash, a hang or an untyped error.
+TEST(CloudFile, SharedBadInputsAreRefusedOrRead) {
+  NDTKIT_REQUIRE_DATA(dir, "bad_inputs");
+  const std::set<std::string> refused{
+      "asan-pcd-columns-after-data-read.pcd", "asan-pcd-columns-after-data-write.pcd",
+      "hang-ply-element-without-properties.ply", "oom-ply-vertex-count-4294967285.ply"};
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.path().extension() != ".pcd" && e.path().extension() != ".ply") continue;
+    ++files;
+    const std::string why = error_of([&] { read_cloud(e.path()); });
+    if (refused.count(name) > 0) {
+      EXPECT_NE(why.find(name), std::string::npos) << name << ": " << why;
+    } else {
+      EXPECT_EQ(why, "") << name;
+    }
+  }
+  EXPECT_GE(files, 7u);
+}
 
 TEST(CloudFile, ACutPcdIsRefusedOrReadWhole) {
   // A cut in the padding PCL writes after binary data is read whole; any other cut is refused.

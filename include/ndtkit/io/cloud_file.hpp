@@ -17,10 +17,16 @@ enum class PcdEncoding { ascii, binary, binary_compressed };
 struct CloudReadReport : ReadReport {
   /// Fields present in the file that ndtkit does not use (documented drop, e.g. "normal_x").
   std::vector<std::string> ignored_fields;
+  /// Labels that are no label id (negative, fractional, beyond 32 bits; -1 is a common
+  /// "unlabelled") read as 0, unlabelled; rings that are no ring number (beyond 16 bits) read as 0.
+  std::size_t invalid_labels = 0, invalid_rings = 0;
 };
 
 /// Reads x, y, z (required), intensity (or scalar_intensity / scalar_Intensity), label, time
-/// (or t / timestamp) and ring when present. Non-finite points are dropped and counted.
+/// (or t / timestamp) and ring when present. Points that are not finite once stored as floats
+/// (NaN, inf, or a FLOAT64 beyond float range) are dropped and counted. The header is checked
+/// before PCL parses the file: a PCD's ASCII data holds numbers only (no header keyword after
+/// DATA), a PLY's elements fit in the file's bytes and have properties.
 PointCloud read_pcd(const std::filesystem::path& path, CloudReadReport* report = nullptr);
 PointCloud read_ply(const std::filesystem::path& path, CloudReadReport* report = nullptr);
 /// Dispatches on the extension: .pcd, .ply or .bin (KITTI).

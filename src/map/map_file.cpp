@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -143,6 +144,11 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   }
   info.frame.assign(reinterpret_cast<const char*>(in.data()) + header_bytes, frame_len);
   if (!(info.cell_size_m > 0.0) || !std::isfinite(info.cell_size_m)) fail("invalid cell size");
+  // The checksums only say the bytes are the ones written: what they say is checked too.
+  if (!info.origin.allFinite()) fail("non-finite origin");
+  if (!(info.min_eigen_ratio >= 0.0f && info.min_eigen_ratio <= 1.0f)) {
+    fail(fmt::format("min_eigen_ratio {} is not in [0, 1]", info.min_eigen_ratio));
+  }
   const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
   if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {
     fail(
@@ -163,6 +169,13 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
     for (int k = 0; k < 6; ++k) c.cov[k] = get<float>(in, at + 16 + 4 * k);
     c.count = get<std::uint32_t>(in, at + 40);
     if (info.cell_bytes == 48) c.label = get<std::uint32_t>(in, at + 44);
+    // A covariance's diagonal holds variances (xx, yy, zz at 0, 3, 5 of the packed six).
+    if (!c.mean.allFinite() || !std::isfinite(c.intensity) ||
+        !std::all_of(c.cov.begin(), c.cov.end(), [](float v) { return std::isfinite(v); }) ||
+        c.cov[0] < 0.0f || c.cov[3] < 0.0f || c.cov[5] < 0.0f) {
+      fail(fmt::format("cell {}: non-finite mean or intensity, or not a covariance",
+                       &c - content.cells.data()));
+    }
     at += info.cell_bytes;
   }
   return content;

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "ndtkit/core/error.hpp"
@@ -332,6 +333,34 @@ TEST_F(MapFileTest, CorruptionTruncationAndGarbageAreRefused) {
   write(header);
   expect_error("a changed header");
   EXPECT_THROW(read_map_file(dir / "missing.ndtmap"), IoError);
+}
+
+// A file whose checksums are right but whose content is no map (written so by a faulty
+// writer): a non-finite origin, mean or covariance, a negative variance, is refused naming it.
+TEST_F(MapFileTest, RightChecksumsWrongContentIsRefused) {
+  const MapFileContent good = read_map_file(path);
+  const auto refused = [&](const MapFileContent& c) {
+    write_map_file(dir / "bad.ndtmap", c);
+    try {
+      read_map_file(dir / "bad.ndtmap");
+    } catch (const FormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  MapFileContent c = good;
+  c.info.origin.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(refused(c).find("non-finite origin"), std::string::npos);
+  c = good;
+  c.cells[3].mean.y() = std::numeric_limits<double>::infinity();
+  EXPECT_NE(refused(c).find("cell 3:"), std::string::npos);
+  c = good;
+  c.cells[5].cov[1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(refused(c).find("cell 5:"), std::string::npos);
+  c = good;
+  c.cells[7].cov[3] = -0.5f;
+  EXPECT_NE(refused(c).find("cell 7:"), std::string::npos);
+  EXPECT_EQ(refused(good), "");
 }
 
 TEST_F(MapFileTest, EveryHeaderByteFlippedAndEveryTruncationIsRefused) {

@@ -489,7 +489,8 @@ void register_map(CLI::App& app) {
   auto* tile = map_cmd->add_subcommand(
       "tile", "split a map into square ground tiles (DIR/tiles.yaml) for windowed loading");
   tile->add_option("--map", to->map, "map file (NDT or EA-NDT)")->required();
-  tile->add_option("-o,--output", to->output, "tile directory to write")
+  tile->add_option("-o,--output", to->output,
+                   "tile directory to write (a tiling already there is replaced whole)")
       ->required()
       ->check(output_dir());
   tile->add_option("--tile-size", to->tile_size_m, "tile edge, m (default 100)")

@@ -1,9 +1,33 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "common.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include "ndtkit/core/threads.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 
 namespace ndtkit::app {
+
+namespace {
+
+/// "" if a file can be created in the folder `dir` (tried: a probe file made and removed, so a
+/// read-only mount or a folder of another user is found before any work), else why not. The
+/// temporaries that dead writers left there are removed first (io/atomic_file.hpp).
+std::string writable(const std::filesystem::path& dir) {
+  io::remove_dead_temporaries(dir);
+  const std::filesystem::path probe = io::temporary_path(dir / ".ndtkit-write-probe");
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) return "folder " + dir.string() + " is not writable: " + std::strerror(errno);
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return {};
+}
+
+}  // namespace
 
 CLI::Validator output_file() {
   return CLI::Validator(
@@ -13,7 +37,7 @@ CLI::Validator output_file() {
         const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : ".";
         if (!std::filesystem::is_directory(dir))
           return "folder " + dir.string() + " does not exist";
-        return {};
+        return writable(dir);
       },
       "FILE");
 }
@@ -21,11 +45,15 @@ CLI::Validator output_file() {
 CLI::Validator output_dir() {
   return CLI::Validator(
       [](std::string& s) -> std::string {
-        const std::filesystem::path p(s);
+        std::filesystem::path p = std::filesystem::absolute(s);
         if (std::filesystem::exists(p) && !std::filesystem::is_directory(p)) {
           return s + " is a file, not a folder";
         }
-        return {};
+        // A folder not there yet is created in the nearest one that is.
+        while (!std::filesystem::exists(p) && p.has_parent_path() && p != p.parent_path())
+          p = p.parent_path();
+        if (!std::filesystem::is_directory(p)) return p.string() + " is a file, not a folder";
+        return writable(p);
       },
       "DIR");
 }

@@ -428,8 +428,7 @@ pcl::PCLPointCloud2 to_pcl(const PointCloud& cloud) {
 /// PCL writes in place; we write beside the target and rename for atomicity.
 template <typename WriteFn>
 void write_via_temp(const fs::path& path, WriteFn&& write) {
-  const fs::path tmp = path.string() + fmt::format(".tmp.{}{}", static_cast<long>(::getpid()),
-                                                   path.extension().string());
+  const fs::path tmp = temporary_path(path, path.extension().string());
   if (write(tmp.string()) < 0) {
     std::error_code ec;
     fs::remove(tmp, ec);

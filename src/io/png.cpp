@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 
 namespace ndtkit::io {
 
@@ -14,7 +15,7 @@ void write_png_rgb(const std::filesystem::path& png, int W, int H,
   if (W <= 0 || H <= 0 || img.size() != static_cast<std::size_t>(W) * H * 3) {
     throw InvalidArgument(png.string() + ": image size does not match its pixels");
   }
-  const std::filesystem::path tmp = png.string() + ".tmp";
+  const std::filesystem::path tmp = temporary_path(png);
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw IoError(png.string() + ": cannot create");
   png_structp ps = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
@@ -38,7 +39,12 @@ void write_png_rgb(const std::filesystem::path& png, int W, int H,
     std::filesystem::remove(tmp);
     throw IoError(png.string() + ": write failed");
   }
-  std::filesystem::rename(tmp, png);
+  std::error_code ec;
+  std::filesystem::rename(tmp, png, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    throw IoError(png.string() + ": cannot rename into place: " + ec.message());
+  }
 }
 
 }  // namespace ndtkit::io

@@ -59,7 +59,7 @@ std::uint32_t header_crc(const std::uint8_t* file, std::size_t header_bytes,
 
 }  // namespace
 
-void write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
+std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
   const MapFileInfo& info = content.info;
   if (info.frame.size() > kMaxFrameLength) {
     throw InvalidArgument(
@@ -95,8 +95,10 @@ void write_map_file(const std::filesystem::path& path, const MapFileContent& con
   put(out, 80, static_cast<std::uint32_t>(info.label_space));
   put(out, 84, std::uint32_t{0});
   std::memcpy(out.data() + kMapHeaderBytes, info.frame.data(), frame_len);
-  put(out, 76, header_crc(out.data(), kMapHeaderBytes, frame_len));
+  const std::uint32_t checksum = header_crc(out.data(), kMapHeaderBytes, frame_len);
+  put(out, 76, checksum);
   io::write_file_atomic(path, out);
+  return checksum;
 }
 
 MapFileContent read_map_file(const std::filesystem::path& path) {
@@ -131,7 +133,8 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   info.min_eigen_ratio = get<float>(in, 68);
   const std::size_t payload_at = header_bytes + frame_len;
   if (in.size() < payload_at) fail("truncated header (frame name)");
-  if (header_crc(in.data(), header_bytes, frame_len) != get<std::uint32_t>(in, 76)) {
+  info.checksum = get<std::uint32_t>(in, 76);
+  if (header_crc(in.data(), header_bytes, frame_len) != info.checksum) {
     fail("header checksum mismatch");
   }
   if (info.version >= 2) {

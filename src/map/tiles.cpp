@@ -3,9 +3,13 @@
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
+#include <zlib.h>
 
+#include <charconv>
 #include <cmath>
 #include <map>
+#include <set>
+#include <string_view>
 #include <utility>
 
 #include "ndtkit/core/error.hpp"
@@ -17,7 +21,8 @@ namespace {
 
 constexpr const char* kIndex = "tiles.yaml";
 constexpr const char* kFormat = "ndtkit-map-tiles";
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;  // 2 adds each tile's checksum and the index's own
+constexpr std::string_view kChecksumLine = "# crc32: ";
 
 MapType parse_type(const std::string& s, const fs::path& index) {
   if (s == "ndt") return MapType::ndt;
@@ -25,19 +30,68 @@ MapType parse_type(const std::string& s, const fs::path& index) {
   throw FormatError(fmt::format("{}: unknown map type '{}'", index.string(), s));
 }
 
+std::pair<int, int> tile_of(const Eigen::Vector3d& mean, double tile_size_m) {
+  return {static_cast<int>(std::floor(mean.x() / tile_size_m)),
+          static_cast<int>(std::floor(mean.y() / tile_size_m))};
+}
+
+std::uint32_t text_crc(std::string_view text) {
+  return static_cast<std::uint32_t>(
+      crc32(0L, reinterpret_cast<const Bytef*>(text.data()), static_cast<uInt>(text.size())));
+}
+
+std::string index_text(const MapTilesInfo& info) {
+  YAML::Emitter out;
+  out << YAML::BeginMap << YAML::Key << "format" << YAML::Value << kFormat << YAML::Key << "version"
+      << YAML::Value << kVersion << YAML::Key << "type" << YAML::Value << to_string(info.type)
+      << YAML::Key << "cell_size_m" << YAML::Value << info.cell_size_m << YAML::Key << "tile_size_m"
+      << YAML::Value << info.tile_size_m << YAML::Key << "frame" << YAML::Value << info.frame
+      << YAML::Key << "label_space" << YAML::Value << to_string(info.label_space) << YAML::Key
+      << "cells" << YAML::Value << info.cells << YAML::Key << "tiles" << YAML::Value
+      << YAML::BeginSeq;
+  for (const MapTile& t : info.tiles) {
+    out << YAML::Flow << YAML::BeginMap << YAML::Key << "x" << YAML::Value << t.x << YAML::Key
+        << "y" << YAML::Value << t.y << YAML::Key << "cells" << YAML::Value << t.cells << YAML::Key
+        << "file" << YAML::Value << t.file << YAML::Key << "crc32" << YAML::Value << t.checksum
+        << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  std::string text = std::string(out.c_str()) + "\n";
+  return text + fmt::format("{}{:08x}\n", kChecksumLine, text_crc(text));
+}
+
+/// The index's text without its checksum line, checked against it; `checked` says whether it had
+/// one (version 1 has none).
+std::string checked_index_text(const fs::path& index, bool& checked) {
+  const std::vector<std::uint8_t> bytes = io::read_file_bytes(index);
+  std::string text(bytes.begin(), bytes.end());
+  const std::size_t at = text.rfind(kChecksumLine);
+  checked = at != std::string::npos && (at == 0 || text[at - 1] == '\n');
+  if (!checked) return text;
+  std::uint32_t stated = 0;
+  const char* first = text.data() + at + kChecksumLine.size();
+  const auto [end, ec] = std::from_chars(first, text.data() + text.size(), stated, 16);
+  if (ec != std::errc() || std::string_view(end, text.data() + text.size()) != "\n" ||
+      text_crc(std::string_view(text).substr(0, at)) != stated) {
+    throw FormatError(fmt::format("{}: checksum mismatch (altered or cut index)", index.string()));
+  }
+  text.resize(at);
+  return text;
+}
+
 }  // namespace
 
 MapTilesInfo write_map_tiles(const fs::path& dir, const MapFileContent& map, double tile_size_m) {
   if (!(tile_size_m > 0.0)) throw InvalidArgument("map tiles: tile size must be > 0");
+  if (fs::exists(dir) && !is_tile_directory(dir) && !fs::is_empty(dir)) {
+    throw IoError(fmt::format("{}: exists and is not a tiled map: not replacing it", dir.string()));
+  }
   std::map<std::pair<int, int>, MapFileContent> tiles;  // ordered: a stable index
   for (const StoredCell& c : map.cells) {
-    const std::pair<int, int> key{static_cast<int>(std::floor(c.mean.x() / tile_size_m)),
-                                  static_cast<int>(std::floor(c.mean.y() / tile_size_m))};
-    auto [it, inserted] = tiles.try_emplace(key);
+    auto [it, inserted] = tiles.try_emplace(tile_of(c.mean, tile_size_m));
     if (inserted) it->second.info = map.info;
     it->second.cells.push_back(c);
   }
-  fs::create_directories(dir);
   MapTilesInfo info;
   info.type = map.info.type;
   info.cell_size_m = map.info.cell_size_m;
@@ -45,25 +99,16 @@ MapTilesInfo write_map_tiles(const fs::path& dir, const MapFileContent& map, dou
   info.frame = map.info.frame;
   info.label_space = map.info.label_space;
   info.cells = map.cells.size();
-  YAML::Emitter out;
-  out << YAML::BeginMap << YAML::Key << "format" << YAML::Value << kFormat << YAML::Key << "version"
-      << YAML::Value << kVersion << YAML::Key << "type" << YAML::Value << to_string(info.type)
-      << YAML::Key << "cell_size_m" << YAML::Value << info.cell_size_m << YAML::Key << "tile_size_m"
-      << YAML::Value << tile_size_m << YAML::Key << "frame" << YAML::Value << info.frame
-      << YAML::Key << "label_space" << YAML::Value << to_string(info.label_space) << YAML::Key
-      << "cells" << YAML::Value << info.cells << YAML::Key << "tiles" << YAML::Value
-      << YAML::BeginSeq;
-  for (const auto& [key, content] : tiles) {
-    MapTile t{key.first, key.second, content.cells.size(),
-              fmt::format("tile_{}_{}.ndtmap", key.first, key.second)};
-    write_map_file(dir / t.file, content);
-    out << YAML::Flow << YAML::BeginMap << YAML::Key << "x" << YAML::Value << t.x << YAML::Key
-        << "y" << YAML::Value << t.y << YAML::Key << "cells" << YAML::Value << t.cells << YAML::Key
-        << "file" << YAML::Value << t.file << YAML::EndMap;
-    info.tiles.push_back(std::move(t));
-  }
-  out << YAML::EndSeq << YAML::EndMap;
-  io::write_file_atomic(dir / kIndex, std::string(out.c_str()) + "\n");  // last: a complete set
+  // Written beside `dir` and swapped in: an interrupted run leaves the old tiling whole.
+  io::replace_directory(dir, [&](const fs::path& staging) {
+    for (const auto& [key, content] : tiles) {
+      MapTile t{key.first, key.second, content.cells.size(),
+                fmt::format("tile_{}_{}.ndtmap", key.first, key.second)};
+      t.checksum = write_map_file(staging / t.file, content);
+      info.tiles.push_back(std::move(t));
+    }
+    io::write_file_atomic(staging / kIndex, index_text(info));
+  });
   return info;
 }
 
@@ -77,13 +122,14 @@ MapTiles::MapTiles(fs::path dir) : dir_(std::move(dir)) {
   const auto fail = [&](const std::string& why) {
     throw FormatError(fmt::format("{}: {}", index.string(), why));
   };
-  YAML::Node y;
   try {
-    y = YAML::LoadFile(index.string());
+    bool checked = false;
+    const YAML::Node y = YAML::Load(checked_index_text(index, checked));
     if (!y.IsMap() || !y["format"] || y["format"].as<std::string>() != kFormat)
       fail("not a map tile index");
-    if (y["version"].as<int>() != kVersion)
-      fail(fmt::format("unsupported version {}", y["version"].as<int>()));
+    version_ = y["version"].as<int>();
+    if (version_ < 1 || version_ > kVersion) fail(fmt::format("unsupported version {}", version_));
+    if (version_ >= 2 && !checked) fail("no checksum line (cut or altered index)");
     info_.type = parse_type(y["type"].as<std::string>(), index);
     info_.cell_size_m = y["cell_size_m"].as<double>();
     info_.tile_size_m = y["tile_size_m"].as<double>();
@@ -96,26 +142,42 @@ MapTiles::MapTiles(fs::path dir) : dir_(std::move(dir)) {
       }
     }
     info_.cells = y["cells"].as<std::uint64_t>();
-    if (!(info_.cell_size_m > 0.0) || !(info_.tile_size_m > 0.0))
-      fail("cell and tile sizes must be > 0");
+    if (!(info_.cell_size_m > 0.0) || !(info_.tile_size_m > 0.0) ||
+        !std::isfinite(info_.tile_size_m))
+      fail("cell and tile sizes must be finite and > 0");
     if (!y["tiles"].IsSequence()) fail("'tiles' must be a list");
-    std::uint64_t total = 0;
-    for (const YAML::Node& t : y["tiles"]) {
-      MapTile tile{t["x"].as<int>(), t["y"].as<int>(), t["cells"].as<std::uint64_t>(),
-                   t["file"].as<std::string>()};
-      if (tile.file.find('/') != std::string::npos)
-        fail(fmt::format("tile file '{}' must be inside the directory", tile.file));
-      if (!fs::exists(dir_ / tile.file)) {
-        throw IoError(fmt::format("{}: tile file {} is missing", index.string(), tile.file));
-      }
-      total += tile.cells;
-      info_.tiles.push_back(std::move(tile));
-    }
-    if (total != info_.cells)
-      fail(fmt::format("the tiles hold {} cells, the index says {}", total, info_.cells));
+    read_tile_list(y["tiles"], index);
   } catch (const YAML::Exception& e) {
     fail(std::string("malformed: ") + e.what());
   }
+}
+
+void MapTiles::read_tile_list(const YAML::Node& list, const fs::path& index) {
+  const auto fail = [&](const std::string& why) {
+    throw FormatError(fmt::format("{}: {}", index.string(), why));
+  };
+  std::set<std::pair<int, int>> seen;
+  std::set<std::string> files;
+  std::uint64_t total = 0;
+  for (const YAML::Node& t : list) {
+    MapTile tile{t["x"].as<int>(), t["y"].as<int>(), t["cells"].as<std::uint64_t>(),
+                 t["file"].as<std::string>()};
+    if (version_ >= 2) tile.checksum = t["crc32"].as<std::uint32_t>();
+    if (tile.file.empty() || tile.file.find('/') != std::string::npos || tile.file == "." ||
+        tile.file == "..")
+      fail(fmt::format("tile file '{}' must be inside the directory", tile.file));
+    if (!seen.insert({tile.x, tile.y}).second)
+      fail(fmt::format("tile ({}, {}) is listed twice", tile.x, tile.y));
+    if (!files.insert(tile.file).second)
+      fail(fmt::format("tile file {} is listed twice", tile.file));
+    if (!fs::exists(dir_ / tile.file)) {
+      throw IoError(fmt::format("{}: tile file {} is missing", index.string(), tile.file));
+    }
+    total += tile.cells;
+    info_.tiles.push_back(std::move(tile));
+  }
+  if (total != info_.cells)
+    fail(fmt::format("the tiles hold {} cells, the index says {}", total, info_.cells));
 }
 
 MapFileContent MapTiles::load_around(const Eigen::Vector2d& center, double radius_m) {
@@ -155,15 +217,28 @@ MapFileContent MapTiles::load_around(const Eigen::Vector2d& center, double radiu
 }
 
 MapFileContent MapTiles::read_tile(const MapTile& t) const {
-  MapFileContent part = read_map_file(dir_ / t.file);
+  const fs::path file = dir_ / t.file;
+  MapFileContent part = read_map_file(file);
+  const auto fail = [&](const std::string& why) {
+    throw FormatError(fmt::format("{}: {}", file.string(), why));
+  };
   if (part.info.type != info_.type || part.info.cell_size_m != info_.cell_size_m ||
       (info_.label_space != LabelSpace::unstated && part.info.label_space != info_.label_space)) {
-    throw FormatError(fmt::format("{}: type, cell size or label space differs from the index",
-                                  (dir_ / t.file).string()));
+    fail("type, cell size or label space differs from the index");
+  }
+  if (version_ >= 2 && part.info.checksum != t.checksum) {
+    fail(fmt::format("checksum {:08x}, the index says {:08x} (another tile's file?)",
+                     part.info.checksum, t.checksum));
   }
   if (part.cells.size() != t.cells) {
-    throw FormatError(fmt::format("{}: {} cells, the index says {}", (dir_ / t.file).string(),
-                                  part.cells.size(), t.cells));
+    fail(fmt::format("{} cells, the index says {}", part.cells.size(), t.cells));
+  }
+  // Each cell where the index puts it: a tile file moved, or a tile size changed, is refused.
+  for (const StoredCell& c : part.cells) {
+    if (tile_of(c.mean, info_.tile_size_m) != std::pair{t.x, t.y}) {
+      fail(fmt::format("a cell at ({:.2f}, {:.2f}) lies outside tile ({}, {}) of {} m", c.mean.x(),
+                       c.mean.y(), t.x, t.y, info_.tile_size_m));
+    }
   }
   return part;
 }

@@ -9,6 +9,11 @@
 #include "ndtkit/core/error.hpp"
 
 namespace ndtkit::tracking {
+namespace {
+
+constexpr double kSwapAt = 1.5;  // x reload_m: where the next window is taken
+
+}  // namespace
 
 MapWindow::MapWindow(const std::filesystem::path& path, MapWindowConfig config) : config_(config) {
   if (map::is_tile_directory(path)) {
@@ -56,10 +61,10 @@ std::shared_ptr<const registration::NdtTarget> MapWindow::poll(const Eigen::Vect
     pending_center_ = p.head<2>();
     pending_ = std::async(std::launch::async, [this, c = pending_center_] { return load(c); });
   }
-  if (!pending_.valid()) return nullptr;
-  const bool ready = pending_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
-  if (!ready && d <= 2.0 * config_.reload_m) return nullptr;
-  if (!ready) ++stalls_;
+  // The window is swapped at a distance, not when the worker happens to finish: the same drive
+  // is positioned on the same windows, to the bit, on every run and machine.
+  if (!pending_.valid() || d <= kSwapAt * config_.reload_m) return nullptr;
+  if (pending_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) ++stalls_;
   current_ = pending_.get();  // waits only on a stall
   center_ = pending_center_;
   ++reloads_;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
@@ -10,6 +12,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/side_files.hpp"
@@ -415,6 +418,58 @@ TEST(Trajectory, StreamedTumIsReadableAfterEveryPose) {
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
             std::string(std::istreambuf_iterator<char>(b), {}));
   EXPECT_THROW(TumStream(d / "no" / "s.tum", "map", "lidar"), IoError);
+}
+
+// A directory output replaces the old one whole; a writer that fails leaves the old one as it
+// was; what dead writers left beside their targets is removed, a live writer's is not.
+TEST(AtomicFile, DirectoriesAreReplacedWholeAndDeadWritersTidied) {
+  const ndtkit::test::TempDir d("atomic_dir");
+  const auto out = d / "out";
+  const auto fill = [](const std::string& text) {
+    return [text](const std::filesystem::path& staging) {
+      write_file_atomic(staging / "a.txt", std::string_view(text));
+    };
+  };
+  replace_directory(out, fill("one"));
+  replace_directory(out, fill("two"));
+  const auto read = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(read(out / "a.txt"), "two");
+  EXPECT_THROW(replace_directory(out,
+                                 [](const std::filesystem::path& staging) {
+                                   std::ofstream(staging / "half.txt") << "x";
+                                   throw IoError("disk full");
+                                 }),
+               IoError);
+  EXPECT_EQ(read(out / "a.txt"), "two");
+  EXPECT_FALSE(std::filesystem::exists(out / "half.txt"));
+  std::size_t entries = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(d.path())) ++entries;
+  EXPECT_EQ(entries, 1u);  // nothing but out/
+
+  // A child that has exited: its pid names a dead writer (this host's).
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ::waitpid(child, nullptr, 0);
+  const std::string dead_tmp = temporary_path(d / "map.ndtmap").string();
+  const std::string mine = dead_tmp;
+  const auto as_pid = [](std::string name, pid_t who) {  // another writer's temporary name
+    const std::string ours = fmt::format(".ndtkit-tmp.{}.", ::getpid());
+    return name.replace(name.rfind(ours), ours.size(), fmt::format(".ndtkit-tmp.{}.", who));
+  };
+  std::ofstream(as_pid(dead_tmp, child)) << "half a map";
+  std::ofstream(as_pid(dead_tmp, ::getppid())) << "a live writer's";
+  std::ofstream(mine) << "this process's";
+  std::ofstream(d / "map.ndtmap.ndtkit-tmp.12x.host") << "not a temporary name";
+  std::filesystem::create_directories(as_pid(temporary_path(d / "t"), child) + "/sub");
+  EXPECT_EQ(remove_dead_temporaries(d.path()), 2u);
+  EXPECT_FALSE(std::filesystem::exists(as_pid(dead_tmp, child)));
+  EXPECT_TRUE(std::filesystem::exists(as_pid(dead_tmp, ::getppid())));
+  EXPECT_TRUE(std::filesystem::exists(mine));
+  EXPECT_TRUE(std::filesystem::exists(d / "map.ndtmap.ndtkit-tmp.12x.host"));
 }
 
 TEST(Trajectory, RealTumAndKittiFiles) {

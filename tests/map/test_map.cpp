@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -494,17 +495,101 @@ TEST_F(MapFileTest, TilesHoldEveryCellOnceAndLoadTheWindow) {
   EXPECT_EQ(none.info.label_space, LabelSpace::geometric);
   EXPECT_THROW(write_map_tiles(dir / "t0", whole, 0.0), InvalidArgument);
 
-  // A corrupt index or a missing tile is refused, naming the file.
-  std::ofstream(tdir / "tiles.yaml", std::ios::app)
-      << "  - {x: 99, y: 99, cells: 5, file: tile_99_99.ndtmap}\n";
+  // A missing tile or a corrupt index is refused, naming the file.
+  std::filesystem::remove(tdir / t.tiles.back().file);
   try {
     MapTiles bad(tdir);
     FAIL() << "accepted an index naming a missing tile";
   } catch (const IoError& e) {
-    EXPECT_NE(std::string(e.what()).find("tile_99_99.ndtmap"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(t.tiles.back().file), std::string::npos) << e.what();
   }
   std::ofstream(tdir / "tiles.yaml", std::ios::trunc) << "format: something-else\n";
   EXPECT_THROW(MapTiles{tdir}, FormatError);
+}
+
+namespace {
+
+std::string read_text(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void expect_refused(const std::filesystem::path& tdir, const std::string& what,
+                    const std::string& names) {
+  try {
+    MapTiles tiles(tdir);
+    tiles.load_around({0, 0}, 1000.0);
+    ADD_FAILURE() << "accepted " << what;
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find(names), std::string::npos) << what << ": " << e.what();
+  }
+}
+
+}  // namespace
+
+TEST_F(MapFileTest, TileIndexIsChecksummedAndEachTileCheckedAgainstIt) {
+  const MapFileContent whole = read_map_file(path);
+  const auto tdir = dir / "tiles";
+  const MapTilesInfo t = write_map_tiles(tdir, whole, 10.0);
+  const std::string index = read_text(tdir / "tiles.yaml");
+  ASSERT_NE(index.find("# crc32: "), std::string::npos);
+  const auto restore = [&] { io::write_file_atomic(tdir / "tiles.yaml", index); };
+  // One byte of the index changed, its last line cut, a line added: refused.
+  std::string altered = index;
+  altered[altered.find("tile_size_m: 10") + 13] = '2';
+  io::write_file_atomic(tdir / "tiles.yaml", altered);
+  expect_refused(tdir, "an altered tile size", "checksum mismatch");
+  io::write_file_atomic(tdir / "tiles.yaml", index.substr(0, index.rfind("# crc32")));
+  expect_refused(tdir, "an index without its checksum", "no checksum line");
+  restore();
+  // Another tile's file in a tile's place: both are whole map files, the checksum tells.
+  std::filesystem::copy_file(tdir / t.tiles[0].file, tdir / t.tiles[1].file,
+                             std::filesystem::copy_options::overwrite_existing);
+  expect_refused(tdir, "a swapped tile file", "another tile's file");
+  write_map_tiles(tdir, whole, 10.0);  // the same tiling again: the same bytes
+  EXPECT_EQ(read_text(tdir / "tiles.yaml"), index);
+  // A version-1 index (no checksums) is still read, and still checked: a tile listed twice, or a
+  // tile size that does not fit the cells, is refused.
+  std::string v1;
+  std::istringstream lines(index.substr(0, index.rfind("# crc32")));
+  for (std::string line; std::getline(lines, line);) {
+    if (const auto at = line.find(", crc32:"); at != std::string::npos)
+      line = line.substr(0, at) + "}";
+    if (line == "version: 2") line = "version: 1";
+    v1 += line + "\n";
+  }
+  io::write_file_atomic(tdir / "tiles.yaml", v1);
+  EXPECT_EQ(MapTiles(tdir).load_around({0, 0}, 1000.0).cells.size(), whole.cells.size());
+  std::string v1_twice = v1;
+  const std::size_t first = v1.find("  - {");
+  const std::string row = v1.substr(first, v1.find('\n', first) + 1 - first);
+  v1_twice.insert(first, row);
+  io::write_file_atomic(tdir / "tiles.yaml", v1_twice);
+  EXPECT_THROW(MapTiles{tdir}, FormatError);
+  std::string v1_size = v1;
+  v1_size.replace(v1.find("tile_size_m: 10"), 15, "tile_size_m: 20");
+  io::write_file_atomic(tdir / "tiles.yaml", v1_size);
+  expect_refused(tdir, "a changed tile size", "lies outside tile");
+}
+
+TEST_F(MapFileTest, ATilingIsReplacedWholeOrNotAtAll) {
+  const MapFileContent whole = read_map_file(path);
+  const auto tdir = dir / "tiles";
+  write_map_tiles(tdir, whole, 10.0);
+  const MapTilesInfo coarse = write_map_tiles(tdir, whole, 20.0);  // over the old one
+  const MapTiles tiles(tdir);
+  EXPECT_EQ(tiles.info().tile_size_m, 20.0);
+  std::size_t files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(tdir)) files += e.is_regular_file();
+  EXPECT_EQ(files, coarse.tiles.size() + 1);  // no tile of the old tiling left among the new
+  for (const auto& e : std::filesystem::directory_iterator(dir.path()))
+    EXPECT_EQ(e.path().filename().string().find("ndtkit-"), std::string::npos) << e.path();
+  // A folder that is not a tiling is not replaced.
+  const auto other = dir / "other";
+  std::filesystem::create_directories(other);
+  std::ofstream(other / "notes.txt") << "mine\n";
+  EXPECT_THROW(write_map_tiles(other, whole, 10.0), IoError);
+  EXPECT_TRUE(std::filesystem::exists(other / "notes.txt"));
 }
 
 TEST(NdtMap, SampledBuildWeighsScansByAreaNotByPointCount) {

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <random>
+#include <thread>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
@@ -215,7 +217,7 @@ TEST(MapWindow, TheTiledWindowFollowsTheVehicle) {
   ASSERT_GT(first->size(), 0u);
   EXPECT_LT(first->size(), registration::make_target(m).size());  // 30 m of a 120 m street
   EXPECT_EQ(window.poll(Eigen::Vector3d(5, 0, 0)), nullptr);      // within the reload distance
-  // Past twice the reload distance the vehicle has outrun the worker: poll waits for it.
+  // Past 1.5 x the reload distance the vehicle has outrun the worker: poll waits for it.
   const auto next = window.poll(Eigen::Vector3d(25, 0, 0));
   ASSERT_NE(next, nullptr);
   double mean_x_first = 0, mean_x_next = 0;
@@ -223,9 +225,15 @@ TEST(MapWindow, TheTiledWindowFollowsTheVehicle) {
   for (const auto& g : next->cells()) mean_x_next += g.mean.x() / double(next->size());
   EXPECT_GT(mean_x_next, mean_x_first + 10.0);
   EXPECT_EQ(window.poll(Eigen::Vector3d(26, 0, 0)), nullptr);  // the new centre is near
+  // The swap point is a distance, not the worker's timing: a window built in time still waits
+  // for 1.5 x reload_m (15 m from the centre at 25 m).
+  EXPECT_EQ(window.poll(Eigen::Vector3d(36, 0, 0)), nullptr);  // 11 m: the worker starts
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(window.poll(Eigen::Vector3d(39, 0, 0)), nullptr);  // 14 m: built, not taken
+  EXPECT_NE(window.poll(Eigen::Vector3d(41, 0, 0)), nullptr);  // 16 m: taken
   const MapWindowStats st = window.stats();
-  EXPECT_EQ(st.reloads, 1u);
-  EXPECT_LE(st.stalls, 1u);  // 1 unless the worker finished before the first look
+  EXPECT_EQ(st.reloads, 2u);
+  EXPECT_LE(st.stalls, 1u);  // the first swap: 1 unless the worker finished before the look
   EXPECT_EQ(st.map_cells, content.cells.size());
   EXPECT_GT(st.tile_reads, 0u);
   EXPECT_THROW(MapWindow(d / "tiles", MapWindowConfig{10.0, 10.0}), InvalidArgument);

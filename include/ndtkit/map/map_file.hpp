@@ -48,6 +48,9 @@ struct MapFileInfo {
   float min_eigen_ratio = 0.01f;
   LabelSpace label_space = LabelSpace::unstated;
   std::uint64_t file_bytes = 0;  ///< total size on disk
+  /// The header's CRC-32 (bytes 76..79), which covers the cells' CRC: it names the content
+  /// (filled by read_map_file; write_map_file returns it).
+  std::uint32_t checksum = 0;
 };
 
 /// A symmetric covariance as its upper triangle xx xy xz yy yz zz in floats (the stored layout),
@@ -77,8 +80,8 @@ struct MapFileContent {
 };
 
 /// Writes atomically (temporary file + rename). `info.cells`, `cell_bytes` and `file_bytes` are
-/// filled from the content.
-void write_map_file(const std::filesystem::path& path, const MapFileContent& content);
+/// filled from the content. Returns the file's checksum (MapFileInfo::checksum).
+std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileContent& content);
 
 /// Reads and checks a map file of version 1 or 2: magic, version, type, label space, sizes, both
 /// checksums. FormatError names the file and the problem.

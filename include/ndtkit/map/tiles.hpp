@@ -3,9 +3,12 @@
 // ground tiles, each a checked, atomically written map file (map_file.hpp), with an index
 // DIR/tiles.yaml. A vehicle loads only the tiles around it.
 //
-// Index (YAML): format: ndtkit-map-tiles, version: 1, type: ndt | ea-ndt, cell_size_m,
-// tile_size_m, frame, cells, and tiles: a list of {x, y, cells, file}, tile (x, y) holding the
-// cells whose mean lies in [x, x + 1) * tile_size_m by [y, y + 1) * tile_size_m.
+// Index (YAML): format: ndtkit-map-tiles, version: 2, type: ndt | ea-ndt, cell_size_m,
+// tile_size_m, frame, label_space, cells, and tiles: a list of {x, y, cells, file, crc32}, tile
+// (x, y) holding the cells whose mean lies in [x, x + 1) * tile_size_m by
+// [y, y + 1) * tile_size_m, crc32 its file's checksum (MapFileInfo::checksum). The last line,
+// "# crc32: XXXXXXXX", is the CRC-32 of the text before it. Version 1 (still read) has neither
+// checksum; its tiles are still checked against the index (cells, each cell inside its tile).
 #pragma once
 
 #include <Eigen/Core>
@@ -16,12 +19,17 @@
 
 #include "ndtkit/map/map_file.hpp"
 
+namespace YAML {
+class Node;
+}
+
 namespace ndtkit::map {
 
 struct MapTile {
   int x = 0, y = 0;
   std::uint64_t cells = 0;
-  std::string file;  ///< relative to the tile directory
+  std::string file;            ///< relative to the tile directory
+  std::uint32_t checksum = 0;  ///< the tile file's MapFileInfo::checksum (index version 2)
 };
 
 struct MapTilesInfo {
@@ -34,8 +42,10 @@ struct MapTilesInfo {
   std::vector<MapTile> tiles;
 };
 
-/// Splits `map` into tiles of `tile_size_m` under `dir` (created), each tile file written
-/// atomically, the index last; returns the index. InvalidArgument on a tile size <= 0.
+/// Splits `map` into tiles of `tile_size_m` in the folder `dir`, written beside it and swapped in
+/// whole (io::replace_directory): an existing tiling there is replaced, never mixed with the new
+/// one. Returns the index. InvalidArgument on a tile size <= 0; IoError if `dir` exists, is not
+/// empty and is not a tiled map.
 MapTilesInfo write_map_tiles(const std::filesystem::path& dir, const MapFileContent& map,
                              double tile_size_m);
 
@@ -44,8 +54,8 @@ bool is_tile_directory(const std::filesystem::path& path);
 
 class MapTiles {
  public:
-  /// Reads and checks the index; FormatError naming the file and the problem, IoError if a
-  /// tile file it names is missing.
+  /// Reads and checks the index (its checksum, a tile or file listed twice, the cell total);
+  /// FormatError naming the file and the problem, IoError if a tile file it names is missing.
   explicit MapTiles(std::filesystem::path dir);
   const MapTilesInfo& info() const { return info_; }
   const std::filesystem::path& dir() const { return dir_; }
@@ -58,7 +68,9 @@ class MapTiles {
 
  private:
   MapFileContent read_tile(const MapTile& t) const;  ///< read and checked against the index
+  void read_tile_list(const YAML::Node& list, const std::filesystem::path& index);
   std::filesystem::path dir_;
+  int version_ = 0;
   MapTilesInfo info_;
   std::map<std::size_t, MapFileContent> cache_;  ///< the last window's tiles, by index
   std::size_t tiles_read_ = 0;

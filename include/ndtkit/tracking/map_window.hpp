@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The map a localisation runs on: one map file, or the window of a tiled map (map/tiles.hpp)
 // that follows the vehicle. Once the vehicle is `reload_m` from the window's centre the next
-// window is built on a worker thread and swapped in when ready, so a scan waits only if the
-// vehicle outruns it (twice `reload_m`: counted as a stall).
+// window is built on a worker thread; it is swapped in once the vehicle is 1.5 `reload_m` from
+// the centre, so a scan waits only if the worker is still building it then (counted as a
+// stall). The swap point depends on where the vehicle is, not on the worker's timing: a drive
+// gives the same estimates on every run.
 #pragma once
 
 #include <Eigen/Core>

@@ -11,6 +11,11 @@ function(ndtkit_target_options target)
       -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(NDTKIT_BUILD_FUZZ)  # coverage for libFuzzer, and the sanitizers that turn bugs into findings
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
 endfunction()
 
 # ndtkit_module(<name> SOURCES ... DEPS ...): library ndtkit_<name>, alias ndtkit::<name>.

@@ -82,6 +82,7 @@ georef:
   gyro_sigma_deg: 0  # gyro edges between consecutive scans (sigma, deg; 0 = none)
   gnss_min_sigma_m: 0.01  # GNSS prior sigma floor, m
   gnss_vertical_factor: 1.5  # GNSS priors: vertical sigma = this x the fix's sigma
+  start_attitude_sigma_deg: 0.5  # GNSS/INS attitude of the first scan, sigma; held only where the fixes lie on a line, deg
   gnss_huber_sigmas: 3  # GNSS priors: Huber kink, sigmas
   loop_cauchy: 1  # loop edges: Cauchy scale, whitened units
   graph_max_iterations: 100  # pose graph solver iterations
@@ -91,16 +92,16 @@ georef:
   gnss_deskew_max_sigma_mps: 0  # deskew from GNSS only where the velocity's sigma is below this, m/s (0 = never)
 ndtom:
   resolution_m: 0.4  # voxel edge, m (map update: the map's cell size)
-  max_points: 10000  # adaptation cap M of seed 003 Eq. 3, points
+  max_points: 10000  # adaptation cap M of Saarinen et al. (IROS 2013) Eq. 3, points
   clamp_logodds: 250  # occupancy clamping: |log-odds| limit
   p_hit: 0.6  # occupancy probability of an end-point cell, per point
-  beta: 0.45  # seed 003 Eq. 8: evidence for an empty cell without Gaussian, per point
-  eta: 0.3  # seed 003 Eq. 8: scaling of the Gaussian-cell evidence, (0, 0.5]
-  sensor_sigma_m: 0.1  # seed 003 Eq. 7 sensor noise sigma_s, m
+  beta: 0.45  # Saarinen et al. (IROS 2013) Eq. 8: evidence for an empty cell without Gaussian, per point
+  eta: 0.3  # Saarinen et al. (IROS 2013) Eq. 8: scaling of the Gaussian-cell evidence, (0, 0.5]
+  sensor_sigma_m: 0.1  # Saarinen et al. (IROS 2013) Eq. 7 sensor noise sigma_s, m
   max_range_m: 0  # longer rays only clear space up to this, m (0 = no limit)
   end_guard_m: 3  # no free evidence for Gaussians this close before the end point, m (0 = paper)
-  ndt_sensor_model: true  # seed 003 Eq. 4-8 for voxels with a Gaussian (false: beta, as an occupancy grid)
-  cluster_means: true  # seed 003 III-D: one ray per scan-cluster mean
+  ndt_sensor_model: true  # Saarinen et al. (IROS 2013) Eq. 4-8 for voxels with a Gaussian (false: beta, as an occupancy grid)
+  cluster_means: true  # Saarinen et al. (IROS 2013) III-D: one ray per scan-cluster mean
   reset_logodds: 0  # a Gaussian is dropped when its voxel falls to this log-odds
 update:
   prior_logodds: 20  # log-odds an old map voxel starts with
@@ -128,11 +129,16 @@ localization:
   min_correspondence_ratio: 0.3  # judgement: matched terms per source element at least
   min_score_ratio: 0.5  # judgement: a tracked fit scores at least this share of the recent median (0 = off)
   score_window: 10  # judgement: tracked scans in that median
+  min_inlier_share: 0.6  # judgement: share of the scan's points on map surfaces at the result at least (0 = off)
+  first_scan_yaw_step_deg: 45  # until a scan is accepted, a failed scan is tried from its start turned by each multiple of this yaw (0 = off)
+  turned_start_every: 10  # the turned starts on the first scan and every N-th after it until one is accepted
   max_correction_m: 2  # judgement: largest move of the prediction, m
   max_rotation_correction_deg: 6  # judgement: largest turn of the prediction, deg
   init_max_correction_m: 5  # judgement, first scan: largest move of the start, m
   init_max_rotation_correction_deg: 15  # judgement, first scan: largest turn of the start, deg
   gnss_gate_m: 5  # a prediction this far from the GNSS fix is re-seeded from it, m
+  gnss_outlier_fixes: 3  # after an accepted scan a fix that far off is not used, unless this many in a row are
+  gyro_gate_deg: 3  # a gyro rotation this far from the motion model's over a scan is not used, deg
   degenerate_ratio: 0.001  # degenerate flag: translation Hessian eigenvalue ratio below this
   dror_azimuth_resolution_deg: 0.2  # weather filter (DROR): the lidar's horizontal step, deg
   dror_radius_multiplier: 3  # weather filter: search radius = this x range x step

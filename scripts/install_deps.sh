@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Installs every Debian 12 package ndtkit needs to build, test and benchmark.
+# Installs every Debian 12 package ndtkit needs to build, test, benchmark and fuzz.
 set -euo pipefail
 SUDO=""
 [[ $(id -u) -ne 0 ]] && SUDO="sudo"
@@ -10,6 +10,7 @@ PACKAGES=(
   libcli11-dev robin-map-dev libnanoflann-dev zlib1g-dev libpcl-dev libembree-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev libceres-dev liboctomap-dev
   clang-format python3-numpy python3-matplotlib
+  clang-14 libclang-rt-14-dev libfuzzer-14-dev
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

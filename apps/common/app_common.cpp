@@ -141,6 +141,8 @@ nlohmann::json to_json(std::size_t frame, double stamp, const localization::Scan
           {"registration_ms", e.registration_ms},
           {"inlier_share", e.agreement.inlier_share},
           {"nvtl", e.agreement.nvtl},
+          {"gnss_gated", e.gnss_gated},
+          {"gyro_gated", e.gyro_gated},
           {"sigma_xyz_m", {sigma(0), sigma(1), sigma(2)}}};
 }
 
@@ -164,6 +166,8 @@ nlohmann::json drive_report(const localization::DriveResult& r, tracking::MapWin
   j["skipped_scans"] = skipped;
   j["degenerate"] = r.degenerate;
   j["dropped_points"] = r.dropped_points;
+  j["gnss_gated"] = r.gnss_gated;
+  j["gyro_gated"] = r.gyro_gated;
   j["median_ms"] = r.median_ms;
   j["p95_ms"] = r.p95_ms;
   j["first_ms"] = r.first_ms;

@@ -228,6 +228,10 @@ void visit(localization::LocalizerConfig& c, V& v) {
     "judgement, first scan: largest turn of the start, deg");
   v("gnss_gate_m", c.gnss_gate_m,
     "a prediction this far from the GNSS fix is re-seeded from it, m");
+  v("gnss_outlier_fixes", c.gnss_outlier_fixes,
+    "after an accepted scan a fix that far off is not used, unless this many in a row are");
+  v("gyro_gate_deg", c.gyro_gate_deg,
+    "a gyro rotation this far from the motion model's over a scan is not used, deg");
   v("degenerate_ratio", c.degenerate_ratio,
     "degenerate flag: translation Hessian eigenvalue ratio below this");
   v("dror_azimuth_resolution_deg", c.dror.azimuth_resolution_deg,

@@ -327,6 +327,9 @@ void check_ply_counts(const fs::path& path) {
       return;
     }
   }
+  // Without it PCL's parser still walks the elements it was told of (a 94-byte file with
+  // 4294967285 vertices of no property took 20 s).
+  fail("no end_header line");
 }
 
 /// An ASCII PLY cut short (check_ascii_end; its elements may be of several kinds, so only the

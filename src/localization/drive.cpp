@@ -89,6 +89,8 @@ DriveResult DriveLocalizer::run(const OnScan& on_scan, const OnSkip& on_skip) {
     r.ok += est.ok;
     r.recovered += est.recovered;
     r.degenerate += est.degenerate;
+    r.gnss_gated += est.gnss_gated;
+    r.gyro_gated += est.gyro_gated;
     r.scans.push_back(est);
     if (on_scan) on_scan(k, r.scans.back());
   }

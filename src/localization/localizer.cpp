@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <string_view>
 #include <vector>
 
 #include "ndtkit/core/error.hpp"
@@ -41,6 +43,8 @@ void LocalizerConfig::validate() const {
     throw ConfigError("localization.first_scan_yaw_step_deg: must be in [0, 180]");
   }
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
+  if (gnss_outlier_fixes < 1) throw ConfigError("localization.gnss_outlier_fixes: must be >= 1");
+  if (!(gyro_gate_deg > 0.0)) throw ConfigError("localization.gyro_gate_deg: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
   try {  // also when the filter is off: a configuration file may switch it on later
     dror.validate();
@@ -81,7 +85,9 @@ void Localizer::reset(const Eigen::Isometry3d& T_map_lidar, double stamp,
   T_ = motion_per_scan ? T_map_lidar * motion_per_scan->inverse() : T_map_lidar;
   stamp_ = motion_per_scan ? stamp - period : stamp;
   steps_ = 0;  // T_ is not an estimate yet: the velocity is only updated between estimates
-  positioned_ = false;
+  positioned_ = last_ok_ = false;
+  gnss_disagreements_ = 0;
+  last_fingerprint_ = 0;
 }
 
 void Localizer::set_map(std::shared_ptr<const registration::NdtTarget> map) {
@@ -213,6 +219,10 @@ const char* to_string(Rejection r) {
       return "rotation_correction";
     case Rejection::map_agreement:
       return "map_agreement";
+    case Rejection::stamp:
+      return "stamp";
+    case Rejection::stale:
+      return "stale";
   }
   return "none";
 }
@@ -243,7 +253,9 @@ Judgement judge_fit(const RegistrationResult& r, const Eigen::Isometry3d& from,
       Eigen::SelfAdjointEigenSolver<registration::Matrix6d>(r.H, Eigen::EigenvaluesOnly)
           .eigenvalues()
           .minCoeff();
-  if (!(lowest > 0.0)) return {Rejection::not_a_minimum, "Hessian not positive definite"};
+  if (!(lowest > 0.0) || !r.T_target_source.matrix().allFinite()) {
+    return {Rejection::not_a_minimum, "Hessian not positive definite"};
+  }
   if (b.score_reference > 0.0 && r.score < b.min_score_ratio * b.score_reference) {
     return {Rejection::score, fmt::format("score {:.0f}, {:.2f} of the recent median", r.score,
                                           r.score / b.score_reference)};
@@ -281,6 +293,42 @@ Localizer::Prediction Localizer::predict(double stamp, const std::optional<GnssO
     p.T_map_lidar.translation() = gnss->position;  // far off: re-seed from GNSS, keep the heading
   }
   return p;
+}
+
+namespace {
+
+/// A hash of a scan's coordinates: equal for a sweep delivered twice.
+std::size_t fingerprint_of(const PointCloud& scan) {
+  const std::string_view bytes(reinterpret_cast<const char*>(scan.xyz.data()),
+                               scan.xyz.size() * sizeof(scan.xyz[0]));
+  return std::hash<std::string_view>{}(bytes) ^ scan.xyz.size();
+}
+
+}  // namespace
+
+void Localizer::gate(double stamp, std::optional<GnssObservation>& gnss,
+                     std::optional<GyroMotion>& gyro, ScanEstimate& est) {
+  if (!motion_.known()) return;  // nothing to check them against yet
+  const Eigen::Isometry3d motion = motion_.over(stamp - stamp_);
+  // Both of the gyro's rotations: over the interval (the prediction) and over the sweep (the
+  // deskew); either one off, and neither is used.
+  const auto off = [&](const Eigen::Matrix3d& predicted, const Eigen::Matrix3d& measured) {
+    return lie::deg(lie::rotation_angle(predicted.transpose() * measured)) > cfg_.gyro_gate_deg;
+  };
+  if (gyro && (off(motion.linear(), gyro->R_prev_curr) ||
+               off(motion_.over(cfg_.sweep_period_s).linear(), gyro->R_sweep))) {
+    gyro.reset();
+    est.gyro_gated = true;
+  }
+  if (!gnss) return;
+  // Only an accepted last scan makes the prediction evidence against a fix; lost, the fix leads.
+  const bool disagrees = ((T_ * motion).translation() - gnss->position).norm() > cfg_.gnss_gate_m;
+  if (last_ok_ && disagrees && ++gnss_disagreements_ < cfg_.gnss_outlier_fixes) {
+    gnss.reset();
+    est.gnss_gated = true;
+    return;
+  }
+  gnss_disagreements_ = 0;
 }
 
 Judgement Localizer::judge(const RegistrationResult& r, const Eigen::Isometry3d& from, bool tracked,
@@ -330,7 +378,23 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   const auto t_start = std::chrono::steady_clock::now();
   ScanEstimate est;
   est.stamp = stamp;
-  const Prediction p = predict(stamp, gnss, gyro);
+  const std::size_t fingerprint = fingerprint_of(raw);
+  if (steps_ > 0 && (!(stamp > stamp_) || fingerprint == last_fingerprint_)) {
+    // Out of order, or the last sweep again: nothing to register, the state stays.
+    est.rejection = stamp > stamp_ ? Rejection::stale : Rejection::stamp;
+    est.rejected =
+        est.rejection == Rejection::stale
+            ? std::string("the same points as the last scan")
+            : fmt::format("stamp {:.6f} s is not after the last scan's {:.6f} s", stamp, stamp_);
+    est.status = "failed: " + est.rejected;
+    est.T_map_lidar = predict(std::max(stamp, stamp_), std::nullopt, std::nullopt).T_map_lidar;
+    return est;
+  }
+  last_fingerprint_ = fingerprint;
+  std::optional<GnssObservation> fix = gnss;
+  std::optional<GyroMotion> turn = gyro;
+  gate(stamp, fix, turn, est);
+  const Prediction p = predict(stamp, fix, turn);
   PointCloud work;
   const PointCloud& scan =
       tracking::preprocess_scan(raw, preprocess_, p.sweep, settings_.num_threads, work);
@@ -346,7 +410,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
     // Recovery: from the GNSS fix when there is one, with the widest search; until a scan is
     // accepted also from the start turned by each yaw step (a heading that may be anything).
     Eigen::Isometry3d seed = p.T_map_lidar;
-    if (gnss) seed.translation() = gnss->position;
+    if (fix) seed.translation() = fix->position;
     RegistrationResult r2 = align(scan, seed, true);
     est.registration_ms += r2.time_ms;
     MapAgreement a2;
@@ -385,6 +449,7 @@ ScanEstimate Localizer::step(const PointCloud& raw, double stamp,
   }
   est.agreement = agreement;  // at the accepted fit, or the last one tried
   positioned_ = positioned_ || est.ok;
+  last_ok_ = est.ok;
   T_ = est.T_map_lidar;
   stamp_ = stamp;
   ++steps_;

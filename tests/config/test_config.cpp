@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "ndtkit/config/config.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/threads.hpp"
@@ -88,4 +90,8 @@ TEST(Config, ErrorsNameTheKey) {
 TEST(Config, ShippedDefaultFileMatchesTheDefaults) {
   const config::Config c = config::load_config(NDTKIT_SOURCE_DIR "/config/default.yaml");
   EXPECT_EQ(config::dump_config(c), config::dump_config(config::Config{}));
+  // Word for word, comments included: the shipped file is what `ndtkit config dump` prints.
+  std::ifstream in(NDTKIT_SOURCE_DIR "/config/default.yaml");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}),
+            config::dump_config(config::Config{}));
 }

@@ -297,6 +297,10 @@ TEST(CloudFile, WhatFuzzingFoundIsRefusedOrReadCorrectly) {
                                   "float z\nend_header\n0123456789abcdef";
   EXPECT_NE(error_of([&] { read_ply(d / "oom.ply"); }).find("the data holds 16 B"),
             std::string::npos);
+  std::ofstream(d / "slow.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex "
+                                   "4294967285\npropernd_header\n0123456789abcdef";
+  EXPECT_NE(error_of([&] { read_ply(d / "slow.ply"); }).find("no end_header line"),
+            std::string::npos);
   std::ofstream(d / "ids.pcd") << "VERSION 0.7\nFIELDS x y z label ring\nSIZE 4 4 4 4 4\n"
                                   "TYPE F F F I F\nCOUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\n"
                                   "DATA ascii\n1 2 3 -1 1e6\n1 2 3 40 7\n1e39 0 0 1 1\n";

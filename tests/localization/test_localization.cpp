@@ -184,6 +184,55 @@ TEST(Localizer, FlagsJunkAndCorrectsATurnedStart) {
   EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 0.5);
 }
 
+// Side streams that cannot poison a drive: a GNSS fix 60 m off and a gyro turning 30 deg in a
+// scan are set aside while tracking (the scan is positioned as if they were absent); fixes that
+// go on disagreeing are believed from the gnss_outlier_fixes-th on. A scan stamped before the last
+// and a sweep delivered twice are not registered and leave the state as it was.
+TEST(Localizer, GatesOutlyingSamplesAndRefusesStaleScans) {
+  const TwoDrives d(small_highway(), "gating");
+  const io::KittiSequence& jun = d.jun;
+  localization::Localizer loc(d.target, {}, {}, {}, {});
+  track_first_two(loc, jun);
+  const auto error_m = [&](const localization::ScanEstimate& e, std::size_t k) {
+    return (jun.T_lidar0_lidar(k).inverse() * e.T_map_lidar).translation().norm();
+  };
+  localization::GnssObservation far;
+  far.position = jun.T_lidar0_lidar(2).translation() + Eigen::Vector3d(60.0, 0.0, 0.0);
+  localization::GyroMotion spin;
+  spin.R_prev_curr = Eigen::AngleAxisd(lie::rad(30.0), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  spin.R_sweep = spin.R_prev_curr;
+  const localization::ScanEstimate e2 = loc.step(jun.scan(2), jun.stamp(2), far, spin);
+  EXPECT_TRUE(e2.ok) << e2.status;
+  EXPECT_TRUE(e2.gnss_gated);
+  EXPECT_TRUE(e2.gyro_gated);
+  EXPECT_LT(error_m(e2, 2), 0.05);
+  // A clean gyro (the motion model's own rotation) passes the gate.
+  localization::GyroMotion still;
+  const localization::ScanEstimate e3 = loc.step(jun.scan(3), jun.stamp(3), std::nullopt, still);
+  EXPECT_FALSE(e3.gyro_gated);
+  // Stale and reordered scans.
+  const localization::ScanEstimate again = loc.step(jun.scan(3), jun.stamp(4));
+  EXPECT_FALSE(again.ok);
+  EXPECT_EQ(again.rejection, localization::Rejection::stale) << again.status;
+  const localization::ScanEstimate back = loc.step(jun.scan(2), jun.stamp(2));
+  EXPECT_EQ(back.rejection, localization::Rejection::stamp) << back.status;
+  localization::GnssObservation right;  // an agreeing fix: the count of disagreeing ones restarts
+  right.position = jun.T_lidar0_lidar(4).translation();
+  const localization::ScanEstimate e4 = loc.step(jun.scan(4), jun.stamp(4), right);
+  EXPECT_FALSE(e4.gnss_gated);
+  ASSERT_TRUE(e4.ok) << e4.status;
+  EXPECT_LT(error_m(e4, 4), 0.05);
+  // Fixes that keep disagreeing by 8 m: the third is believed, and the scan is registered from it.
+  const int n = localization::LocalizerConfig{}.gnss_outlier_fixes;
+  for (int i = 0; i < n; ++i) {
+    const std::size_t k = 5 + static_cast<std::size_t>(i);
+    localization::GnssObservation off;
+    off.position = jun.T_lidar0_lidar(k).translation() + Eigen::Vector3d(0.0, 8.0, 0.0);
+    const localization::ScanEstimate e = loc.step(jun.scan(k), jun.stamp(k), off);
+    EXPECT_EQ(e.gnss_gated, i + 1 < n) << k;
+  }
+}
+
 // Drive 1 (snow) builds the map with its true poses; drive 2 (rain, wet road, other lane, scene
 // changed) is positioned scan after scan from a perturbed start.
 TEST(Localizer, PositionsTheSecondDriveOnTheFirstDrivesMap) {

@@ -44,6 +44,8 @@ struct DriveResult {
   std::vector<ScanEstimate> scans;
   std::vector<SkippedScan> skipped;
   std::size_t ok = 0, recovered = 0, degenerate = 0;
+  /// Scans whose GNSS fix or gyro motion the innovation gating set aside (LocalizerConfig).
+  std::size_t gnss_gated = 0, gyro_gated = 0;
   /// Points the reader dropped (non-finite, or beyond io::kMaxReturnRange_m), over all scans.
   std::size_t dropped_points = 0;
   /// Step times: median and p95 of all scans, the first scan's (it corrects the initial pose),

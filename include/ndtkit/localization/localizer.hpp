@@ -51,7 +51,16 @@ struct LocalizerConfig {
   /// The first scan after reset() corrects the initial pose: its bounds (m, deg).
   double init_max_correction_m = 5.0;
   double init_max_rotation_correction_deg = 15.0;
-  double gnss_gate_m = 5.0;        ///< a prediction this far from a GNSS fix is re-seeded
+  double gnss_gate_m = 5.0;  ///< a prediction this far from a GNSS fix is re-seeded (see below)
+  /// Innovation gating of GNSS: right after an accepted scan, a fix farther than gnss_gate_m
+  /// from the prediction is an outlier and is not used (ScanEstimate::gnss_gated), unless this
+  /// many fixes in a row disagree so; that one is believed and the prediction re-seeded from it.
+  int gnss_outlier_fixes = 3;
+  /// Innovation gating of the gyro: its rotation over a scan interval differing from the
+  /// constant-velocity one by more than this is an outlier, and the constant-velocity motion is
+  /// used (ScanEstimate::gyro_gated), deg. Clean drives turn their rate by well under 1 deg per
+  /// 0.1 s scan.
+  double gyro_gate_deg = 3.0;
   double degenerate_ratio = 1e-3;  ///< translation Hessian eigenvalue ratio: degenerate
   double sweep_period_s = 0.1;     ///< lidar revolution time (for deskewing)
   /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = no smoothing).
@@ -79,6 +88,8 @@ enum class Rejection : std::uint8_t {
   correction,            ///< moved the start further than the translation bound
   rotation_correction,   ///< turned the start further than the rotation bound
   map_agreement,         ///< too few of the scan's points on map surfaces at the result
+  stamp,                 ///< the scan is not later than the last one: not registered
+  stale,                 ///< the same points as the last scan (a repeated sweep): not registered
 };
 const char* to_string(Rejection r);  ///< "none", "no_correspondences", ...
 
@@ -113,6 +124,8 @@ struct ScanEstimate {
   registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
   /// The preprocessed scan's agreement with the map at T_map_lidar (integrity.hpp).
   MapAgreement agreement;
+  bool gnss_gated = false;  ///< the GNSS fix disagreed with the prediction and was not used
+  bool gyro_gated = false;  ///< the gyro disagreed with the motion model and was not used
 };
 
 /// The gyro's rotations for a scan (io/side_files.hpp): they replace the constant-velocity
@@ -155,6 +168,9 @@ class Localizer {
   void set_map(std::shared_ptr<const registration::NdtTarget> map);
 
   /// Positions one scan taken at `stamp` (sweep start; per-point `time` if the scan has it).
+  /// A scan not later than the last one (a stale or reordered sweep) is not registered: it is
+  /// failed with Rejection::stamp and the state is left as it was; so is a scan holding exactly
+  /// the last scan's points (Rejection::stale).
   ScanEstimate step(const PointCloud& scan, double stamp,
                     const std::optional<GnssObservation>& gnss = std::nullopt,
                     const std::optional<GyroMotion>& gyro = std::nullopt);
@@ -167,6 +183,10 @@ class Localizer {
   };
   Prediction predict(double stamp, const std::optional<GnssObservation>& gnss,
                      const std::optional<GyroMotion>& gyro) const;
+  /// Innovation gating: drops a GNSS fix or a gyro motion that disagrees with the motion model
+  /// (LocalizerConfig::gnss_outlier_fixes, gyro_gate_deg), saying so in `est`.
+  void gate(double stamp, std::optional<GnssObservation>& gnss, std::optional<GyroMotion>& gyro,
+            ScanEstimate& est);
   /// judge_fit with this scan's bounds; `tracked`: a fit from the prediction (its score is
   /// compared with the recent ones).
   /// `scan` (preprocessed) is placed at the result for the map agreement, which comes back in
@@ -198,9 +218,12 @@ class Localizer {
   Eigen::Isometry3d T_ = Eigen::Isometry3d::Identity();
   tracking::MotionModel motion_;  ///< T_prev^-1 T_cur per scan interval
   double stamp_ = 0.0;
-  int steps_ = 0;              ///< scans positioned since reset()
-  bool positioned_ = false;    ///< a scan was accepted since reset()
-  std::deque<double> scores_;  ///< scores of the last score_window accepted tracking fits
+  int steps_ = 0;                     ///< scans positioned since reset()
+  bool positioned_ = false;           ///< a scan was accepted since reset()
+  bool last_ok_ = false;              ///< the last scan was accepted
+  int gnss_disagreements_ = 0;        ///< gated fixes in a row
+  std::size_t last_fingerprint_ = 0;  ///< of the last scan's points (stale sweeps)
+  std::deque<double> scores_;         ///< scores of the last score_window accepted tracking fits
 };
 
 }  // namespace ndtkit::localization

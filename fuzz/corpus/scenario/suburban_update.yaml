@@ -1,0 +1,42 @@
+# The suburban block of suburban.yaml (same seed, same first two drives: the worlds are identical)
+# plus a third drive "july" through June's changed scene with new traffic: the map of February is
+# updated with June's drive and both maps are then tested by positioning July's
+# (`ndtkit experiment update`).
+name: suburban
+seed: 1
+route: {type: block, a_m: 150, b_m: 100, radius_m: 12}
+road: {lanes_per_direction: 1, lane_width_m: 3.5, shoulder_m: 0.5, parking_m: 2.5, sidewalk_m: 3}
+objects:
+  buildings: 6
+  poles: 3
+  sign_posts: 2
+  trees: 4
+  bushes: 3
+  parked_cars: 5
+  moving_cars: 6
+  pedestrians: 12
+  guard_rails: false
+  noise_barrier_fraction: 0
+  fence_fraction: 0.3
+stretches: {open: [], tunnel: []}
+lidar: {model: vls128, rate_hz: 10, max_range_m: 120, range_noise_m: 0.02}
+gnss: {ppk_rate_hz: 10, ppk_sigma_m: 0.02, online_rate_hz: 5, online_sigma_m: 0.5}
+drives:
+  - name: february
+    duration_s: 62
+    speed_mps: 10
+    lateral_offset_m: -1.75
+    weather: {snow: 0.5}
+  - name: june
+    duration_s: 52
+    speed_mps: 10.5
+    lateral_offset_m: -1.5
+    start_s_m: 10
+    weather: {fog: 0.3}
+    changes: {parked_cars_moved: true, vegetation_scale: 1.3, structures_added: 2, structures_removed: 2}
+  - name: july
+    duration_s: 50
+    speed_mps: 11
+    lateral_offset_m: -1.6
+    start_s_m: 40
+    changes: {scene_of: 1, actor_seed: 7}

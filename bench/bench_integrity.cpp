@@ -9,8 +9,8 @@
 //   - stale: scans 50-52 are scan 49 again (a driver that repeats its last sweep);
 //   - swapped: scans 60 and 61 arrive in each other's place, with their stamps;
 //   - gnss outlier: the fixes at scans 40 and 70 moved by 150 m and 40 m;
-//   - gyro, and gyro outlier: the clean run with the drive's gyro, and with one gyro sample of
-//     20 rad/s in the interval before scan 45.
+//   - gyro, gyro outlier and gyro burst: the clean run with the drive's gyro, and with one gyro
+//     sample, or five in a row, of 20 rad/s in the interval before scan 45.
 // Per condition: scans, usable, usable while more than 1 m off, flagged (not usable) while
 // within 0.3 m, and how often the reported 3 sigma (each axis) covers the true error of a usable
 // scan; the map-agreement figures (localization/integrity.hpp) of the usable scans.
@@ -48,7 +48,7 @@ struct Drive {
   std::vector<io::ImuSample> imu;
 };
 
-enum class Fault { none, junk, stale, swapped, gnss_outlier, gyro, gyro_outlier };
+enum class Fault { none, junk, stale, swapped, gnss_outlier, gyro, gyro_outlier, gyro_burst };
 
 struct Condition {
   std::string name;
@@ -79,14 +79,16 @@ PointCloud junk_scan(std::uint32_t seed) {
 /// The drive's gyro, with one absurd sample before scan 45 for Fault::gyro_outlier.
 std::vector<io::ImuSample> gyro_of(const Drive& d, Fault f) {
   std::vector<io::ImuSample> imu = d.imu;
-  if (f == Fault::gyro_outlier && d.stamps.size() > 45) {
-    for (io::ImuSample& s : imu) {
-      if (s.t > d.stamps[44] && s.t < d.stamps[45]) {
-        s.gyro.z() = 20.0;
-        break;
-      }
+  // One sample of 20 rad/s, or five in a row (0.05 s): a spike, and a burst of junk.
+  const int bad = f == Fault::gyro_outlier ? 1 : f == Fault::gyro_burst ? 5 : 0;
+  int done = 0;
+  for (io::ImuSample& s : imu) {
+    if (done < bad && d.stamps.size() > 45 && s.t > d.stamps[44] && s.t < d.stamps[45]) {
+      s.gyro.z() = 20.0;
+      ++done;
     }
   }
+  io::despike_gyro(imu, localization::LocalizerConfig{}.gyro_spike_radps);  // as DriveLocalizer
   return imu;
 }
 
@@ -107,7 +109,8 @@ void run(const registration::NdtTarget& map, const Drive& d, const Condition& c,
   localization::Localizer loc(map, lc, rs, {}, {});
   loc.reset(d.truth[0] * c.perturb, d.stamps[0], d.truth[0].inverse() * d.truth[1],
             d.stamps[1] - d.stamps[0]);
-  const bool gyro = c.fault == Fault::gyro || c.fault == Fault::gyro_outlier;
+  const bool gyro =
+      c.fault == Fault::gyro || c.fault == Fault::gyro_outlier || c.fault == Fault::gyro_burst;
   const std::vector<io::ImuSample> imu = gyro ? gyro_of(d, c.fault) : std::vector<io::ImuSample>{};
   for (std::size_t k = 0; k < d.scans.size(); ++k) {
     const std::size_t i = delivered(k, c.fault, d.scans.size());
@@ -153,7 +156,8 @@ std::vector<Condition> conditions() {
                              {"swapped", I, true, Fault::swapped},
                              {"gnss outlier", I, true, Fault::gnss_outlier},
                              {"gyro", I, true, Fault::gyro},
-                             {"gyro outlier", I, true, Fault::gyro_outlier}};
+                             {"gyro outlier", I, true, Fault::gyro_outlier},
+                             {"gyro burst", I, true, Fault::gyro_burst}};
   for (const bool gnss : {false, true}) {
     for (const double m : {1.0, 2.0, 5.0, 10.0}) {
       for (const double deg : {0.0, 10.0, 40.0, 90.0}) {

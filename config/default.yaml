@@ -138,7 +138,8 @@ localization:
   init_max_rotation_correction_deg: 15  # judgement, first scan: largest turn of the start, deg
   gnss_gate_m: 5  # a prediction this far from the GNSS fix is re-seeded from it, m
   gnss_outlier_fixes: 3  # after an accepted scan a fix that far off is not used, unless this many in a row are
-  gyro_gate_deg: 3  # a gyro rotation this far from the motion model's over a scan is not used, deg
+  gyro_spike_radps: 1  # a gyro sample this far from its neighbours' median is replaced by it, rad/s
+  gyro_gate_deg: 15  # a gyro rotation this far from the motion model's over a scan is not used, deg
   degenerate_ratio: 0.001  # degenerate flag: translation Hessian eigenvalue ratio below this
   dror_azimuth_resolution_deg: 0.2  # weather filter (DROR): the lidar's horizontal step, deg
   dror_radius_multiplier: 3  # weather filter: search radius = this x range x step

@@ -17,9 +17,7 @@ nlohmann::json position_drive(const config::Config& config, const PositioningRun
   cfg.source.cell_size_m = run.source_cell_m;
   cfg.validate();
   const registration::Method method = registration::Method::d2d;
-  const tracking::MapWindowConfig wc = tracking::MapWindowConfig{};
-  tracking::MapWindow window(run.map,
-                             app::map_window_config(cfg, method, wc.radius_m, wc.reload_m));
+  tracking::MapWindow window(run.map, app::map_window_config(cfg, method));
   const std::shared_ptr<const io::ScanSource> drive = app::open_sequence(run.drive, run.poses);
   localization::DriveConfig dc = app::drive_config(cfg, method);
   dc.start.perturb = run.perturb;

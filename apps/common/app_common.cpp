@@ -98,10 +98,7 @@ localization::DriveConfig drive_config(const config::Config& cfg, registration::
 }
 
 tracking::MapWindowConfig map_window_config(const config::Config& cfg, registration::Method method,
-                                            double radius_m, double reload_m) {
-  tracking::MapWindowConfig c;
-  c.radius_m = radius_m;
-  c.reload_m = reload_m;
+                                            tracking::MapWindowConfig c) {
   c.warm = method == registration::Method::p2d ? cfg.registration.neighbourhood
                                                : cfg.registration.d2d_neighbourhood;
   return c;
@@ -168,6 +165,7 @@ nlohmann::json drive_report(const localization::DriveResult& r, tracking::MapWin
   j["dropped_points"] = r.dropped_points;
   j["gnss_gated"] = r.gnss_gated;
   j["gyro_gated"] = r.gyro_gated;
+  j["gyro_spikes"] = r.gyro_spikes;
   j["median_ms"] = r.median_ms;
   j["p95_ms"] = r.p95_ms;
   j["first_ms"] = r.first_ms;

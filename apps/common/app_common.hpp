@@ -58,9 +58,9 @@ Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option)
 /// The positioning settings of a configuration (its localization:, registration:, source: and
 /// map: sections) for `method`; the start stays the default (the reference poses).
 localization::DriveConfig drive_config(const config::Config& cfg, registration::Method method);
-/// A map window whose targets are warmed for `method`'s neighbourhood.
+/// `window` with its targets warmed for `method`'s neighbourhood.
 tracking::MapWindowConfig map_window_config(const config::Config& cfg, registration::Method method,
-                                            double radius_m, double reload_m);
+                                            tracking::MapWindowConfig window = {});
 
 /// `ndtkit localize`'s report: `header` (what was run), the run's figures, the window's and every
 /// scan's. Without "per_scan" it is the command's summary.

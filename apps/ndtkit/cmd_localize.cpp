@@ -65,8 +65,9 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
   cfg.validate();
   const registration::Method method = registration::method_from_string(o.method);
-  tracking::MapWindow window(o.map,
-                             map_window_config(cfg, method, o.tile_radius_m, o.tile_reload_m));
+  tracking::MapWindow window(
+      o.map,
+      map_window_config(cfg, method, {.radius_m = o.tile_radius_m, .reload_m = o.tile_reload_m}));
   const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
   const auto frames = io::parse_frame_range(o.frames, drive->size());
   localization::DriveLocalizer run(*drive, frames, sequence_gnss(*drive, o.gnss, o.gnss_named),

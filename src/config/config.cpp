@@ -230,6 +230,8 @@ void visit(localization::LocalizerConfig& c, V& v) {
     "a prediction this far from the GNSS fix is re-seeded from it, m");
   v("gnss_outlier_fixes", c.gnss_outlier_fixes,
     "after an accepted scan a fix that far off is not used, unless this many in a row are");
+  v("gyro_spike_radps", c.gyro_spike_radps,
+    "a gyro sample this far from its neighbours' median is replaced by it, rad/s");
   v("gyro_gate_deg", c.gyro_gate_deg,
     "a gyro rotation this far from the motion model's over a scan is not used, deg");
   v("degenerate_ratio", c.degenerate_ratio,

@@ -140,6 +140,26 @@ Eigen::Matrix3d integrate_gyro(const std::vector<ImuSample>& imu, double t0, dou
   return R;
 }
 
+std::size_t despike_gyro(std::vector<ImuSample>& imu, double max_jump_radps) {
+  std::size_t replaced = 0;
+  Eigen::Vector3d before = imu.empty() ? Eigen::Vector3d::Zero() : imu.front().gyro;
+  for (std::size_t i = 1; i + 1 < imu.size(); ++i) {
+    const Eigen::Vector3d w = imu[i].gyro;  // the neighbours as read, not as replaced
+    const Eigen::Vector3d& after = imu[i + 1].gyro;
+    Eigen::Vector3d median;
+    for (int k = 0; k < 3; ++k) {
+      median[k] =
+          std::max(std::min(before[k], w[k]), std::min(std::max(before[k], w[k]), after[k]));
+    }
+    if ((w - median).cwiseAbs().maxCoeff() > max_jump_radps) {
+      imu[i].gyro = median;
+      ++replaced;
+    }
+    before = w;
+  }
+  return replaced;
+}
+
 GyroMotion gyro_motion(const std::vector<ImuSample>& imu, double prev_stamp, double stamp,
                        double sweep_period_s) {
   return {integrate_gyro(imu, prev_stamp, stamp),

@@ -28,7 +28,10 @@ DriveLocalizer::DriveLocalizer(const io::ScanSource& drive, std::vector<std::siz
                                            config_.registration.class_match);
   config_.source.split_by_class = matching_.split_source_by_class || config_.source.split_by_class;
   config_.registration.class_match = matching_.match;
-  if (config_.gyro) gyro_ = drive.imu();
+  if (config_.gyro) {
+    gyro_ = drive.imu();
+    gyro_spikes_ = io::despike_gyro(gyro_, config_.localizer.gyro_spike_radps);
+  }
 }
 
 namespace {
@@ -56,6 +59,7 @@ DriveResult DriveLocalizer::run(const OnScan& on_scan, const OnSkip& on_skip) {
   loc.reset(start_.T_map_lidar, start_.stamp, start_.motion_per_scan, start_.scan_period_s);
   DriveResult r;
   r.trajectory.frame = window_->frame();
+  r.gyro_spikes = gyro_spikes_;
   double prev_t = 0.0;
   for (std::size_t k = 0; k < frames_.size(); ++k) {
     const std::size_t f = frames_[k];

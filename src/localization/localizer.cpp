@@ -45,6 +45,7 @@ void LocalizerConfig::validate() const {
   if (!(gnss_gate_m > 0.0)) throw ConfigError("localization.gnss_gate_m: must be > 0");
   if (gnss_outlier_fixes < 1) throw ConfigError("localization.gnss_outlier_fixes: must be >= 1");
   if (!(gyro_gate_deg > 0.0)) throw ConfigError("localization.gyro_gate_deg: must be > 0");
+  if (!(gyro_spike_radps > 0.0)) throw ConfigError("localization.gyro_spike_radps: must be > 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
   try {  // also when the filter is off: a configuration file may switch it on later
     dror.validate();

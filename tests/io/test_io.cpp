@@ -521,6 +521,26 @@ TEST(SideFiles, GnssRowsAreCheckedAndNamed) {
 }
 
 // IMU rows: exactly seven finite numbers, rates and forces a vehicle's IMU can measure.
+// A single gyro spike is replaced by its neighbours' median; a clean stream, a step of the rate
+// and a smooth turn pass bit for bit.
+TEST(SideFiles, GyroSpikesAreReplacedAndNothingElse) {
+  std::vector<ImuSample> imu(200);
+  for (std::size_t i = 0; i < imu.size(); ++i) {
+    imu[i].t = 0.01 * i;
+    imu[i].gyro = Eigen::Vector3d(0.002 * std::sin(0.3 * i), -0.001, 0.5 * std::sin(0.02 * i));
+    if (i >= 120) imu[i].gyro.z() += 0.8;  // a step: the rate changes and stays
+  }
+  const std::vector<ImuSample> clean = imu;
+  EXPECT_EQ(despike_gyro(imu, 1.0), 0u);
+  for (std::size_t i = 0; i < imu.size(); ++i) EXPECT_EQ(imu[i].gyro, clean[i].gyro) << i;
+  imu[50].gyro.z() = 20.0;
+  imu[90].gyro.x() = -7.0;
+  EXPECT_EQ(despike_gyro(imu, 1.0), 2u);
+  EXPECT_NEAR(imu[50].gyro.z(), clean[50].gyro.z(), 0.02);
+  EXPECT_NEAR(imu[90].gyro.x(), clean[90].gyro.x(), 0.01);
+  EXPECT_EQ(imu[51].gyro, clean[51].gyro);
+}
+
 TEST(SideFiles, ImuRowsAreCheckedAndNamed) {
   const ndtkit::test::TempDir d("side_imu");
   std::ofstream(d / "ok.txt") << "0 0 0 9.81 0 0 0.1\n0.01 0.1 0 9.8 0 0 0.12\n";

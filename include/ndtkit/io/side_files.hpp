@@ -55,6 +55,12 @@ std::optional<GnssFix> nearest_fix(const std::vector<GnssFix>& fixes, double t, 
 std::optional<GnssFix> interpolate_fix(const std::vector<GnssFix>& fixes, double t,
                                        double max_gap_s);
 
+/// Innovation gating of single gyro samples: a sample whose rate differs on some axis by more
+/// than `max_jump_radps` from the median of itself and its two neighbours (a spike: no vehicle
+/// turns its rate so in one sample and back) is replaced by that median. Steps and smooth turns
+/// pass unchanged, and so does every sample of a clean stream. Returns the samples replaced.
+std::size_t despike_gyro(std::vector<ImuSample>& imu, double max_jump_radps);
+
 /// Rotation from t0 to t1 in the body frame, integrating the gyro as piecewise-constant rates.
 Eigen::Matrix3d integrate_gyro(const std::vector<ImuSample>& imu, double t0, double t1);
 

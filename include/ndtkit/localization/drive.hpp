@@ -46,6 +46,7 @@ struct DriveResult {
   std::size_t ok = 0, recovered = 0, degenerate = 0;
   /// Scans whose GNSS fix or gyro motion the innovation gating set aside (LocalizerConfig).
   std::size_t gnss_gated = 0, gyro_gated = 0;
+  std::size_t gyro_spikes = 0;  ///< gyro samples replaced as spikes (io::despike_gyro)
   /// Points the reader dropped (non-finite, or beyond io::kMaxReturnRange_m), over all scans.
   std::size_t dropped_points = 0;
   /// Step times: median and p95 of all scans, the first scan's (it corrects the initial pose),
@@ -83,6 +84,7 @@ class DriveLocalizer {
   ClassMatching matching_;
   std::shared_ptr<const registration::NdtTarget> initial_;
   std::vector<io::ImuSample> gyro_;
+  std::size_t gyro_spikes_ = 0;
 };
 
 }  // namespace ndtkit::localization

@@ -56,11 +56,14 @@ struct LocalizerConfig {
   /// from the prediction is an outlier and is not used (ScanEstimate::gnss_gated), unless this
   /// many fixes in a row disagree so; that one is believed and the prediction re-seeded from it.
   int gnss_outlier_fixes = 3;
-  /// Innovation gating of the gyro: its rotation over a scan interval differing from the
-  /// constant-velocity one by more than this is an outlier, and the constant-velocity motion is
-  /// used (ScanEstimate::gyro_gated), deg. Clean drives turn their rate by well under 1 deg per
-  /// 0.1 s scan.
-  double gyro_gate_deg = 3.0;
+  /// Innovation gating of the gyro: single samples jumping by more than gyro_spike_radps from
+  /// their neighbours' median are replaced by it (io::despike_gyro, DriveLocalizer); a rotation
+  /// over a scan interval or sweep that still differs from the constant-velocity one by more
+  /// than gyro_gate_deg is an outlier, and the constant-velocity motion is used
+  /// (ScanEstimate::gyro_gated). The constant-velocity model lags at the start of a turn by a
+  /// few degrees per 0.1 s scan, so the gate is for gross errors (150 deg/s).
+  double gyro_spike_radps = 1.0;
+  double gyro_gate_deg = 15.0;
   double degenerate_ratio = 1e-3;  ///< translation Hessian eigenvalue ratio: degenerate
   double sweep_period_s = 0.1;     ///< lidar revolution time (for deskewing)
   /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = no smoothing).

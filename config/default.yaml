@@ -140,6 +140,7 @@ localization:
   gnss_outlier_fixes: 3  # after an accepted scan a fix that far off is not used, unless this many in a row are
   gyro_spike_radps: 1  # a gyro sample this far from its neighbours' median is replaced by it, rad/s
   gyro_gate_deg: 15  # a gyro rotation this far from the motion model's over a scan is not used, deg
+  position_sigma_floor_m: 0.02  # added in quadrature to each axis of the reported position sigma, m
   degenerate_ratio: 0.001  # degenerate flag: translation Hessian eigenvalue ratio below this
   dror_azimuth_resolution_deg: 0.2  # weather filter (DROR): the lidar's horizontal step, deg
   dror_radius_multiplier: 3  # weather filter: search radius = this x range x step

@@ -234,6 +234,8 @@ void visit(localization::LocalizerConfig& c, V& v) {
     "a gyro sample this far from its neighbours' median is replaced by it, rad/s");
   v("gyro_gate_deg", c.gyro_gate_deg,
     "a gyro rotation this far from the motion model's over a scan is not used, deg");
+  v("position_sigma_floor_m", c.position_sigma_floor_m,
+    "added in quadrature to each axis of the reported position sigma, m");
   v("degenerate_ratio", c.degenerate_ratio,
     "degenerate flag: translation Hessian eigenvalue ratio below this");
   v("dror_azimuth_resolution_deg", c.dror.azimuth_resolution_deg,

@@ -7,12 +7,15 @@
 #include <pcl/io/ply_io.h>
 #include <unistd.h>
 
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <locale>
 #include <sstream>
+#include <string_view>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -78,6 +81,37 @@ const pcl::PCLPointField* find_field(const pcl::PCLPointCloud2& c,
   return nullptr;
 }
 
+/// Bytes of one value of a PCL field type; 0 for none.
+std::size_t type_bytes(std::uint8_t datatype) {
+  switch (datatype) {
+    case pcl::PCLPointField::INT8:
+    case pcl::PCLPointField::UINT8:
+      return 1;
+    case pcl::PCLPointField::INT16:
+    case pcl::PCLPointField::UINT16:
+      return 2;
+    case pcl::PCLPointField::INT32:
+    case pcl::PCLPointField::UINT32:
+    case pcl::PCLPointField::FLOAT32:
+      return 4;
+    case pcl::PCLPointField::FLOAT64:
+      return 8;
+    default:
+      return 0;
+  }
+}
+
+/// The layout PCL parsed, checked where it is read: a field's type must fit inside the point (a
+/// PCD without a TYPE line gave an 8-byte SIZE to a 4-byte type, and one of 1 byte was read as 4).
+void check_field(const pcl::PCLPointCloud2& c, const pcl::PCLPointField* f, const fs::path& path) {
+  if (!f) return;
+  const std::size_t bytes = type_bytes(f->datatype);
+  if (bytes == 0 || std::size_t{f->offset} + bytes > c.point_step) {
+    throw FormatError(fmt::format("{}: field {} ({} B at offset {}) does not fit a point of {} B",
+                                  path.string(), f->name, bytes, f->offset, c.point_step));
+  }
+}
+
 PointCloud from_pcl(const pcl::PCLPointCloud2& c, const fs::path& path, CloudReadReport* report) {
   const std::size_t n = static_cast<std::size_t>(c.width) * c.height;
   if (c.data.size() < n * c.point_step) {
@@ -92,6 +126,7 @@ PointCloud from_pcl(const pcl::PCLPointCloud2& c, const fs::path& path, CloudRea
   const auto* fl = find_field(c, {"label"});
   const auto* ft = find_field(c, {"time", "t", "timestamp"});
   const auto* fr = find_field(c, {"ring"});
+  for (const pcl::PCLPointField* f : {fx, fy, fz, fi, fl, ft, fr}) check_field(c, f, path);
   CloudReadReport rep;
   rep.points_read = n;
   for (const auto& f : c.fields) {
@@ -192,6 +227,38 @@ void check_ascii_numbers(std::ifstream& in, std::streamoff body, const Fail& fai
   }
 }
 
+/// PCL's PCD reader goes on reading lines after DATA while they are empty, comments or start with
+/// a header keyword (it stops at the first other line), also in binary data: a binary body whose
+/// first line reads "COLUMNS..." redefined the fields and asked for 2^61 bytes. Such a body is
+/// refused here; the data start PCL uses stays the line after DATA.
+template <typename Fail>
+void check_no_keyword_after_data(std::ifstream& in, std::streamoff body, const Fail& fail) {
+  static constexpr std::array<std::string_view, 11> kKeys = {
+      "VERSION", "FIELDS", "COLUMNS",   "SIZE",   "TYPE", "COUNT",
+      "WIDTH",   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  if (body < 0) return;
+  in.clear();
+  in.seekg(body);
+  std::string line;
+  for (std::size_t ln = 1; std::getline(in, line); ++ln) {
+    if (line.empty()) continue;
+    std::istringstream ls(line);
+    ls.imbue(std::locale::classic());
+    std::string token;
+    ls >> token;
+    if (!token.empty() && token[0] == '#') continue;
+    for (const std::string_view key : kKeys) {
+      if (token.starts_with(key)) {
+        fail(
+            fmt::format("data line {} starts with the header keyword {} (PCL would read it as "
+                        "header)",
+                        ln, key));
+      }
+    }
+    return;
+  }
+}
+
 /// PCL's PCD reader crashes on some malformed headers, so the header is checked here first:
 /// the required keys, consistent field counts and, for binary data, enough bytes for the points.
 void check_pcd_header(const fs::path& path) {
@@ -202,6 +269,7 @@ void check_pcd_header(const fs::path& path) {
   std::string line;
   std::size_t n_fields = 0, point_bytes = 0, points = 0, width = 0, height = 1;
   std::vector<std::size_t> sizes, counts;
+  std::vector<std::string> types;
   bool have_fields = false, have_width = false;
   std::string data;
   while (std::getline(in, line)) {
@@ -217,7 +285,11 @@ void check_pcd_header(const fs::path& path) {
       if (ec != std::errc() || p != v.data() + v.size()) fail(key + " value '" + v + "'");
       return x;
     };
-    if (key == "VERSION" || key == "VIEWPOINT" || key == "TYPE") continue;
+    if (key == "VERSION" || key == "VIEWPOINT") continue;
+    if (key == "TYPE") {
+      types = vals;
+      continue;
+    }
     if (key == "FIELDS") {
       n_fields = vals.size();
       have_fields = true;
@@ -241,6 +313,15 @@ void check_pcd_header(const fs::path& path) {
   if (!have_fields || n_fields == 0) fail("no FIELDS line");
   if (sizes.size() != n_fields) fail("SIZE does not match FIELDS");
   if (!counts.empty() && counts.size() != n_fields) fail("COUNT does not match FIELDS");
+  // Each field's type and size as PCL will take them: without a TYPE line PCL reads 4-byte floats
+  // whatever the SIZE says.
+  if (types.size() != n_fields) fail("TYPE does not match FIELDS");
+  for (std::size_t i = 0; i < n_fields; ++i) {
+    const bool ok = (types[i] == "F" && (sizes[i] == 4 || sizes[i] == 8)) ||
+                    ((types[i] == "I" || types[i] == "U") &&
+                     (sizes[i] == 1 || sizes[i] == 2 || sizes[i] == 4 || sizes[i] == 8));
+    if (!ok) fail(fmt::format("field {}: TYPE {} of SIZE {}", i + 1, types[i], sizes[i]));
+  }
   if (!have_width) fail("no WIDTH line");
   if (data != "ascii" && data != "binary" && data != "binary_compressed")
     fail("no valid DATA line");
@@ -257,7 +338,10 @@ void check_pcd_header(const fs::path& path) {
     check_ascii_end(in, body, size, values_per_point(counts, n_fields), fail);
     check_ascii_numbers(in, body, fail);
   }
+  check_no_keyword_after_data(in, body, fail);
   if (data == "binary_compressed") {
+    in.clear();
+    in.seekg(body);
     std::uint32_t sz[2] = {0, 0};
     if (!in.read(reinterpret_cast<char*>(sz), 8) || size - body - 8 < sz[0]) {
       fail("compressed data truncated");
@@ -297,6 +381,11 @@ void check_ply_counts(const fs::path& path) {
   };
   for (std::string line; std::getline(in, line);) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
+    // PCL's parser takes a keyword after blanks but its callbacks split the raw line: a blank
+    // before obj_info failed an assertion inside PCL (an abort in the Release build too).
+    if (!line.empty() && std::isspace(static_cast<unsigned char>(line[0]))) {
+      fail("a header line starts with blanks: '" + line.substr(0, 40) + "'");
+    }
     std::istringstream ls(line);
     std::string key;
     ls >> key;

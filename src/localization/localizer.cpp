@@ -46,6 +46,8 @@ void LocalizerConfig::validate() const {
   if (gnss_outlier_fixes < 1) throw ConfigError("localization.gnss_outlier_fixes: must be >= 1");
   if (!(gyro_gate_deg > 0.0)) throw ConfigError("localization.gyro_gate_deg: must be > 0");
   if (!(gyro_spike_radps > 0.0)) throw ConfigError("localization.gyro_spike_radps: must be > 0");
+  if (!(position_sigma_floor_m >= 0.0) || !std::isfinite(position_sigma_floor_m))
+    throw ConfigError("localization.position_sigma_floor_m: must be finite and >= 0");
   if (!(sweep_period_s > 0.0)) throw ConfigError("localization.sweep_period_s: must be > 0");
   try {  // also when the filter is off: a configuration file may switch it on later
     dror.validate();
@@ -368,6 +370,8 @@ void Localizer::accept(const RegistrationResult& r, ScanEstimate& est) const {
   est.T_map_lidar = r.T_target_source;
   // Covariance from the Hessian of the cost (its inverse), and degeneracy of the translation.
   est.covariance = r.H.inverse();  // positive definite: judged
+  est.covariance.topLeftCorner<3, 3>().diagonal().array() +=
+      cfg_.position_sigma_floor_m * cfg_.position_sigma_floor_m;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> et(r.H.topLeftCorner<3, 3>());
   const Eigen::Vector3d ev = et.eigenvalues().cwiseAbs();
   est.degenerate = ev.minCoeff() < cfg_.degenerate_ratio * ev.maxCoeff();

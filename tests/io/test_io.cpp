@@ -284,7 +284,7 @@ std::size_t refused_cuts(const fs::path& full, const fs::path& cut, const PointC
 TEST(CloudFile, WhatFuzzingFoundIsRefusedOrReadCorrectly) {
   const ndtkit::test::TempDir d("fuzz_found");
   std::ofstream(d / "cols.pcd")
-      << "FIELDS x y z\nSIZE 4 4 4\nWIDTH 0\nDATA ascii\nCOLUMNS9\n1 2 3\n";
+      << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nDATA ascii\nCOLUMNS9\n1 2 3\n";
   EXPECT_NE(error_of([&] { read_pcd(d / "cols.pcd"); }).find("data line 1 is not numbers"),
             std::string::npos);
   std::ofstream(d / "hang.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
@@ -296,6 +296,19 @@ TEST(CloudFile, WhatFuzzingFoundIsRefusedOrReadCorrectly) {
                                   "4294967285\nproperty float x\nproperty float y\nproperty "
                                   "float z\nend_header\n0123456789abcdef";
   EXPECT_NE(error_of([&] { read_ply(d / "oom.ply"); }).find("the data holds 16 B"),
+            std::string::npos);
+  std::ofstream(d / "untyped.pcd") << "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 1\nWIDTH 2\nHEIGHT 1\n"
+                                      "POINTS 2\nDATA ascii\n0\n3090e1 2 3\n";
+  EXPECT_NE(error_of([&] { read_pcd(d / "untyped.pcd"); }).find("TYPE does not match FIELDS"),
+            std::string::npos);
+  std::ofstream(d / "keyword.pcd", std::ios::binary)
+      << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+         "POINTS 1\nDATA binary\nCOLUMNS a b c d e f g h\n0123456789ab";
+  EXPECT_NE(error_of([&] { read_pcd(d / "keyword.pcd"); }).find("header keyword COLUMNS"),
+            std::string::npos);
+  std::ofstream(d / "blank.ply") << "ply\nformat ascii 1.0\n  obj_info x\nelement vertex 1\n"
+                                    "property float x\nend_header\n1\n";
+  EXPECT_NE(error_of([&] { read_ply(d / "blank.ply"); }).find("starts with blanks"),
             std::string::npos);
   std::ofstream(d / "slow.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex "
                                    "4294967285\npropernd_header\n0123456789abcdef";

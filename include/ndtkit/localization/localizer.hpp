@@ -65,7 +65,13 @@ struct LocalizerConfig {
   double gyro_spike_radps = 1.0;
   double gyro_gate_deg = 15.0;
   double degenerate_ratio = 1e-3;  ///< translation Hessian eigenvalue ratio: degenerate
-  double sweep_period_s = 0.1;     ///< lidar revolution time (for deskewing)
+  /// Added in quadrature to each axis of the reported position sigma (ScanEstimate::covariance),
+  /// m: what the inverse Hessian does not see (the map's own placement error, residuals that
+  /// are not independent). Calibrated on the main job's clean drive (map placed by ndtkit
+  /// georef, 2 cm off): the inverse Hessian alone covers the true error within 3 sigma on 32-100 %
+  /// of the scans (1-4 m source cells), with 0.02 m on 99.5-100 % (docs/BENCHMARK.md).
+  double position_sigma_floor_m = 0.02;
+  double sweep_period_s = 0.1;  ///< lidar revolution time (for deskewing)
   /// Weight of the newest scan-to-scan motion in the velocity estimate, (0, 1] (1 = no smoothing).
   double velocity_gain = 0.5;
   /// How a D2D source cell's terms combine in the fine fits: every scan from its prediction, and
@@ -124,7 +130,8 @@ struct ScanEstimate {
   /// The whole step (filters, deskew, source preparation, registrations, judgement), ms.
   double time_ms = 0.0;
   double registration_ms = 0.0;  ///< of which the registrations (align calls), ms
-  registration::Matrix6d covariance = registration::Matrix6d::Zero();  ///< from the Hessian
+  /// The inverse Hessian of the fit, position_sigma_floor_m added to the position variances.
+  registration::Matrix6d covariance = registration::Matrix6d::Zero();
   /// The preprocessed scan's agreement with the map at T_map_lidar (integrity.hpp).
   MapAgreement agreement;
   bool gnss_gated = false;  ///< the GNSS fix disagreed with the prediction and was not used

@@ -300,11 +300,17 @@ Localizer::Prediction Localizer::predict(double stamp, const std::optional<GnssO
 
 namespace {
 
-/// A hash of a scan's coordinates: equal for a sweep delivered twice.
+/// A hash of a scan's size and of up to 1024 of its points, evenly spread: equal for a sweep
+/// delivered twice, different for two sweeps (their noise differs), and cheap.
 std::size_t fingerprint_of(const PointCloud& scan) {
-  const std::string_view bytes(reinterpret_cast<const char*>(scan.xyz.data()),
-                               scan.xyz.size() * sizeof(scan.xyz[0]));
-  return std::hash<std::string_view>{}(bytes) ^ scan.xyz.size();
+  const std::size_t n = scan.xyz.size(), step = std::max<std::size_t>(1, n / 1024);
+  std::string bytes;
+  bytes.reserve(1024 * sizeof(scan.xyz[0]) + sizeof(n));
+  bytes.append(reinterpret_cast<const char*>(&n), sizeof(n));
+  for (std::size_t i = 0; i < n; i += step) {
+    bytes.append(reinterpret_cast<const char*>(scan.xyz[i].data()), sizeof(scan.xyz[i]));
+  }
+  return std::hash<std::string_view>{}(bytes);
 }
 
 }  // namespace

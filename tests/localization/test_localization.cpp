@@ -206,6 +206,9 @@ TEST(Localizer, GatesOutlyingSamplesAndRefusesStaleScans) {
   EXPECT_TRUE(e2.gnss_gated);
   EXPECT_TRUE(e2.gyro_gated);
   EXPECT_LT(error_m(e2, 2), 0.05);
+  // The reported position sigma: the inverse Hessian with the floor added in quadrature.
+  const double floor_m = localization::LocalizerConfig{}.position_sigma_floor_m;
+  for (int i = 0; i < 3; ++i) EXPECT_GE(e2.covariance(i, i), floor_m * floor_m) << i;
   // A clean gyro (the motion model's own rotation) passes the gate.
   localization::GyroMotion still;
   const localization::ScanEstimate e3 = loc.step(jun.scan(3), jun.stamp(3), std::nullopt, still);

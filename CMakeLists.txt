@@ -30,6 +30,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(fmt REQUIRED)
 find_package(tsl-robin-map REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(zstd REQUIRED)
 # Only the I/O module and the benchmarks see PCL; its headers stay out of public headers.
 find_package(PCL 1.12 REQUIRED COMPONENTS common io)
 

@@ -62,3 +62,9 @@ target_link_libraries(ndtkit_bench_integrity PRIVATE ndtkit::localization ndtkit
 target_compile_definitions(ndtkit_bench_integrity PRIVATE
   NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios")
 ndtkit_target_options(ndtkit_bench_integrity)
+
+find_package(zstd REQUIRED)
+add_executable(ndtkit_bench_map_file bench_map_file.cpp)
+target_link_libraries(ndtkit_bench_map_file PRIVATE CLI11::CLI11 ndtkit::map ndtkit::io fmt::fmt
+  nlohmann_json::nlohmann_json zstd::libzstd_shared)
+ndtkit_target_options(ndtkit_bench_map_file)

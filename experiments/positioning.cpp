@@ -119,15 +119,16 @@ std::string table3(const nlohmann::json& rows) {
 
 std::string table4(const nlohmann::json& maps) {
   std::string s =
-      "| Map | Cells | Size, Eq. 8 (bytes) | File (bytes) | Share of the NDT map |\n"
-      "|---|---|---|---|---|\n";
+      "| Map | Cells | Size, Eq. 8 (bytes) | File (bytes) | Share of the NDT map | File, share of "
+      "the NDT map's Eq. 8 bytes |\n"
+      "|---|---|---|---|---|---|\n";
   double ndt = maps[0]["size_eq8_bytes"].get<double>();
   for (const auto& m : maps) {
     if (m["map_type"] == "ndt") ndt = m["size_eq8_bytes"].get<double>();  // share within each set
-    s +=
-        fmt::format("| {} | {} | {} | {} | {:.1f} % |\n", m["name"].get<std::string>(),
-                    m["cells"].get<std::size_t>(), m["size_eq8_bytes"].get<std::size_t>(),
-                    m["bytes"].get<std::size_t>(), 100.0 * m["size_eq8_bytes"].get<double>() / ndt);
+    s += fmt::format("| {} | {} | {} | {} | {:.1f} % | {:.1f} % |\n", m["name"].get<std::string>(),
+                     m["cells"].get<std::size_t>(), m["size_eq8_bytes"].get<std::size_t>(),
+                     m["bytes"].get<std::size_t>(), 100.0 * m["size_eq8_bytes"].get<double>() / ndt,
+                     100.0 * m["bytes"].get<double>() / ndt);
   }
   return s;
 }
@@ -153,7 +154,8 @@ nlohmann::json build_maps(const MapSet& set, const io::ScanSource& seq,
   mc.cell_size_m = 1.0;
   map::save_ndt_map(ndt_path,
                     map::build_ndt_map(seq, frames, mc, {.min_range_m = cfg.source.min_range_m},
-                                       cfg.registration.num_threads));
+                                       cfg.registration.num_threads),
+                    cfg.map_file);
   spdlog::info("[maps] NDT 1 m{}: {:.1f} s", set.suffix, since(t0));
   t0 = Clock::now();
   eandt::EaNdtConfig ec = cfg.eandt;
@@ -163,7 +165,8 @@ nlohmann::json build_maps(const MapSet& set, const io::ScanSource& seq,
   const auto labeller = seq.has_labels() ? eandt::Labeller::truth : eandt::Labeller::geometric;
   const auto voxels =
       eandt::aggregate_scans(seq, frames, ec, filter, labeller, cfg.registration.num_threads);
-  eandt::save_ea_ndt_map(ea_path, eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads));
+  eandt::save_ea_ndt_map(ea_path, eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads),
+                         cfg.map_file);
   spdlog::info("[maps] EA-NDT 1 m{}: {:.1f} s", set.suffix, since(t0));
   nlohmann::json maps = nlohmann::json::array();
   for (const auto& [name, path] :

@@ -172,10 +172,10 @@ Outcome run_update(const UpdateOptions& o) {
       const auto voxels =
           eandt::aggregate_scans(s1, io::parse_frame_range("0:", s1.size()), ec, filter,
                                  eandt::Labeller::truth, cfg.registration.num_threads);
-      eandt::save_ea_ndt_map(stale_path,
-                             eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads));
+      eandt::save_ea_ndt_map(
+          stale_path, eandt::build_ea_ndt(voxels, ec, cfg.registration.num_threads), cfg.map_file);
     } else {
-      map::save_ndt_map(stale_path, build_ndt(s1, v.labels, cfg));
+      map::save_ndt_map(stale_path, build_ndt(s1, v.labels, cfg), cfg.map_file);
     }
     const double t_build = seconds_since(t0);
     const map::MapFileContent stale = map::read_map_file(stale_path);
@@ -192,8 +192,9 @@ Outcome run_update(const UpdateOptions& o) {
       };
     }
     update::MapUpdateReport rep;
-    const map::MapFileContent updated =
+    map::MapFileContent updated =
         update::update_map(stale, s2, io::parse_frame_range("0:", s2.size()), ucfg, filter, &rep);
+    updated.info.encoding = cfg.map_file;
     map::write_map_file(new_path, updated);
     update::write_change_png(out / (tag + "_changes.png"), rep);
     std::size_t removed_ok = 0, added_static = 0;

@@ -3,6 +3,8 @@
 // small valid files of each format, so fuzzing starts from inputs that pass the checks. Inputs
 // of targets that pick a reader with their first byte (kitti, trajectory, side_files) carry that
 // byte. Usage: make_seeds OUT_DIR SOURCE_DIR (the scenarios are copied from SOURCE_DIR/config).
+#include <fmt/format.h>
+
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -103,6 +105,14 @@ int main(int argc, char** argv) {
   try {
     map::write_map_file(out / "map_file/ndt.ndtmap", fuzz::small_map());
     map::write_map_file(out / "map_file/ea_ndt.ndtmap", fuzz::small_map(map::MapType::ea_ndt));
+    for (const auto type : {map::MapType::ndt, map::MapType::ea_ndt}) {
+      map::MapFileContent compact = fuzz::small_map(type);
+      compact.info.encoding = map::MapEncoding{};
+      compact.info.encoding.cells_per_block = 5;  // several blocks
+      compact.cells[3].intensity = -1.0f;         // bfloat16 intensities
+      map::write_map_file(out / "map_file" / fmt::format("{}_compact.ndtmap", map::to_string(type)),
+                          compact);
+    }
     const fs::path tiles = out / "tiles.tmp";
     map::write_map_tiles(tiles, fuzz::small_map(), 2.0);  // the recipe fuzz_tile_index uses
     fs::copy_file(tiles / "tiles.yaml", out / "tile_index/tiles.yaml",

@@ -11,6 +11,7 @@ inline map::MapFileContent small_map(map::MapType type = map::MapType::ndt) {
   map::MapFileContent m;
   m.info.type = type;
   m.info.cell_size_m = 1.0;
+  m.info.encoding.kind = map::MapEncodingKind::raw;  // version 2; the compact seeds set it
   for (int i = 0; i < 16; ++i) {
     map::StoredCell c;
     c.mean = Eigen::Vector3d(i % 4 + 0.5, i / 4 + 0.5, 0.1 * i);

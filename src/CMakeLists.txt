@@ -18,9 +18,10 @@ ndtkit_module(filters
   DEPS ndtkit::core TBB::tbb)
 
 ndtkit_module(map
-  SOURCES map/cell_stats.cpp map/ndt_map.cpp map/map_file.cpp map/build.cpp map/tiles.cpp
+  SOURCES map/cell_stats.cpp map/ndt_map.cpp map/map_file.cpp map/cell_codec.cpp
+          map/cell_quantiser.cpp map/build.cpp map/tiles.cpp
   DEPS ndtkit::core ndtkit::io ndtkit::filters TBB::tbb
-  PRIVATE_DEPS ZLIB::ZLIB yaml-cpp)
+  PRIVATE_DEPS ZLIB::ZLIB zstd::libzstd_shared yaml-cpp)
 
 ndtkit_module(registration
   SOURCES registration/types.cpp registration/target.cpp registration/ndt_cost.cpp

@@ -78,7 +78,7 @@ void run(const DemoOptions& o) {
     if (i % 2 == 0) world_map.insert(scans[i], T);
   }
   const std::string map_path = o.out + "/map.ndtmap";
-  map::save_ndt_map(map_path, world_map);
+  map::save_ndt_map(map_path, world_map, cfg.map_file);
   const map::MapFileInfo info = map::read_map_file(map_path).info;
   spdlog::info("map from the even scans: {} cells, {} B -> {}", info.cells, info.file_bytes,
                map_path);

@@ -87,7 +87,7 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
   m.frame = frame;
   spdlog::info("  {} instances -> {} planes, {} cylinders, {} scattered -> {} cells", er.instances,
                er.planes, er.cylinders, er.scattered, er.cells);
-  eandt::save_ea_ndt_map(o.output, m);
+  eandt::save_ea_ndt_map(o.output, m, cfg.map_file);
   if (!o.dump.empty()) {
     std::filesystem::create_directories(o.dump);
     std::vector<std::int32_t> sem(dump.semantic.begin(), dump.semantic.end());
@@ -123,7 +123,25 @@ nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) 
           {"cell_bytes", info.cell_bytes},
           {"bytes", info.file_bytes},
           {"size_eq8_bytes", info.cells * info.cell_bytes},
+          {"file_bytes", info.file_bytes},
+          {"bytes_per_cell_on_disk",
+           info.cells > 0 ? static_cast<double>(info.file_bytes) / info.cells : 0.0},
+          {"encoding", map::to_string(info.encoding.kind)},
           {"cell_size_m", info.cell_size_m}};
+}
+
+/// The quantisation of a compact map file and the largest error it allows per field.
+nlohmann::json encoding_json(const map::MapFileInfo& info) {
+  const map::MapEncoding& e = info.encoding;
+  if (e.kind != map::MapEncodingKind::compact) return nlohmann::json::object();
+  return {{"mean_levels", e.mean_levels},
+          {"eigen_steps_per_octave", e.eigen_steps_per_octave},
+          {"rotation_levels", e.rotation_levels},
+          {"cells_per_block", e.cells_per_block},
+          {"zstd_level", e.zstd_level},
+          {"mean_tolerance_m", e.mean_tolerance_m(info.cell_size_m)},
+          {"eigen_tolerance", e.eigen_tolerance()},
+          {"rotation_tolerance", e.rotation_tolerance()}};
 }
 
 /// Writes the map of a cloud in the map frame (--cloud); returns the EA-NDT JSON extras. A cloud
@@ -164,7 +182,7 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
   }
   if (cloud.has_labels()) cloud = map::without_transient(cloud);  // as from scans
   rep.points_used = cloud.size();
-  map::save_ndt_map(o.output, map::build_ndt_map(cloud, cfg.map));
+  map::save_ndt_map(o.output, map::build_ndt_map(cloud, cfg.map), cfg.map_file);
   return nlohmann::json::object();
 }
 
@@ -186,7 +204,7 @@ nlohmann::json build_from_sequence(const BuildOptions& o, const config::Config& 
   }
   const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
                                            cfg.registration.num_threads, &rep, progress_logger());
-  map::save_ndt_map(o.output, m);
+  map::save_ndt_map(o.output, m, cfg.map_file);
   return nlohmann::json::object();
 }
 
@@ -236,6 +254,7 @@ void run_info(const std::string& path, bool json) {
             {"frame", info.frame},
             {"min_points_per_cell", info.min_points_per_cell},
             {"origin", {info.origin.x(), info.origin.y(), info.origin.z()}}});
+  if (info.encoding.kind == map::MapEncodingKind::compact) j["quantisation"] = encoding_json(info);
   if (info.type == map::MapType::ea_ndt) {
     // Cells by the top class of their label vector (SemanticKITTI id as the key; "0": none).
     std::map<int, std::uint64_t> per_class;
@@ -340,6 +359,37 @@ void run_tile(const TileOptions& o) {
   }
 }
 
+struct EncodeOptions {
+  CommonOptions common;
+  std::string map, output, encoding;
+};
+
+/// `ndtkit map encode`: the same map with its cells stored as the configuration's map_file:
+/// section (or --encoding) says, e.g. a raw map made compact.
+void run_encode(const EncodeOptions& o) {
+  const config::Config cfg = load(o.common);
+  map::MapFileContent m = map::read_map_file(o.map);
+  const map::MapFileInfo before = m.info;
+  m.info.encoding = cfg.map_file;
+  if (!o.encoding.empty()) m.info.encoding.kind = map::map_encoding_kind_from_string(o.encoding);
+  const auto t0 = std::chrono::steady_clock::now();
+  map::write_map_file(o.output, m);
+  const double secs = seconds_since(t0);
+  const map::MapFileInfo after = map::read_map_file(o.output).info;
+  nlohmann::json j = size_json(o.output, after);
+  j.update({{"input", size_json(o.map, before)}, {"encode_s", secs}});
+  if (after.encoding.kind == map::MapEncodingKind::compact)
+    j["quantisation"] = encoding_json(after);
+  if (o.common.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    spdlog::info("{}: {} cells, {} B ({}) -> {}: {} B ({}, {:.1f} B per cell)", o.map, before.cells,
+                 before.file_bytes, map::to_string(before.encoding.kind), o.output,
+                 after.file_bytes, map::to_string(after.encoding.kind),
+                 j["bytes_per_cell_on_disk"].get<double>());
+  }
+}
+
 struct UpdateOptions {
   CommonOptions common;
   std::string map, sequence, output, frames = "0:", report, png, labels = "use";
@@ -372,8 +422,9 @@ void run_update(const UpdateOptions& o) {
     };
   }
   update::MapUpdateReport rep;
-  const map::MapFileContent updated =
+  map::MapFileContent updated =
       update::update_map(old, seq, frames, cfg.update, filter, &rep, progress_logger());
+  updated.info.encoding = cfg.map_file;
   map::write_map_file(o.output, updated);
   if (!o.png.empty()) update::write_change_png(o.png, rep);
   const nlohmann::json j{{"map", o.map},
@@ -484,6 +535,16 @@ void register_map(CLI::App& app) {
   info->add_option("map", *path, "map file")->required();
   info->add_flag("--json", *json, "print JSON");
   info->callback([path, json] { run_info(*path, *json); });
+
+  auto eo = std::make_shared<EncodeOptions>();
+  auto* enc = map_cmd->add_subcommand(
+      "encode", "rewrite a map file with its cells stored compact or raw (map_file: section)");
+  enc->add_option("--map", eo->map, "map file (NDT or EA-NDT, any version)")->required();
+  enc->add_option("-o,--output", eo->output, "map file to write")->required()->check(output_file());
+  enc->add_option("--encoding", eo->encoding, "compact or raw (default: map_file.encoding)")
+      ->check(CLI::IsMember({"compact", "raw"}));
+  add_common(*enc, eo->common);
+  enc->callback([eo] { run_encode(*eo); });
 
   auto to = std::make_shared<TileOptions>();
   auto* tile = map_cmd->add_subcommand(

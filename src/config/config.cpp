@@ -30,6 +30,18 @@ void visit(map::NdtMapConfig& c, V& v) {
     "map builds: one sample per voxel of this edge over all scans, metres (0 = off)");
 }
 template <typename V>
+void visit(map::MapEncoding& c, V& v) {
+  v("encoding", c.kind,
+    "cells on disk: compact (quantised, zstd) or raw (44 / 48 B, ROADVIEW D5.7 Eq. 8)");
+  v("mean_levels", c.mean_levels, "compact: mean steps per voxel edge and axis");
+  v("eigen_steps_per_octave", c.eigen_steps_per_octave,
+    "compact: covariance eigenvalue steps per factor 2");
+  v("rotation_levels", c.rotation_levels,
+    "compact: steps of a covariance frame quaternion component");
+  v("cells_per_block", c.cells_per_block, "compact: cells compressed together");
+  v("zstd_level", c.zstd_level, "compact: zstd compression level, 1..22");
+}
+template <typename V>
 void visit(SourceConfig& c, V& v) {
   v("voxel_m", c.voxel_m, "averaging voxel filter of P2D source points, metres (0 = off)");
   v("cell_size_m", c.cell_size_m, "D2D source NDT cell size, metres");
@@ -59,7 +71,7 @@ template <typename V>
 void visit(eandt::EaNdtConfig& c, V& v) {
   v("cell_size_m", c.cell_size_m, "EA-NDT cell size: cells cover about its square of surface, m");
   v("ground_cell_size_m", c.ground_cell_size_m,
-    "cell size on ground primitives, m; 0 = cell_size_m");
+    "cell size on ground primitives, m; 0 = cell_size_m (the seed's)");
   v("voxel_m", c.voxel_m, "averaging voxel grid before primitive extraction, metres");
   v("cluster_distance_m", c.cluster_distance_m, "instance clustering distance d_o, metres");
   v("cluster_min_points", c.cluster_min_points, "instance minimum points n_p");
@@ -294,6 +306,12 @@ struct Loader {
         throw ConfigError(fmt::format("{}: must be max_angle or pcl_weight, got {}", key, r));
       }
       field = r == "max_angle" ? eandt::AlphaReading::max_angle : eandt::AlphaReading::pcl_weight;
+    } else if constexpr (std::is_same_v<T, map::MapEncodingKind>) {
+      try {
+        field = map::map_encoding_kind_from_string(convert<std::string>(n, key));
+      } catch (const ConfigError& e) {
+        throw ConfigError(prefix + "." + e.what());
+      }
     } else if constexpr (std::is_same_v<T, localmap::LocalMapKind>) {
       try {
         field = localmap::local_map_kind_from_string(convert<std::string>(n, key));
@@ -345,6 +363,8 @@ struct Dumper {
                          field == eandt::AlphaReading::max_angle ? "max_angle" : "pcl_weight", doc);
     } else if constexpr (std::is_same_v<T, localmap::LocalMapKind>) {
       out << fmt::format("  {}: {}  # {}\n", name, localmap::to_string(field), doc);
+    } else if constexpr (std::is_same_v<T, map::MapEncodingKind>) {
+      out << fmt::format("  {}: {}  # {}\n", name, map::to_string(field), doc);
     } else if constexpr (std::is_same_v<T, std::vector<std::uint16_t>> ||
                          std::is_same_v<T, std::vector<double>>) {
       out << fmt::format("  {}: [{}]  # {}\n", name, fmt::join(field, ", "), doc);
@@ -386,6 +406,7 @@ void Config::validate() const {
     }
   };
   with_prefix("map", [&] { map.validate(); });
+  with_prefix("map_file", [&] { map_file.validate(); });
   with_prefix("source", [&] { source.validate(); });
   with_prefix("registration", [&] { registration.validate(); });
   with_prefix("eandt", [&] { eandt.validate(); });
@@ -414,9 +435,9 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
   }
   if (root.IsNull()) return;
   if (!root.IsMap()) throw ConfigError(fmt::format("{}: top level must be a mapping", origin));
-  static constexpr std::array<std::string_view, 11> kSections = {
-      "map",    "source", "registration", "eandt",    "odometry",    "loops",
-      "georef", "ndtom",  "update",       "localmap", "localization"};
+  static constexpr std::array<std::string_view, 12> kSections = {
+      "map",   "map_file", "source", "registration", "eandt",    "odometry",
+      "loops", "georef",   "ndtom",  "update",       "localmap", "localization"};
   for (const auto& kv : root) {
     const std::string key = key_name(kv.first);
     if (std::find(kSections.begin(), kSections.end(), key) == kSections.end()) {
@@ -426,6 +447,7 @@ void apply_yaml(const std::string& yaml_text, Config& cfg, const std::string& or
   }
   try {
     load_section(root, "map", cfg.map);
+    load_section(root, "map_file", cfg.map_file);
     load_section(root, "source", cfg.source);
     load_section(root, "registration", cfg.registration);
     load_section(root, "eandt", cfg.eandt);
@@ -458,6 +480,8 @@ std::string dump_config(const Config& cfg_in) {
   Dumper d{out};
   out << "map:\n";
   visit(cfg.map, d);
+  out << "map_file:\n";
+  visit(cfg.map_file, d);
   out << "source:\n";
   visit(cfg.source, d);
   out << "registration:\n";

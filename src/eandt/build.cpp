@@ -471,8 +471,11 @@ map::MapFileContent to_map_file_content(const EaNdtMap& m) {
   return c;
 }
 
-void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m) {
-  map::write_map_file(path, to_map_file_content(m));
+void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m,
+                     const map::MapEncoding& encoding) {
+  map::MapFileContent content = to_map_file_content(m);
+  content.info.encoding = encoding;
+  map::write_map_file(path, content);
 }
 
 }  // namespace ndtkit::eandt

@@ -8,6 +8,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <functional>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -59,19 +60,19 @@ std::uint32_t header_crc(const std::uint8_t* file, std::size_t header_bytes,
 
 }  // namespace
 
-std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
-  const MapFileInfo& info = content.info;
-  if (info.frame.size() > kMaxFrameLength) {
-    throw InvalidArgument(
-        fmt::format("{}: frame name longer than {} bytes", path.string(), kMaxFrameLength));
-  }
-  const std::uint32_t cb = cell_bytes(info.type);
-  const std::size_t frame_len = info.frame.size();
-  const std::size_t payload_at = kMapHeaderBytes + frame_len;
-  std::vector<std::uint8_t> out(payload_at + content.cells.size() * cb);
-  std::size_t at = payload_at;
+namespace {
+
+std::size_t header_bytes_of(std::uint32_t version) {
+  return version == 1 ? kMapHeaderBytesV1 : version == 2 ? kMapHeaderBytes : kMapHeaderBytesV3;
+}
+
+/// The 44 / 48-byte records of ROADVIEW D5.7 Eq. 8 (version 2).
+std::vector<std::uint8_t> raw_cells(const MapFileContent& content) {
+  const std::uint32_t cb = cell_bytes(content.info.type);
+  std::vector<std::uint8_t> out(content.cells.size() * cb);
+  std::size_t at = 0;
   for (const StoredCell& c : content.cells) {
-    const Eigen::Vector3f rel = (c.mean - info.origin).cast<float>();
+    const Eigen::Vector3f rel = (c.mean - content.info.origin).cast<float>();
     put(out, at, rel.x());
     put(out, at + 4, rel.y());
     put(out, at + 8, rel.z());
@@ -81,40 +82,83 @@ std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileCon
     if (cb == 48) put(out, at + 44, c.label);
     at += cb;
   }
+  return out;
+}
+
+std::vector<StoredCell> read_raw_cells(const std::vector<std::uint8_t>& in, std::size_t at,
+                                       const MapFileInfo& info) {
+  std::vector<StoredCell> cells(info.cells);
+  for (StoredCell& c : cells) {
+    c.mean = info.origin +
+             Eigen::Vector3d(get<float>(in, at), get<float>(in, at + 4), get<float>(in, at + 8));
+    c.intensity = get<float>(in, at + 12);
+    for (int k = 0; k < 6; ++k) c.cov[k] = get<float>(in, at + 16 + 4 * k);
+    c.count = get<std::uint32_t>(in, at + 40);
+    if (info.cell_bytes == 48) c.label = get<std::uint32_t>(in, at + 44);
+    at += info.cell_bytes;
+  }
+  return cells;
+}
+
+void put_header(std::vector<std::uint8_t>& out, const MapFileInfo& info, std::uint32_t version,
+                std::uint64_t cells) {
   std::memcpy(out.data(), kMagic, 8);
-  put(out, 8, kMapFileVersion);
+  put(out, 8, version);
   put(out, 12, static_cast<std::uint32_t>(info.type));
-  put(out, 16, cb);
-  put(out, 20, static_cast<std::uint32_t>(frame_len));
+  put(out, 16, cell_bytes(info.type));
+  put(out, 20, static_cast<std::uint32_t>(info.frame.size()));
   put(out, 24, info.cell_size_m);
   for (int k = 0; k < 3; ++k) put(out, 32 + 8 * k, info.origin[k]);
-  put(out, 56, static_cast<std::uint64_t>(content.cells.size()));
+  put(out, 56, cells);
   put(out, 64, info.min_points_per_cell);
   put(out, 68, info.min_eigen_ratio);
-  put(out, 72, crc(out.data() + payload_at, out.size() - payload_at));
   put(out, 80, static_cast<std::uint32_t>(info.label_space));
   put(out, 84, std::uint32_t{0});
-  std::memcpy(out.data() + kMapHeaderBytes, info.frame.data(), frame_len);
-  const std::uint32_t checksum = header_crc(out.data(), kMapHeaderBytes, frame_len);
+  if (version < 3) return;
+  const MapEncoding& e = info.encoding;
+  put(out, 88, static_cast<std::uint32_t>(e.kind));
+  put(out, 92, e.mean_levels);
+  put(out, 96, e.eigen_steps_per_octave);
+  put(out, 100, e.rotation_levels);
+  put(out, 104, e.cells_per_block);
+  put(out, 108, static_cast<std::uint32_t>(e.zstd_level));
+}
+
+}  // namespace
+
+std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileContent& content) {
+  const MapFileInfo& info = content.info;
+  if (info.frame.size() > kMaxFrameLength) {
+    throw InvalidArgument(
+        fmt::format("{}: frame name longer than {} bytes", path.string(), kMaxFrameLength));
+  }
+  const bool compact = info.encoding.kind == MapEncodingKind::compact;
+  const std::uint32_t version = compact ? 3 : 2;
+  std::vector<std::uint8_t> cells;
+  try {
+    cells = compact ? encode_cells(content.cells, info) : raw_cells(content);
+  } catch (const Error& e) {
+    throw InvalidArgument(fmt::format("{}: {}", path.string(), e.what()));
+  }
+  const std::size_t header_bytes = header_bytes_of(version), frame_len = info.frame.size();
+  const std::size_t payload_at = header_bytes + frame_len;
+  std::vector<std::uint8_t> out(payload_at);
+  put_header(out, info, version, content.cells.size());
+  put(out, 72, crc(cells.data(), cells.size()));
+  std::memcpy(out.data() + header_bytes, info.frame.data(), frame_len);
+  const std::uint32_t checksum = header_crc(out.data(), header_bytes, frame_len);
   put(out, 76, checksum);
+  out.insert(out.end(), cells.begin(), cells.end());
   io::write_file_atomic(path, out);
   return checksum;
 }
 
-MapFileContent read_map_file(const std::filesystem::path& path) {
-  const std::vector<std::uint8_t> in = io::read_file_bytes(path);
-  const std::string name = path.string();
-  const auto fail = [&](const std::string& why) { throw FormatError(name + ": " + why); };
-  if (in.size() < kMapHeaderBytesV1) fail(fmt::format("truncated header ({} bytes)", in.size()));
-  if (std::memcmp(in.data(), kMagic, 8) != 0) fail("not an ndtkit map file (bad magic)");
-  MapFileContent content;
-  MapFileInfo& info = content.info;
-  info.version = get<std::uint32_t>(in, 8);
-  if (info.version != 1 && info.version != kMapFileVersion) {
-    fail(fmt::format("unsupported version {} (this build reads 1 and {})", info.version,
-                     kMapFileVersion));
-  }
-  const std::size_t header_bytes = info.version == 1 ? kMapHeaderBytesV1 : kMapHeaderBytes;
+namespace {
+
+/// The header's fields (the frame name too) after the magic and version were checked.
+void read_header(const std::vector<std::uint8_t>& in, MapFileInfo& info,
+                 const std::function<void(const std::string&)>& fail) {
+  const std::size_t header_bytes = header_bytes_of(info.version);
   if (in.size() < header_bytes) fail(fmt::format("truncated header ({} bytes)", in.size()));
   const auto type = get<std::uint32_t>(in, 12);
   if (type != 1 && type != 2) fail(fmt::format("unknown map type {}", type));
@@ -131,8 +175,7 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   info.cells = get<std::uint64_t>(in, 56);
   info.min_points_per_cell = get<std::uint32_t>(in, 64);
   info.min_eigen_ratio = get<float>(in, 68);
-  const std::size_t payload_at = header_bytes + frame_len;
-  if (in.size() < payload_at) fail("truncated header (frame name)");
+  if (in.size() < header_bytes + frame_len) fail("truncated header (frame name)");
   info.checksum = get<std::uint32_t>(in, 76);
   if (header_crc(in.data(), header_bytes, frame_len) != info.checksum) {
     fail("header checksum mismatch");
@@ -152,35 +195,80 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   if (!(info.min_eigen_ratio >= 0.0f && info.min_eigen_ratio <= 1.0f)) {
     fail(fmt::format("min_eigen_ratio {} is not in [0, 1]", info.min_eigen_ratio));
   }
-  const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
-  if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {
-    fail(
-        fmt::format("size {} B does not match {} cells of {} B (expected {} B): truncated or "
-                    "trailing data",
-                    in.size(), info.cells, info.cell_bytes, expected));
+}
+
+void read_encoding(const std::vector<std::uint8_t>& in, MapFileInfo& info,
+                   const std::function<void(const std::string&)>& fail) {
+  MapEncoding& e = info.encoding;
+  if (info.version < 3) {
+    e.kind = MapEncodingKind::raw;
+    return;
   }
-  if (crc(in.data() + payload_at, in.size() - payload_at) != get<std::uint32_t>(in, 72)) {
-    fail("cell data checksum mismatch (corrupted file)");
+  if (get<std::uint32_t>(in, 88) != static_cast<std::uint32_t>(MapEncodingKind::compact)) {
+    fail(fmt::format("unknown cell encoding {}", get<std::uint32_t>(in, 88)));
   }
-  info.file_bytes = in.size();
-  content.cells.resize(info.cells);
-  std::size_t at = payload_at;
-  for (StoredCell& c : content.cells) {
-    c.mean = info.origin +
-             Eigen::Vector3d(get<float>(in, at), get<float>(in, at + 4), get<float>(in, at + 8));
-    c.intensity = get<float>(in, at + 12);
-    for (int k = 0; k < 6; ++k) c.cov[k] = get<float>(in, at + 16 + 4 * k);
-    c.count = get<std::uint32_t>(in, at + 40);
-    if (info.cell_bytes == 48) c.label = get<std::uint32_t>(in, at + 44);
+  e.kind = MapEncodingKind::compact;
+  e.mean_levels = get<std::uint32_t>(in, 92);
+  e.eigen_steps_per_octave = get<std::uint32_t>(in, 96);
+  e.rotation_levels = get<std::uint32_t>(in, 100);
+  e.cells_per_block = get<std::uint32_t>(in, 104);
+  e.zstd_level = static_cast<int>(std::min<std::uint32_t>(get<std::uint32_t>(in, 108), 1000));
+  try {
+    e.validate();
+  } catch (const ConfigError& err) {
+    fail(std::string("bad encoding: ") + err.what());
+  }
+}
+
+/// What every decoded cell must be, whatever the encoding: finite values and a covariance.
+void check_cells(const std::vector<StoredCell>& cells,
+                 const std::function<void(const std::string&)>& fail) {
+  for (const StoredCell& c : cells) {
     // A covariance's diagonal holds variances (xx, yy, zz at 0, 3, 5 of the packed six).
     if (!c.mean.allFinite() || !std::isfinite(c.intensity) ||
         !std::all_of(c.cov.begin(), c.cov.end(), [](float v) { return std::isfinite(v); }) ||
         c.cov[0] < 0.0f || c.cov[3] < 0.0f || c.cov[5] < 0.0f) {
       fail(fmt::format("cell {}: non-finite mean or intensity, or not a covariance",
-                       &c - content.cells.data()));
+                       &c - cells.data()));
     }
-    at += info.cell_bytes;
   }
+}
+
+}  // namespace
+
+MapFileContent read_map_file(const std::filesystem::path& path) {
+  const std::vector<std::uint8_t> in = io::read_file_bytes(path);
+  const std::string name = path.string();
+  const std::function<void(const std::string&)> fail = [&](const std::string& why) {
+    throw FormatError(name + ": " + why);
+  };
+  if (in.size() < kMapHeaderBytesV1) fail(fmt::format("truncated header ({} bytes)", in.size()));
+  if (std::memcmp(in.data(), kMagic, 8) != 0) fail("not an ndtkit map file (bad magic)");
+  MapFileContent content;
+  MapFileInfo& info = content.info;
+  info.version = get<std::uint32_t>(in, 8);
+  if (info.version < 1 || info.version > kMapFileVersion) {
+    fail(fmt::format("unsupported version {} (this build reads 1 to {})", info.version,
+                     kMapFileVersion));
+  }
+  read_header(in, info, fail);
+  read_encoding(in, info, fail);
+  const std::size_t payload_at = header_bytes_of(info.version) + info.frame.size();
+  if (info.version < 3) {
+    const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
+    if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {
+      fail(fmt::format(
+          "size {} B does not match {} cells of {} B (expected {} B): truncated or trailing data",
+          in.size(), info.cells, info.cell_bytes, expected));
+    }
+  }
+  if (crc(in.data() + payload_at, in.size() - payload_at) != get<std::uint32_t>(in, 72)) {
+    fail("cell data checksum mismatch (corrupted file)");
+  }
+  info.file_bytes = in.size();
+  content.cells = info.version < 3 ? read_raw_cells(in, payload_at, info)
+                                   : decode_cells(std::span(in).subspan(payload_at), info, name);
+  check_cells(content.cells, fail);
   return content;
 }
 
@@ -223,8 +311,11 @@ NdtMap from_map_file_content(const MapFileContent& content) {
   return map;
 }
 
-void save_ndt_map(const std::filesystem::path& path, const NdtMap& map) {
-  write_map_file(path, to_map_file_content(map));
+void save_ndt_map(const std::filesystem::path& path, const NdtMap& map,
+                  const MapEncoding& encoding) {
+  MapFileContent content = to_map_file_content(map);
+  content.info.encoding = encoding;
+  write_map_file(path, content);
 }
 
 NdtMap load_ndt_map(const std::filesystem::path& path) {

@@ -87,7 +87,11 @@ MapTilesInfo write_map_tiles(const fs::path& dir, const MapFileContent& map, dou
     throw IoError(fmt::format("{}: exists and is not a tiled map: not replacing it", dir.string()));
   }
   std::map<std::pair<int, int>, MapFileContent> tiles;  // ordered: a stable index
-  for (const StoredCell& c : map.cells) {
+  // Compact tiles: cells go to the tile of their quantised mean, the one a reader sees.
+  const std::vector<StoredCell> cells = map.info.encoding.kind == MapEncodingKind::compact
+                                            ? quantised_cells(map.cells, map.info)
+                                            : map.cells;
+  for (const StoredCell& c : cells) {
     auto [it, inserted] = tiles.try_emplace(tile_of(c.mean, tile_size_m));
     if (inserted) it->second.info = map.info;
     it->second.cells.push_back(c);

@@ -345,7 +345,9 @@ TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
     ASSERT_EQ(a.cells[i].label, b.cells[i].label);
   }
   const test::TempDir dir("eandt_roundtrip");
-  save_ea_ndt_map(dir / "m.ndtmap", a);
+  map::MapEncoding raw;  // the cells as built, in order (compact files: test_map_file_compact)
+  raw.kind = map::MapEncodingKind::raw;
+  save_ea_ndt_map(dir / "m.ndtmap", a, raw);
   const map::MapFileContent back = map::read_map_file(dir / "m.ndtmap");
   EXPECT_EQ(back.info.type, map::MapType::ea_ndt);
   EXPECT_EQ(back.info.cell_bytes, 48u);
@@ -360,9 +362,10 @@ TEST_F(SimulatedScene, SameMapForAnyThreadCountAndAFileRoundTrip) {
 }
 
 TEST_F(SimulatedScene, GroundCellsOfTheirOwnSizeLeaveTheOtherCellsAlone) {
-  EaNdtConfig coarse;
+  EaNdtConfig seed, coarse;  // the seed's 1 m ground cells, and 2 m ones
+  seed.ground_cell_size_m = 0.0;
   coarse.ground_cell_size_m = 2.0;
-  const EaNdtMap a = build_ea_ndt(*voxels_, EaNdtConfig{}, 2);
+  const EaNdtMap a = build_ea_ndt(*voxels_, seed, 2);
   const EaNdtMap b = build_ea_ndt(*voxels_, coarse, 2);
   const auto split = [&](const EaNdtMap& m) {
     std::vector<Eigen::Vector3d> other;

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "map/map_file_damage.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
@@ -44,14 +45,8 @@ PointCloud cloud_of(const std::vector<Eigen::Vector3d>& pts) {
   return c;
 }
 
-std::vector<char> io_bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::vector<char>(std::istreambuf_iterator<char>(in), {});
-}
-
-void write_bytes(const std::filesystem::path& p, const std::vector<char>& b) {
-  std::ofstream(p, std::ios::binary | std::ios::trunc).write(b.data(), b.size());
-}
+using test::io_bytes;
+using test::write_bytes;
 
 /// A square patch of (n x n) points at height z over x in [10.05, 10.95], y in [0.05, 0.95]:
 /// inside one 1 m cell, 10 m ahead of a sensor at the origin.
@@ -277,7 +272,9 @@ class MapFileTest : public ::testing::Test {
     NdtMapConfig cfg;
     map = std::make_unique<NdtMap>(build_ndt_map(cloud_of(random_points(20000, 3, 20.0)), cfg));
     path = dir / "m.ndtmap";
-    save_ndt_map(path, *map);
+    MapEncoding raw;  // version 2, 44 raw bytes per cell (test_map_file_compact.cpp: version 3)
+    raw.kind = MapEncodingKind::raw;
+    save_ndt_map(path, *map, raw);
   }
   const ndtkit::test::TempDir dir{"mapfile"};
   std::filesystem::path path;
@@ -368,38 +365,19 @@ TEST_F(MapFileTest, EveryHeaderByteFlippedAndEveryTruncationIsRefused) {
   // A property of the format: any change to the header or frame and a sample of payload bytes,
   // and any shorter file, is refused with a FormatError naming the file (never a crash, never
   // a map read from damaged bytes).
-  const auto bytes = io_bytes(path);
+  const std::size_t size = std::filesystem::file_size(path);
   const std::size_t head = kMapHeaderBytes + read_map_file(path).info.frame.size();
-  ASSERT_GT(bytes.size(), head);
-  const auto refused = [&](const std::vector<char>& b) {
-    write_bytes(path, b);
-    try {
-      read_map_file(path);
-    } catch (const FormatError& e) {
-      return std::string(e.what()).find(path.string()) != std::string::npos;
-    }
-    return false;
-  };
+  ASSERT_GT(size, head);
   std::vector<std::size_t> positions;
   for (std::size_t i = 0; i < head; ++i) positions.push_back(i);
-  for (std::size_t i = head; i < bytes.size(); i += 331) positions.push_back(i);
-  for (const std::size_t i : positions) {
-    for (const unsigned char mask : {0x01, 0x80, 0xFF}) {
-      auto b = bytes;
-      b[i] = static_cast<char>(b[i] ^ mask);
-      EXPECT_TRUE(refused(b)) << "byte " << i << " ^ " << int(mask);
-    }
-    EXPECT_TRUE(refused(std::vector<char>(bytes.begin(), bytes.begin() + i))) << "length " << i;
-  }
-  auto longer = bytes;
-  longer.push_back(0);
-  EXPECT_TRUE(refused(longer));
+  for (std::size_t i = head; i < size; i += 331) positions.push_back(i);
+  test::expect_every_damage_refused(path, positions, {0x01, 0x80, 0xFF});
 }
 
 TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   // EA-NDT content in the geometric labeller's label space survives a round trip.
   MapFileContent c = read_map_file(path);
-  EXPECT_EQ(c.info.version, kMapFileVersion);
+  EXPECT_EQ(c.info.version, 2u);
   EXPECT_EQ(c.info.label_space, LabelSpace::unstated);  // an NDT map
   c.info.type = MapType::ea_ndt;
   c.info.label_space = LabelSpace::geometric;
@@ -451,9 +429,9 @@ TEST_F(MapFileTest, StoresTheLabelSpaceAndReadsVersionOneFiles) {
   const std::vector<char> v2 = io_bytes(ea);
   expect_error(v2, 80, "an unknown label space");
   expect_error(v2, 84, "non-zero reserved bytes");
-  std::vector<char> v3 = v2;
-  v3[8] = 3;
-  write_bytes(ea, v3);
+  std::vector<char> v4 = v2;
+  v4[8] = 4;
+  write_bytes(ea, v4);
   EXPECT_THROW(read_map_file(ea), FormatError);  // a future version
 }
 

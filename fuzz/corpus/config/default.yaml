@@ -3,6 +3,13 @@ map:
   min_points_per_cell: 5  # cells with fewer points are not Gaussians
   min_eigen_ratio: 0.01  # covariance eigenvalue floor relative to the largest (Magnusson 2009)
   sample_voxel_m: 0  # map builds: one sample per voxel of this edge over all scans, metres (0 = off)
+map_file:
+  encoding: compact  # cells on disk: compact (quantised, zstd) or raw (44 / 48 B, ROADVIEW D5.7 Eq. 8)
+  mean_levels: 256  # compact: mean steps per voxel edge and axis
+  eigen_steps_per_octave: 4  # compact: covariance eigenvalue steps per factor 2
+  rotation_levels: 256  # compact: steps of a covariance frame quaternion component
+  cells_per_block: 65536  # compact: cells compressed together
+  zstd_level: 19  # compact: zstd compression level, 1..22
 source:
   voxel_m: 0.1  # averaging voxel filter of P2D source points, metres (0 = off)
   cell_size_m: 2  # D2D source NDT cell size, metres
@@ -25,7 +32,7 @@ registration:
   num_threads: 1  # threads per registration call
 eandt:
   cell_size_m: 1  # EA-NDT cell size: cells cover about its square of surface, m
-  ground_cell_size_m: 0  # cell size on ground primitives, m; 0 = cell_size_m
+  ground_cell_size_m: 1.5  # cell size on ground primitives, m; 0 = cell_size_m (the seed's)
   voxel_m: 0.1  # averaging voxel grid before primitive extraction, metres
   cluster_distance_m: 0.3  # instance clustering distance d_o, metres
   cluster_min_points: 10  # instance minimum points n_p
@@ -138,7 +145,9 @@ localization:
   init_max_rotation_correction_deg: 15  # judgement, first scan: largest turn of the start, deg
   gnss_gate_m: 5  # a prediction this far from the GNSS fix is re-seeded from it, m
   gnss_outlier_fixes: 3  # after an accepted scan a fix that far off is not used, unless this many in a row are
-  gyro_gate_deg: 3  # a gyro rotation this far from the motion model's over a scan is not used, deg
+  gyro_spike_radps: 1  # a gyro sample this far from its neighbours' median is replaced by it, rad/s
+  gyro_gate_deg: 15  # a gyro rotation this far from the motion model's over a scan is not used, deg
+  position_sigma_floor_m: 0.02  # added in quadrature to each axis of the reported position sigma, m
   degenerate_ratio: 0.001  # degenerate flag: translation Hessian eigenvalue ratio below this
   dror_azimuth_resolution_deg: 0.2  # weather filter (DROR): the lidar's horizontal step, deg
   dror_radius_multiplier: 3  # weather filter: search radius = this x range x step

@@ -10,6 +10,7 @@
 #include "ndtkit/georef/georef.hpp"
 #include "ndtkit/localization/localizer.hpp"
 #include "ndtkit/localmap/local_odometry.hpp"
+#include "ndtkit/map/cell_codec.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 #include "ndtkit/ndtom/occupancy_map.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -22,6 +23,7 @@ using SourceConfig = registration::SourceConfig;
 
 struct Config {
   map::NdtMapConfig map;
+  map::MapEncoding map_file;  ///< how map files and tiles store their cells
   SourceConfig source;
   registration::RegistrationSettings registration;
   eandt::EaNdtConfig eandt;

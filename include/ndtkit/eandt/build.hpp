@@ -99,6 +99,7 @@ SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerC
 
 /// Map file content (type ea_ndt, 48-byte cells; cells below min_points dropped) in m.frame.
 map::MapFileContent to_map_file_content(const EaNdtMap& m);
-void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m);
+void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m,
+                     const map::MapEncoding& encoding = {});
 
 }  // namespace ndtkit::eandt

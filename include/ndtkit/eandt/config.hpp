@@ -36,9 +36,10 @@ enum class AlphaReading : std::uint8_t { pcl_weight = 0, max_angle = 1 };
 struct EaNdtConfig {
   ClassGroups groups;
   double cell_size_m = 1.0;  ///< target cell edge: cells cover about cell_size^2 of surface, m
-  /// Cell edge on ground primitives; 0 = cell_size_m. Ours (the seed sizes every primitive's
-  /// cells alike): a flat ground cell holds the same plane whatever its extent (docs/eandt.md).
-  double ground_cell_size_m = 0.0;
+  /// Cell edge on ground primitives, m; 0 = cell_size_m (the seed sizes every primitive's cells
+  /// alike). A flat ground cell holds the same plane whatever its extent: 1.5 m is the largest
+  /// measured size that positions as the seed's 1 m ground does (docs/map_file.md).
+  double ground_cell_size_m = 1.5;
   double cell_size_for(Group g) const {
     return g == Group::ground && ground_cell_size_m > 0.0 ? ground_cell_size_m : cell_size_m;
   }

@@ -1,14 +1,19 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The versioned binary map file shared by NDT and EA-NDT maps.
 //
-// Layout (little endian): an 88-byte header, the frame name, then `cells` records.
-//   0  char[8] magic "NDTKITMP"     8 u32 version (2)      12 u32 type (1 ndt, 2 ea-ndt)
+// Layout (little endian): a header (88 bytes in version 2, 112 in version 3), the frame name, then
+// the cells: `cells` raw records (version 2) or the compact encoding (version 3, cell_codec.hpp).
+//   0  char[8] magic "NDTKITMP"     8 u32 version (2, 3)   12 u32 type (1 ndt, 2 ea-ndt)
 //   16 u32 cell_bytes (44 | 48)    20 u32 frame length    24 f64 cell_size_m
 //   32 f64[3] origin (map frame)   56 u64 cell count      64 u32 min_points_per_cell
-//   68 f32 min_eigen_ratio         72 u32 CRC-32 of the cell records
-//   76 u32 CRC-32 of bytes 0..75, 80..87 and the frame name
+//   68 f32 min_eigen_ratio         72 u32 CRC-32 of the cell data
+//   76 u32 CRC-32 of bytes 0..75, 80 to the header's end and the frame name
 //   80 u32 label space (LabelSpace) 84 u32 reserved, 0
-// Version 1 (still read) ends the header at byte 80, without the label space.
+// Version 3 adds the encoding: 88 u32 kind (1 compact), 92 u32 mean_levels,
+//   96 u32 eigen_steps_per_octave, 100 u32 rotation_levels, 104 u32 cells_per_block,
+//   108 u32 zstd_level.
+// Version 1 (still read) ends the header at byte 80, without the label space. `cell_bytes` is
+// always the ROADVIEW D5.7 Eq. 8 figure (44 or 48), whatever the encoding.
 // Cell record, 4-byte values as in ROADVIEW D5.7 Eq. 8: x y z (mean relative to origin, m),
 // intensity, covariance upper triangle xx xy xz yy yz zz (m^2), point count (u32); EA-NDT adds a
 // u32 label.
@@ -21,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "ndtkit/map/cell_codec.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/ndt_map.hpp"
 
@@ -30,9 +36,10 @@ enum class MapType : std::uint32_t { ndt = 1, ea_ndt = 2 };
 
 const char* to_string(MapType t);
 
-inline constexpr std::uint32_t kMapFileVersion = 2;
-inline constexpr std::size_t kMapHeaderBytes = 88;    ///< version 2
-inline constexpr std::size_t kMapHeaderBytesV1 = 80;  ///< version 1
+inline constexpr std::uint32_t kMapFileVersion = 3;    ///< newest; raw encoding writes version 2
+inline constexpr std::size_t kMapHeaderBytesV3 = 112;  ///< version 3
+inline constexpr std::size_t kMapHeaderBytes = 88;     ///< version 2
+inline constexpr std::size_t kMapHeaderBytesV1 = 80;   ///< version 1
 /// Bytes per stored cell by ROADVIEW D5.7 Eq. 8.
 constexpr std::uint32_t cell_bytes(MapType t) { return t == MapType::ndt ? 44u : 48u; }
 
@@ -47,6 +54,8 @@ struct MapFileInfo {
   std::uint32_t min_points_per_cell = 5;
   float min_eigen_ratio = 0.01f;
   LabelSpace label_space = LabelSpace::unstated;
+  /// How the cells are stored: written as asked, read from the file (raw for versions 1, 2).
+  MapEncoding encoding;
   std::uint64_t file_bytes = 0;  ///< total size on disk
   /// The header's CRC-32 (bytes 76..79), which covers the cells' CRC: it names the content
   /// (filled by read_map_file; write_map_file returns it).
@@ -83,12 +92,13 @@ struct MapFileContent {
 /// filled from the content. Returns the file's checksum (MapFileInfo::checksum).
 std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileContent& content);
 
-/// Reads and checks a map file of version 1 or 2: magic, version, type, label space, sizes, both
-/// checksums. FormatError names the file and the problem.
+/// Reads and checks a map file of version 1, 2 or 3: magic, version, type, label space, encoding,
+/// sizes, both checksums, every cell. FormatError names the file and the problem.
 MapFileContent read_map_file(const std::filesystem::path& path);
 
 /// Saves the cells of `map` that have at least min_points_per_cell points.
-void save_ndt_map(const std::filesystem::path& path, const NdtMap& map);
+void save_ndt_map(const std::filesystem::path& path, const NdtMap& map,
+                  const MapEncoding& encoding = {});
 NdtMap load_ndt_map(const std::filesystem::path& path);
 
 /// Converts an in-memory NDT map into stored records (cells below min_points dropped).

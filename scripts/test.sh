@@ -49,6 +49,12 @@ else
   ./build/apps/ndtkit map update --map build/ci-sim/f.ndtmap --sequence build/ci-sim/june \
     -o build/ci-sim/f-updated.ndtmap --png build/ci-sim/change.png --json | grep -q '"removed"'
   ./build/apps/ndtkit map info build/ci-sim/f-updated.ndtmap --json > /dev/null
+  # Compact and raw map files: raw and back gives the same bytes; the size keys are there.
+  ./build/apps/ndtkit map encode --map build/ci-sim/f-ea.ndtmap --encoding raw -o build/ci-sim/raw.ndtmap
+  ./build/apps/ndtkit map encode --map build/ci-sim/raw.ndtmap -o build/ci-sim/again.ndtmap
+  cmp build/ci-sim/f-ea.ndtmap build/ci-sim/again.ndtmap
+  ./build/apps/ndtkit map info build/ci-sim/raw.ndtmap --json | grep -q '"encoding": "raw"'
+  ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json | grep -q '"bytes_per_cell_on_disk"'
   # A tiled map and localisation on the window that follows the vehicle.
   ./build/apps/ndtkit map tile --map build/ci-sim/f.ndtmap -o build/ci-sim/tiles --tile-size 10 --json \
     | grep -q '"largest_tile_cells"'

@@ -40,7 +40,7 @@ const char* to_string(MapEncodingKind k);
 MapEncodingKind map_encoding_kind_from_string(const std::string& s);
 
 /// How a map file stores its cells. The defaults were chosen from measured positioning error
-/// (docs/eandt.md, "Compact map files").
+/// (docs/map_file.md).
 struct MapEncoding {
   MapEncodingKind kind = MapEncodingKind::compact;
   std::uint32_t mean_levels = 256;           ///< steps per voxel edge and axis, 2..65535

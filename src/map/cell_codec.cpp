@@ -162,7 +162,7 @@ double MapEncoding::eigen_tolerance() const {
   return std::exp2(0.5 / eigen_steps_per_octave) - 1.0;
 }
 double MapEncoding::rotation_tolerance() const {
-  return std::sqrt(1.0 - 0.45 * 0.45) / (rotation_levels - 1);  // cell_quantiser.cpp kDropAt
+  return std::sqrt(1.0 - kQuaternionDropAt * kQuaternionDropAt) / (rotation_levels - 1);
 }
 
 std::vector<std::uint8_t> encode_cells(std::span<const StoredCell> cells, const MapFileInfo& info) {
@@ -230,9 +230,12 @@ std::vector<StoredCell> decode_cells(std::span<const std::uint8_t> payload, cons
 
 std::vector<StoredCell> quantised_cells(std::span<const StoredCell> cells,
                                         const MapFileInfo& info) {
-  MapFileInfo with_count = info;
-  with_count.cells = cells.size();
-  return decode_cells(encode_cells(cells, with_count), with_count, "quantised cells");
+  info.encoding.validate();
+  const CellQuantiser q(info, choose_intensity_code(cells));
+  std::vector<StoredCell> out;
+  out.reserve(cells.size());
+  for (const StoredCell& c : cells) out.push_back(q.decode(q.encode(c), "quantised cells"));
+  return out;
 }
 
 }  // namespace ndtkit::map

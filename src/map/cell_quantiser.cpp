@@ -21,12 +21,8 @@ constexpr int kEigenOctaveFloor = 64;
 /// the stored covariance (about 1e-7 of the largest), and registration floors them at
 /// min_eigen_ratio (1e-2 by default) anyway.
 constexpr double kEigenFloorRatio = 1.0 / 65536.0;
-/// The quaternion component left out is the first with |q_i| >= kDropAt (one always is: the
-/// largest is >= 1/2). Not the largest itself: the frames of flat cells lie near rotations whose
-/// four components are all 1/2, where "the largest" flips under rounding. The three stored ones
-/// then lie in [-kStoredRange, kStoredRange].
-constexpr double kDropAt = 0.45;
-const double kStoredRange = std::sqrt(1.0 - kDropAt * kDropAt);
+/// The range of the three stored quaternion components (cell_quantiser.hpp).
+const double kStoredRange = std::sqrt(1.0 - kQuaternionDropAt * kQuaternionDropAt);
 
 // The rules below pick by thresholds, not by the largest or smallest component: near a tie
 // (a normal between two axes) "the largest" flips under rounding, a threshold far from the tie
@@ -139,7 +135,7 @@ void CellQuantiser::quantise_covariance(const std::array<float, 6>& cov, CellCod
   const Eigen::Quaterniond q(canonical_frame(es.eigenvectors(), c.eigen));
   Eigen::Vector4d v = q.coeffs();  // x y z w
   int big = 0;
-  while (big < 3 && std::abs(v[big]) < kDropAt) ++big;
+  while (big < 3 && std::abs(v[big]) < kQuaternionDropAt) ++big;
   if (v[big] < 0.0) v = -v;
   c.rot_index = static_cast<std::uint8_t>(big);
   const double scale = (enc.rotation_levels - 1) / (2.0 * kStoredRange);

@@ -20,6 +20,12 @@ inline constexpr std::uint64_t kMaxKeyExtent = 2 * kMaxKey + 1;
 /// does not re-encode to itself (a frame on a tie of the rules that make it unique).
 inline constexpr std::uint8_t kRawCovariance = 4;
 
+/// The quaternion component left out is the first with |q_i| >= kQuaternionDropAt (one always
+/// is: the largest is >= 1/2). Not the largest itself: the frames of flat cells lie near rotations
+/// whose four components are all 1/2, where "the largest" flips under rounding. The three stored
+/// ones then lie within +-sqrt(1 - kQuaternionDropAt^2).
+inline constexpr double kQuaternionDropAt = 0.45;
+
 /// Field order is the sort order of a file's cells: voxel first.
 struct CellCodes {
   std::array<std::int32_t, 3> key{};      ///< voxel index relative to the file's origin

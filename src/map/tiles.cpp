@@ -88,10 +88,10 @@ MapTilesInfo write_map_tiles(const fs::path& dir, const MapFileContent& map, dou
   }
   std::map<std::pair<int, int>, MapFileContent> tiles;  // ordered: a stable index
   // Compact tiles: cells go to the tile of their quantised mean, the one a reader sees.
-  const std::vector<StoredCell> cells = map.info.encoding.kind == MapEncodingKind::compact
-                                            ? quantised_cells(map.cells, map.info)
-                                            : map.cells;
-  for (const StoredCell& c : cells) {
+  const bool compact = map.info.encoding.kind == MapEncodingKind::compact;
+  const std::vector<StoredCell> quantised =
+      compact ? quantised_cells(map.cells, map.info) : std::vector<StoredCell>{};
+  for (const StoredCell& c : compact ? quantised : map.cells) {
     auto [it, inserted] = tiles.try_emplace(tile_of(c.mean, tile_size_m));
     if (inserted) it->second.info = map.info;
     it->second.cells.push_back(c);

@@ -68,7 +68,8 @@ std::vector<std::uint8_t> encode_cells(std::span<const StoredCell> cells, const 
 std::vector<StoredCell> decode_cells(std::span<const std::uint8_t> payload, const MapFileInfo& info,
                                      const std::string& name);
 
-/// The cells as a reader of their compact encoding gets them back (sorted by voxel).
+/// The cells, in their order, as a reader of their compact encoding gets them back (the file
+/// holds them sorted by voxel).
 std::vector<StoredCell> quantised_cells(std::span<const StoredCell> cells, const MapFileInfo& info);
 
 }  // namespace ndtkit::map

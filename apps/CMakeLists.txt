@@ -7,7 +7,7 @@ find_package(spdlog REQUIRED)
 add_library(ndtkit_app_common STATIC common/app_common.cpp)
 target_include_directories(ndtkit_app_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(ndtkit_app_common PUBLIC ndtkit::config ndtkit::io ndtkit::localization
-  ndtkit::tracking nlohmann_json::nlohmann_json)
+  ndtkit::tracking nlohmann_json::nlohmann_json spdlog::spdlog)
 ndtkit_target_options(ndtkit_app_common)
 
 # The papers' experiments, outside the library and the program.
@@ -15,7 +15,8 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/experiments ${CMAKE_CURRENT_BINARY_DIR}/e
 
 add_executable(ndtkit ndtkit/main.cpp ndtkit/cmd_config.cpp ndtkit/cmd_map.cpp
   ndtkit/cmd_register.cpp ndtkit/cmd_demo.cpp ndtkit/cmd_sim.cpp ndtkit/cmd_eval.cpp
-  ndtkit/cmd_localize.cpp ndtkit/cmd_experiment.cpp ndtkit/cmd_georef.cpp ndtkit/common.cpp)
+  ndtkit/cmd_localize.cpp ndtkit/cmd_experiment.cpp ndtkit/cmd_georef.cpp ndtkit/cmd_drive.cpp
+  ndtkit/common.cpp)
 target_link_libraries(ndtkit PRIVATE ndtkit_app_common ndtkit_experiments ndtkit::config
   ndtkit::registration ndtkit::map ndtkit::io ndtkit::sim ndtkit::eval ndtkit::localization
   ndtkit::eandt ndtkit::georef ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::odometry

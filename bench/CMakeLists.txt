@@ -68,3 +68,7 @@ add_executable(ndtkit_bench_map_file bench_map_file.cpp)
 target_link_libraries(ndtkit_bench_map_file PRIVATE CLI11::CLI11 ndtkit::map ndtkit::io fmt::fmt
   nlohmann_json::nlohmann_json zstd::libzstd_shared)
 ndtkit_target_options(ndtkit_bench_map_file)
+
+add_executable(ndtkit_bench_drive_read bench_drive_read.cpp)
+target_link_libraries(ndtkit_bench_drive_read PRIVATE CLI11::CLI11 ndtkit::io nlohmann_json::nlohmann_json)
+ndtkit_target_options(ndtkit_bench_drive_read)

@@ -91,6 +91,32 @@ void kitti(const fs::path& out) {
   with_selector(s / "imu", 1, s / "imu.txt");
 }
 
+/// A pcap of `packets` synthetic Velodyne data packets (Ethernet, IPv4, UDP to port 2368), each
+/// block 10 degrees on from the last: three packets a turn. Written byte by byte: the seed must
+/// not need libpcap's writer. The first byte is the target's selector: the model from the packets.
+void velodyne_pcap(const fs::path& path, int packets, std::uint8_t product) {
+  std::string b(1, '\0');
+  const auto put = [&](std::uint64_t v, int bytes, bool big = false) {
+    for (int k = 0; k < bytes; ++k) b += char((v >> (8 * (big ? bytes - 1 - k : k))) & 0xFF);
+  };
+  put(0xa1b2c3d4, 4), put(2, 2), put(4, 2), put(0, 4), put(0, 4), put(65535, 4), put(1, 4);
+  for (int i = 0; i < packets; ++i) {
+    const std::uint32_t t_us = 1000 + 553u * i;
+    put(1700000000, 4), put(t_us, 4), put(1248, 4), put(1248, 4);
+    b += std::string(12, '\xff');  // Ethernet: broadcast, any source, then IPv4
+    put(0x0800, 2, true);
+    put(0x4500, 2, true), put(1234, 2, true), put(0, 4), put(0xff11, 2, true), put(0, 2),
+        put(0xc0a801c8, 4, true), put(0xffffffff, 4);
+    put(2368, 2, true), put(2368, 2, true), put(1214, 2, true), put(0, 2);
+    for (int blk = 0; blk < 12; ++blk) {
+      put(0xeeff, 2), put(((i * 12 + blk) * 1000) % 36000, 2);
+      for (int ch = 0; ch < 32; ++ch) put(500 + 37 * ch + 11 * blk, 2), put(ch * 7, 1);
+    }
+    put(t_us, 4), put(0x37, 1), put(product, 1);
+  }
+  text(path, b);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,8 +125,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path out = argv[1], src = argv[2];
-  for (const char* t : {"map_file", "tile_index", "pcd", "ply", "kitti", "trajectory", "side_files",
-                        "config", "scenario"})
+  for (const char* t : {"map_file", "tile_index", "pcd", "ply", "kitti", "pcap", "trajectory",
+                        "side_files", "config", "scenario"})
     fs::create_directories(out / t);
   try {
     map::write_map_file(out / "map_file/ndt.ndtmap", fuzz::small_map());
@@ -120,6 +146,8 @@ int main(int argc, char** argv) {
     fs::remove_all(tiles);
     clouds(out);
     kitti(out);
+    velodyne_pcap(out / "pcap/hdl32e.pcap", 8, 0x21);
+    velodyne_pcap(out / "pcap/vlp16.pcap", 8, 0x22);
     text(out / "config/default.yaml", config::dump_config(config::Config{}));
     text(out / "config/small.yaml", "localization:\n  max_correction_m: 1.5\nnum_threads: 2\n");
     for (const auto& e : fs::directory_iterator(src / "config/scenarios"))

@@ -20,7 +20,7 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(map_file tile_index pcd ply kitti trajectory side_files config scenario)
+all=(map_file tile_index pcd ply kitti pcap trajectory side_files config scenario)
 ((${#targets[@]})) || targets=("${all[@]}")
 bash scripts/install_deps.sh
 mkdir -p build-fuzz
@@ -44,6 +44,12 @@ run_target() {  # run_target NAME: one fuzzing run, its summary line on stdout
            && cp "$data"/bad_inputs/*.pcd "$work/$t/bad/" ;;
     ply) [[ -d $data/bad_inputs ]] && seeds+=("$work/$t/bad") && mkdir -p "$work/$t/bad" \
            && cp "$data"/bad_inputs/*.ply "$work/$t/bad/" ;;
+    pcap) # the real captures' first 60 kB (under -max_len): cut, so the damage path is seeded too
+       if [[ -d $data/formats/velodyne_pcap ]]; then
+         mkdir -p "$work/$t/real" && seeds+=("$work/$t/real")
+         for f in "$data"/formats/velodyne_pcap/*.pcap; do  # a 0 selector byte first
+           { printf '\0'; head -c 60000 "$f"; } > "$work/$t/real/$(basename "$f")"; done
+       fi ;;
     scenario) [[ -d $data/bad_inputs ]] && seeds+=("$work/$t/bad") && mkdir -p "$work/$t/bad" \
            && cp "$data"/bad_inputs/*.yaml "$work/$t/bad/" ;;
   esac

@@ -123,6 +123,19 @@ else
     test -s build/ci-kitti-pos/fig6_boxplots.png
     test -s build/ci-kitti-pos/error_over_distance.png
   fi
+  # Drives by path: a Velodyne capture described, converted to the KITTI layout, and its
+  # odometry from the capture and from the conversion the same; a scan folder of its scans.
+  if [[ -d $data/formats/velodyne_pcap ]]; then
+    pcap=$data/formats/velodyne_pcap/hdl32_example.pcap
+    ./build/apps/ndtkit info "$pcap" --json > build/ci-pcap.json
+    grep -q '"sensor": "HDL-32E"' build/ci-pcap.json && grep -q '"scans": 5' build/ci-pcap.json
+    rm -rf build/ci-pcap && ./build/apps/ndtkit convert "$pcap" -o build/ci-pcap --json > /dev/null
+    ./build/apps/ndtkit odometry --sequence "$pcap" --gnss none --quiet -o build/ci-pcap-a.tum
+    ./build/apps/ndtkit odometry --sequence build/ci-pcap --gnss none --quiet -o build/ci-pcap-b.tum
+    cmp build/ci-pcap-a.tum build/ci-pcap-b.tum
+    ./build/apps/ndtkit info build/ci-pcap/velodyne --json | grep -q '"kind": "scan folder"'
+    expect_error "not a drive" ./build/apps/ndtkit info build/ci-pcap/times.txt
+  fi
   if [[ -d $data/trajectories ]]; then
     ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \
       --est "$data/trajectories/KITTI_00_ORB.txt" --format kitti --align se3 --json > /dev/null

@@ -4,11 +4,14 @@ ndtkit_module(core
   DEPS Eigen3::Eigen fmt::fmt tsl::robin_map TBB::tbb)
 
 find_package(PNG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 ndtkit_module(io
   SOURCES io/atomic_file.cpp io/scan_source.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
-          io/side_files.cpp io/png.cpp
+          io/side_files.cpp io/png.cpp io/velodyne.cpp io/pcap_reader.cpp io/velodyne_pcap.cpp
+          io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
   DEPS ndtkit::core
-  PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG)
+  PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP yaml-cpp TBB::tbb)
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})
 

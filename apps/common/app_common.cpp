@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "app_common.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -54,9 +56,18 @@ nlohmann::json to_json(const registration::RegistrationResult& r) {
           {"time_ms", r.time_ms}};
 }
 
+io::DriveOptions drive_options(const DriveOption& o) {
+  io::DriveOptions d;
+  if (!o.lidar_model.empty()) d.velodyne.model = io::parse_velodyne_model(o.lidar_model);
+  d.velodyne.calibration = o.lidar_calibration;
+  return d;
+}
+
 std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
-                                                    const PosesOption& poses) {
-  std::shared_ptr<const io::ScanSource> seq = io::open_scan_source(path);
+                                                    const PosesOption& poses,
+                                                    const DriveOption& drive) {
+  std::shared_ptr<const io::ScanSource> seq = io::open_scan_source(path, drive_options(drive));
+  for (const std::string& w : seq->summary().warnings) spdlog::warn("{}", w);
   if (poses.file.empty()) return seq;
   const io::Trajectory t =
       poses.format == "tum" ? io::read_tum(poses.file) : io::read_kitti_trajectory(poses.file);

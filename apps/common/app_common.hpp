@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "ndtkit/config/config.hpp"
+#include "ndtkit/io/open_drive.hpp"
 #include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/localization/drive.hpp"
@@ -42,10 +43,17 @@ nlohmann::json to_json(const registration::RegistrationResult& r);
 struct PosesOption {
   std::string file, format = "tum";  ///< format: tum or kitti
 };
+/// The reader settings of a drive given by path: --lidar-model, --lidar-calibration.
+struct DriveOption {
+  std::string lidar_model;        ///< empty: from the recording
+  std::string lidar_calibration;  ///< empty: the model's published table
+};
+io::DriveOptions drive_options(const DriveOption& o);
 /// The drive at `path` (io::open_scan_source), its reference poses replaced by the file of `poses`
-/// when one was given.
+/// when one was given. The reader's warnings (damage, skipped packets) go to the log.
 std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
-                                                    const PosesOption& poses = {});
+                                                    const PosesOption& poses = {},
+                                                    const DriveOption& drive = {});
 /// The GNSS fixes of a drive (`which`: ppk, online or none). A drive may have none (KITTI): then
 /// the list is empty, unless the stream was asked for by name (`named`), which makes its absence
 /// an error.

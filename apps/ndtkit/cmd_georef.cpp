@@ -77,6 +77,7 @@ nlohmann::json ate_json(const std::vector<Eigen::Isometry3d>& ref,
 struct OdometryOptions {
   CommonOptions common;
   std::string sequence, output, imu = "auto", report, gnss = "ppk", local_map = "none";
+  DriveOption drive;
   bool quiet = false, gnss_named = false;
 };
 
@@ -124,7 +125,7 @@ std::vector<Eigen::Isometry3d> run_local_odometry(const io::ScanSource& seq,
 
 void run_odometry(const OdometryOptions& o) {
   const config::Config cfg = load(o.common);
-  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, {}, o.drive);
   const io::ScanSource& seq = *drive;
   odometry::KissIcpConfig oc = cfg.georef.odometry;
   oc.num_threads = cfg.georef.num_threads;
@@ -205,6 +206,7 @@ void run_odometry(const OdometryOptions& o) {
 struct GeorefOptions {
   CommonOptions common;
   std::string sequence, out, gnss = "ppk";
+  DriveOption drive;
   bool no_entropy = false, no_cloud = false, gnss_named = false;
   std::size_t entropy_stride = 10, entropy_queries = 200000;
   double entropy_range_m = 30.0, cloud_voxel_m = 0.1;
@@ -230,7 +232,7 @@ std::string table2(const nlohmann::json& rows) {
 
 void run_georef(const GeorefOptions& o) {
   const config::Config cfg = load(o.common);
-  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, {}, o.drive);
   const io::ScanSource& seq = *drive;
   const fs::path out(o.out);
   fs::create_directories(out / "variants");
@@ -391,8 +393,10 @@ void register_georef(CLI::App& app) {
   {
     auto o = std::make_shared<OdometryOptions>();
     auto* cmd = app.add_subcommand("odometry", "KISS-ICP-style lidar odometry of a sequence");
-    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")
+    cmd->add_option("--sequence", o->sequence,
+                    "the drive: a KITTI folder, a scan folder or a capture")
         ->required();
+    add_drive_options(*cmd, o->drive);
     cmd->add_option("-o,--output", o->output, "poses (TUM, frame lidar0)")
         ->required()
         ->check(output_file());
@@ -418,8 +422,10 @@ void register_georef(CLI::App& app) {
     auto o = std::make_shared<GeorefOptions>();
     auto* cmd = app.add_subcommand(
         "georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
-    cmd->add_option("--sequence", o->sequence, "sequence folder (SemanticKITTI layout)")
+    cmd->add_option("--sequence", o->sequence,
+                    "the drive: a KITTI folder, a scan folder or a capture")
         ->required();
+    add_drive_options(*cmd, o->drive);
     cmd->add_option("-o,--out", o->out, "output folder")->required()->check(output_dir());
     CLI::Option* gnss = cmd->add_option("--gnss", o->gnss, "GNSS side file: ppk, online or none")
                             ->check(CLI::IsMember({"ppk", "online", "none"}));

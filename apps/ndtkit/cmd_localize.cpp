@@ -20,6 +20,7 @@ struct LocalizeOptions {
   std::string init_perturb = "0 0 0 0 0 0", gnss = "online", weather_filter = "none";
   std::string imu = "auto";
   std::string d2d_match = "soft";  ///< LocalizerConfig::fine_d2d_match
+  DriveOption drive;
   PosesOption poses;  ///< reference poses for --init gt (default: the sequence's poses.txt)
   double source_cell = 0.0;
   double tile_radius_m = 100.0,
@@ -68,7 +69,7 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   tracking::MapWindow window(
       o.map,
       map_window_config(cfg, method, {.radius_m = o.tile_radius_m, .reload_m = o.tile_reload_m}));
-  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses, o.drive);
   const auto frames = io::parse_frame_range(o.frames, drive->size());
   localization::DriveLocalizer run(*drive, frames, sequence_gnss(*drive, o.gnss, o.gnss_named),
                                    window, localize_config(o, cfg));
@@ -119,7 +120,9 @@ void register_localize(CLI::App& app) {
   auto* cmd = app.add_subcommand("localize", "position every scan of a sequence on an NDT map");
   cmd->add_option("--map", o->map, "NDT or EA-NDT map file (.ndtmap), or a tile directory")
       ->required();
-  cmd->add_option("--sequence", o->sequence, "sequence directory (SemanticKITTI layout)")
+  add_drive_options(*cmd, o->drive);
+  cmd->add_option("--sequence", o->sequence,
+                  "the drive: a KITTI folder, a scan folder or a capture")
       ->required();
   cmd->add_option("-o,--output", o->output, "estimated trajectory (TUM, T_map_lidar)")
       ->required()

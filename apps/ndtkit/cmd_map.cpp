@@ -31,6 +31,7 @@ struct BuildOptions {
   std::string weather_filter = "none";
   std::string cloud, cloud_frame = "map";  ///< --cloud: a posed cloud instead of a sequence
   PosesOption poses;
+  DriveOption drive;
   double cell_size = 0.0;
 };
 
@@ -190,7 +191,7 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
 nlohmann::json build_from_sequence(const BuildOptions& o, const config::Config& cfg,
                                    map::BuildReport& rep) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses);
+  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses, o.drive);
   const io::ScanSource& seq = *drive;
   if (!seq.has_poses())
     throw InvalidArgument(o.sequence + ": map build needs poses.txt or --poses");
@@ -462,7 +463,9 @@ void register_map(CLI::App& app) {
   auto bo = std::make_shared<BuildOptions>();
   auto* build = map_cmd->add_subcommand(
       "build", "build a map from a posed scan sequence or from a cloud in the map frame");
-  build->add_option("--sequence", bo->sequence, "sequence directory (SemanticKITTI layout)");
+  build->add_option("--sequence", bo->sequence,
+                    "the drive: a KITTI folder, a scan folder or a capture");
+  add_drive_options(*build, bo->drive);
   build->add_option("--cloud", bo->cloud,
                     "instead of --sequence: a cloud in the map frame (.pcd or .ply; x y z, "
                     "intensity and label when present), e.g. OUT/cloud.pcd of ndtkit georef");

@@ -79,4 +79,12 @@ void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what) {
       ->check(CLI::IsMember({"tum", "kitti"}));
 }
 
+void add_drive_options(CLI::App& cmd, DriveOption& o) {
+  cmd.add_option("--lidar-model", o.lidar_model,
+                 "the sensor of a capture (vlp16, hdl32e) when its packets do not say it right");
+  cmd.add_option("--lidar-calibration", o.lidar_calibration,
+                 "the sensor's calibration (Velodyne: the ROS driver's YAML laser table)")
+      ->check(CLI::ExistingFile);
+}
+
 }  // namespace ndtkit::app

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   ndtkit::app::register_localize(app);
   ndtkit::app::register_experiment(app);
   ndtkit::app::register_georef(app);
+  ndtkit::app::register_drive(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

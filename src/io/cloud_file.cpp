@@ -469,8 +469,9 @@ PointCloud read_cloud(const fs::path& path, CloudReadReport* report) {
   if (ext == ".pcd") return read_pcd(path, report);
   if (ext == ".ply") return read_ply(path, report);
   if (ext == ".bin") return read_kitti_bin(path, report);
-  throw FormatError(
-      fmt::format("{}: unknown point cloud extension '{}' (.pcd, .ply, .bin)", path.string(), ext));
+  if (ext == ".xyz" || ext == ".csv") return read_text_cloud(path, report);
+  throw FormatError(fmt::format(
+      "{}: unknown point cloud extension '{}' (.pcd, .ply, .bin, .xyz, .csv)", path.string(), ext));
 }
 
 namespace {

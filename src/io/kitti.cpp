@@ -249,27 +249,11 @@ std::optional<double> KittiSequence::recorded_stamp(std::size_t i) const {
   return times_[i];
 }
 
-namespace {
-
-fs::path side_file(const fs::path& dir, const std::string& name, Need need,
-                   const std::string& what) {
-  const fs::path file = dir / name;
-  if (need == Need::required && !fs::exists(file)) {
-    throw IoError(fmt::format("{} does not exist (the sequence's {})", file.string(), what));
-  }
-  return file;
-}
-
-}  // namespace
-
 std::vector<GnssFix> KittiSequence::gnss(GnssKind kind, Need need) const {
-  const std::string k = to_string(kind);
-  return read_gnss(side_file(dir_, "gnss_" + k + ".txt", need, k + " GNSS fixes"));
+  return read_folder_gnss(dir_, kind, need);
 }
 
-std::vector<ImuSample> KittiSequence::imu(Need need) const {
-  return read_imu(side_file(dir_, "imu.txt", need, "IMU samples"));
-}
+std::vector<ImuSample> KittiSequence::imu(Need need) const { return read_folder_imu(dir_, need); }
 
 PointCloud KittiSequence::scan(std::size_t i, ReadReport* report) const {
   const fs::path& bin = scans_.at(i);

@@ -46,10 +46,4 @@ WithPoses::WithPoses(std::shared_ptr<const ScanSource> base,
   }
 }
 
-std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path))
-    throw IoError(fmt::format("{} does not exist", path.string()));
-  return std::make_unique<KittiSequence>(path);
-}
-
 }  // namespace ndtkit::io

@@ -10,6 +10,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 #include "text_util.hpp"
 
 namespace ndtkit::io {
@@ -164,6 +165,46 @@ GyroMotion gyro_motion(const std::vector<ImuSample>& imu, double prev_stamp, dou
                        double sweep_period_s) {
   return {integrate_gyro(imu, prev_stamp, stamp),
           integrate_gyro(imu, stamp, stamp + sweep_period_s)};
+}
+
+void write_gnss(const fs::path& path, const std::vector<GnssFix>& fixes, const std::string& what) {
+  std::string s = fmt::format("# {} GNSS solution, drive frame: t_s x_m y_m z_m sigma_m\n", what);
+  for (const GnssFix& f : fixes)
+    s += fmt::format("{} {} {} {} {}\n", f.t, f.position.x(), f.position.y(), f.position.z(),
+                     f.sigma_m);
+  write_file_atomic(path, s);
+}
+
+void write_imu(const fs::path& path, const std::vector<ImuSample>& samples) {
+  std::string s =
+      "# IMU in the lidar frame: t_s ax ay az (m/s^2, gravity included) gx gy gz (rad/s)\n";
+  for (const ImuSample& m : samples) {
+    s += fmt::format("{} {} {} {} {} {} {}\n", m.t, m.accel.x(), m.accel.y(), m.accel.z(),
+                     m.gyro.x(), m.gyro.y(), m.gyro.z());
+  }
+  write_file_atomic(path, s);
+}
+
+namespace {
+
+fs::path side_file(const fs::path& dir, const std::string& name, Need need,
+                   const std::string& what) {
+  const fs::path file = dir / name;
+  if (need == Need::required && !fs::exists(file)) {
+    throw IoError(fmt::format("{} does not exist (the drive's {})", file.string(), what));
+  }
+  return file;
+}
+
+}  // namespace
+
+std::vector<GnssFix> read_folder_gnss(const fs::path& dir, GnssKind kind, Need need) {
+  const std::string k = to_string(kind);
+  return read_gnss(side_file(dir, "gnss_" + k + ".txt", need, k + " GNSS fixes"));
+}
+
+std::vector<ImuSample> read_folder_imu(const fs::path& dir, Need need) {
+  return read_imu(side_file(dir, "imu.txt", need, "IMU samples"));
 }
 
 }  // namespace ndtkit::io

@@ -12,6 +12,7 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/kitti_writer.hpp"
 #include "ndtkit/io/png.hpp"
 #include "ndtkit/sim/gnss.hpp"
 #include "ndtkit/sim/labels.hpp"
@@ -20,24 +21,6 @@
 
 namespace ndtkit::sim {
 namespace fs = std::filesystem;
-namespace {
-
-std::string number(double v) { return fmt::format("{}", v); }
-
-void write_gnss(const fs::path& path, const std::vector<GnssFix>& fixes, const char* what) {
-  std::string s = fmt::format("# {} GNSS solution, world frame: t_s x_m y_m z_m sigma_m\n", what);
-  for (const GnssFix& f : fixes) {
-    s += fmt::format("{} {} {} {} {}\n", number(f.t), number(f.position.x()),
-                     number(f.position.y()), number(f.position.z()), number(f.sigma_m));
-  }
-  io::write_file_atomic(path, s);
-}
-
-constexpr const char* kCalib =
-    "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nP1: 1 0 0 0 0 1 0 0 0 0 1 0\nP2: 1 0 0 0 0 1 0 0 0 0 1 0\n"
-    "P3: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 1 0 0 0 0 1 0 0 0 0 1 0\n";
-
-}  // namespace
 
 struct DriveSimulator::Impl {
   Route route;
@@ -125,60 +108,30 @@ DriveReport write_drive(const Scenario& sc, std::size_t di, const fs::path& dir,
                         const std::function<void(std::size_t, std::size_t)>& progress) {
   if (di >= sc.drives.size()) throw InvalidArgument("write_drive: no such drive");
   const auto t_start = std::chrono::steady_clock::now();
+  const SimulatedDrive drive(sc, di);
+  std::vector<std::size_t> rays(drive.size()), particles(drive.size());
+  io::KittiWriteOptions o;
+  o.num_threads = num_threads;
+  o.progress = progress;
+  o.scan = [&](std::size_t k) {  // the simulator's own sweep, keeping its ray statistics
+    SweepStats st;
+    PointCloud cloud = drive.simulator().scan(k, &st).cloud;
+    rays[k] = st.rays;
+    particles[k] = st.particle_returns;
+    return cloud;
+  };
+  const io::KittiWriteReport w = io::write_kitti_drive(drive, dir, o);
   DriveReport rep;
   rep.name = sc.drives[di].name;
-  for (const char* sub : {"velodyne", "labels", "point_times"}) fs::create_directories(dir / sub);
-  const SimulatedDrive drive(sc, di);
-  const std::size_t n_scans = drive.size();
-  std::vector<std::size_t> points(n_scans), rays(n_scans), particles(n_scans);
-  tbb::task_arena arena(std::max(1, num_threads));
-  const std::size_t batch = 4 * static_cast<std::size_t>(std::max(1, num_threads));
-  for (std::size_t b0 = 0; b0 < n_scans; b0 += batch) {
-    const std::size_t b1 = std::min(n_scans, b0 + batch);
-    arena.execute([&] {
-      tbb::parallel_for(b0, b1, [&](std::size_t k) {
-        SweepStats st;
-        const PointCloud cloud = drive.simulator().scan(k, &st).cloud;
-        const std::string stem = fmt::format("{:06d}", k);
-        io::write_kitti_bin(dir / "velodyne" / (stem + ".bin"), cloud);
-        io::write_labels(dir / "labels" / (stem + ".label"), cloud.label);
-        io::write_file_atomic(
-            dir / "point_times" / (stem + ".bin"),
-            std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(cloud.time.data()),
-                                          cloud.time.size() * sizeof(float)));
-        points[k] = cloud.size();
-        rays[k] = st.rays;
-        particles[k] = st.particle_returns;
-      });
-    });
-    if (progress) progress(b1, n_scans);
-  }
-  std::string times;
-  for (std::size_t k = 0; k < n_scans; ++k) {
-    times += number(drive.stamp(k)) + "\n";
-    rep.points += points[k];
+  rep.scans = w.scans;
+  rep.points = w.points;
+  for (std::size_t k = 0; k < drive.size(); ++k) {
     rep.rays += rays[k];
     rep.particle_returns += particles[k];
   }
-  io::write_kitti_poses(dir / "poses.txt", drive.lidar_poses());
-  io::write_file_atomic(dir / "times.txt", times);
-  io::write_file_atomic(dir / "calib.txt", std::string_view(kCalib));
-  const auto ppk = drive.gnss(GnssKind::ppk), online = drive.gnss(GnssKind::online);
-  write_gnss(dir / "gnss_ppk.txt", ppk, "post-processed (PPK-like)");
-  write_gnss(dir / "gnss_online.txt", online, "online");
-  const auto imu = drive.imu();
-  std::string imu_text =
-      "# IMU in the lidar frame: t_s ax ay az (m/s^2, gravity included) gx gy gz (rad/s)\n";
-  for (const ImuSample& m : imu) {
-    imu_text += fmt::format("{} {} {} {} {} {} {}\n", number(m.t), number(m.accel.x()),
-                            number(m.accel.y()), number(m.accel.z()), number(m.gyro.x()),
-                            number(m.gyro.y()), number(m.gyro.z()));
-  }
-  io::write_file_atomic(dir / "imu.txt", imu_text);
-  rep.imu = imu.size();
-  rep.gnss_ppk = ppk.size();
-  rep.gnss_online = online.size();
-  rep.scans = n_scans;
+  rep.imu = w.imu;
+  rep.gnss_ppk = w.gnss_ppk;
+  rep.gnss_online = w.gnss_online;
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return rep;
 }

@@ -183,7 +183,10 @@ TEST(ScanSource, ReplacedPosesAndTheMissingStampRule) {
   EXPECT_EQ(open_scan_source(d.path())->size(), 2u);
   EXPECT_NE(error_of([&] { open_scan_source(d / "nothing"); }).find("does not exist"),
             std::string::npos);
-  EXPECT_NE(error_of([&] { open_scan_source(d / "velodyne"); }).find("no velodyne/ folder"),
+  // Its velodyne/ folder alone is a folder of scan files.
+  EXPECT_EQ(open_scan_source(d / "velodyne")->summary().kind, "scan folder");
+  fs::create_directories(d / "empty");
+  EXPECT_NE(error_of([&] { open_scan_source(d / "empty"); }).find("no velodyne/ folder"),
             std::string::npos);
 }
 
@@ -238,7 +241,7 @@ TEST(CloudFile, UnknownFieldsAreReportedAndBadFilesRefused) {
   std::ofstream(d / "n.pcd") << "VERSION 0.7\nFIELDS a b\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\n"
                                 "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1\nDATA ascii\n1 2\n";
   EXPECT_NE(error_of([&] { read_pcd(d / "n.pcd"); }).find("x, y, z"), std::string::npos);
-  EXPECT_THROW(read_cloud(d / "x.xyz"), FormatError);
+  EXPECT_THROW(read_cloud(d / "x.obj"), FormatError);
   EXPECT_THROW(read_pcd(d / "missing.pcd"), IoError);
   // A binary PCD cut short.
   write_pcd(d / "full.pcd", sample_cloud(false), PcdEncoding::binary);

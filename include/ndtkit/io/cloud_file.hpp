@@ -29,7 +29,14 @@ struct CloudReadReport : ReadReport {
 /// DATA), a PLY's elements fit in the file's bytes and have properties.
 PointCloud read_pcd(const std::filesystem::path& path, CloudReadReport* report = nullptr);
 PointCloud read_ply(const std::filesystem::path& path, CloudReadReport* report = nullptr);
-/// Dispatches on the extension: .pcd, .ply or .bin (KITTI).
+/// Text columns (.xyz, .csv): one point per line, numbers separated by blanks, commas or
+/// semicolons; lines starting with # or // are comments. A first line of names says which column
+/// is which (x, y, z required; intensity / i / reflectivity, time / t / timestamp, label, ring;
+/// others ignored and listed), else the columns are x y z [intensity]. FormatError naming the file
+/// and line for a short row or a token that is no number; non-finite points are dropped and
+/// counted.
+PointCloud read_text_cloud(const std::filesystem::path& path, CloudReadReport* report = nullptr);
+/// Dispatches on the extension: .pcd, .ply, .bin (KITTI), .xyz or .csv (text).
 PointCloud read_cloud(const std::filesystem::path& path, CloudReadReport* report = nullptr);
 
 /// Writes x y z intensity (+ label, time, ring when present); atomically.

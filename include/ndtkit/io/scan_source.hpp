@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
@@ -31,9 +32,17 @@ struct ReadReport {
 /// Farther than this from the sensor a scan point is not a return, m.
 inline constexpr double kMaxReturnRange_m = 10'000.0;
 
-/// Whether a side stream must exist: a required stream that the source lacks is an IoError
-/// naming what is missing (the file, the topic); an optional one is an empty list.
-enum class Need { optional, required };
+/// What a drive holds, for `ndtkit info`: its kind, its sensor and further figures and facts of
+/// its reader, in order.
+struct DriveSummary {
+  std::string kind;    ///< "kitti", "scan folder", "velodyne pcap", "simulated"
+  std::string sensor;  ///< e.g. "VLP-16"; empty when the drive does not say
+  std::vector<std::pair<std::string, double>> figures;     ///< e.g. {"data_packets", 1902}
+  std::vector<std::pair<std::string, std::string>> facts;  ///< e.g. {"return_mode", "dual"}
+  /// What the reader set aside or doubts (damage it stopped at, packets it skipped), each a
+  /// sentence naming the file.
+  std::vector<std::string> warnings;
+};
 
 /// An ordered, random-access drive of lidar scans. Scan i is a pure function of i: scan() may
 /// be called in any order and from several threads at once. The count is always known (a source
@@ -70,6 +79,8 @@ class ScanSource {
   virtual std::string name() const = 0;
   /// Where scan i comes from, for messages (a file, or the name and the index).
   virtual std::string scan_name(std::size_t i) const;
+  /// What the drive holds beyond the scans (the default: kind "drive", nothing else).
+  virtual DriveSummary summary() const { return {"drive", {}, {}, {}, {}}; }
 
   /// The stamp of scan i, seconds. The one rule for a missing stamp: a source without recorded
   /// stamps has scan i at i * sweep_period_s().
@@ -110,14 +121,14 @@ class WithPoses final : public ScanSource {
   std::vector<ImuSample> imu(Need need = Need::optional) const override { return base_->imu(need); }
   std::string name() const override { return base_->name(); }
   std::string scan_name(std::size_t i) const override { return base_->scan_name(i); }
+  DriveSummary summary() const override { return base_->summary(); }
 
  private:
   std::shared_ptr<const ScanSource> base_;
   std::vector<Eigen::Isometry3d> poses_;
 };
 
-/// The drive at `path`. Read now: a KITTI / SemanticKITTI sequence folder (velodyne/, see
-/// io/kitti.hpp). IoError or FormatError naming the path when it is none of them.
+/// The drive at `path` with the default reader settings (io/open_drive.hpp says what is read).
 std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path);
 
 }  // namespace ndtkit::io

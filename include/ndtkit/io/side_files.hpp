@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace ndtkit::io {
@@ -46,6 +47,20 @@ inline constexpr double kMaxGyro_radps = 100.0;
 /// increase strictly; FormatError names the file, the line and what is wrong otherwise.
 std::vector<GnssFix> read_gnss(const std::filesystem::path& path);
 std::vector<ImuSample> read_imu(const std::filesystem::path& path);
+/// Writes what read_gnss / read_imu read (full precision, a comment line first; `what` names the
+/// solution in it); atomically.
+void write_gnss(const std::filesystem::path& path, const std::vector<GnssFix>& fixes,
+                const std::string& what);
+void write_imu(const std::filesystem::path& path, const std::vector<ImuSample>& samples);
+
+/// Whether a side stream must exist: a required stream that the source lacks is an IoError
+/// naming what is missing (the file, the topic); an optional one is an empty list.
+enum class Need { optional, required };
+
+/// The side files of a drive folder: gnss_ppk.txt or gnss_online.txt, and imu.txt. When absent
+/// an empty list, or with Need::required an IoError naming the file.
+std::vector<GnssFix> read_folder_gnss(const std::filesystem::path& dir, GnssKind kind, Need need);
+std::vector<ImuSample> read_folder_imu(const std::filesystem::path& dir, Need need);
 
 /// The fix nearest to `t` if one lies within `max_dt_s`; fixes sorted by time.
 std::optional<GnssFix> nearest_fix(const std::vector<GnssFix>& fixes, double t, double max_dt_s);

@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/io/open_drive.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <string_view>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/scan_folder.hpp"
+
+namespace ndtkit::io {
+
+namespace {
+
+/// What the first bytes of a file say it is.
+enum class FileKind { pcap, pcapng, rosbag1, mcap, sqlite, other };
+
+FileKind file_kind(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(fmt::format("{}: cannot open for reading", path.string()));
+  std::string head(16, '\0');
+  in.read(head.data(), 16);
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const auto starts = [&](std::string_view magic) { return head.starts_with(magic); };
+  // Classic pcap in either byte order, microsecond or nanosecond stamps.
+  for (std::string_view m :
+       {"\xd4\xc3\xb2\xa1", "\xa1\xb2\xc3\xd4", "\x4d\x3c\xb2\xa1", "\xa1\xb2\x3c\x4d"})
+    if (starts(m)) return FileKind::pcap;
+  if (starts("\x0a\x0d\x0d\x0a")) return FileKind::pcapng;
+  if (starts("#ROSBAG V")) return FileKind::rosbag1;
+  if (starts("\x89MCAP")) return FileKind::mcap;
+  if (starts(std::string_view("SQLite format 3\0", 16))) return FileKind::sqlite;
+  return FileKind::other;
+}
+
+std::unique_ptr<ScanSource> open_file(const std::filesystem::path& path,
+                                      const DriveOptions& options) {
+  switch (file_kind(path)) {
+    case FileKind::pcap:
+    case FileKind::pcapng:
+      return std::make_unique<VelodynePcap>(path, options.velodyne);
+    case FileKind::rosbag1:
+    case FileKind::mcap:
+    case FileKind::sqlite:
+      throw FormatError(
+          fmt::format("{}: a recording (ROS bag, MCAP or rosbag2 database) that this "
+                      "build of ndtkit does not read; convert it to a scan folder",
+                      path.string()));
+    default:
+      throw FormatError(
+          fmt::format("{}: not a drive (a pcap capture, a KITTI folder or a folder of "
+                      "scan files)",
+                      path.string()));
+  }
+}
+
+}  // namespace
+
+std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path) {
+  return open_scan_source(path, DriveOptions{});
+}
+
+std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path,
+                                             const DriveOptions& options) {
+  namespace fs = std::filesystem;
+  if (!fs::exists(path)) throw IoError(fmt::format("{} does not exist", path.string()));
+  if (!fs::is_directory(path)) return open_file(path, options);
+  if (fs::exists(path / "metadata.yaml"))
+    throw FormatError(fmt::format("{}: a rosbag2 folder, which this build of ndtkit does not read",
+                                  path.string()));
+  if (ScanFolder::holds_scans(path)) return std::make_unique<ScanFolder>(path);
+  return std::make_unique<KittiSequence>(path);
+}
+
+}  // namespace ndtkit::io

@@ -15,6 +15,7 @@
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/ros_messages.hpp"
 #include "ndtkit/io/trajectory.hpp"
 #include "ndtkit/map/tiles.hpp"
 #include "seed_maps.hpp"
@@ -125,8 +126,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path out = argv[1], src = argv[2];
-  for (const char* t : {"map_file", "tile_index", "pcd", "ply", "kitti", "pcap", "trajectory",
-                        "side_files", "config", "scenario"})
+  for (const char* t : {"map_file", "tile_index", "pcd", "ply", "kitti", "pcap", "ros",
+                        "trajectory", "side_files", "config", "scenario"})
     fs::create_directories(out / t);
   try {
     map::write_map_file(out / "map_file/ndt.ndtmap", fuzz::small_map());
@@ -146,6 +147,13 @@ int main(int argc, char** argv) {
     fs::remove_all(tiles);
     clouds(out);
     kitti(out);
+    for (const auto enc : {io::RosEncoding::cdr, io::RosEncoding::ros1}) {  // selectors 0 and 4
+      const std::vector<std::uint8_t> m = io::encode_point_cloud2(
+          small_cloud(false, true, true), 1'700'000'000'000'000'000, "lidar", enc);
+      text(out / "ros" / (enc == io::RosEncoding::cdr ? "cloud.cdr" : "cloud.ros1"),
+           std::string(1, enc == io::RosEncoding::cdr ? '\0' : '\4') +
+               std::string(m.begin(), m.end()));
+    }
     velodyne_pcap(out / "pcap/hdl32e.pcap", 8, 0x21);
     velodyne_pcap(out / "pcap/vlp16.pcap", 8, 0x22);
     text(out / "config/default.yaml", config::dump_config(config::Config{}));

@@ -135,6 +135,11 @@ else
     cmp build/ci-pcap-a.tum build/ci-pcap-b.tum
     ./build/apps/ndtkit info build/ci-pcap/velodyne --json | grep -q '"kind": "scan folder"'
     expect_error "not a drive" ./build/apps/ndtkit info build/ci-pcap/times.txt
+    bag=$data/formats/rosbag2_sqlite/nebula_velodyne_vlp16/1673400471837873222
+    ./build/apps/ndtkit info "$bag" --json > build/ci-bag.json
+    grep -q '"return_mode": "dual"' build/ci-bag.json && grep -q '"scans": 4' build/ci-bag.json
+    expect_error "no lidar topic" ./build/apps/ndtkit info "$data/formats/rosbag2_sqlite/rosbag2_talker"
+    expect_error "no topic /nothing" ./build/apps/ndtkit info "$bag" --lidar-topic /nothing
   fi
   if [[ -d $data/trajectories ]]; then
     ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \

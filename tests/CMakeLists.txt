@@ -17,7 +17,7 @@ endfunction()
 
 ndtkit_test(core)
 ndtkit_test(io ndtkit::map)
-target_sources(test_io PRIVATE io/test_drives.cpp)
+target_sources(test_io PRIVATE io/test_drives.cpp io/test_bags.cpp)
 ndtkit_test(map ZLIB::ZLIB)  # zlib: the test writes a version-1 map file by hand
 target_sources(test_map PRIVATE map/test_map_file_compact.cpp)
 ndtkit_test(registration ndtkit::io ndtkit::sim)

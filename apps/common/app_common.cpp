@@ -60,6 +60,7 @@ io::DriveOptions drive_options(const DriveOption& o) {
   io::DriveOptions d;
   if (!o.lidar_model.empty()) d.velodyne.model = io::parse_velodyne_model(o.lidar_model);
   d.velodyne.calibration = o.lidar_calibration;
+  d.lidar_topic = o.lidar_topic, d.gnss_topic = o.gnss_topic, d.imu_topic = o.imu_topic;
   return d;
 }
 

@@ -45,8 +45,9 @@ struct PosesOption {
 };
 /// The reader settings of a drive given by path: --lidar-model, --lidar-calibration.
 struct DriveOption {
-  std::string lidar_model;        ///< empty: from the recording
-  std::string lidar_calibration;  ///< empty: the model's published table
+  std::string lidar_model;                         ///< empty: from the recording
+  std::string lidar_calibration;                   ///< empty: the model's published table
+  std::string lidar_topic, gnss_topic, imu_topic;  ///< recordings; empty: the one of its type
 };
 io::DriveOptions drive_options(const DriveOption& o);
 /// The drive at `path` (io::open_scan_source), its reference poses replaced by the file of `poses`

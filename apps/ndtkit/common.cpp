@@ -85,6 +85,11 @@ void add_drive_options(CLI::App& cmd, DriveOption& o) {
   cmd.add_option("--lidar-calibration", o.lidar_calibration,
                  "the sensor's calibration (Velodyne: the ROS driver's YAML laser table)")
       ->check(CLI::ExistingFile);
+  cmd.add_option("--lidar-topic", o.lidar_topic,
+                 "a recording's lidar topic (PointCloud2 or VelodyneScan; default: the only one)");
+  cmd.add_option("--gnss-topic", o.gnss_topic,
+                 "a recording's NavSatFix topic (default: the only one)");
+  cmd.add_option("--imu-topic", o.imu_topic, "a recording's Imu topic (default: the only one)");
 }
 
 }  // namespace ndtkit::app

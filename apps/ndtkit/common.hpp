@@ -25,7 +25,8 @@ CLI::Validator output_file();
 CLI::Validator output_dir();
 /// --poses FILE [--poses-format tum|kitti] (PosesOption).
 void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what);
-/// --lidar-model and --lidar-calibration (DriveOption), for commands that read a drive.
+/// --lidar-model, --lidar-calibration and --lidar-topic / --gnss-topic / --imu-topic
+/// (DriveOption), for commands that read a drive.
 void add_drive_options(CLI::App& cmd, DriveOption& o);
 /// A scenario name (config/scenarios/NAME.yaml, source tree or installed) or a YAML path.
 std::filesystem::path resolve_scenario(const std::string& name_or_path);

@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/io/bag_drive.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/scan_folder.hpp"
 
@@ -33,6 +34,21 @@ FileKind file_kind(const std::filesystem::path& path) {
   if (starts("\x89MCAP")) return FileKind::mcap;
   if (starts(std::string_view("SQLite format 3\0", 16))) return FileKind::sqlite;
   return FileKind::other;
+}
+
+std::unique_ptr<ScanSource> open_bag(const std::filesystem::path& path, const DriveOptions& o) {
+  BagDriveConfig c;
+  c.lidar_topic = o.lidar_topic, c.gnss_topic = o.gnss_topic, c.imu_topic = o.imu_topic;
+  c.velodyne = o.velodyne;
+  return std::make_unique<BagDrive>(open_rosbag2(path), c);
+}
+
+/// A folder with a rosbag2 recording: metadata.yaml, or .db3 files.
+bool holds_rosbag2(const std::filesystem::path& dir) {
+  if (std::filesystem::exists(dir / "metadata.yaml")) return true;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".db3") return true;
+  return false;
 }
 
 std::unique_ptr<ScanSource> open_file(const std::filesystem::path& path,
@@ -67,9 +83,7 @@ std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path,
   namespace fs = std::filesystem;
   if (!fs::exists(path)) throw IoError(fmt::format("{} does not exist", path.string()));
   if (!fs::is_directory(path)) return open_file(path, options);
-  if (fs::exists(path / "metadata.yaml"))
-    throw FormatError(fmt::format("{}: a rosbag2 folder, which this build of ndtkit does not read",
-                                  path.string()));
+  if (holds_rosbag2(path)) return open_bag(path, options);
   if (ScanFolder::holds_scans(path)) return std::make_unique<ScanFolder>(path);
   return std::make_unique<KittiSequence>(path);
 }

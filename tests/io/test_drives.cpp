@@ -304,8 +304,10 @@ TEST(OpenDrive, KindFromTheContent) {
   EXPECT_NE(error_of([&] { open_scan_source(d / "y.pcap"); }).find("not a drive"),
             std::string::npos);
   fs::create_directories(d / "bag");
-  write_file_atomic(d / "bag" / "metadata.yaml", std::string("rosbag2_bagfile_information: {}\n"));
-  EXPECT_NE(error_of([&] { open_scan_source(d / "bag"); }).find("rosbag2"), std::string::npos);
+  write_file_atomic(d / "bag" / "metadata.yaml",
+                    std::string("rosbag2_bagfile_information:\n  storage_identifier: mcap\n"));
+  EXPECT_NE(error_of([&] { open_scan_source(d / "bag"); }).find("storage 'mcap'"),
+            std::string::npos);
   // A capture of packets for another port holds no sweep: named.
   std::vector<std::uint8_t> pcap = {0xd4, 0xc3, 0xb2, 0xa1, 2,    0,    4, 0, 0, 0, 0, 0,
                                     0,    0,    0,    0,    0xff, 0xff, 0, 0, 1, 0, 0, 0};

@@ -28,13 +28,13 @@ struct VelodynePcapConfig {
   double min_sweep_deg = 350.0;
 };
 
-/// What the capture holds, found when it was indexed.
-struct VelodynePcapSummary {
+/// What a stream of Velodyne packets (a capture, a recorded topic) holds, found when indexed.
+struct VelodyneStreamSummary {
   VelodyneModel model = VelodyneModel::vlp16;
   VelodyneReturnMode return_mode = VelodyneReturnMode::strongest;
   std::uint8_t product_id = 0;
   double packet_interval_us = 0;      ///< median spacing of the data packets' own stamps
-  std::size_t records = 0;            ///< pcap records read
+  std::size_t records = 0;            ///< pcap records or messages read
   std::size_t data_packets = 0;       ///< decoded Velodyne data packets
   std::size_t position_packets = 0;   ///< on position_port
   std::size_t other_packets = 0;      ///< other ports, protocols and IP fragments
@@ -45,6 +45,20 @@ struct VelodynePcapSummary {
   /// Everything before it is read.
   std::string damage;
   std::string first_malformed;  ///< the first malformed packet, as damage
+};
+
+/// Where a sweep is in a packet stream: its first packet (a stream position: a file offset, a
+/// message; its ordinal among the data packets; its block) and the packets to read, through the
+/// one that holds the next sweep's start.
+struct VelodyneSweep {
+  std::int64_t position = 0;
+  std::size_t first_packet = 0;
+  int first_block = 0;
+  std::size_t packets = 0;
+  int end_block = kVelodyneBlocks;  ///< blocks of the last packet read that belong to it
+  double device_us = 0;             ///< the first packet's stamp, the sensor's clock (unwrapped)
+  double turn_deg = 0;              ///< azimuth covered
+  double stamp_s = 0;               ///< the first firing, the recorder's clock
 };
 
 class VelodynePcap final : public ScanSource {
@@ -68,20 +82,7 @@ class VelodynePcap final : public ScanSource {
   std::string name() const override { return path_.string(); }
   DriveSummary summary() const override;
 
-  const VelodynePcapSummary& capture() const { return summary_; }
-
-  /// Where a sweep is in the file: its first packet (record offset, ordinal among the data
-  /// packets, block) and the packets to read, through the one that holds the next sweep's start.
-  struct Sweep {
-    long offset = 0;
-    std::size_t first_packet = 0;
-    int first_block = 0;
-    std::size_t packets = 0;
-    int end_block = kVelodyneBlocks;  ///< blocks of the last packet read that belong to it
-    double device_us = 0;             ///< the first packet's stamp, the sensor's clock (unwrapped)
-    double turn_deg = 0;              ///< azimuth covered
-    double stamp_s = 0;               ///< the first firing, capture clock
-  };
+  const VelodyneStreamSummary& capture() const { return summary_; }
 
  private:
   void index();
@@ -89,8 +90,8 @@ class VelodynePcap final : public ScanSource {
   std::filesystem::path path_;
   VelodynePcapConfig config_;
   VelodyneCalibration calibration_;
-  VelodynePcapSummary summary_;
-  std::vector<Sweep> sweeps_;
+  VelodyneStreamSummary summary_;
+  std::vector<VelodyneSweep> sweeps_;
 };
 
 }  // namespace ndtkit::io

@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Recordings of ROS topics, read message by message: rosbag2 folders and their sqlite3 databases
+// (Debian's libsqlite3). Each message is found again by its reference, so a drive over a
+// recording reads a scan when asked and holds only the index.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ndtkit/io/ros_messages.hpp"
+
+namespace ndtkit::io {
+
+struct BagTopic {
+  std::string name, type;
+  RosEncoding encoding = RosEncoding::cdr;
+  std::size_t messages = 0;
+};
+
+/// Where a message is: its file and its place in it, and the time it was recorded.
+struct BagMessageRef {
+  std::int64_t stamp_ns = 0;  ///< the recorder's clock
+  std::uint32_t file = 0;
+  std::int64_t id = 0;
+};
+
+class BagReader {
+ public:
+  virtual ~BagReader() = default;
+  virtual const std::vector<BagTopic>& topics() const = 0;
+  /// The messages of topic `t` (an index of topics()) in the order they were recorded.
+  virtual std::vector<BagMessageRef> messages(std::size_t t) const = 0;
+  /// The bytes of a message; FormatError naming the file when it cannot be read. Safe to call
+  /// from several threads.
+  virtual std::vector<std::uint8_t> read(const BagMessageRef& m) const = 0;
+  /// The recording, for messages.
+  virtual std::string name() const = 0;
+  /// What the recording holds besides its topics ("rosbag2 sqlite3", its files).
+  virtual std::string kind() const = 0;
+};
+
+/// A rosbag2 recording with sqlite3 storage: a folder (metadata.yaml's files, or every .db3 in
+/// it when it has none) or one .db3 file. Both table layouts (before and after Humble) are read.
+/// FormatError naming the file when it is no rosbag2 database or its storage is not sqlite3.
+std::unique_ptr<BagReader> open_rosbag2(const std::filesystem::path& path);
+
+}  // namespace ndtkit::io

@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// A recording of ROS topics as a drive: the lidar topic's messages as scans (point clouds as they
+// are, Velodyne packets assembled into sweeps), NavSatFix as GNSS fixes in a local east-north-up
+// frame (GeographicLib), Imu as IMU samples.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ndtkit/io/bag.hpp"
+#include "ndtkit/io/scan_source.hpp"
+#include "ndtkit/io/velodyne_pcap.hpp"
+
+namespace ndtkit::io {
+
+struct BagDriveConfig {
+  /// The topics; empty: the one topic of its type (sensor_msgs/PointCloud2 or
+  /// velodyne_msgs/VelodyneScan for the lidar, NavSatFix, Imu), none when there is none.
+  std::string lidar_topic, gnss_topic, imu_topic;
+  VelodynePcapConfig velodyne;  ///< packet topics: the sensor, its calibration, ranges
+};
+
+/// The geodetic origin of a drive's local frame: its first GNSS fix.
+struct GeodeticOrigin {
+  double latitude_deg = 0, longitude_deg = 0, altitude_m = 0;
+};
+
+class BagDrive final : public ScanSource {
+ public:
+  /// Indexes the lidar topic (a packet topic is read once to find its sweeps) and decodes the
+  /// GNSS and IMU topics. FormatError naming the recording when it has no lidar topic, several
+  /// without one chosen, a chosen topic it does not hold (listing those it does), or a message
+  /// type this reader does not decode.
+  BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config = {});
+
+  std::size_t size() const override;
+  PointCloud scan(std::size_t i, ReadReport* report = nullptr) const override;
+  std::optional<double> recorded_stamp(std::size_t i) const override;
+  double sweep_period_s() const override;
+  bool has_labels() const override { return false; }
+  bool has_point_times() const override { return has_point_times_; }
+  bool has_poses() const override { return false; }
+  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override;
+  /// The GNSS topic's fixes as GnssKind::online; a recording holds no post-processed ones.
+  std::vector<GnssFix> gnss(GnssKind kind, Need need = Need::optional) const override;
+  std::vector<ImuSample> imu(Need need = Need::optional) const override;
+  std::string name() const override { return bag_->name(); }
+  std::string scan_name(std::size_t i) const override;
+  DriveSummary summary() const override;
+
+  const BagReader& bag() const { return *bag_; }
+  std::optional<GeodeticOrigin> origin() const { return origin_; }
+
+ private:
+  void index_packets();
+  void read_gnss(const std::string& topic);
+  void read_imu(const std::string& topic);
+  PointCloud sweep(std::size_t i) const;
+
+  std::unique_ptr<BagReader> bag_;
+  BagDriveConfig config_;
+  std::size_t lidar_ = 0;
+  bool packets_ = false, has_point_times_ = false;
+  std::vector<BagMessageRef> lidar_msgs_;
+  mutable std::vector<std::optional<double>> cloud_stamps_;  ///< filled when first asked
+  mutable std::mutex stamps_mutex_;
+  std::vector<VelodyneSweep> sweeps_;
+  std::vector<std::size_t> accepted_before_;  ///< data packets in the messages before each
+  VelodyneStreamSummary packets_summary_;
+  VelodyneCalibration calibration_;
+  std::vector<GnssFix> gnss_;
+  std::vector<ImuSample> imu_;
+  std::optional<GeodeticOrigin> origin_;
+  std::string gnss_topic_, imu_topic_;
+};
+
+}  // namespace ndtkit::io

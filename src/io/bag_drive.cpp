@@ -1,0 +1,269 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "ndtkit/io/bag_drive.hpp"
+
+#include <fmt/format.h>
+
+#include <GeographicLib/LocalCartesian.hpp>
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+#include "ndtkit/core/error.hpp"
+#include "velodyne_sweeps.hpp"
+
+namespace ndtkit::io {
+
+namespace {
+
+std::string topic_list(const BagReader& bag) {
+  std::string s;
+  for (const BagTopic& t : bag.topics())
+    s += fmt::format("{}{} ({})", s.empty() ? "" : ", ", t.name, t.type);
+  return s.empty() ? "none" : s;
+}
+
+/// The topic named `name`, else the one topic whose type is one of `types` (none: std::nullopt;
+/// several: FormatError asking for `option`).
+std::optional<std::size_t> pick_topic(const BagReader& bag, const std::string& name,
+                                      std::initializer_list<RosType> types, const char* option) {
+  const auto& ts = bag.topics();
+  if (!name.empty()) {
+    for (std::size_t t = 0; t < ts.size(); ++t)
+      if (ts[t].name == name) return t;
+    throw FormatError(
+        fmt::format("{}: no topic {}; it holds {}", bag.name(), name, topic_list(bag)));
+  }
+  std::vector<std::size_t> hits;
+  for (std::size_t t = 0; t < ts.size(); ++t)
+    if (std::find(types.begin(), types.end(), ros_type(ts[t].type)) != types.end() &&
+        ts[t].messages)
+      hits.push_back(t);
+  if (hits.size() > 1) {
+    std::string names;
+    for (std::size_t t : hits) names += fmt::format("{}{}", names.empty() ? "" : ", ", ts[t].name);
+    throw FormatError(fmt::format("{}: several topics could be meant ({}): choose one with {}",
+                                  bag.name(), names, option));
+  }
+  if (hits.empty()) return std::nullopt;
+  return hits[0];
+}
+
+std::string what(const BagReader& bag, const BagTopic& t, std::size_t i) {
+  return fmt::format("{}: topic {} message {}", bag.name(), t.name, i);
+}
+
+}  // namespace
+
+BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
+    : bag_(std::move(bag)), config_(std::move(config)) {
+  const std::optional<std::size_t> lidar = pick_topic(
+      *bag_, config_.lidar_topic, {RosType::point_cloud2, RosType::velodyne_scan}, "--lidar-topic");
+  if (!lidar)
+    throw FormatError(
+        fmt::format("{}: no lidar topic (sensor_msgs/PointCloud2 or velodyne_msgs/VelodyneScan); "
+                    "it holds {}",
+                    bag_->name(), topic_list(*bag_)));
+  lidar_ = *lidar;
+  const BagTopic& t = bag_->topics()[lidar_];
+  const RosType type = ros_type(t.type);
+  if (type != RosType::point_cloud2 && type != RosType::velodyne_scan)
+    throw FormatError(fmt::format("{}: topic {} is {}, which holds no scans ndtkit decodes",
+                                  bag_->name(), t.name, t.type));
+  lidar_msgs_ = bag_->messages(lidar_);
+  packets_ = type == RosType::velodyne_scan;
+  if (packets_) {
+    index_packets();
+    has_point_times_ = true;
+  } else {
+    cloud_stamps_.resize(lidar_msgs_.size());
+    has_point_times_ = !lidar_msgs_.empty() && scan(0).has_time();
+  }
+  if (const auto g = pick_topic(*bag_, config_.gnss_topic, {RosType::nav_sat_fix}, "--gnss-topic"))
+    read_gnss(bag_->topics()[*g].name);
+  if (const auto m = pick_topic(*bag_, config_.imu_topic, {RosType::imu}, "--imu-topic"))
+    read_imu(bag_->topics()[*m].name);
+}
+
+void BagDrive::index_packets() {
+  const BagTopic& t = bag_->topics()[lidar_];
+  detail::SweepIndexer indexer;
+  detail::DeviceClock clock;
+  std::size_t accepted = 0;
+  for (std::size_t m = 0; m < lidar_msgs_.size(); ++m) {
+    accepted_before_.push_back(accepted);
+    const RosPackets p =
+        decode_velodyne_scan(bag_->read(lidar_msgs_[m]), t.encoding, what(*bag_, t, m));
+    ++packets_summary_.records;
+    for (std::size_t k = 0; k < p.payloads.size(); ++k) {
+      const auto h = parse_velodyne_header(p.payloads[k]);
+      const std::optional<double> us = h ? clock.unwrap(h->timestamp_us) : std::nullopt;
+      if (!us) {
+        if (packets_summary_.malformed_packets++ == 0)
+          packets_summary_.first_malformed = fmt::format("message {} packet {}", m, k);
+        continue;
+      }
+      ++packets_summary_.data_packets;
+      indexer.add(static_cast<std::int64_t>(m), *h, *us, 1e-9 * double(p.stamp_ns[k]));
+      ++accepted;
+    }
+  }
+  sweeps_ = indexer.finish(config_.velodyne, fmt::format("{}: topic {}", bag_->name(), t.name),
+                           packets_summary_, calibration_);
+}
+
+PointCloud BagDrive::sweep(std::size_t i) const {
+  const VelodyneSweep& s = sweeps_.at(i);
+  const BagTopic& t = bag_->topics()[lidar_];
+  std::deque<RosPackets> held;  // the messages the sweep spans (a deque: spans into it stay valid)
+  std::vector<detail::SweepPacket> list;
+  detail::DeviceClock clock;
+  std::size_t ordinal = accepted_before_.at(static_cast<std::size_t>(s.position));
+  for (std::size_t m = static_cast<std::size_t>(s.position);
+       m < lidar_msgs_.size() && list.size() < s.packets; ++m) {
+    held.push_back(decode_velodyne_scan(bag_->read(lidar_msgs_[m]), t.encoding, what(*bag_, t, m)));
+    for (const auto& payload : held.back().payloads) {
+      const auto h = parse_velodyne_header(payload);
+      const std::optional<double> us = h ? clock.unwrap(h->timestamp_us) : std::nullopt;
+      if (!us) continue;
+      if (ordinal++ >= s.first_packet && list.size() < s.packets) list.push_back({payload, *us});
+    }
+  }
+  if (list.size() < s.packets)
+    throw FormatError(fmt::format("{}: topic {}: sweep {} ends early", bag_->name(), t.name, i));
+  return detail::decode_sweep(list, s, calibration_, packets_summary_.return_mode);
+}
+
+std::size_t BagDrive::size() const { return packets_ ? sweeps_.size() : lidar_msgs_.size(); }
+
+PointCloud BagDrive::scan(std::size_t i, ReadReport* report) const {
+  if (packets_) {
+    PointCloud c = sweep(i);
+    if (report) *report = ReadReport{c.size(), 0, 0};
+    return c;
+  }
+  const BagTopic& t = bag_->topics()[lidar_];
+  RosCloud rc = decode_point_cloud2(bag_->read(lidar_msgs_.at(i)), t.encoding, what(*bag_, t, i));
+  {
+    std::lock_guard lock(stamps_mutex_);
+    cloud_stamps_[i] = 1e-9 * double(rc.stamp_ns);
+  }
+  if (report)
+    *report = ReadReport{rc.cloud.size() + rc.dropped_non_finite, rc.dropped_non_finite, 0};
+  return std::move(rc.cloud);
+}
+
+std::optional<double> BagDrive::recorded_stamp(std::size_t i) const {
+  if (packets_) return sweeps_.at(i).stamp_s;
+  {
+    std::lock_guard lock(stamps_mutex_);
+    if (cloud_stamps_.at(i)) return cloud_stamps_[i];
+  }
+  (void)scan(i);
+  std::lock_guard lock(stamps_mutex_);
+  return cloud_stamps_[i];
+}
+
+double BagDrive::sweep_period_s() const {
+  if (packets_) return packets_summary_.sweep_period_s;
+  if (lidar_msgs_.size() < 2) return 0.1;
+  return 1e-9 * double(lidar_msgs_.back().stamp_ns - lidar_msgs_.front().stamp_ns) /
+         double(lidar_msgs_.size() - 1);
+}
+
+const Eigen::Isometry3d& BagDrive::T_lidar0_lidar(std::size_t) const {
+  throw InvalidArgument(
+      fmt::format("{}: a recording holds no reference poses (give --poses)", name()));
+}
+
+void BagDrive::read_gnss(const std::string& topic) {
+  gnss_topic_ = topic;
+  std::optional<GeographicLib::LocalCartesian> enu;
+  for (std::size_t t = 0; t < bag_->topics().size(); ++t) {
+    if (bag_->topics()[t].name != topic) continue;
+    const auto refs = bag_->messages(t);
+    for (std::size_t i = 0; i < refs.size(); ++i) {
+      const RosNavSatFix f = decode_nav_sat_fix(bag_->read(refs[i]), bag_->topics()[t].encoding,
+                                                what(*bag_, bag_->topics()[t], i));
+      if (f.status < 0 || !std::isfinite(f.latitude_deg) || !std::isfinite(f.longitude_deg) ||
+          !std::isfinite(f.altitude_m) || std::abs(f.latitude_deg) > 90 ||
+          std::abs(f.longitude_deg) > 180)
+        continue;  // no fix
+      if (!enu) {
+        enu.emplace(f.latitude_deg, f.longitude_deg, f.altitude_m);
+        origin_ = GeodeticOrigin{f.latitude_deg, f.longitude_deg, f.altitude_m};
+      }
+      GnssFix g;
+      g.t = 1e-9 * double(f.header.stamp_ns);
+      double x, y, z;
+      enu->Forward(f.latitude_deg, f.longitude_deg, f.altitude_m, x, y, z);
+      g.position = Eigen::Vector3d(x, y, z);
+      const double var = std::max(f.variance_east, f.variance_north);
+      g.sigma_m = var > 0 && std::isfinite(var) ? std::sqrt(var) : 1.0;
+      if (gnss_.empty() || g.t > gnss_.back().t) gnss_.push_back(g);
+    }
+  }
+}
+
+void BagDrive::read_imu(const std::string& topic) {
+  imu_topic_ = topic;
+  for (std::size_t t = 0; t < bag_->topics().size(); ++t) {
+    if (bag_->topics()[t].name != topic) continue;
+    const auto refs = bag_->messages(t);
+    for (std::size_t i = 0; i < refs.size(); ++i) {
+      const RosImu m = decode_imu(bag_->read(refs[i]), bag_->topics()[t].encoding,
+                                  what(*bag_, bag_->topics()[t], i));
+      ImuSample s;
+      s.t = 1e-9 * double(m.header.stamp_ns);
+      s.gyro = Eigen::Vector3d(m.gyro[0], m.gyro[1], m.gyro[2]);
+      s.accel = Eigen::Vector3d(m.accel[0], m.accel[1], m.accel[2]);
+      if (s.gyro.allFinite() && s.accel.allFinite() && (imu_.empty() || s.t > imu_.back().t))
+        imu_.push_back(s);
+    }
+  }
+}
+
+std::vector<GnssFix> BagDrive::gnss(GnssKind kind, Need need) const {
+  if (kind == GnssKind::online && !gnss_.empty()) return gnss_;
+  if (need == Need::required)
+    throw IoError(fmt::format("{}: no {} GNSS fixes (NavSatFix topics: {})", name(),
+                              to_string(kind), gnss_topic_.empty() ? "none" : gnss_topic_));
+  return {};
+}
+
+std::vector<ImuSample> BagDrive::imu(Need need) const {
+  if (imu_.empty() && need == Need::required)
+    throw IoError(fmt::format("{}: no Imu topic", name()));
+  return imu_;
+}
+
+std::string BagDrive::scan_name(std::size_t i) const {
+  return fmt::format("{} topic {} scan {}", name(), bag_->topics()[lidar_].name, i);
+}
+
+DriveSummary BagDrive::summary() const {
+  DriveSummary d{bag_->kind(), packets_ ? to_string(packets_summary_.model) : "", {}, {}, {}};
+  d.facts = {{"lidar_topic", bag_->topics()[lidar_].name},
+             {"lidar_type", bag_->topics()[lidar_].type},
+             {"gnss_topic", gnss_topic_},
+             {"imu_topic", imu_topic_}};
+  for (const BagTopic& t : bag_->topics())
+    d.facts.push_back({"topic " + t.name, fmt::format("{} ({} messages)", t.type, t.messages)});
+  if (origin_) {
+    d.figures.push_back({"origin_latitude_deg", origin_->latitude_deg});
+    d.figures.push_back({"origin_longitude_deg", origin_->longitude_deg});
+    d.figures.push_back({"origin_altitude_m", origin_->altitude_m});
+  }
+  if (packets_) {
+    d.facts.push_back({"return_mode", to_string(packets_summary_.return_mode)});
+    d.figures.push_back({"data_packets", double(packets_summary_.data_packets)});
+    d.figures.push_back({"malformed_packets", double(packets_summary_.malformed_packets)});
+    d.figures.push_back({"partial_sweeps", double(packets_summary_.partial_sweeps)});
+    if (packets_summary_.malformed_packets)
+      d.warnings.push_back(fmt::format("{}: {} malformed packets skipped, the first at {}", name(),
+                                       packets_summary_.malformed_packets,
+                                       packets_summary_.first_malformed));
+  }
+  return d;
+}
+
+}  // namespace ndtkit::io

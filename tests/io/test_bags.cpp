@@ -1,0 +1,216 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Recordings: CDR messages of any point layout, rosbag2 sqlite3 files written by rosbag2 itself,
+// by the Python rosbags library and by nebula's recorder, and nebula's decoded reference cloud.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include "ndtkit/core/error.hpp"
+#include "ndtkit/io/atomic_file.hpp"
+#include "ndtkit/io/bag.hpp"
+#include "ndtkit/io/bag_drive.hpp"
+#include "ndtkit/io/cloud_file.hpp"
+#include "ndtkit/io/open_drive.hpp"
+#include "ndtkit/io/ros_messages.hpp"
+#include "test_data.hpp"
+
+using namespace ndtkit;
+using namespace ndtkit::io;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// A little-endian CDR writer for the tests' messages.
+struct Cdr {
+  std::vector<std::uint8_t> b = {0, 1, 0, 0};
+  template <typename T>
+  void put(T v) {
+    while ((b.size() - 4) % sizeof(T)) b.push_back(0);
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    b.insert(b.end(), p, p + sizeof(T));
+  }
+  void str(const std::string& s) {
+    put<std::uint32_t>(std::uint32_t(s.size() + 1));
+    b.insert(b.end(), s.begin(), s.end());
+    b.push_back(0);
+  }
+};
+
+/// A PointCloud2 of 3 points: x y z FLOAT64, intensity UINT8, t UINT32 (ns, Ouster's layout).
+std::vector<std::uint8_t> cloud_message() {
+  Cdr m;
+  m.put<std::int32_t>(100), m.put<std::uint32_t>(500'000'000), m.str("os_lidar");
+  m.put<std::uint32_t>(1), m.put<std::uint32_t>(3);  // height, width
+  m.put<std::uint32_t>(5);
+  const std::pair<const char*, std::pair<std::uint32_t, std::uint8_t>> fields[] = {
+      {"x", {0, 8}}, {"y", {8, 8}}, {"z", {16, 8}}, {"intensity", {24, 2}}, {"t", {28, 6}}};
+  for (const auto& [name, f] : fields)
+    m.str(name), m.put(f.first), m.put(f.second), m.put<std::uint32_t>(1);
+  m.put<std::uint8_t>(0), m.put<std::uint32_t>(32), m.put<std::uint32_t>(96);
+  m.put<std::uint32_t>(96);
+  for (int i = 0; i < 3; ++i) {
+    std::uint8_t p[32] = {};
+    const double xyz[3] = {1.0 + i, i == 1 ? 0.0 : -2.0, 0.5};
+    std::memcpy(p, xyz, 24);
+    p[24] = std::uint8_t(10 * i);
+    const std::uint32_t t = 2'000'000u + 50'000'000u * i;  // 2 ms, 52 ms, 102 ms
+    std::memcpy(p + 28, &t, 4);
+    m.b.insert(m.b.end(), p, p + 32);
+  }
+  m.put<std::uint8_t>(1);
+  return m.b;
+}
+
+template <typename Fn>
+std::string error_of(Fn&& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(RosMessages, PointCloud2OfAnyLayoutAndTimesInTheirUnits) {
+  const RosCloud c = decode_point_cloud2(cloud_message(), RosEncoding::cdr, "test");
+  ASSERT_EQ(c.cloud.size(), 3u);
+  EXPECT_EQ(c.header.frame_id, "os_lidar");
+  EXPECT_EQ(c.cloud.xyz[2], Vec3f(3.0f, -2.0f, 0.5f));
+  EXPECT_FLOAT_EQ(c.cloud.intensity[1], 10.0f);
+  // The scan starts at its first point, 2 ms after the header stamp.
+  EXPECT_EQ(c.stamp_ns, 100'502'000'000);
+  EXPECT_FLOAT_EQ(c.cloud.time[2], 0.1f);
+  // Every cut is refused naming the message, never read past the end.
+  const auto full = cloud_message();
+  for (std::size_t n = 0; n < full.size(); ++n) {
+    const std::vector<std::uint8_t> cut(full.begin(), full.begin() + long(n));
+    EXPECT_NE(error_of([&] {
+                decode_point_cloud2(cut, RosEncoding::cdr, "topic /x message 3");
+              }).find("topic /x message 3"),
+              std::string::npos)
+        << n;
+  }
+  auto bad = full;
+  bad[1] = 0;  // big-endian CDR
+  EXPECT_NE(
+      error_of([&] { decode_point_cloud2(bad, RosEncoding::cdr, "m"); }).find("little-endian"),
+      std::string::npos);
+  EXPECT_EQ(ros_type("sensor_msgs/msg/PointCloud2"), RosType::point_cloud2);
+  EXPECT_EQ(ros_type("sensor_msgs/NavSatFix"), RosType::nav_sat_fix);
+}
+
+TEST(Rosbag2, TopicsAndCountsOfRosbag2sOwnFiles) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag2_sqlite");
+  {  // Humble's table layout, with metadata.yaml
+    const auto bag = open_rosbag2(dir / "rosbag2_talker");
+    std::map<std::string, std::size_t> n;
+    for (const BagTopic& t : bag->topics()) n[t.name] = t.messages;
+    EXPECT_EQ(n["/topic"], 10u);
+    EXPECT_EQ(n["/rosout"], 10u);
+    EXPECT_EQ(n["/parameter_events"], 0u);
+    EXPECT_NE(error_of([&] { open_scan_source(dir / "rosbag2_talker"); }).find("no lidar topic"),
+              std::string::npos);
+  }
+  {  // the old layout (topics and messages only)
+    const auto bag = open_rosbag2(dir / "rosbag2_convert_a");
+    std::map<std::string, std::size_t> n;
+    for (const BagTopic& t : bag->topics()) n[t.name] = t.messages;
+    EXPECT_EQ(n["a_empty"], 100u);
+    EXPECT_EQ(n["b_basictypes"], 50u);
+  }
+  {  // split into three files, without metadata.yaml: all read, in time order
+    const auto bag = open_rosbag2(dir / "rosbag2_multiple_files");
+    ASSERT_EQ(bag->topics().size(), 1u);
+    const auto refs = bag->messages(0);
+    EXPECT_EQ(refs.size(), 1324u + 1324 + 529);
+    for (std::size_t i = 1; i < refs.size(); ++i) ASSERT_LE(refs[i - 1].stamp_ns, refs[i].stamp_ns);
+    EXPECT_FALSE(bag->read(refs.back()).empty());
+  }
+}
+
+TEST(Rosbag2, SensorMessagesOfTheRosbagsLibrary) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag2_sqlite/synthetic_rosbags_rs");
+  const BagDrive d(open_rosbag2(dir));
+  ASSERT_EQ(d.size(), 2u);
+  ReadReport rep;
+  EXPECT_TRUE(d.scan(0, &rep).empty());  // its 3 points are all zeros: no returns
+  EXPECT_EQ(rep.dropped_non_finite, 3u);
+  ASSERT_TRUE(d.origin());
+  EXPECT_DOUBLE_EQ(d.origin()->latitude_deg, 37.7749);
+  EXPECT_DOUBLE_EQ(d.origin()->longitude_deg, -122.4194);
+  const auto fixes = d.gnss(GnssKind::online);
+  ASSERT_EQ(fixes.size(), 2u);
+  EXPECT_LT(fixes[1].position.norm(), 1e-6);  // the same place twice
+  EXPECT_TRUE(d.gnss(GnssKind::ppk).empty());
+  ASSERT_EQ(d.imu().size(), 2u);
+  EXPECT_NE(error_of([&] {
+              BagDrive(open_rosbag2(dir), {"/nothing", "", "", {}});
+            }).find("no topic /nothing"),
+            std::string::npos);
+}
+
+// nebula's VLP-16 packets (dual return) against the cloud nebula's decoder made of them.
+TEST(Rosbag2, VelodynePacketsAgainstNebulasReferenceCloud) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag2_sqlite/nebula_velodyne_vlp16");
+  const auto d = open_scan_source(dir / "1673400471837873222");
+  ASSERT_EQ(d->size(), 4u);
+  EXPECT_EQ(d->summary().sensor, "VLP-16");
+  EXPECT_NEAR(1.0 / d->sweep_period_s(), 10.0, 0.05);
+  const PointCloud ref =
+      read_pcd(dir / "1673400472138016708.pcd");  // the sweep ending in message 4
+  const PointCloud ours = d->scan(3);
+  EXPECT_NEAR(double(ours.size()), double(ref.size()), 0.005 * double(ref.size()));
+  EXPECT_TRUE(std::is_sorted(ours.time.begin(), ours.time.end()));
+  std::size_t within_1cm = 0;
+  double worst = 0;
+  for (const Vec3f& p : ref.xyz) {
+    double best = 1e9;
+    for (const Vec3f& q : ours.xyz) best = std::min(best, double((p - q).squaredNorm()));
+    within_1cm += best < 1e-4;
+    worst = std::max(worst, std::sqrt(best));
+  }
+  EXPECT_GT(double(within_1cm) / double(ref.size()), 0.95);
+  EXPECT_LT(worst, 0.05);
+}
+
+TEST(Rosbag2, DamagedDatabasesAreRefusedNamingTheFile) {
+  NDTKIT_REQUIRE_DATA(
+      src,
+      "formats/rosbag2_sqlite/nebula_velodyne_vlp16/1673400471837873222/1673400471837873222_0.db3");
+  const std::vector<std::uint8_t> bytes = read_file_bytes(src);
+  const test::TempDir d("bag_damage");
+  for (const std::size_t cut :
+       {std::size_t{0}, std::size_t{100}, std::size_t{4096}, bytes.size() / 2, bytes.size() - 1}) {
+    write_file_atomic(d / "cut.db3", std::span<const std::uint8_t>(bytes.data(), cut));
+    try {
+      const auto drive = open_scan_source(d / "cut.db3");
+      for (std::size_t i = 0; i < drive->size(); ++i) (void)drive->scan(i);
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("cut.db3"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(RosMessages, PointCloud2WrittenAndReadInBothSerializations) {
+  PointCloud c;
+  for (int i = 0; i < 50; ++i) {
+    c.xyz.emplace_back(0.1f * i, -3.0f + i, 0.25f);
+    c.intensity.push_back(float(i % 7));
+    c.ring.push_back(std::uint16_t(i % 16));
+    c.time.push_back(0.002f * float(i));
+  }
+  for (const RosEncoding enc : {RosEncoding::cdr, RosEncoding::ros1}) {
+    const RosCloud r = decode_point_cloud2(
+        encode_point_cloud2(c, 1'600'000'000'123'456'789, "velodyne", enc), enc, "m");
+    EXPECT_EQ(r.header.frame_id, "velodyne");
+    EXPECT_EQ(r.stamp_ns, 1'600'000'000'123'456'789);
+    EXPECT_EQ(r.cloud.xyz, c.xyz);
+    EXPECT_EQ(r.cloud.intensity, c.intensity);
+    EXPECT_EQ(r.cloud.ring, c.ring);
+    EXPECT_EQ(r.cloud.time, c.time);
+  }
+}

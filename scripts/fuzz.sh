@@ -50,11 +50,13 @@ run_target() {  # run_target NAME: one fuzzing run, its summary line on stdout
          for f in "$data"/formats/velodyne_pcap/*.pcap; do  # a 0 selector byte first
            { printf '\0'; head -c 60000 "$f"; } > "$work/$t/real/$(basename "$f")"; done
        fi ;;
-    ros) # the small real rosbag2 databases, selector 8 (a database) first
+    ros) # the small real rosbag2 databases and MCAP files, each with its selector byte first
        if [[ -d $data/formats/rosbag2_sqlite ]]; then
          mkdir -p "$work/$t/real" && seeds+=("$work/$t/real")
          for f in "$data"/formats/rosbag2_sqlite/{rosbag2_convert_a,rosbag2_talker}/*.db3; do
            { printf '\x08'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
+         for f in "$data"/formats/mcap/{rosbag2_talker,rosbag2_libmcap}/*.mcap; do
+           { printf '\x09'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
        fi ;;
     scenario) [[ -d $data/bad_inputs ]] && seeds+=("$work/$t/bad") && mkdir -p "$work/$t/bad" \
            && cp "$data"/bad_inputs/*.yaml "$work/$t/bad/" ;;

@@ -8,13 +8,15 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(GEOGRAPHICLIB REQUIRED IMPORTED_TARGET geographiclib)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 ndtkit_module(io
   SOURCES io/atomic_file.cpp io/scan_source.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
           io/side_files.cpp io/png.cpp io/velodyne.cpp io/pcap_reader.cpp io/velodyne_pcap.cpp io/velodyne_sweeps.cpp
-          io/ros_messages.cpp io/rosbag2.cpp io/bag_drive.cpp
+          io/ros_messages.cpp io/rosbag2.cpp io/mcap.cpp io/bag_drive.cpp
           io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP PkgConfig::SQLITE3 PkgConfig::GEOGRAPHICLIB
+               PkgConfig::LZ4 zstd::libzstd_shared ZLIB::ZLIB
                yaml-cpp TBB::tbb)
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})

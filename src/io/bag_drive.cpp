@@ -66,7 +66,7 @@ BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
   lidar_ = *lidar;
   const BagTopic& t = bag_->topics()[lidar_];
   const RosType type = ros_type(t.type);
-  if (type != RosType::point_cloud2 && type != RosType::velodyne_scan)
+  if ((type != RosType::point_cloud2 && type != RosType::velodyne_scan) || !t.decodable)
     throw FormatError(fmt::format("{}: topic {} is {}, which holds no scans ndtkit decodes",
                                   bag_->name(), t.name, t.type));
   lidar_msgs_ = bag_->messages(lidar_);
@@ -241,7 +241,8 @@ std::string BagDrive::scan_name(std::size_t i) const {
 }
 
 DriveSummary BagDrive::summary() const {
-  DriveSummary d{bag_->kind(), packets_ ? to_string(packets_summary_.model) : "", {}, {}, {}};
+  DriveSummary d{
+      bag_->kind(), packets_ ? to_string(packets_summary_.model) : "", {}, {}, bag_->warnings()};
   d.facts = {{"lidar_topic", bag_->topics()[lidar_].name},
              {"lidar_type", bag_->topics()[lidar_].type},
              {"gnss_topic", gnss_topic_},

@@ -43,11 +43,11 @@ std::unique_ptr<ScanSource> open_bag(const std::filesystem::path& path, const Dr
   return std::make_unique<BagDrive>(open_rosbag2(path), c);
 }
 
-/// A folder with a rosbag2 recording: metadata.yaml, or .db3 files.
+/// A folder with a rosbag2 recording: metadata.yaml, or .db3 or .mcap files.
 bool holds_rosbag2(const std::filesystem::path& dir) {
   if (std::filesystem::exists(dir / "metadata.yaml")) return true;
   for (const auto& e : std::filesystem::directory_iterator(dir))
-    if (e.path().extension() == ".db3") return true;
+    if (e.path().extension() == ".db3" || e.path().extension() == ".mcap") return true;
   return false;
 }
 
@@ -57,12 +57,13 @@ std::unique_ptr<ScanSource> open_file(const std::filesystem::path& path,
     case FileKind::pcap:
     case FileKind::pcapng:
       return std::make_unique<VelodynePcap>(path, options.velodyne);
-    case FileKind::rosbag1:
-    case FileKind::mcap:
     case FileKind::sqlite:
+    case FileKind::mcap:
+      return open_bag(path, options);
+    case FileKind::rosbag1:
       throw FormatError(
-          fmt::format("{}: a recording (ROS bag, MCAP or rosbag2 database) that this "
-                      "build of ndtkit does not read; convert it to a scan folder",
+          fmt::format("{}: a ROS 1 bag, which this version of ndtkit does not read "
+                      "(rosbag2 recordings, MCAP files and pcaps it does)",
                       path.string()));
     default:
       throw FormatError(

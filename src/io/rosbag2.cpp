@@ -62,36 +62,47 @@ std::string text(sqlite3_stmt* st, int col) {
   return t ? reinterpret_cast<const char*>(t) : "";
 }
 
-/// The databases of a recording, in order.
-std::vector<fs::path> bag_files(const fs::path& path) {
-  if (!fs::is_directory(path)) return {path};
+/// The storage and files of a recording, in order.
+struct BagFiles {
+  std::string storage;  ///< sqlite3 or mcap
   std::vector<fs::path> files;
+};
+
+BagFiles bag_files(const fs::path& path) {
+  if (!fs::is_directory(path)) return {path.extension() == ".mcap" ? "mcap" : "sqlite3", {path}};
+  BagFiles b;
   const fs::path meta = path / "metadata.yaml";
   if (fs::exists(meta)) {
     try {
       const YAML::Node info = YAML::LoadFile(meta.string())["rosbag2_bagfile_information"];
-      const std::string storage = info["storage_identifier"].as<std::string>("");
-      if (storage != "sqlite3")
-        throw FormatError(
-            fmt::format("{}: storage '{}': this reader reads sqlite3", meta.string(), storage));
+      b.storage = info["storage_identifier"].as<std::string>("");
       for (const YAML::Node& f : info["relative_file_paths"])
-        files.push_back(path / f.as<std::string>());
+        b.files.push_back(path / f.as<std::string>());
     } catch (const YAML::Exception& e) {
       throw FormatError(fmt::format("{}: {}", meta.string(), e.what()));
     }
+    if (b.storage != "sqlite3" && b.storage != "mcap")
+      throw FormatError(
+          fmt::format("{}: storage '{}': ndtkit reads sqlite3 and mcap", meta.string(), b.storage));
   } else {
-    for (const auto& e : fs::directory_iterator(path))
-      if (e.path().extension() == ".db3") files.push_back(e.path());
-    std::sort(files.begin(), files.end());  // name_0.db3, name_1.db3, ...
+    for (const char* ext : {".db3", ".mcap"}) {
+      for (const auto& e : fs::directory_iterator(path))
+        if (e.path().extension() == ext) b.files.push_back(e.path());
+      if (!b.files.empty()) {
+        b.storage = ext == std::string(".db3") ? "sqlite3" : "mcap";
+        break;
+      }
+    }
+    std::sort(b.files.begin(), b.files.end());  // name_0, name_1, ...
   }
-  if (files.empty()) throw FormatError(fmt::format("{}: no .db3 files", path.string()));
-  return files;
+  if (b.files.empty()) throw FormatError(fmt::format("{}: no .db3 or .mcap files", path.string()));
+  return b;
 }
 
 class Rosbag2 final : public BagReader {
  public:
-  explicit Rosbag2(const fs::path& path) : path_(path) {
-    for (const fs::path& f : bag_files(path)) dbs_.push_back(std::make_unique<Database>(f));
+  Rosbag2(const fs::path& path, const std::vector<fs::path>& files) : path_(path) {
+    for (const fs::path& f : files) dbs_.push_back(std::make_unique<Database>(f));
     std::map<std::string, std::size_t> by_name;
     for (std::uint32_t k = 0; k < dbs_.size(); ++k) {
       dbs_[k]->query(
@@ -110,7 +121,12 @@ class Rosbag2 final : public BagReader {
                            {sqlite3_column_int64(st, 2), k, sqlite3_column_int64(st, 0)});
                      });
     }
-    for (std::size_t t = 0; t < topics_.size(); ++t) topics_[t].messages = refs_[t].size();
+    for (std::size_t t = 0; t < topics_.size(); ++t) {
+      std::stable_sort(
+          refs_[t].begin(), refs_[t].end(),
+          [](const BagMessageRef& a, const BagMessageRef& b) { return a.stamp_ns < b.stamp_ns; });
+      topics_[t].messages = refs_[t].size();
+    }
   }
 
   const std::vector<BagTopic>& topics() const override { return topics_; }
@@ -146,7 +162,9 @@ class Rosbag2 final : public BagReader {
 }  // namespace
 
 std::unique_ptr<BagReader> open_rosbag2(const fs::path& path) {
-  return std::make_unique<Rosbag2>(path);
+  const BagFiles b = bag_files(path);
+  if (b.storage == "mcap") return open_mcap(b.files, path.string());
+  return std::make_unique<Rosbag2>(path, b.files);
 }
 
 }  // namespace ndtkit::io

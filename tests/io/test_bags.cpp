@@ -6,6 +6,9 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <map>
+#include <random>
+#include <set>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -212,5 +215,95 @@ TEST(RosMessages, PointCloud2WrittenAndReadInBothSerializations) {
     EXPECT_EQ(r.cloud.intensity, c.intensity);
     EXPECT_EQ(r.cloud.ring, c.ring);
     EXPECT_EQ(r.cloud.time, c.time);
+  }
+}
+
+namespace {
+
+/// Every message of every topic of `bag`, by topic name, in order.
+std::map<std::string, std::vector<std::vector<std::uint8_t>>> all_messages(const BagReader& bag) {
+  std::map<std::string, std::vector<std::vector<std::uint8_t>>> out;
+  for (std::size_t t = 0; t < bag.topics().size(); ++t)
+    for (const BagMessageRef& m : bag.messages(t)) out[bag.topics()[t].name].push_back(bag.read(m));
+  return out;
+}
+
+}  // namespace
+
+// rosbag2's MCAP files against its sqlite3 files of the same recordings: the same messages.
+TEST(Mcap, TheSameMessagesAsTheSqliteRecording) {
+  NDTKIT_REQUIRE_DATA(dir, "formats");
+  // rosbag2's own conversions hold the same bytes; the rosbags library wrote its made-up
+  // messages twice, with other stamps: the same topics and counts.
+  for (const char* rec : {"rosbag2_talker", "rosbag2_multiple_files", "synthetic_rosbags_rs"}) {
+    SCOPED_TRACE(rec);
+    const auto mcap = open_rosbag2(dir / "mcap" / rec),
+               db = open_rosbag2(dir / "rosbag2_sqlite" / rec);
+    EXPECT_NE(mcap->kind().find("indexed from the summary"), std::string::npos);
+    const auto a = all_messages(*mcap), b = all_messages(*db);
+    EXPECT_EQ(a.size(), b.size());
+    for (const auto& [topic, msgs] : b) {
+      ASSERT_TRUE(a.count(topic)) << topic;
+      if (std::string(rec) == "synthetic_rosbags_rs")
+        EXPECT_EQ(a.at(topic).size(), msgs.size()) << topic;
+      else
+        EXPECT_EQ(a.at(topic), msgs) << topic;
+    }
+  }
+  const auto talker = all_messages(*open_rosbag2(dir / "mcap/rosbag2_talker/talker.mcap"));
+  EXPECT_EQ(talker.at("/topic").size(), 10u);
+  const auto split = open_rosbag2(dir / "mcap/rosbag2_multiple_files");
+  EXPECT_EQ(split->topics().at(0).messages, 1324u + 1324 + 529);
+  const BagDrive d(open_rosbag2(dir / "mcap/synthetic_rosbags_rs"));
+  ASSERT_TRUE(d.origin());
+  EXPECT_DOUBLE_EQ(d.origin()->latitude_deg, 37.7749);
+  EXPECT_EQ(d.size(), 2u);
+}
+
+// Without its summary the file is scanned record by record, to the same messages; cut or with
+// bytes flipped, it is read up to the damage, which is named.
+TEST(Mcap, ScannedWithoutSummaryAndReadUpToDamage) {
+  NDTKIT_REQUIRE_DATA(src, "formats/mcap/rosbag2_libmcap/topics_and_services.mcap");
+  const std::vector<std::uint8_t> bytes = read_file_bytes(src);
+  std::uint64_t summary_start;  // the footer's first field
+  std::memcpy(&summary_start, bytes.data() + bytes.size() - 8 - 20, 8);
+  ASSERT_GT(summary_start, 8u);
+  const test::TempDir d("mcap_damage");
+  write_file_atomic(d / "no_summary.mcap",
+                    std::span<const std::uint8_t>(bytes.data(), summary_start));
+  const auto scanned = open_mcap({d / "no_summary.mcap"}, "x");
+  EXPECT_NE(scanned->kind().find("indexed from the records"), std::string::npos);
+  EXPECT_TRUE(scanned->warnings().empty());
+  EXPECT_EQ(all_messages(*scanned), all_messages(*open_mcap({src}, "y")));
+  std::set<std::size_t> boundaries;  // a cut between records leaves a shorter whole file
+  for (std::size_t at = 8; at + 9 <= bytes.size();) {
+    boundaries.insert(at);
+    std::uint64_t len;
+    std::memcpy(&len, bytes.data() + at + 1, 8);
+    at += 9 + len;
+  }
+  for (std::size_t cut = 9; cut < bytes.size(); cut += 997) {
+    write_file_atomic(d / "cut.mcap", std::span<const std::uint8_t>(bytes.data(), cut));
+    try {
+      const auto bag = open_mcap({d / "cut.mcap"}, "cut");
+      if (cut < summary_start && !boundaries.count(cut)) {
+        ASSERT_EQ(bag->warnings().size(), 1u) << cut;
+        EXPECT_NE(bag->warnings()[0].find("cut.mcap: read up to damage at offset"),
+                  std::string::npos);
+      }
+      (void)all_messages(*bag);
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find("cut.mcap"), std::string::npos) << e.what();
+    }
+  }
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 60; ++trial) {
+    std::vector<std::uint8_t> b = bytes;
+    for (int k = 0; k < 4; ++k) b[8 + rng() % (b.size() - 8)] ^= std::uint8_t(1 + rng() % 255);
+    write_file_atomic(d / "flip.mcap", b);
+    try {
+      (void)all_messages(*open_mcap({d / "flip.mcap"}, "flip"));
+    } catch (const Error&) {
+    }
   }
 }

@@ -299,14 +299,14 @@ TEST(TextCloud, ColumnsHeaderAndErrorsNameTheLine) {
 TEST(OpenDrive, KindFromTheContent) {
   const test::TempDir d("open_drive");
   write_file_atomic(d / "x.dat", std::string("#ROSBAG V2.0\n"));
-  EXPECT_NE(error_of([&] { open_scan_source(d / "x.dat"); }).find("ROS bag"), std::string::npos);
+  EXPECT_NE(error_of([&] { open_scan_source(d / "x.dat"); }).find("ROS 1 bag"), std::string::npos);
   write_file_atomic(d / "y.pcap", std::string("not a capture at all"));
   EXPECT_NE(error_of([&] { open_scan_source(d / "y.pcap"); }).find("not a drive"),
             std::string::npos);
   fs::create_directories(d / "bag");
   write_file_atomic(d / "bag" / "metadata.yaml",
-                    std::string("rosbag2_bagfile_information:\n  storage_identifier: mcap\n"));
-  EXPECT_NE(error_of([&] { open_scan_source(d / "bag"); }).find("storage 'mcap'"),
+                    std::string("rosbag2_bagfile_information:\n  storage_identifier: bogus\n"));
+  EXPECT_NE(error_of([&] { open_scan_source(d / "bag"); }).find("storage 'bogus'"),
             std::string::npos);
   // A capture of packets for another port holds no sweep: named.
   std::vector<std::uint8_t> pcap = {0xd4, 0xc3, 0xb2, 0xa1, 2,    0,    4, 0, 0, 0, 0, 0,

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Recordings of ROS topics, read message by message: rosbag2 folders and their sqlite3 databases
-// (Debian's libsqlite3). Each message is found again by its reference, so a drive over a
-// recording reads a scan when asked and holds only the index.
+// Recordings of ROS topics, read message by message: rosbag2 folders, their sqlite3 databases
+// (Debian's libsqlite3) and MCAP files. Each message is found again by its reference, so a drive
+// over a recording reads a scan when asked and holds only the index.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +18,7 @@ struct BagTopic {
   std::string name, type;
   RosEncoding encoding = RosEncoding::cdr;
   std::size_t messages = 0;
+  bool decodable = true;  ///< CDR or ROS 1 messages (an MCAP channel may hold JSON, protobuf, ...)
 };
 
 /// Where a message is: its file and its place in it, and the time it was recorded.
@@ -40,11 +41,20 @@ class BagReader {
   virtual std::string name() const = 0;
   /// What the recording holds besides its topics ("rosbag2 sqlite3", its files).
   virtual std::string kind() const = 0;
+  /// Damage the reader stopped at, each a sentence naming the file.
+  virtual std::vector<std::string> warnings() const { return {}; }
 };
 
-/// A rosbag2 recording with sqlite3 storage: a folder (metadata.yaml's files, or every .db3 in
-/// it when it has none) or one .db3 file. Both table layouts (before and after Humble) are read.
-/// FormatError naming the file when it is no rosbag2 database or its storage is not sqlite3.
+/// A rosbag2 recording: a folder (metadata.yaml's files, or every .db3 or .mcap in it when it has
+/// none), one .db3 file or one .mcap file. sqlite3 storage: both table layouts (before and after
+/// Humble). FormatError naming the file when it is neither storage.
 std::unique_ptr<BagReader> open_rosbag2(const std::filesystem::path& path);
+
+/// MCAP files of one recording (`name`, for messages), read to the published specification:
+/// chunks uncompressed or compressed with zstd or lz4, CRCs checked, indexed from the summary
+/// section when there is one, else by scanning the records (up to any damage, which warnings()
+/// names). Files are mapped, not read into memory.
+std::unique_ptr<BagReader> open_mcap(const std::vector<std::filesystem::path>& files,
+                                     const std::string& name);
 
 }  // namespace ndtkit::io

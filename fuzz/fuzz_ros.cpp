@@ -1,15 +1,15 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // ROS messages and rosbag2 databases (io/ros_messages.hpp, io/bag_drive.hpp): the first byte
 // picks PointCloud2, NavSatFix, Imu or VelodyneScan, in CDR (0-3) or the ROS 1 serialization
-// (4-7), or the input as a rosbag2 database (8) or an MCAP file (9): its every message read, and
-// opened as a drive with its every scan read.
+// (4-7), or the input as a rosbag2 database (8), an MCAP file (9) or a ROS 1 bag (10): its
+// every message read, and opened as a drive with its every scan read.
 #include "fuzz_input.hpp"
 #include "ndtkit/io/bag_drive.hpp"
 #include "ndtkit/io/ros_messages.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace ndtkit;
-  const fuzz::Split s = fuzz::split(data, size, 10);
+  const fuzz::Split s = fuzz::split(data, size, 11);
   const std::span<const std::uint8_t> bytes(s.data, s.size);
   const io::RosEncoding enc = s.which < 4 ? io::RosEncoding::cdr : io::RosEncoding::ros1;
   fuzz::refuse_or_read([&] {

@@ -57,6 +57,8 @@ run_target() {  # run_target NAME: one fuzzing run, its summary line on stdout
            { printf '\x08'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
          for f in "$data"/formats/mcap/{rosbag2_talker,rosbag2_libmcap}/*.mcap; do
            { printf '\x09'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
+         for f in "$data"/formats/rosbag1/rosbagjs_{example-unsorted-chunks,no-messages}.bag; do
+           { printf '\x0a'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
        fi ;;
     scenario) [[ -d $data/bad_inputs ]] && seeds+=("$work/$t/bad") && mkdir -p "$work/$t/bad" \
            && cp "$data"/bad_inputs/*.yaml "$work/$t/bad/" ;;

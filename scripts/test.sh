@@ -114,6 +114,14 @@ else
   data=${NDTKIT_DATA:-../shared/data}
   if [[ -d $data/kitti00_first16 ]]; then
     ./build/apps/ndtkit odometry --sequence "$data/kitti00_first16" -o build/ci-geo/kitti.tum --json > /dev/null
+    # A KITTI sequence's camera poses against lidar poses: refused, converted with its calib.txt;
+    # an SE(3) alignment of its straight first 16 scans is reported as such.
+    expect_error "holds camera poses" ./build/apps/ndtkit eval --gt "$data/kitti00_first16/poses.txt" \
+      --gt-format kitti --gt-times "$data/kitti00_first16/times.txt" --est build/ci-geo/kitti.tum
+    ./build/apps/ndtkit eval --gt "$data/kitti00_first16/poses.txt" --gt-format kitti \
+      --gt-times "$data/kitti00_first16/times.txt" --gt-calib "$data/kitti00_first16/calib.txt" \
+      --est build/ci-geo/kitti.tum --align se3 --json > build/ci-eval.json
+    grep -q '"align_degenerate": true' build/ci-eval.json && grep -q '"ate_rot_deg": null' build/ci-eval.json
     # Positioning, against KITTI's poses and against the lidar-consistent reference, and its plots.
     # (into a file: grep -q on the pipe would stop reading early and fail the run with SIGPIPE)
     ./build/apps/ndtkit experiment positioning --sequence "$data/kitti00_first16" \
@@ -140,6 +148,18 @@ else
     grep -q '"return_mode": "dual"' build/ci-bag.json && grep -q '"scans": 4' build/ci-bag.json
     expect_error "no lidar topic" ./build/apps/ndtkit info "$data/formats/rosbag2_sqlite/rosbag2_talker"
     expect_error "no topic /nothing" ./build/apps/ndtkit info "$bag" --lidar-topic /nothing
+  fi
+  # register: the transform and the aligned cloud written, a wrong optimum refused (exit 3).
+  if [[ -d $data/scanpair_velodyne_pcd ]]; then
+    pair=$data/scanpair_velodyne_pcd
+    ./build/apps/ndtkit register --target "$pair/251370668.pcd" --source "$pair/251371071.pcd" \
+      --output-transform build/ci-T.txt --output-cloud build/ci-aligned.pcd --json > build/ci-reg.json
+    grep -q '"judgement": "ok"' build/ci-reg.json && (($(wc -l < build/ci-T.txt) == 4))
+    test -s build/ci-aligned.pcd
+    rc=0
+    ./build/apps/ndtkit register --target "$pair/251370668.pcd" --source "$pair/251371071.pcd" \
+      --init "0 0 0 0 0 120" > build/ci-reg-bad.log 2>&1 || rc=$?
+    ((rc == 3)) && grep -q "poor_fit" build/ci-reg-bad.log
   fi
   if [[ -d $data/trajectories ]]; then
     ./build/apps/ndtkit eval --gt "$data/trajectories/KITTI_00_gt.txt" \

@@ -9,16 +9,27 @@ pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(GEOGRAPHICLIB REQUIRED IMPORTED_TARGET geographiclib)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+# librosbag-storage's pkg-config file names a pluginlib.pc that Debian does not ship, and its
+# CMake file is catkin's: the libraries by name.
+set(NDTKIT_ROSBAG_LIBRARIES)
+foreach(lib rosbag_storage roscpp_serialization rostime cpp_common console_bridge boost_filesystem)
+  find_library(NDTKIT_LIB_${lib} ${lib} REQUIRED)
+  list(APPEND NDTKIT_ROSBAG_LIBRARIES ${NDTKIT_LIB_${lib}})
+endforeach()
 ndtkit_module(io
   SOURCES io/atomic_file.cpp io/scan_source.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
           io/side_files.cpp io/png.cpp io/velodyne.cpp io/pcap_reader.cpp io/velodyne_pcap.cpp io/velodyne_sweeps.cpp
-          io/ros_messages.cpp io/rosbag2.cpp io/mcap.cpp io/bag_drive.cpp
+          io/ros_messages.cpp io/rosbag1.cpp io/rosbag2.cpp io/mcap.cpp io/bag_drive.cpp
           io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP PkgConfig::SQLITE3 PkgConfig::GEOGRAPHICLIB
-               PkgConfig::LZ4 zstd::libzstd_shared ZLIB::ZLIB
+               PkgConfig::LZ4 ${NDTKIT_ROSBAG_LIBRARIES} zstd::libzstd_shared ZLIB::ZLIB
                yaml-cpp TBB::tbb)
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+# rosbag/bag.h includes Debian's ROS 2 pluginlib, which keeps its headers one folder down.
+foreach(pkg pluginlib class_loader rcpputils rcutils ament_index_cpp)
+  target_include_directories(ndtkit_io SYSTEM PRIVATE /usr/include/${pkg})
+endforeach()
 target_compile_definitions(ndtkit_io PRIVATE ${PCL_DEFINITIONS})
 
 find_package(nanoflann REQUIRED)

@@ -1,13 +1,16 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spdlog/spdlog.h>
 
+#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <iostream>
 
 #include "common.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
+#include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
+#include "ndtkit/localization/integrity.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -18,9 +21,59 @@ namespace {
 struct RegisterOptions {
   CommonOptions common;
   std::string target, source, method = "p2d", init = "0 0 0 0 0 0";
+  std::string output_transform, output_cloud;
   double target_cell = 0.0, source_cell = 0.0;
   double coarse_cell = 0.0;  ///< D2D: coarse stage's source cell size, m (0 = one stage)
   int neighbourhood = 0;
+};
+
+/// How well the result fits: Autoware's transform probability (the NDT score per source element),
+/// and of the scan's points at the result, the mean of their best cell's exp(-m²/2) (m: the
+/// Mahalanobis distance; the nearest-voxel likelihood without the score's constants) and the
+/// share on a target surface; whether the result is a minimum (the cost's Hessian positive
+/// definite).
+struct Fitness {
+  double transform_probability = 0, nvtl = 0, inlier_share = 0;
+  bool minimum = false;
+};
+
+Fitness fitness(const registration::NdtTarget& target, const PointCloud& scan,
+                const registration::RegistrationResult& r, const config::Config& cfg) {
+  Fitness f;
+  f.transform_probability = r.num_source ? r.score / double(r.num_source) : 0.0;
+  const localization::MapAgreement a = localization::map_agreement(
+      target, registration::range_filtered(scan, cfg.source.min_range_m), r.T_target_source);
+  f.nvtl = a.nvtl;
+  f.inlier_share = a.inlier_share;
+  const Eigen::SelfAdjointEigenSolver<registration::Matrix6d> eig(r.H);
+  f.minimum = eig.eigenvalues().minCoeff() > 0.0;
+  return f;
+}
+
+/// T as 4 rows of 4 numbers at full precision, atomically.
+void write_transform(const std::string& path, const Eigen::Isometry3d& T) {
+  std::string s;
+  for (int row = 0; row < 4; ++row)
+    s += fmt::format("{} {} {} {}\n", T(row, 0), T(row, 1), T(row, 2), T(row, 3));
+  io::write_file_atomic(path, s);
+}
+
+/// The source cloud in the target's frame (.pcd or .ply by the extension), atomically.
+void write_aligned_cloud(const std::string& path, const PointCloud& scan,
+                         const Eigen::Isometry3d& T) {
+  const PointCloud aligned = transformed(scan, T, "target");
+  if (path.ends_with(".ply"))
+    io::write_ply(path, aligned);
+  else if (path.ends_with(".pcd"))
+    io::write_pcd(path, aligned);
+  else
+    throw InvalidArgument(fmt::format("--output-cloud {}: .pcd or .ply", path));
+}
+
+/// A registration that did not converge: the command's exit status is 3.
+class NotConverged : public Error {
+ public:
+  using Error::Error;
 };
 
 /// A map file is used as it is; a point cloud becomes an NDT map at the target cell size.
@@ -72,8 +125,31 @@ void run(const RegisterOptions& o) {
   const Eigen::Vector3d t = r.T_target_source.translation();
   spdlog::info("{}: {} after {} iterations ({:.1f} ms), t = [{:.4f} {:.4f} {:.4f}] m", o.method,
                registration::to_string(r.reason), r.iterations, r.time_ms, t.x(), t.y(), t.z());
+  const Fitness fit = fitness(target, scan, r, cfg);
+  spdlog::info(
+      "fitness: transform probability {:.3f}, nvtl {:.3f}, {:.1f} % of points on the target{}",
+      fit.transform_probability, fit.nvtl, 100.0 * fit.inlier_share,
+      fit.minimum
+          ? ""
+          : "; the result is no minimum of the cost (its Hessian is not positive definite)");
+  if (!o.output_transform.empty()) write_transform(o.output_transform, r.T_target_source);
+  if (!o.output_cloud.empty()) write_aligned_cloud(o.output_cloud, scan, r.T_target_source);
+  // The localizer's judgement (localization.min_inlier_share): an optimum where most of the scan
+  // lies off the target's surfaces is a wrong one (from a start 120 degrees off, say).
+  const double min_share = cfg.localization.min_inlier_share;
+  const char* judgement = !r.converged                   ? "not_converged"
+                          : !fit.minimum                 ? "no_minimum"
+                          : fit.inlier_share < min_share ? "poor_fit"
+                                                         : "ok";
+  const bool converged = std::string_view(judgement) == "ok";
   if (o.common.json) {
     nlohmann::json j = to_json(r);
+    j["converged"] = converged;
+    j["judgement"] = judgement;
+    j["minimum"] = fit.minimum;
+    j["transform_probability"] = fit.transform_probability;
+    j["nvtl"] = fit.nvtl;
+    j["inlier_share"] = fit.inlier_share;
     j["method"] = o.method;
     j["target_cell_m"] = target.leaf_size();
     j["source_cell_m"] = o.method == "d2d" ? cfg.source.cell_size_m : 0.0;
@@ -82,6 +158,12 @@ void run(const RegisterOptions& o) {
     j["target_cells"] = target.size();
     j["target_index_ms"] = index_ms;  // the neighbour indexes, built before time_ms
     std::cout << j.dump(2) << "\n";
+  }
+  if (!converged) {
+    throw NotConverged(fmt::format(
+        "{}: {} ({}; {:.1f} % of the points on the target, localization.min_inlier_share {:.2f})",
+        o.method, r.converged ? "not accepted" : "did not converge", judgement,
+        100.0 * fit.inlier_share, min_share));
   }
 }
 
@@ -105,8 +187,21 @@ void register_register(CLI::App& app) {
       ->check(CLI::IsMember({1, 7, 27}));
   cmd->add_option("--init", o->init,
                   "initial T_target_source \"x y z roll pitch yaw\" (m, deg; R = Rz Ry Rx)");
+  cmd->add_option("--output-transform", o->output_transform,
+                  "write T_target_source as a 4x4 matrix (text, row by row)")
+      ->check(output_file());
+  cmd->add_option("--output-cloud", o->output_cloud,
+                  "write the source cloud aligned (.pcd or .ply)")
+      ->check(output_file());
   add_common(*cmd, o->common);
-  cmd->callback([o] { run(*o); });
+  cmd->callback([o] {
+    try {
+      run(*o);
+    } catch (const NotConverged& e) {
+      spdlog::error("{}", e.what());
+      throw CLI::RuntimeError(3);  // the outputs are written; the exit status says the fit failed
+    }
+  });
 }
 
 }  // namespace ndtkit::app

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -128,6 +129,24 @@ void align_se3(PosePairs& p) {
   }
   const Eigen::Isometry3d T(umeyama(from, to, false).matrix());
   for (auto& e : p.est) e = T * e;
+}
+
+AlignmentCheck alignment_check(const PosePairs& p) {
+  AlignmentCheck c;
+  if (p.ref.size() < 2) return {0.0, 0.0, true};
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& T : p.ref) mean += T.translation();
+  mean /= double(p.ref.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& T : p.ref)
+    cov += (T.translation() - mean) * (T.translation() - mean).transpose();
+  cov /= double(p.ref.size());
+  const Eigen::Vector3d ev =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues();  // ascending
+  c.spread_along_m = std::sqrt(std::max(ev(2), 0.0));
+  c.spread_across_m = std::sqrt(std::max(ev(1), 0.0));
+  c.degenerate = c.spread_across_m < std::max(0.1, 0.01 * c.spread_along_m);
+  return c;
 }
 
 std::vector<double> ape_translation(const PosePairs& p) {

@@ -36,11 +36,15 @@ FileKind file_kind(const std::filesystem::path& path) {
   return FileKind::other;
 }
 
-std::unique_ptr<ScanSource> open_bag(const std::filesystem::path& path, const DriveOptions& o) {
+std::unique_ptr<ScanSource> bag_drive(std::unique_ptr<BagReader> bag, const DriveOptions& o) {
   BagDriveConfig c;
   c.lidar_topic = o.lidar_topic, c.gnss_topic = o.gnss_topic, c.imu_topic = o.imu_topic;
   c.velodyne = o.velodyne;
-  return std::make_unique<BagDrive>(open_rosbag2(path), c);
+  return std::make_unique<BagDrive>(std::move(bag), c);
+}
+
+std::unique_ptr<ScanSource> open_bag(const std::filesystem::path& path, const DriveOptions& o) {
+  return bag_drive(open_rosbag2(path), o);
 }
 
 /// A folder with a rosbag2 recording: metadata.yaml, or .db3 or .mcap files.
@@ -61,10 +65,7 @@ std::unique_ptr<ScanSource> open_file(const std::filesystem::path& path,
     case FileKind::mcap:
       return open_bag(path, options);
     case FileKind::rosbag1:
-      throw FormatError(
-          fmt::format("{}: a ROS 1 bag, which this version of ndtkit does not read "
-                      "(rosbag2 recordings, MCAP files and pcaps it does)",
-                      path.string()));
+      return bag_drive(open_rosbag1(path), options);
     default:
       throw FormatError(
           fmt::format("{}: not a drive (a pcap capture, a KITTI folder or a folder of "

@@ -164,6 +164,13 @@ double value(const std::uint8_t* p, std::uint8_t t) {
   }
 }
 
+/// v as a float; NaN when it is not finite or beyond float's range (a cast would be undefined).
+float narrow(double v) {
+  return std::isfinite(v) && std::abs(v) <= double(std::numeric_limits<float>::max())
+             ? static_cast<float>(v)
+             : std::numeric_limits<float>::quiet_NaN();
+}
+
 const Field* find(const std::vector<Field>& fields, std::initializer_list<const char*> names) {
   for (const char* n : names)
     for (const Field& f : fields)
@@ -233,26 +240,31 @@ RosCloud decode_point_cloud2(std::span<const std::uint8_t> bytes, RosEncoding en
     for (std::uint32_t col = 0; col < width; ++col) {
       const std::uint8_t* p =
           data.data() + std::size_t{row} * row_step + std::size_t{col} * point_step;
-      const Vec3f xyz(float(value(p + fx->offset, fx->type)),
-                      float(value(p + fy->offset, fy->type)),
-                      float(value(p + fz->offset, fz->type)));
+      const Vec3f xyz(narrow(value(p + fx->offset, fx->type)),
+                      narrow(value(p + fy->offset, fy->type)),
+                      narrow(value(p + fz->offset, fz->type)));
       if (!xyz.allFinite() || xyz == Vec3f::Zero()) {  // Ouster and others pad with zeros
         ++out.dropped_non_finite;
         continue;
       }
       c.xyz.push_back(xyz);
-      c.intensity.push_back(fi ? float(value(p + fi->offset, fi->type)) : 0.0f);
-      if (fr)
-        c.ring.push_back(
-            static_cast<std::uint16_t>(std::clamp(value(p + fr->offset, fr->type), 0.0, 65535.0)));
+      const float in = fi ? narrow(value(p + fi->offset, fi->type)) : 0.0f;
+      c.intensity.push_back(std::isfinite(in) ? in : 0.0f);
+      if (fr) {  // a ring that is no ring number reads as 0
+        const double ring = value(p + fr->offset, fr->type);
+        c.ring.push_back(ring >= 0.0 && ring <= 65535.0 ? static_cast<std::uint16_t>(ring) : 0);
+      }
       if (ft) t.push_back(point_time_s(value(p + ft->offset, ft->type), *ft, out.header.stamp_ns));
     }
   }
   for (double& v : t)
-    if (!std::isfinite(v)) v = 0.0;
+    if (!std::isfinite(v) || std::abs(v) > 1e9) v = 0.0;  // no time within a sweep
   const double t0 = t.empty() ? 0.0 : *std::min_element(t.begin(), t.end());
   out.stamp_ns = out.header.stamp_ns + static_cast<std::int64_t>(std::llround(t0 * 1e9));
-  for (double v : t) c.time.push_back(float(v - t0));
+  for (double v : t) {
+    const float dt = narrow(v - t0);
+    c.time.push_back(std::isfinite(dt) ? dt : 0.0f);
+  }
   return out;
 }
 

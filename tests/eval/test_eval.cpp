@@ -159,3 +159,20 @@ TEST(Percentile, NearestRankAndEdges) {
   EXPECT_DOUBLE_EQ(eval::percentile({5, 1, 4, 2, 3}, 1.0), 5.0);  // clamped to the last
   EXPECT_DOUBLE_EQ(eval::percentile({1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, 0.95), 10.0);
 }
+
+TEST(AlignmentCheck, AStraightPathLeavesTheRotationAboutItUndetermined) {
+  eval::PosePairs line, turn;
+  for (int i = 0; i < 20; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(1.0 * i, 0.001 * (i % 2), 0.0);  // 1 mm of wiggle
+    line.ref.push_back(T), line.est.push_back(T);
+    T.translation() = Eigen::Vector3d(10.0 * std::cos(0.1 * i), 10.0 * std::sin(0.1 * i), 0.0);
+    turn.ref.push_back(T), turn.est.push_back(T);
+  }
+  const eval::AlignmentCheck a = eval::alignment_check(line), b = eval::alignment_check(turn);
+  EXPECT_TRUE(a.degenerate);
+  EXPECT_NEAR(a.spread_along_m, std::sqrt((20.0 * 20.0 - 1.0) / 12.0), 1e-9);  // a uniform 0..19
+  EXPECT_LT(a.spread_across_m, 0.001);
+  EXPECT_FALSE(b.degenerate);
+  EXPECT_GT(b.spread_across_m, 1.0);
+}

@@ -307,3 +307,46 @@ TEST(Mcap, ScannedWithoutSummaryAndReadUpToDamage) {
     }
   }
 }
+
+// ROS 1 bags written by rosbag (and rosbag.js's fixtures): every compression, unsorted chunks,
+// several connections per topic, an empty bag.
+TEST(Rosbag1, TopicsCountsAndCompressions) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag1");
+  const auto plain = open_rosbag1(dir / "rosbagjs_example.bag");
+  std::size_t total = 0;
+  for (const BagTopic& t : plain->topics()) total += t.messages;
+  EXPECT_EQ(plain->topics().size(), 9u);  // 12 connections on 9 topics (parsed by hand here)
+  EXPECT_EQ(total, 8647u);
+  const auto messages = all_messages(*plain);
+  EXPECT_EQ(all_messages(*open_rosbag1(dir / "rosbagjs_example-bz2.bag")), messages);
+  EXPECT_EQ(all_messages(*open_rosbag1(dir / "rosbagjs_example-lz4.bag")), messages);
+  const auto unsorted = open_rosbag1(dir / "rosbagjs_example-unsorted-chunks.bag");
+  const auto refs = unsorted->messages(0);
+  ASSERT_EQ(refs.size(), 3u);
+  EXPECT_LT(refs[0].stamp_ns, refs[1].stamp_ns);
+  EXPECT_LT(refs[1].stamp_ns, refs[2].stamp_ns);
+  EXPECT_TRUE(open_rosbag1(dir / "rosbagjs_no-messages.bag")->topics().empty());
+  const auto ouster = open_rosbag1(dir / "ouster_512x10_raw.bag");
+  std::map<std::string, std::size_t> n;
+  for (const BagTopic& t : ouster->topics()) n[t.name] = t.messages;
+  EXPECT_EQ(n["/os_node0/lidar_packets"], 32u);
+  EXPECT_EQ(n["/os_node0/imu_packets"], 10u);
+  // ouster_ros/PacketMsg (uint8[] buf): a 4-byte length, then one 8448-byte lidar packet.
+  EXPECT_EQ(ouster->read(ouster->messages(1).at(0)).size(), 4u + 8448);
+  EXPECT_NE(
+      error_of([&] { open_scan_source(dir / "ouster_512x10_raw.bag"); }).find("no lidar topic"),
+      std::string::npos);
+}
+
+TEST(Rosbag1, DamagedBagsAreRefusedNamingTheFile) {
+  NDTKIT_REQUIRE_DATA(src, "formats/rosbag1/rosbagjs_example-lz4.bag");
+  const std::vector<std::uint8_t> bytes = read_file_bytes(src);
+  const test::TempDir d("bag1_damage");
+  for (const std::size_t cut :
+       {std::size_t{13}, std::size_t{4200}, bytes.size() / 2, bytes.size() - 10}) {
+    write_file_atomic(d / "cut.bag", std::span<const std::uint8_t>(bytes.data(), cut));
+    EXPECT_NE(error_of([&] { (void)all_messages(*open_rosbag1(d / "cut.bag")); }).find("cut.bag"),
+              std::string::npos)
+        << cut;
+  }
+}

@@ -45,6 +45,17 @@ PosePairs matched(const io::Trajectory& ref, const io::Trajectory& est, double m
 /// InvalidArgument with fewer than 3 pairs (the alignment is not determined).
 void align_se3(PosePairs& p);
 
+/// Whether the reference path determines an SE(3) alignment: the spread of its positions along
+/// their main axis and across it (square roots of the largest and second eigenvalue of their
+/// covariance). Nearly on a line (across < max(0.1 m, 1 % of along)), the rotation about the line
+/// is undetermined: an alignment may turn the estimate about it by any angle, and the rotation
+/// errors after it mean nothing.
+struct AlignmentCheck {
+  double spread_along_m = 0.0, spread_across_m = 0.0;
+  bool degenerate = false;
+};
+AlignmentCheck alignment_check(const PosePairs& p);
+
 /// APE, translation part: |t(ref_i^-1 est_i)| per pose.
 std::vector<double> ape_translation(const PosePairs& p);
 

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Recordings of ROS topics, read message by message: rosbag2 folders, their sqlite3 databases
-// (Debian's libsqlite3) and MCAP files. Each message is found again by its reference, so a drive
-// over a recording reads a scan when asked and holds only the index.
+// Recordings of ROS topics, read message by message: ROS 1 bags (Debian's librosbag-storage),
+// rosbag2 folders, their sqlite3 databases (Debian's libsqlite3) and MCAP files. Each message is
+// found again by its reference, so a drive over a recording reads a scan when asked and holds only
+// the index.
 #pragma once
 
 #include <cstdint>
@@ -49,6 +50,11 @@ class BagReader {
 /// none), one .db3 file or one .mcap file. sqlite3 storage: both table layouts (before and after
 /// Humble). FormatError naming the file when it is neither storage.
 std::unique_ptr<BagReader> open_rosbag2(const std::filesystem::path& path);
+
+/// A ROS 1 bag (format 2.0; chunks uncompressed, bz2 or lz4), read with Debian's
+/// librosbag-storage through the bag's index. FormatError naming the file when librosbag cannot
+/// open it (a bag cut short has no index: `rosbag reindex` rebuilds one).
+std::unique_ptr<BagReader> open_rosbag1(const std::filesystem::path& path);
 
 /// MCAP files of one recording (`name`, for messages), read to the published specification:
 /// chunks uncompressed or compressed with zstd or lz4, CRCs checked, indexed from the summary

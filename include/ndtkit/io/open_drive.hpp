@@ -22,10 +22,8 @@ struct DriveOptions {
 /// - a folder with velodyne/: a KITTI / SemanticKITTI sequence (io/kitti.hpp);
 /// - a folder of scan files (.bin, .pcd, .ply, .xyz, .csv; io/scan_folder.hpp);
 /// - a file starting as a pcap or pcapng capture: Velodyne data packets (io/velodyne_pcap.hpp);
-/// - a rosbag2 folder with sqlite3 storage (metadata.yaml or .db3 files), or one .db3 file
-///   (io/bag_drive.hpp).
-/// ROS 1 bags, MCAP files and rosbag2 folders of MCAP storage are recognised and refused with a
-/// message. IoError or
+/// - a recording (io/bag_drive.hpp): a ROS 1 bag, a rosbag2 folder (metadata.yaml, .db3 or
+///   .mcap files), one .db3 file or one MCAP file. IoError or
 /// FormatError naming the path when it is none of these.
 std::unique_ptr<ScanSource> open_scan_source(const std::filesystem::path& path,
                                              const DriveOptions& options);

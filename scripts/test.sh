@@ -141,6 +141,11 @@ else
     ./build/apps/ndtkit odometry --sequence "$pcap" --gnss none --quiet -o build/ci-pcap-a.tum
     ./build/apps/ndtkit odometry --sequence build/ci-pcap --gnss none --quiet -o build/ci-pcap-b.tum
     cmp build/ci-pcap-a.tum build/ci-pcap-b.tum
+    for rec in mcap bag; do  # the same drive as a recording: the same poses (stamps to the ns)
+      ./build/apps/ndtkit convert "$pcap" -o build/ci-pcap.$rec --json > /dev/null
+      ./build/apps/ndtkit odometry --sequence build/ci-pcap.$rec --gnss none --quiet -o build/ci-pcap-$rec.tum
+      cmp <(cut -d' ' -f2- build/ci-pcap-a.tum) <(cut -d' ' -f2- build/ci-pcap-$rec.tum)
+    done
     ./build/apps/ndtkit info build/ci-pcap/velodyne --json | grep -q '"kind": "scan folder"'
     expect_error "not a drive" ./build/apps/ndtkit info build/ci-pcap/times.txt
     bag=$data/formats/rosbag2_sqlite/nebula_velodyne_vlp16/1673400471837873222

@@ -20,6 +20,7 @@ ndtkit_module(io
   SOURCES io/atomic_file.cpp io/scan_source.cpp io/kitti.cpp io/cloud_file.cpp io/trajectory.cpp
           io/side_files.cpp io/png.cpp io/velodyne.cpp io/pcap_reader.cpp io/velodyne_pcap.cpp io/velodyne_sweeps.cpp
           io/ros_messages.cpp io/rosbag1.cpp io/rosbag2.cpp io/mcap.cpp io/bag_drive.cpp
+          io/recording_writer.cpp io/rosbag1_writer.cpp
           io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP PkgConfig::SQLITE3 PkgConfig::GEOGRAPHICLIB

@@ -11,6 +11,7 @@
 #include "common.hpp"
 #include "ndtkit/io/kitti.hpp"
 #include "ndtkit/io/kitti_writer.hpp"
+#include "ndtkit/io/recording_writer.hpp"
 
 namespace ndtkit::app {
 
@@ -103,26 +104,35 @@ void run_info(const InfoOptions& o) {
   }
 }
 
+/// A recording (.mcap, .bag) or the KITTI layout, by the output's name.
 void run_convert(const ConvertOptions& o) {
   const auto drive = open_sequence(o.drive, o.poses, o.reader);
-  io::KittiWriteOptions w;
-  w.frames = io::parse_frame_range(o.frames, drive->size());
-  w.num_threads = o.threads;
-  const io::KittiWriteReport r = io::write_kitti_drive(*drive, o.out, w);
-  if (o.json) {
-    std::cout << nlohmann::json{{"drive", drive->name()},
-                                {"out", o.out},
-                                {"scans", r.scans},
-                                {"points", r.points},
-                                {"dropped_points", r.dropped},
-                                {"gnss_ppk", r.gnss_ppk},
-                                {"gnss_online", r.gnss_online},
-                                {"imu", r.imu}}
-                     .dump(2)
-              << "\n";
+  const std::vector<std::size_t> frames = io::parse_frame_range(o.frames, drive->size());
+  const bool mcap = o.out.ends_with(".mcap"), bag = o.out.ends_with(".bag");
+  nlohmann::json j{{"drive", drive->name()}, {"out", o.out}};
+  if (mcap || bag) {
+    io::RecordingWriteOptions w;
+    w.format = mcap ? io::RecordingFormat::mcap : io::RecordingFormat::rosbag1;
+    w.frames = frames;
+    j["scans"] = io::write_recording(*drive, o.out, w);
+    j["format"] = mcap ? "mcap" : "rosbag1";
   } else {
-    spdlog::info("{}: {} scans, {} points written to {}", drive->name(), r.scans, r.points, o.out);
+    io::KittiWriteOptions w;
+    w.frames = frames;
+    w.num_threads = o.threads;
+    const io::KittiWriteReport r = io::write_kitti_drive(*drive, o.out, w);
+    j.update({{"format", "kitti"},
+              {"scans", r.scans},
+              {"points", r.points},
+              {"dropped_points", r.dropped},
+              {"gnss_ppk", r.gnss_ppk},
+              {"gnss_online", r.gnss_online},
+              {"imu", r.imu}});
   }
+  if (o.json)
+    std::cout << j.dump(2) << "\n";
+  else
+    spdlog::info("{}: {} scans written to {}", drive->name(), j["scans"].get<std::size_t>(), o.out);
 }
 
 }  // namespace
@@ -144,7 +154,14 @@ void register_drive(CLI::App& app) {
                                    "write a drive in the KITTI layout (velodyne/, times.txt, ...)");
     cmd->add_option("drive", o->drive, "a KITTI folder, a folder of scan files or a capture")
         ->required();
-    cmd->add_option("-o,--out", o->out, "output folder")->required()->check(output_dir());
+    cmd->add_option("-o,--out", o->out, "output: a folder (KITTI layout), OUT.mcap or OUT.bag")
+        ->required()
+        ->check(CLI::Validator(
+            [](std::string& s) {  // a recording is a file, the KITTI layout a folder
+              const bool file = s.ends_with(".mcap") || s.ends_with(".bag");
+              return (file ? output_file() : output_dir())(s);
+            },
+            "DIR|FILE"));
     cmd->add_option("--frames", o->frames, "scans A:B[:STEP] (B exclusive)");
     add_drive_options(*cmd, o->reader);
     add_poses_option(*cmd, o->poses, "written as poses.txt");

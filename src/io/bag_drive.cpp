@@ -76,7 +76,10 @@ BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
     has_point_times_ = true;
   } else {
     cloud_stamps_.resize(lidar_msgs_.size());
-    has_point_times_ = !lidar_msgs_.empty() && scan(0).has_time();
+    if (!lidar_msgs_.empty()) {
+      const PointCloud first = scan(0);
+      has_point_times_ = first.has_time(), has_labels_ = first.has_labels();
+    }
   }
   if (const auto g = pick_topic(*bag_, config_.gnss_topic, {RosType::nav_sat_fix}, "--gnss-topic"))
     read_gnss(bag_->topics()[*g].name);

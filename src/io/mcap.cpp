@@ -221,6 +221,7 @@ class McapFile {
       if (op == 0x08) chunk_index(at, len);
       at += 9 + len;
     }
+    if (chunks_.empty()) return false;  // messages outside chunks are found only by scanning
     for (auto& [id, c] : channels_)
       std::stable_sort(
           c.messages.begin(), c.messages.end(),

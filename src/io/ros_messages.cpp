@@ -230,11 +230,12 @@ RosCloud decode_point_cloud2(std::span<const std::uint8_t> bytes, RosEncoding en
   const Field* fi = find(fields, {"intensity", "reflectivity"});
   const Field* fr = find(fields, {"ring", "channel"});
   const Field* ft = find(fields, {"t", "time", "timestamp", "offset_time", "time_stamp"});
+  const Field* fl = find(fields, {"label"});
   for (const Field& f : fields)
     if (&f != fx && &f != fy && &f != fz && &f != fi && &f != fr && &f != ft)
       out.ignored_fields.push_back(f.name);
   PointCloud& c = out.cloud;
-  c.reserve(n, false, ft != nullptr, fr != nullptr);
+  c.reserve(n, fl != nullptr, ft != nullptr, fr != nullptr);
   std::vector<double> t;
   for (std::uint32_t row = 0; row < height; ++row) {
     for (std::uint32_t col = 0; col < width; ++col) {
@@ -250,6 +251,10 @@ RosCloud decode_point_cloud2(std::span<const std::uint8_t> bytes, RosEncoding en
       c.xyz.push_back(xyz);
       const float in = fi ? narrow(value(p + fi->offset, fi->type)) : 0.0f;
       c.intensity.push_back(std::isfinite(in) ? in : 0.0f);
+      if (fl) {  // a label that is no label id reads as 0, unlabelled
+        const double l = value(p + fl->offset, fl->type);
+        c.label.push_back(l >= 0.0 && l <= 4294967295.0 ? static_cast<std::uint32_t>(l) : 0);
+      }
       if (fr) {  // a ring that is no ring number reads as 0
         const double ring = value(p + fr->offset, fr->type);
         c.ring.push_back(ring >= 0.0 && ring <= 65535.0 ? static_cast<std::uint16_t>(ring) : 0);
@@ -283,6 +288,8 @@ std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& c, std::int64_t 
   std::vector<Out> fields = {{"x", 0, 7}, {"y", 4, 7}, {"z", 8, 7}, {"intensity", 12, 7}};
   std::uint32_t step = 16;
   if (c.has_ring()) fields.push_back({"ring", step, 4}), step += 2;
+  const std::uint32_t label_at = (step + 3) / 4 * 4;
+  if (c.has_labels()) step = label_at + 4, fields.push_back({"label", label_at, 6});
   if (c.has_time()) step = (step + 3) / 4 * 4, fields.push_back({"time", step, 7}), step += 4;
   w.put(static_cast<std::uint32_t>(fields.size()));
   for (const Out& f : fields)
@@ -296,6 +303,7 @@ std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& c, std::int64_t 
     std::memcpy(&b[at], c.xyz[i].data(), 12);
     std::memcpy(&b[at + 12], &c.intensity[i], 4);
     if (c.has_ring()) std::memcpy(&b[at + 16], &c.ring[i], 2);
+    if (c.has_labels()) std::memcpy(&b[at + label_at], &c.label[i], 4);
     if (c.has_time()) std::memcpy(&b[at + step - 4], &c.time[i], 4);
   }
   w.put<std::uint8_t>(1);

@@ -10,6 +10,8 @@
 #include "ndtkit/eval/metrics.hpp"
 #include "ndtkit/georef/georef.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/open_drive.hpp"
+#include "ndtkit/io/recording_writer.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/sim/drive.hpp"
 #include "ndtkit/sim/scenario.hpp"
@@ -407,4 +409,33 @@ TEST(Georef, AStraightDriveKeepsItsOrientationWithGnss) {
     EXPECT_LT(deg, 1.0) << "scan " << k;
   }
   EXPECT_LT(ate(truth, est), 0.1);
+}
+
+// The same simulated drive as a KITTI folder, an MCAP file and a ROS 1 bag (ndtkit's writers):
+// the same scans, so the same odometry; only the stamps are rounded to nanoseconds.
+TEST(Drives, OdometryIsTheSameFromAKittiFolderMcapAndARos1Bag) {
+  const auto tmp = write_short_drive("drive_formats", 1.0);
+  const io::KittiSequence kitti(*tmp);
+  for (const io::RecordingFormat f : {io::RecordingFormat::mcap, io::RecordingFormat::rosbag1}) {
+    io::RecordingWriteOptions w;
+    w.format = f;
+    const auto path = *tmp / (f == io::RecordingFormat::mcap ? "drive.mcap" : "drive.bag");
+    ASSERT_EQ(io::write_recording(kitti, path, w), kitti.size());
+    const auto rec = io::open_scan_source(path);
+    ASSERT_EQ(rec->size(), kitti.size());
+    ASSERT_TRUE(rec->has_labels() && rec->has_point_times());
+    for (std::size_t i = 0; i < kitti.size(); ++i) {
+      const PointCloud x = rec->scan(i), y = kitti.scan(i);
+      ASSERT_EQ(x.xyz, y.xyz);
+      ASSERT_EQ(x.label, y.label);
+      ASSERT_EQ(x.time, y.time);
+      ASSERT_NEAR(rec->stamp(i), kitti.stamp(i), 1e-9);
+    }
+    GeorefConfig cfg;
+    const auto a = run_odometry(kitti, {}, {}, cfg), b = run_odometry(*rec, {}, {}, cfg);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i)
+      EXPECT_LT((a[i].T_odom_lidar.translation() - b[i].T_odom_lidar.translation()).norm(), 1e-9)
+          << i;
+  }
 }

@@ -41,7 +41,7 @@ class BagDrive final : public ScanSource {
   PointCloud scan(std::size_t i, ReadReport* report = nullptr) const override;
   std::optional<double> recorded_stamp(std::size_t i) const override;
   double sweep_period_s() const override;
-  bool has_labels() const override { return false; }
+  bool has_labels() const override { return has_labels_; }
   bool has_point_times() const override { return has_point_times_; }
   bool has_poses() const override { return false; }
   const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override;
@@ -64,7 +64,7 @@ class BagDrive final : public ScanSource {
   std::unique_ptr<BagReader> bag_;
   BagDriveConfig config_;
   std::size_t lidar_ = 0;
-  bool packets_ = false, has_point_times_ = false;
+  bool packets_ = false, has_point_times_ = false, has_labels_ = false;
   std::vector<BagMessageRef> lidar_msgs_;
   mutable std::vector<std::optional<double>> cloud_stamps_;  ///< filled when first asked
   mutable std::mutex stamps_mutex_;

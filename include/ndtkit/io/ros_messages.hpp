@@ -24,11 +24,12 @@ struct RosHeader {
 };
 
 /// A sensor_msgs/PointCloud2 as a scan: x, y, z (FLOAT32 or FLOAT64), intensity (or
-/// reflectivity), ring and a per-point time. Per-point times, in the units the drivers use:
-/// integer fields (Ouster `t`, Livox `offset_time`, nebula `time_stamp`) are nanoseconds, floating
-/// fields (`time`, `timestamp`) seconds, relative to the header stamp or, when larger than a day,
-/// since 1970. The scan starts at its earliest point: `stamp_ns` is then that point's time and
-/// every `time` is seconds after it. Non-finite points are dropped and counted.
+/// reflectivity), ring, a SemanticKITTI label and a per-point time. Per-point times, in the units
+/// the drivers use: integer fields (Ouster `t`, Livox `offset_time`, nebula `time_stamp`) are
+/// nanoseconds, floating fields (`time`, `timestamp`) seconds, relative to the header stamp or,
+/// when larger than a day, since 1970. The scan starts at its earliest point: `stamp_ns` is then
+/// that point's time and every `time` is seconds after it. Non-finite points are dropped and
+/// counted.
 struct RosCloud {
   RosHeader header;
   std::int64_t stamp_ns = 0;
@@ -72,7 +73,8 @@ RosPackets decode_velodyne_scan(std::span<const std::uint8_t> bytes, RosEncoding
                                 const std::string& what);
 
 /// A scan as sensor_msgs/PointCloud2 in the ROS Velodyne driver's layout: x y z intensity FLOAT32,
-/// ring UINT16 and time FLOAT32 (seconds after `stamp_ns`) when the cloud has them; one row.
+/// ring UINT16, label UINT32 (SemanticKITTI) and time FLOAT32 (seconds after `stamp_ns`) when the
+/// cloud has them; one row.
 std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& cloud, std::int64_t stamp_ns,
                                               const std::string& frame_id, RosEncoding encoding);
 

@@ -10,6 +10,8 @@
 #include <string>
 #include <system_error>
 
+#include "ndtkit/core/error.hpp"
+
 namespace ndtkit::test {
 
 inline std::filesystem::path data_dir() {
@@ -26,6 +28,17 @@ inline std::filesystem::path data_dir() {
 
 /// A fresh temporary directory for one test, removed with everything in it when the object goes
 /// out of scope (also when an assertion returns early), so test runs leave nothing in /tmp.
+/// The message of the ndtkit::Error `fn` throws, or "" when it throws none.
+template <typename Fn>
+std::string error_of(Fn&& fn) {
+  try {
+    fn();
+  } catch (const ndtkit::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 class TempDir {
  public:
   explicit TempDir(const std::string& name)

@@ -222,10 +222,7 @@ class McapFile {
       at += 9 + len;
     }
     if (chunks_.empty()) return false;  // messages outside chunks are found only by scanning
-    for (auto& [id, c] : channels_)
-      std::stable_sort(
-          c.messages.begin(), c.messages.end(),
-          [](const BagMessageRef& a, const BagMessageRef& b) { return a.stamp_ns < b.stamp_ns; });
+    for (auto& [id, c] : channels_) sort_by_stamp(c.messages);
     return true;
   }
 
@@ -357,9 +354,7 @@ class McapBag final : public BagReader {
       }
     }
     for (std::size_t t = 0; t < topics_.size(); ++t) {
-      std::stable_sort(
-          refs_[t].begin(), refs_[t].end(),
-          [](const BagMessageRef& a, const BagMessageRef& b) { return a.stamp_ns < b.stamp_ns; });
+      sort_by_stamp(refs_[t]);
       topics_[t].messages = refs_[t].size();
     }
   }

@@ -122,9 +122,7 @@ class Rosbag2 final : public BagReader {
                      });
     }
     for (std::size_t t = 0; t < topics_.size(); ++t) {
-      std::stable_sort(
-          refs_[t].begin(), refs_[t].end(),
-          [](const BagMessageRef& a, const BagMessageRef& b) { return a.stamp_ns < b.stamp_ns; });
+      sort_by_stamp(refs_[t]);
       topics_[t].messages = refs_[t].size();
     }
   }
@@ -160,6 +158,12 @@ class Rosbag2 final : public BagReader {
 };
 
 }  // namespace
+
+void sort_by_stamp(std::vector<BagMessageRef>& refs) {
+  std::stable_sort(refs.begin(), refs.end(), [](const BagMessageRef& a, const BagMessageRef& b) {
+    return a.stamp_ns < b.stamp_ns;
+  });
+}
 
 std::unique_ptr<BagReader> open_rosbag2(const fs::path& path) {
   const BagFiles b = bag_files(path);

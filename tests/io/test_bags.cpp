@@ -21,6 +21,7 @@
 
 using namespace ndtkit;
 using namespace ndtkit::io;
+using ndtkit::test::error_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -64,16 +65,6 @@ std::vector<std::uint8_t> cloud_message() {
   }
   m.put<std::uint8_t>(1);
   return m.b;
-}
-
-template <typename Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

@@ -21,21 +21,12 @@
 
 using namespace ndtkit;
 using namespace ndtkit::io;
+using ndtkit::test::error_of;
 namespace fs = std::filesystem;
 
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-template <typename Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 /// A data packet: block b at azimuth az0 + b * step (centidegrees), every channel at `range_raw`
 /// (2 mm units) except channel 5 of block 0 (no return).

@@ -21,6 +21,7 @@
 
 using namespace ndtkit;
 using namespace ndtkit::io;
+using ndtkit::test::error_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -37,16 +38,6 @@ PointCloud sample_cloud(bool labels) {
 
 void write_raw(const fs::path& p, const void* data, std::size_t n) {
   std::ofstream(p, std::ios::binary).write(static_cast<const char*>(data), n);
-}
-
-template <typename Fn>
-std::string error_of(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

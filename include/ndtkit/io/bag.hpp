@@ -29,6 +29,9 @@ struct BagMessageRef {
   std::int64_t id = 0;
 };
 
+/// Sorts references into recording order (stable: equal stamps keep their file order).
+void sort_by_stamp(std::vector<BagMessageRef>& refs);
+
 class BagReader {
  public:
   virtual ~BagReader() = default;

@@ -49,6 +49,14 @@ run_target() {  # run_target NAME: one fuzzing run, its summary line on stdout
          mkdir -p "$work/$t/real" && seeds+=("$work/$t/real")
          for f in "$data"/formats/velodyne_pcap/*.pcap; do  # a 0 selector byte first
            { printf '\0'; head -c 60000 "$f"; } > "$work/$t/real/$(basename "$f")"; done
+       fi
+       if [[ -d $data/formats/ouster_pcap ]]; then  # selectors 3-5: the sensor; 6: metadata
+         o=$data/formats/ouster_pcap
+         { printf '\x03'; head -c 60000 "$o"/OS-1-32-G_v2.1.1_1024x10.pcap; } > "$work/$t/real/os1-32.pcap"
+         { printf '\x04'; head -c 60000 "$o"/OS-0-32-U1_v2.2.0_1024x10.pcap; } > "$work/$t/real/os0-32.pcap"
+         { printf '\x05'; head -c 60000 "$o"/OS-1-128_v2.3.0_1024x10_lb_n3.pcap; } > "$work/$t/real/os1-128.pcap"
+         for f in "$o"/OS-*_1024x10.json; do
+           { printf '\x06'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
        fi ;;
     ros) # the small real rosbag2 databases and MCAP files, each with its selector byte first
        if [[ -d $data/formats/rosbag2_sqlite ]]; then

@@ -148,6 +148,18 @@ else
     done
     ./build/apps/ndtkit info build/ci-pcap/velodyne --json | grep -q '"kind": "scan folder"'
     expect_error "not a drive" ./build/apps/ndtkit info build/ci-pcap/times.txt
+    # An Ouster capture with its metadata beside it, the same through its conversion; ouster-ros
+    # packets in a ROS 1 bag; a capture without its metadata is refused saying what to give.
+    os=$data/formats/ouster_pcap/OS-1-128_v2.3.0_1024x10_lb_n3.pcap
+    ./build/apps/ndtkit info "$os" --json > build/ci-ouster.json
+    grep -q '"sensor": "OS-1-128"' build/ci-ouster.json && grep -q '"scans": 3' build/ci-ouster.json
+    rm -rf build/ci-ouster && ./build/apps/ndtkit convert "$os" -o build/ci-ouster --json > /dev/null
+    ./build/apps/ndtkit odometry --sequence "$os" --gnss none --quiet -o build/ci-ouster-a.tum
+    ./build/apps/ndtkit odometry --sequence build/ci-ouster --gnss none --quiet -o build/ci-ouster-b.tum
+    cmp build/ci-ouster-a.tum build/ci-ouster-b.tum
+    ./build/apps/ndtkit info "$data/formats/rosbag1/ouster_512x10_raw.bag" --json | grep -q '"sensor": "OS-0-128"'
+    mkdir -p build/ci-ouster-alone && cp "$os" build/ci-ouster-alone/
+    expect_error "metadata JSON" ./build/apps/ndtkit info build/ci-ouster-alone/"$(basename "$os")"
     bag=$data/formats/rosbag2_sqlite/nebula_velodyne_vlp16/1673400471837873222
     ./build/apps/ndtkit info "$bag" --json > build/ci-bag.json
     grep -q '"return_mode": "dual"' build/ci-bag.json && grep -q '"scans": 4' build/ci-bag.json

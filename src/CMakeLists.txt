@@ -9,6 +9,7 @@ pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(GEOGRAPHICLIB REQUIRED IMPORTED_TARGET geographiclib)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+find_package(nlohmann_json REQUIRED)
 # librosbag-storage's pkg-config file names a pluginlib.pc that Debian does not ship, and its
 # CMake file is catkin's: the libraries by name.
 set(NDTKIT_ROSBAG_LIBRARIES)
@@ -22,10 +23,11 @@ ndtkit_module(io
           io/ros_messages.cpp io/rosbag1.cpp io/rosbag2.cpp io/mcap.cpp io/bag_drive.cpp
           io/recording_writer.cpp io/rosbag1_writer.cpp
           io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
+          io/ouster.cpp io/ouster_frames.cpp io/ouster_pcap.cpp io/lidar_capture.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP PkgConfig::SQLITE3 PkgConfig::GEOGRAPHICLIB
                PkgConfig::LZ4 ${NDTKIT_ROSBAG_LIBRARIES} zstd::libzstd_shared ZLIB::ZLIB
-               yaml-cpp TBB::tbb)
+               yaml-cpp TBB::tbb nlohmann_json::nlohmann_json)
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # rosbag/bag.h includes Debian's ROS 2 pluginlib, which keeps its headers one folder down.
 foreach(pkg pluginlib class_loader rcpputils rcutils ament_index_cpp)

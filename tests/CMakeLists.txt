@@ -17,7 +17,11 @@ endfunction()
 
 ndtkit_test(core)
 ndtkit_test(io ndtkit::map)
-target_sources(test_io PRIVATE io/test_drives.cpp io/test_bags.cpp)
+target_sources(test_io PRIVATE io/test_drives.cpp io/test_bags.cpp io/test_ouster.cpp)
+# The Ouster test checks fields against ouster-sdk's md5 digests (OpenSSL) in its JSON files.
+find_package(OpenSSL REQUIRED)
+find_package(nlohmann_json REQUIRED)
+target_link_libraries(test_io PRIVATE OpenSSL::Crypto nlohmann_json::nlohmann_json)
 ndtkit_test(map ZLIB::ZLIB)  # zlib: the test writes a version-1 map file by hand
 target_sources(test_map PRIVATE map/test_map_file_compact.cpp)
 ndtkit_test(registration ndtkit::io ndtkit::sim)

@@ -26,8 +26,6 @@ inline std::filesystem::path data_dir() {
   if (::ndtkit::test::data_dir().empty() || !std::filesystem::exists(var)) \
   GTEST_SKIP() << "real data not found (set NDTKIT_DATA): " << (rel)
 
-/// A fresh temporary directory for one test, removed with everything in it when the object goes
-/// out of scope (also when an assertion returns early), so test runs leave nothing in /tmp.
 /// The message of the ndtkit::Error `fn` throws, or "" when it throws none.
 template <typename Fn>
 std::string error_of(Fn&& fn) {
@@ -39,6 +37,8 @@ std::string error_of(Fn&& fn) {
   return "";
 }
 
+/// A fresh temporary directory for one test, removed with everything in it when the object goes
+/// out of scope (also when an assertion returns early), so test runs leave nothing in /tmp.
 class TempDir {
  public:
   explicit TempDir(const std::string& name)

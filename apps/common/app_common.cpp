@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include "ndtkit/core/error.hpp"
@@ -59,7 +60,10 @@ nlohmann::json to_json(const registration::RegistrationResult& r) {
 io::DriveOptions drive_options(const DriveOption& o) {
   io::DriveOptions d;
   if (!o.lidar_model.empty()) d.velodyne.model = io::parse_velodyne_model(o.lidar_model);
-  d.velodyne.calibration = o.lidar_calibration;
+  if (std::filesystem::path(o.lidar_calibration).extension() == ".json")
+    d.ouster.metadata = o.lidar_calibration;
+  else
+    d.velodyne.calibration = o.lidar_calibration;
   d.lidar_topic = o.lidar_topic, d.gnss_topic = o.gnss_topic, d.imu_topic = o.imu_topic;
   return d;
 }

@@ -83,7 +83,8 @@ void add_drive_options(CLI::App& cmd, DriveOption& o) {
   cmd.add_option("--lidar-model", o.lidar_model,
                  "the sensor of a capture (vlp16, hdl32e) when its packets do not say it right");
   cmd.add_option("--lidar-calibration", o.lidar_calibration,
-                 "the sensor's calibration (Velodyne: the ROS driver's YAML laser table)")
+                 "the sensor's calibration: Velodyne: the ROS driver's YAML laser table; Ouster: "
+                 "the sensor's metadata .json (found beside a capture when not given)")
       ->check(CLI::ExistingFile);
   cmd.add_option("--lidar-topic", o.lidar_topic,
                  "a recording's lidar topic (PointCloud2 or VelodyneScan; default: the only one)");

@@ -9,6 +9,7 @@
 #include <deque>
 
 #include "ndtkit/core/error.hpp"
+#include "ouster_frames.hpp"
 #include "velodyne_sweeps.hpp"
 
 namespace ndtkit::io {
@@ -34,10 +35,13 @@ std::optional<std::size_t> pick_topic(const BagReader& bag, const std::string& n
         fmt::format("{}: no topic {}; it holds {}", bag.name(), name, topic_list(bag)));
   }
   std::vector<std::size_t> hits;
-  for (std::size_t t = 0; t < ts.size(); ++t)
-    if (std::find(types.begin(), types.end(), ros_type(ts[t].type)) != types.end() &&
-        ts[t].messages)
+  for (std::size_t t = 0; t < ts.size(); ++t) {
+    const RosType type = ros_type(ts[t].type);
+    // The Ouster drivers record the IMU's packets with the same message type.
+    if (type == RosType::ouster_packet && ts[t].name.find("imu") != std::string::npos) continue;
+    if (std::find(types.begin(), types.end(), type) != types.end() && ts[t].messages)
       hits.push_back(t);
+  }
   if (hits.size() > 1) {
     std::string names;
     for (std::size_t t : hits) names += fmt::format("{}{}", names.empty() ? "" : ", ", ts[t].name);
@@ -57,22 +61,29 @@ std::string what(const BagReader& bag, const BagTopic& t, std::size_t i) {
 BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
     : bag_(std::move(bag)), config_(std::move(config)) {
   const std::optional<std::size_t> lidar = pick_topic(
-      *bag_, config_.lidar_topic, {RosType::point_cloud2, RosType::velodyne_scan}, "--lidar-topic");
+      *bag_, config_.lidar_topic,
+      {RosType::point_cloud2, RosType::velodyne_scan, RosType::ouster_packet}, "--lidar-topic");
   if (!lidar)
     throw FormatError(
-        fmt::format("{}: no lidar topic (sensor_msgs/PointCloud2 or velodyne_msgs/VelodyneScan); "
-                    "it holds {}",
+        fmt::format("{}: no lidar topic (sensor_msgs/PointCloud2, velodyne_msgs/VelodyneScan or "
+                    "Ouster packets); it holds {}",
                     bag_->name(), topic_list(*bag_)));
   lidar_ = *lidar;
   const BagTopic& t = bag_->topics()[lidar_];
   const RosType type = ros_type(t.type);
-  if ((type != RosType::point_cloud2 && type != RosType::velodyne_scan) || !t.decodable)
+  if ((type != RosType::point_cloud2 && type != RosType::velodyne_scan &&
+       type != RosType::ouster_packet) ||
+      !t.decodable)
     throw FormatError(fmt::format("{}: topic {} is {}, which holds no scans ndtkit decodes",
                                   bag_->name(), t.name, t.type));
   lidar_msgs_ = bag_->messages(lidar_);
-  packets_ = type == RosType::velodyne_scan;
-  if (packets_) {
+  if (type == RosType::velodyne_scan) {
+    lidar_kind_ = Lidar::velodyne;
     index_packets();
+    has_point_times_ = true;
+  } else if (type == RosType::ouster_packet) {
+    lidar_kind_ = Lidar::ouster;
+    index_ouster();
     has_point_times_ = true;
   } else {
     cloud_stamps_.resize(lidar_msgs_.size());
@@ -114,6 +125,73 @@ void BagDrive::index_packets() {
                            packets_summary_, calibration_);
 }
 
+namespace {
+
+/// An Ouster driver's packet: ouster-ros sends one byte more than the packet.
+std::span<const std::uint8_t> ouster_payload(const std::vector<std::uint8_t>& buf,
+                                             const OusterMetadata& m) {
+  const std::span<const std::uint8_t> s(buf);
+  return s.size() == m.packet_bytes() + 1 ? s.first(m.packet_bytes()) : s;
+}
+
+}  // namespace
+
+void BagDrive::index_ouster() {
+  const BagTopic& t = bag_->topics()[lidar_];
+  if (!config_.ouster.metadata.empty()) {
+    ouster_ = read_ouster_metadata(config_.ouster.metadata);
+    ouster_metadata_ = config_.ouster.metadata.string();
+  } else {
+    std::optional<std::size_t> meta;
+    for (std::size_t k = 0; k < bag_->topics().size(); ++k)
+      if (ros_type(bag_->topics()[k].type) == RosType::string &&
+          bag_->topics()[k].name.ends_with("metadata") && bag_->topics()[k].messages)
+        meta = k;
+    if (!meta)
+      throw FormatError(fmt::format(
+          "{}: Ouster packets on {} without a metadata topic (give the sensor's metadata JSON "
+          "with --lidar-calibration)",
+          bag_->name(), t.name));
+    const BagTopic& mt = bag_->topics()[*meta];
+    const std::string what_meta = what(*bag_, mt, 0);
+    ouster_ = parse_ouster_metadata(
+        decode_string(bag_->read(bag_->messages(*meta).front()), mt.encoding, what_meta),
+        what_meta);
+    ouster_metadata_ = fmt::format("topic {}", mt.name);
+  }
+  rays_ = ouster_rays(ouster_);
+  detail::OusterFrameIndexer indexer(ouster_);
+  for (std::size_t m = 0; m < lidar_msgs_.size(); ++m) {
+    const std::vector<std::uint8_t> buf =
+        decode_packet_msg(bag_->read(lidar_msgs_[m]), t.encoding, what(*bag_, t, m));
+    ++ouster_summary_.records;
+    if (indexer.add(std::int64_t(m), ouster_payload(buf, ouster_),
+                    1e-9 * double(lidar_msgs_[m].stamp_ns))) {
+      ++ouster_summary_.lidar_packets;
+    } else if (ouster_summary_.malformed_packets++ == 0) {
+      ouster_summary_.first_malformed =
+          fmt::format("message {}: {} B, not the {} B of a {} packet", m, buf.size(),
+                      ouster_.packet_bytes(), to_string(ouster_.profile));
+    }
+  }
+  frames_ = indexer.finish(config_.ouster.min_frame_share, ouster_summary_);
+}
+
+OusterFrame BagDrive::ouster_frame(std::size_t i) const {
+  if (lidar_kind_ != Lidar::ouster)
+    throw InvalidArgument(fmt::format("{}: the lidar topic holds no Ouster packets", name()));
+  const OusterFrameRef& ref = frames_.at(i);
+  const BagTopic& t = bag_->topics()[lidar_];
+  detail::OusterFrameBuilder builder(ouster_, ref);
+  for (std::size_t m = static_cast<std::size_t>(ref.position);
+       m < lidar_msgs_.size() && !builder.complete(); ++m)
+    builder.add(ouster_payload(
+        decode_packet_msg(bag_->read(lidar_msgs_[m]), t.encoding, what(*bag_, t, m)), ouster_));
+  if (!builder.complete())
+    throw FormatError(fmt::format("{}: topic {}: frame {} ends early", bag_->name(), t.name, i));
+  return std::move(builder.frame());
+}
+
 PointCloud BagDrive::sweep(std::size_t i) const {
   const VelodyneSweep& s = sweeps_.at(i);
   const BagTopic& t = bag_->topics()[lidar_];
@@ -136,11 +214,22 @@ PointCloud BagDrive::sweep(std::size_t i) const {
   return detail::decode_sweep(list, s, calibration_, packets_summary_.return_mode);
 }
 
-std::size_t BagDrive::size() const { return packets_ ? sweeps_.size() : lidar_msgs_.size(); }
+std::size_t BagDrive::size() const {
+  switch (lidar_kind_) {
+    case Lidar::velodyne:
+      return sweeps_.size();
+    case Lidar::ouster:
+      return frames_.size();
+    default:
+      return lidar_msgs_.size();
+  }
+}
 
 PointCloud BagDrive::scan(std::size_t i, ReadReport* report) const {
-  if (packets_) {
-    PointCloud c = sweep(i);
+  if (lidar_kind_ != Lidar::clouds) {
+    PointCloud c = lidar_kind_ == Lidar::velodyne
+                       ? sweep(i)
+                       : ouster_cloud(ouster_frame(i), rays_, config_.ouster.cloud);
     if (report) *report = ReadReport{c.size(), 0, 0};
     return c;
   }
@@ -156,7 +245,8 @@ PointCloud BagDrive::scan(std::size_t i, ReadReport* report) const {
 }
 
 std::optional<double> BagDrive::recorded_stamp(std::size_t i) const {
-  if (packets_) return sweeps_.at(i).stamp_s;
+  if (lidar_kind_ == Lidar::velodyne) return sweeps_.at(i).stamp_s;
+  if (lidar_kind_ == Lidar::ouster) return frames_.at(i).stamp_s;
   {
     std::lock_guard lock(stamps_mutex_);
     if (cloud_stamps_.at(i)) return cloud_stamps_[i];
@@ -167,7 +257,8 @@ std::optional<double> BagDrive::recorded_stamp(std::size_t i) const {
 }
 
 double BagDrive::sweep_period_s() const {
-  if (packets_) return packets_summary_.sweep_period_s;
+  if (lidar_kind_ == Lidar::velodyne) return packets_summary_.sweep_period_s;
+  if (lidar_kind_ == Lidar::ouster) return ouster_summary_.frame_period_s;
   if (lidar_msgs_.size() < 2) return 0.1;
   return 1e-9 * double(lidar_msgs_.back().stamp_ns - lidar_msgs_.front().stamp_ns) /
          double(lidar_msgs_.size() - 1);
@@ -244,8 +335,7 @@ std::string BagDrive::scan_name(std::size_t i) const {
 }
 
 DriveSummary BagDrive::summary() const {
-  DriveSummary d{
-      bag_->kind(), packets_ ? to_string(packets_summary_.model) : "", {}, {}, bag_->warnings()};
+  DriveSummary d{bag_->kind(), "", {}, {}, bag_->warnings()};
   d.facts = {{"lidar_topic", bag_->topics()[lidar_].name},
              {"lidar_type", bag_->topics()[lidar_].type},
              {"gnss_topic", gnss_topic_},
@@ -257,7 +347,20 @@ DriveSummary BagDrive::summary() const {
     d.figures.push_back({"origin_longitude_deg", origin_->longitude_deg});
     d.figures.push_back({"origin_altitude_m", origin_->altitude_m});
   }
-  if (packets_) {
+  if (lidar_kind_ == Lidar::ouster) {
+    d.sensor = ouster_.product_line;
+    d.facts.push_back({"profile", to_string(ouster_.profile)});
+    d.facts.push_back({"metadata", ouster_metadata_});
+    d.figures.push_back({"lidar_packets", double(ouster_summary_.lidar_packets)});
+    d.figures.push_back({"malformed_packets", double(ouster_summary_.malformed_packets)});
+    d.figures.push_back({"partial_frames", double(ouster_summary_.partial_frames)});
+    if (ouster_summary_.malformed_packets)
+      d.warnings.push_back(fmt::format("{}: {} malformed packets skipped, the first at {}", name(),
+                                       ouster_summary_.malformed_packets,
+                                       ouster_summary_.first_malformed));
+  }
+  if (lidar_kind_ == Lidar::velodyne) {
+    d.sensor = to_string(packets_summary_.model);
     d.facts.push_back({"return_mode", to_string(packets_summary_.return_mode)});
     d.figures.push_back({"data_packets", double(packets_summary_.data_packets)});
     d.figures.push_back({"malformed_packets", double(packets_summary_.malformed_packets)});

@@ -40,6 +40,7 @@ std::unique_ptr<ScanSource> bag_drive(std::unique_ptr<BagReader> bag, const Driv
   BagDriveConfig c;
   c.lidar_topic = o.lidar_topic, c.gnss_topic = o.gnss_topic, c.imu_topic = o.imu_topic;
   c.velodyne = o.velodyne;
+  c.ouster = o.ouster;
   return std::make_unique<BagDrive>(std::move(bag), c);
 }
 
@@ -60,6 +61,8 @@ std::unique_ptr<ScanSource> open_file(const std::filesystem::path& path,
   switch (file_kind(path)) {
     case FileKind::pcap:
     case FileKind::pcapng:
+      if (!options.ouster.metadata.empty() || find_ouster_metadata(path))
+        return std::make_unique<OusterPcap>(path, options.ouster);
       return std::make_unique<VelodynePcap>(path, options.velodyne);
     case FileKind::sqlite:
     case FileKind::mcap:

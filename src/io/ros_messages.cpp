@@ -195,6 +195,10 @@ RosType ros_type(const std::string& t) {
   if (n == "sensor_msgs/NavSatFix") return RosType::nav_sat_fix;
   if (n == "sensor_msgs/Imu") return RosType::imu;
   if (n == "velodyne_msgs/VelodyneScan") return RosType::velodyne_scan;
+  if (n == "ouster_ros/PacketMsg" || n == "ouster_sensor_msgs/PacketMsg" ||
+      n == "ouster_msgs/PacketMsg")
+    return RosType::ouster_packet;
+  if (n == "std_msgs/String") return RosType::string;
   return RosType::other;
 }
 
@@ -351,6 +355,19 @@ RosPackets decode_velodyne_scan(std::span<const std::uint8_t> bytes, RosEncoding
     out.payloads.emplace_back(p.begin(), p.end());
   }
   return out;
+}
+
+std::vector<std::uint8_t> decode_packet_msg(std::span<const std::uint8_t> bytes, RosEncoding enc,
+                                            const std::string& what) {
+  Reader r(bytes, enc, what);
+  const auto p = r.bytes(r.count(1));  // uint8[] buf
+  return {p.begin(), p.end()};
+}
+
+std::string decode_string(std::span<const std::uint8_t> bytes, RosEncoding enc,
+                          const std::string& what) {
+  Reader r(bytes, enc, what);
+  return r.string();
 }
 
 }  // namespace ndtkit::io

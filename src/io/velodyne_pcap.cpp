@@ -77,7 +77,7 @@ class DataPackets {
 }  // namespace
 
 VelodynePcap::VelodynePcap(std::filesystem::path path, VelodynePcapConfig config)
-    : path_(std::move(path)), config_(std::move(config)) {
+    : LidarCapture(std::move(path), "Velodyne"), config_(std::move(config)) {
   index();
 }
 
@@ -90,6 +90,11 @@ void VelodynePcap::index() {
   double device_us = 0;
   while (packets.next(rec, h, device_us)) indexer.add(rec.offset, h, device_us, rec.time_s);
   summary_.damage = reader.damage();
+  if (summary_.data_packets == 0 && summary_.damage.empty() && summary_.other_packets > 0)
+    throw FormatError(fmt::format(
+        "{}: no Velodyne data packet on UDP port {} ({} other packets; an Ouster capture is "
+        "read with its sensor's metadata JSON, beside it or given with --lidar-calibration)",
+        path_.string(), config_.data_port, summary_.other_packets));
   sweeps_ =
       indexer.finish(config_, fmt::format("{} (UDP port {})", path_.string(), config_.data_port),
                      summary_, calibration_);
@@ -121,23 +126,6 @@ PointCloud VelodynePcap::scan(std::size_t i, ReadReport* report) const {
 
 std::optional<double> VelodynePcap::recorded_stamp(std::size_t i) const {
   return sweeps_.at(i).stamp_s;
-}
-
-const Eigen::Isometry3d& VelodynePcap::T_lidar0_lidar(std::size_t) const {
-  throw InvalidArgument(fmt::format("{}: a capture holds no reference poses", path_.string()));
-}
-
-std::vector<GnssFix> VelodynePcap::gnss(GnssKind kind, Need need) const {
-  if (need == Need::required)
-    throw IoError(fmt::format("{}: no {} GNSS solutions in a Velodyne capture", path_.string(),
-                              to_string(kind)));
-  return {};
-}
-
-std::vector<ImuSample> VelodynePcap::imu(Need need) const {
-  if (need == Need::required)
-    throw IoError(fmt::format("{}: no IMU samples in a Velodyne capture", path_.string()));
-  return {};
 }
 
 DriveSummary VelodynePcap::summary() const {

@@ -299,10 +299,43 @@ OdometryFrame KissIcp::register_frame(const PointCloud& scan,
   poses_.push_back(T);
   last_half_ = half;
   out.T_odom_lidar = T * half.inverse();  // back to the sweep start
+  if (poses_.size() == 1 && !prior && deskew)
+    first_scan_ = scan;
+  else if (poses_.size() == 2 && !prior && deskew && first_scan_)
+    restart_deskewed(scan, out);
+  else
+    first_scan_.reset();
   out.map_points = map_.num_points();
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
+}
+
+void KissIcp::restart_deskewed(const PointCloud& second, OdometryFrame& out) {
+  // The first scan's sweep start is the origin, the second's is `motion` from it, and both
+  // sweeps are taken to move as much (constant velocity): the map is rebuilt from the first
+  // scan deskewed to its mid-sweep frame and the second registered again, deskewed as well.
+  const Eigen::Isometry3d motion = poses_[0].inverse() * poses_[1];
+  const Deskew dk{motion, {}, 0.5};
+  const Eigen::Isometry3d half = Deskew{motion, {}, 0.0}.at(0.5);
+  const double v = config_.voxel();
+  map_ = VoxelHashMap(v, config_.max_points_per_voxel);
+  std::vector<Eigen::Vector3d> first = preprocess(*first_scan_, config_, dk, 0.5 * v);
+  for (Eigen::Vector3d& p : first) p = half * p;
+  map_.add(first, 0);
+  const std::vector<Eigen::Vector3d> frame = preprocess(second, config_, dk, 0.5 * v);
+  const IcpResult icp =
+      align_points(voxel_first_point(frame, 1.5 * v), map_, motion * half, threshold(), config_);
+  std::vector<Eigen::Vector3d> frame_map(frame.size());
+  for (std::size_t i = 0; i < frame.size(); ++i) frame_map[i] = icp.T * frame[i];
+  map_.add(frame_map, 1);
+  poses_ = {half, icp.T};
+  last_half_ = half;
+  out.T_odom_lidar = icp.T * half.inverse();
+  out.iterations += icp.iterations;
+  out.correspondences = icp.correspondences;
+  out.map_points = map_.num_points();
+  first_scan_.reset();
 }
 
 }  // namespace ndtkit::odometry

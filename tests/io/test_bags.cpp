@@ -142,7 +142,7 @@ TEST(Rosbag2, SensorMessagesOfTheRosbagsLibrary) {
   EXPECT_TRUE(d.gnss(GnssKind::ppk).empty());
   ASSERT_EQ(d.imu().size(), 2u);
   EXPECT_NE(error_of([&] {
-              BagDrive(open_rosbag2(dir), {"/nothing", "", "", {}});
+              BagDrive(open_rosbag2(dir), {"/nothing", "", "", {}, {}});
             }).find("no topic /nothing"),
             std::string::npos);
 }
@@ -324,9 +324,13 @@ TEST(Rosbag1, TopicsCountsAndCompressions) {
   EXPECT_EQ(n["/os_node0/imu_packets"], 10u);
   // ouster_ros/PacketMsg (uint8[] buf): a 4-byte length, then one 8448-byte lidar packet.
   EXPECT_EQ(ouster->read(ouster->messages(1).at(0)).size(), 4u + 8448);
-  EXPECT_NE(
-      error_of([&] { open_scan_source(dir / "ouster_512x10_raw.bag"); }).find("no lidar topic"),
-      std::string::npos);
+  // The packets are a drive (tests/io/test_ouster.cpp); a topic the recording lacks is named.
+  EXPECT_NE(error_of([&] {
+              DriveOptions o;
+              o.lidar_topic = "/os_node0/points";
+              open_scan_source(dir / "ouster_512x10_raw.bag", o);
+            }).find("no topic /os_node0/points; it holds"),
+            std::string::npos);
 }
 
 TEST(Rosbag1, DamagedBagsAreRefusedNamingTheFile) {

@@ -6,6 +6,7 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/kitti.hpp"
+#include "ndtkit/io/open_drive.hpp"
 #include "ndtkit/odometry/kiss_icp.hpp"
 #include "ndtkit/odometry/voxel_hash_map.hpp"
 #include "test_data.hpp"
@@ -258,4 +259,33 @@ TEST(KissIcpRealData, KittiEndToEndAgainstDirectRegistration) {
   const Eigen::Isometry3d E = direct.inverse() * last;
   EXPECT_LT(E.translation().norm(), 0.06);
   EXPECT_LT(lie::deg(lie::rotation_angle(E.linear())), 0.2);
+}
+
+// Two real captures of sensors already moving when the recording starts (no prior): each step
+// as long as the others, no half-sweep jump when the deskew begins. HDL-32E: the car's $GPRMC
+// says 14.8-15.2 m/s, 1.26-1.30 m per 85.3 ms sweep; Ouster OS-1-128: ouster-sdk's own SLAM puts
+// the three frames 0.245 m and 0.498 m along (its poses_kitti.txt; a peer's estimate).
+TEST(KissIcpRealData, ACaptureThatStartsMovingIsDeskewedFromItsSecondScan) {
+  NDTKIT_REQUIRE_DATA(hdl, "formats/velodyne_pcap/hdl32_example.pcap");
+  NDTKIT_REQUIRE_DATA(os, "formats/ouster_pcap/OS-1-128_v2.3.0_1024x10_lb_n3.pcap");
+  const auto track = [](const std::filesystem::path& path) {
+    const auto d = io::open_scan_source(path, io::DriveOptions{});
+    KissIcpConfig cfg;
+    cfg.sweep_period_s = d->sweep_period_s();
+    odometry::KissIcp odo(cfg);
+    std::vector<double> along;
+    for (std::size_t k = 0; k < d->size(); ++k)
+      along.push_back(odo.register_frame(d->scan(k)).T_odom_lidar.translation().norm());
+    return along;
+  };
+  const std::vector<double> h = track(hdl);
+  ASSERT_EQ(h.size(), 5u);
+  for (std::size_t k = 1; k < h.size(); ++k) {
+    EXPECT_GT(h[k] - h[k - 1], 1.2) << k;  // without the restart: 1.20, then 0.95
+    EXPECT_LT(h[k] - h[k - 1], 1.4) << k;
+  }
+  const std::vector<double> o = track(os);
+  ASSERT_EQ(o.size(), 3u);
+  EXPECT_NEAR(o[1], 0.245, 0.03);
+  EXPECT_NEAR(o[2], 0.498, 0.01);  // without the restart: 0.368
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // A recording of ROS topics as a drive: the lidar topic's messages as scans (point clouds as they
-// are, Velodyne packets assembled into sweeps), NavSatFix as GNSS fixes in a local east-north-up
-// frame (GeographicLib), Imu as IMU samples.
+// are, Velodyne packets assembled into sweeps, Ouster packets into frames), NavSatFix as GNSS fixes
+// in a local east-north-up frame (GeographicLib), Imu as IMU samples.
 #pragma once
 
 #include <Eigen/Core>
@@ -12,16 +12,20 @@
 #include <vector>
 
 #include "ndtkit/io/bag.hpp"
+#include "ndtkit/io/ouster_pcap.hpp"
 #include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/io/velodyne_pcap.hpp"
 
 namespace ndtkit::io {
 
 struct BagDriveConfig {
-  /// The topics; empty: the one topic of its type (sensor_msgs/PointCloud2 or
-  /// velodyne_msgs/VelodyneScan for the lidar, NavSatFix, Imu), none when there is none.
+  /// The topics; empty: the one topic of its type (sensor_msgs/PointCloud2,
+  /// velodyne_msgs/VelodyneScan or an Ouster PacketMsg topic not named *imu* for the lidar,
+  /// NavSatFix, Imu), none when there is none.
   std::string lidar_topic, gnss_topic, imu_topic;
-  VelodynePcapConfig velodyne;  ///< packet topics: the sensor, its calibration, ranges
+  VelodynePcapConfig velodyne;  ///< Velodyne packet topics: the sensor, its calibration, ranges
+  /// Ouster packet topics: the metadata (empty: the recording's metadata topic), ranges.
+  OusterConfig ouster;
 };
 
 /// The geodetic origin of a drive's local frame: its first GNSS fix.
@@ -31,10 +35,11 @@ struct GeodeticOrigin {
 
 class BagDrive final : public ScanSource {
  public:
-  /// Indexes the lidar topic (a packet topic is read once to find its sweeps) and decodes the
-  /// GNSS and IMU topics. FormatError naming the recording when it has no lidar topic, several
-  /// without one chosen, a chosen topic it does not hold (listing those it does), or a message
-  /// type this reader does not decode.
+  /// Indexes the lidar topic (a packet topic is read once to find its sweeps; Ouster packets need
+  /// the metadata: the config's file, else the recording's std_msgs/String topic named
+  /// *metadata*) and decodes the GNSS and IMU topics. FormatError naming the recording when it has
+  /// no lidar topic, several without one chosen, a chosen topic it does not hold (listing those it
+  /// does), or a message type this reader does not decode.
   BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config = {});
 
   std::size_t size() const override;
@@ -53,10 +58,13 @@ class BagDrive final : public ScanSource {
   DriveSummary summary() const override;
 
   const BagReader& bag() const { return *bag_; }
+  /// Frame i of an Ouster packet topic, its fields as the sensor sent them.
+  OusterFrame ouster_frame(std::size_t i) const;
   std::optional<GeodeticOrigin> origin() const { return origin_; }
 
  private:
   void index_packets();
+  void index_ouster();
   void read_gnss(const std::string& topic);
   void read_imu(const std::string& topic);
   PointCloud sweep(std::size_t i) const;
@@ -64,7 +72,8 @@ class BagDrive final : public ScanSource {
   std::unique_ptr<BagReader> bag_;
   BagDriveConfig config_;
   std::size_t lidar_ = 0;
-  bool packets_ = false, has_point_times_ = false, has_labels_ = false;
+  enum class Lidar { clouds, velodyne, ouster } lidar_kind_ = Lidar::clouds;
+  bool has_point_times_ = false, has_labels_ = false;
   std::vector<BagMessageRef> lidar_msgs_;
   mutable std::vector<std::optional<double>> cloud_stamps_;  ///< filled when first asked
   mutable std::mutex stamps_mutex_;
@@ -72,6 +81,11 @@ class BagDrive final : public ScanSource {
   std::vector<std::size_t> accepted_before_;  ///< data packets in the messages before each
   VelodyneStreamSummary packets_summary_;
   VelodyneCalibration calibration_;
+  OusterMetadata ouster_;
+  std::string ouster_metadata_;  ///< where it came from
+  OusterRays rays_;
+  std::vector<OusterFrameRef> frames_;
+  OusterStreamSummary ouster_summary_;
   std::vector<GnssFix> gnss_;
   std::vector<ImuSample> imu_;
   std::optional<GeodeticOrigin> origin_;

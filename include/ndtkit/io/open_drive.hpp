@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "ndtkit/io/ouster_pcap.hpp"
 #include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/io/velodyne_pcap.hpp"
 
@@ -14,6 +15,7 @@ namespace ndtkit::io {
 /// The readers' settings, for the kinds that need them.
 struct DriveOptions {
   VelodynePcapConfig velodyne;  ///< Velodyne captures and packet topics
+  OusterConfig ouster;          ///< Ouster captures and packet topics
   /// Recordings: the topics (empty: the one of its type; io/bag_drive.hpp).
   std::string lidar_topic, gnss_topic, imu_topic;
 };
@@ -21,7 +23,9 @@ struct DriveOptions {
 /// The drive at `path`:
 /// - a folder with velodyne/: a KITTI / SemanticKITTI sequence (io/kitti.hpp);
 /// - a folder of scan files (.bin, .pcd, .ply, .xyz, .csv; io/scan_folder.hpp);
-/// - a file starting as a pcap or pcapng capture: Velodyne data packets (io/velodyne_pcap.hpp);
+/// - a file starting as a pcap or pcapng capture: Ouster lidar packets when the sensor's metadata
+///   is given or found beside it (io/ouster_pcap.hpp), else Velodyne data packets
+///   (io/velodyne_pcap.hpp);
 /// - a recording (io/bag_drive.hpp): a ROS 1 bag, a rosbag2 folder (metadata.yaml, .db3 or
 ///   .mcap files), one .db3 file or one MCAP file. IoError or
 /// FormatError naming the path when it is none of these.

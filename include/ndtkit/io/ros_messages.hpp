@@ -71,6 +71,12 @@ RosImu decode_imu(std::span<const std::uint8_t> bytes, RosEncoding encoding,
                   const std::string& what);
 RosPackets decode_velodyne_scan(std::span<const std::uint8_t> bytes, RosEncoding encoding,
                                 const std::string& what);
+/// ouster_ros/PacketMsg (ROS 1), ouster_sensor_msgs/msg/PacketMsg (ROS 2): one UDP payload.
+std::vector<std::uint8_t> decode_packet_msg(std::span<const std::uint8_t> bytes,
+                                            RosEncoding encoding, const std::string& what);
+/// std_msgs/String (the Ouster drivers' metadata topic).
+std::string decode_string(std::span<const std::uint8_t> bytes, RosEncoding encoding,
+                          const std::string& what);
 
 /// A scan as sensor_msgs/PointCloud2 in the ROS Velodyne driver's layout: x y z intensity FLOAT32,
 /// ring UINT16, label UINT32 (SemanticKITTI) and time FLOAT32 (seconds after `stamp_ns`) when the
@@ -80,7 +86,7 @@ std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& cloud, std::int6
 
 /// The message types decoded above, ROS 2 names ("sensor_msgs/msg/PointCloud2") or ROS 1
 /// ("sensor_msgs/PointCloud2").
-enum class RosType { point_cloud2, nav_sat_fix, imu, velodyne_scan, other };
+enum class RosType { point_cloud2, nav_sat_fix, imu, velodyne_scan, ouster_packet, string, other };
 RosType ros_type(const std::string& type_name);
 
 }  // namespace ndtkit::io

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "ndtkit/io/scan_source.hpp"
+#include "ndtkit/io/lidar_capture.hpp"
 #include "ndtkit/io/velodyne.hpp"
 
 namespace ndtkit::io {
@@ -61,7 +61,7 @@ struct VelodyneSweep {
   double stamp_s = 0;               ///< the first firing, the recorder's clock
 };
 
-class VelodynePcap final : public ScanSource {
+class VelodynePcap final : public LidarCapture {
  public:
   /// Indexes the capture (one pass, keeping a file offset per sweep; the packets are decoded when
   /// a scan is read). IoError when it cannot be opened, FormatError naming the file when it holds
@@ -73,13 +73,6 @@ class VelodynePcap final : public ScanSource {
   PointCloud scan(std::size_t i, ReadReport* report = nullptr) const override;
   std::optional<double> recorded_stamp(std::size_t i) const override;
   double sweep_period_s() const override { return summary_.sweep_period_s; }
-  bool has_labels() const override { return false; }
-  bool has_point_times() const override { return true; }
-  bool has_poses() const override { return false; }
-  const Eigen::Isometry3d& T_lidar0_lidar(std::size_t i) const override;
-  std::vector<GnssFix> gnss(GnssKind kind, Need need = Need::optional) const override;
-  std::vector<ImuSample> imu(Need need = Need::optional) const override;
-  std::string name() const override { return path_.string(); }
   DriveSummary summary() const override;
 
   const VelodyneStreamSummary& capture() const { return summary_; }
@@ -87,7 +80,6 @@ class VelodynePcap final : public ScanSource {
  private:
   void index();
 
-  std::filesystem::path path_;
   VelodynePcapConfig config_;
   VelodyneCalibration calibration_;
   VelodyneStreamSummary summary_;

@@ -96,6 +96,10 @@ class KissIcp {
 
   /// Registers the next scan (lidar frame, optional per-point times and labels) and adds it to
   /// the local map. `prior` replaces the constant-velocity prediction and deskew when given.
+  /// Without priors the first two scans are registered as they are (no motion is known yet);
+  /// then, if they have per-point times, both are deskewed with the motion found between them
+  /// and the second registered again, so a drive that starts moving does not jump by half a
+  /// sweep's motion when the deskew begins.
   OdometryFrame register_frame(const PointCloud& scan,
                                const std::optional<MotionPrior>& prior = std::nullopt);
 
@@ -118,6 +122,9 @@ class KissIcp {
       Eigen::Isometry3d::Identity();  ///< last sweep start to its mid-sweep frame
   double model_sse_ = 0.0;
   std::size_t model_samples_ = 0;
+  std::optional<PointCloud> first_scan_;  ///< kept until the second scan restarts the map
+
+  void restart_deskewed(const PointCloud& second, OdometryFrame& out);
 };
 
 /// The scan's usable points as doubles: range-gated, transient classes dropped (labelled scans),

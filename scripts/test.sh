@@ -160,6 +160,11 @@ else
     ./build/apps/ndtkit info "$data/formats/rosbag1/ouster_512x10_raw.bag" --json | grep -q '"sensor": "OS-0-128"'
     mkdir -p build/ci-ouster-alone && cp "$os" build/ci-ouster-alone/
     expect_error "metadata JSON" ./build/apps/ndtkit info build/ci-ouster-alone/"$(basename "$os")"
+    # A VLP-32C set to a forward view, its sweeps cut behind the vehicle.
+    v32=$data/formats/rosbag2_sqlite/nebula_velodyne_vlp32c
+    ./build/apps/ndtkit info "$v32/1713492677464078412" --lidar-calibration "$v32/VLP32.yaml" \
+      --lidar-scan-phase 180 --json > build/ci-vlp32.json
+    grep -q '"sensor": "VLP-32C"' build/ci-vlp32.json && grep -q '"scans": 5' build/ci-vlp32.json
     bag=$data/formats/rosbag2_sqlite/nebula_velodyne_vlp16/1673400471837873222
     ./build/apps/ndtkit info "$bag" --json > build/ci-bag.json
     grep -q '"return_mode": "dual"' build/ci-bag.json && grep -q '"scans": 4' build/ci-bag.json

@@ -60,6 +60,7 @@ nlohmann::json to_json(const registration::RegistrationResult& r) {
 io::DriveOptions drive_options(const DriveOption& o) {
   io::DriveOptions d;
   if (!o.lidar_model.empty()) d.velodyne.model = io::parse_velodyne_model(o.lidar_model);
+  d.velodyne.scan_phase_deg = o.lidar_scan_phase_deg;
   if (std::filesystem::path(o.lidar_calibration).extension() == ".json")
     d.ouster.metadata = o.lidar_calibration;
   else

@@ -47,6 +47,7 @@ struct PosesOption {
 struct DriveOption {
   std::string lidar_model;                         ///< empty: from the recording
   std::string lidar_calibration;                   ///< empty: the model's published table
+  double lidar_scan_phase_deg = 0.0;               ///< Velodyne: where the sweeps are cut
   std::string lidar_topic, gnss_topic, imu_topic;  ///< recordings; empty: the one of its type
 };
 io::DriveOptions drive_options(const DriveOption& o);

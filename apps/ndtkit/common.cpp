@@ -81,13 +81,19 @@ void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what) {
 
 void add_drive_options(CLI::App& cmd, DriveOption& o) {
   cmd.add_option("--lidar-model", o.lidar_model,
-                 "the sensor of a capture (vlp16, hdl32e) when its packets do not say it right");
+                 "the sensor of a capture (vlp16, hdl32e, vlp32c) when its packets do not say it "
+                 "right");
   cmd.add_option("--lidar-calibration", o.lidar_calibration,
                  "the sensor's calibration: Velodyne: the ROS driver's YAML laser table; Ouster: "
                  "the sensor's metadata .json (found beside a capture when not given)")
       ->check(CLI::ExistingFile);
+  cmd.add_option("--lidar-scan-phase", o.lidar_scan_phase_deg,
+                 "Velodyne: cut the sweeps where the azimuth passes this angle, deg (default 0: "
+                 "ahead; 180: behind, for a sensor set to a forward field of view)")
+      ->check(CLI::Range(0.0, 360.0));
   cmd.add_option("--lidar-topic", o.lidar_topic,
-                 "a recording's lidar topic (PointCloud2 or VelodyneScan; default: the only one)");
+                 "a recording's lidar topic (PointCloud2, Velodyne or Ouster packets; default: the "
+                 "only one)");
   cmd.add_option("--gnss-topic", o.gnss_topic,
                  "a recording's NavSatFix topic (default: the only one)");
   cmd.add_option("--imu-topic", o.imu_topic, "a recording's Imu topic (default: the only one)");

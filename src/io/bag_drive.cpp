@@ -100,7 +100,7 @@ BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
 
 void BagDrive::index_packets() {
   const BagTopic& t = bag_->topics()[lidar_];
-  detail::SweepIndexer indexer;
+  detail::SweepIndexer indexer(config_.velodyne.scan_phase_deg);
   detail::DeviceClock clock;
   std::size_t accepted = 0;
   for (std::size_t m = 0; m < lidar_msgs_.size(); ++m) {

@@ -20,15 +20,24 @@ constexpr std::size_t kBlockBytes = 100;
 
 // Firing timing from the user manuals, microseconds. VLP-16: a block holds two firing sequences
 // of 16 lasers, 2.304 us apart, sequences 55.296 us apart. HDL-32E: one sequence of 32 lasers
-// per block, 1.152 us apart, blocks 46.08 us apart.
+// per block, 1.152 us apart, blocks 46.08 us apart. VLP-32C: one sequence of 32 lasers fired two
+// at a time, pairs 2.304 us apart, blocks 55.296 us apart.
 struct Timing {
   int lasers;          ///< lasers per firing sequence
   int sequences;       ///< firing sequences per block
-  double laser_us;     ///< between two lasers of a sequence
+  int together;        ///< lasers fired at once
+  double laser_us;     ///< between two firings of a sequence
   double sequence_us;  ///< between two sequences
 };
 Timing timing(VelodyneModel model) {
-  return model == VelodyneModel::vlp16 ? Timing{16, 2, 2.304, 55.296} : Timing{32, 1, 1.152, 46.08};
+  switch (model) {
+    case VelodyneModel::vlp16:
+      return {16, 2, 1, 2.304, 55.296};
+    case VelodyneModel::vlp32c:
+      return {32, 1, 2, 2.304, 55.296};
+    default:
+      return {32, 1, 1, 1.152, 46.08};
+  }
 }
 
 // The published elevations, degrees, in laser order.
@@ -38,6 +47,15 @@ constexpr double kHdl32Elevation[32] = {-30.67, -9.33, -29.33, -8.00, -28.00, -6
                                         -25.33, -4.00, -24.00, -2.67, -22.67, -1.33, -21.33, 0.00,
                                         -20.00, 1.33,  -18.67, 2.67,  -17.33, 4.00,  -16.00, 5.33,
                                         -14.67, 6.67,  -13.33, 8.00,  -12.00, 9.33,  -10.67, 10.67};
+
+// The VLP-32C's published elevations and azimuth offsets, degrees, in laser order.
+constexpr double kVlp32Elevation[32] = {
+    -25.0,  -1.0,   -1.667, -15.639, -11.31, 0.0,    -0.667, -8.843, -7.254, 0.333,  -0.333,
+    -6.148, -5.333, 1.333,  0.667,   -4.0,   -4.667, 1.667,  1.0,    -3.667, -3.333, 3.333,
+    2.333,  -2.667, -3.0,   7.0,     4.667,  -2.333, -2.0,   15.0,   10.333, -1.333};
+constexpr double kVlp32Azimuth[32] = {
+    -1.4, 4.2, -1.4, 1.4, -1.4, 1.4, -4.2, 1.4, -1.4, 4.2, -1.4, 1.4, -4.2, 1.4, -4.2, 1.4,
+    -1.4, 4.2, -1.4, 4.2, -4.2, 1.4, -1.4, 1.4, -1.4, 1.4, -1.4, 4.2, -4.2, 1.4, -1.4, 1.4};
 
 std::uint16_t le16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
 std::uint32_t le32(const std::uint8_t* p) {
@@ -68,7 +86,14 @@ int azimuth_step(std::uint16_t a, std::uint16_t b) { return ((b - a) % 36000 + 3
 }  // namespace
 
 const char* to_string(VelodyneModel model) {
-  return model == VelodyneModel::vlp16 ? "VLP-16" : "HDL-32E";
+  switch (model) {
+    case VelodyneModel::vlp16:
+      return "VLP-16";
+    case VelodyneModel::vlp32c:
+      return "VLP-32C";
+    default:
+      return "HDL-32E";
+  }
 }
 
 VelodyneModel parse_velodyne_model(const std::string& text) {
@@ -77,8 +102,9 @@ VelodyneModel parse_velodyne_model(const std::string& text) {
     if (c != '-' && c != '_') t += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (t == "vlp16") return VelodyneModel::vlp16;
   if (t == "hdl32e" || t == "hdl32") return VelodyneModel::hdl32e;
-  throw InvalidArgument(
-      fmt::format("lidar model '{}': the Velodyne models decoded are VLP-16 and HDL-32E", text));
+  if (t == "vlp32c" || t == "vlp32") return VelodyneModel::vlp32c;
+  throw InvalidArgument(fmt::format(
+      "lidar model '{}': the Velodyne models decoded are VLP-16, HDL-32E and VLP-32C", text));
 }
 
 const char* to_string(VelodyneReturnMode mode) {
@@ -95,9 +121,14 @@ const char* to_string(VelodyneReturnMode mode) {
 VelodyneCalibration velodyne_calibration(VelodyneModel model) {
   VelodyneCalibration c;
   c.model = model;
-  const double* table = model == VelodyneModel::vlp16 ? kVlp16Elevation : kHdl32Elevation;
+  const double* table = model == VelodyneModel::vlp16    ? kVlp16Elevation
+                        : model == VelodyneModel::vlp32c ? kVlp32Elevation
+                                                         : kHdl32Elevation;
   const int n = timing(model).lasers;
-  for (int i = 0; i < n; ++i) c.lasers.push_back({table[i] * kDeg, 0.0, 0.0, 0.0});
+  for (int i = 0; i < n; ++i)
+    c.lasers.push_back({table[i] * kDeg,
+                        model == VelodyneModel::vlp32c ? kVlp32Azimuth[i] * kDeg : 0.0, 0.0, 0.0});
+  if (model == VelodyneModel::vlp32c) c.distance_unit_m = 0.004;
   finish(c.lasers);
   return c;
 }
@@ -123,6 +154,11 @@ VelodyneCalibration read_velodyne_calibration(const std::filesystem::path& path,
         fmt::format("{} lasers, the {} has {}", lasers.size(), to_string(model), c.lasers.size()));
   std::vector<bool> seen(c.lasers.size(), false);
   try {
+    if (root["distance_resolution"]) {
+      c.distance_unit_m = root["distance_resolution"].as<double>();
+      if (!(c.distance_unit_m > 0 && c.distance_unit_m < 0.1))
+        throw fail(fmt::format("distance_resolution {} m", c.distance_unit_m));
+    }
     for (const YAML::Node& l : lasers) {
       const auto id = l["laser_id"].as<std::size_t>();
       if (id >= seen.size() || seen[id])
@@ -183,6 +219,7 @@ std::optional<VelodyneModel> detect_velodyne_model(std::uint8_t product_id,
                                                    double packet_interval_us,
                                                    VelodyneReturnMode mode) {
   if (product_id == 0x22) return VelodyneModel::vlp16;
+  if (product_id == 0x28) return VelodyneModel::vlp32c;
   if (product_id != 0x21) return std::nullopt;
   // Between the two models' packet periods (1327 / 553 us single return, half for dual).
   const double split_us = 1e6 * 0.5 *
@@ -224,7 +261,7 @@ std::size_t decode_velodyne_blocks(std::span<const std::uint8_t> payload,
     for (int ch = 0; ch < 32; ++ch) {
       const int laser = ch % t.lasers;
       const VelodyneLaser& l = calibration.lasers[static_cast<std::size_t>(laser)];
-      const double fire_us = (ch / t.lasers) * t.sequence_us + laser * t.laser_us;
+      const double fire_us = (ch / t.lasers) * t.sequence_us + laser / t.together * t.laser_us;
       const double d = step * fire_us / block_us * 0.01 * kDeg, d2 = d * d;
       const double cd = 1 - d2 / 2 * (1 - d2 / 12), sd = d * (1 - d2 / 6 * (1 - d2 / 20));
       const double ca = cb * cd - sb * sd, sa = sb * cd + cb * sd;

@@ -84,7 +84,7 @@ VelodynePcap::VelodynePcap(std::filesystem::path path, VelodynePcapConfig config
 void VelodynePcap::index() {
   detail::PcapReader reader(path_);
   DataPackets packets(reader, config_, &summary_);
-  detail::SweepIndexer indexer;
+  detail::SweepIndexer indexer(config_.scan_phase_deg);
   detail::PcapRecord rec;
   VelodynePacketHeader h;
   double device_us = 0;

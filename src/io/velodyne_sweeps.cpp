@@ -53,6 +53,11 @@ std::optional<double> DeviceClock::unwrap(std::uint32_t raw) {
   return last_->second;
 }
 
+SweepIndexer::SweepIndexer(double scan_phase_deg) {
+  const double p = std::fmod(std::fmod(scan_phase_deg, 360.0) + 360.0, 360.0);
+  phase_ = static_cast<std::uint16_t>(std::lround(100 * p) % 36000);
+}
+
 void SweepIndexer::add(std::int64_t position, const VelodynePacketHeader& h, double device_us,
                        double host_s) {
   if (n_ == 0) {
@@ -63,7 +68,8 @@ void SweepIndexer::add(std::int64_t position, const VelodynePacketHeader& h, dou
   }
   last_us_ = device_us;
   for (int b = 0; b < kVelodyneBlocks; ++b) {
-    const std::uint16_t az = h.azimuth_centideg[b];
+    seen_deg_[h.azimuth_centideg[b] / 100] = true;
+    const auto az = static_cast<std::uint16_t>((h.azimuth_centideg[b] + 36000 - phase_) % 36000);
     if (!prev_az_ || az < *prev_az_)
       all_.push_back({position, n_, b, 0, kVelodyneBlocks, device_us, 0, 0});
     else
@@ -89,14 +95,20 @@ std::vector<VelodyneSweep> SweepIndexer::finish(const VelodynePcapConfig& config
           : detect_velodyne_model(product_id_, summary.packet_interval_us, summary.return_mode);
   if (!model)
     throw FormatError(
-        fmt::format("{}: Velodyne product id 0x{:02x}: ndtkit decodes the VLP-16 and the HDL-32E "
-                    "(give the model when the id is wrong)",
+        fmt::format("{}: Velodyne product id 0x{:02x}: ndtkit decodes the VLP-16, the HDL-32E "
+                    "and the VLP-32C (give the model when the id is wrong)",
                     name, product_id_));
   summary.model = *model;
   calibration = config.calibration.empty() ? velodyne_calibration(*model)
                                            : read_velodyne_calibration(config.calibration, *model);
   calibration.min_range_m = config.min_range_m;
   calibration.max_range_m = config.max_range_m;
+  // What a whole sweep covers: a full turn, or the field of view of a sensor that sends only
+  // part of each turn, told by the degrees its packets cover once it has turned past the
+  // first sweep and through a whole one (three sweeps).
+  const double view_deg =
+      all_.size() >= 3 ? double(std::count(seen_deg_.begin(), seen_deg_.end(), true)) : 360.0;
+  const double min_deg = config.min_sweep_deg * view_deg / 360.0;
   std::vector<double> durations;
   for (std::size_t k = 0; k < all_.size(); ++k) {
     VelodyneSweep& s = all_[k];
@@ -108,13 +120,13 @@ std::vector<VelodyneSweep> SweepIndexer::finish(const VelodynePcapConfig& config
     } else {
       s.packets = n_ - s.first_packet;
     }
-    if (k > 0 && all_[k - 1].turn_deg >= config.min_sweep_deg)
+    if (k > 0 && all_[k - 1].turn_deg >= min_deg)
       durations.push_back(s.stamp_s - all_[k - 1].stamp_s);
   }
   summary.sweep_period_s = durations.empty() ? 0.1 : median(durations);
   std::vector<VelodyneSweep> kept;
   for (const VelodyneSweep& s : all_) {
-    if (s.turn_deg >= config.min_sweep_deg)
+    if (s.turn_deg >= min_deg)
       kept.push_back(s);
     else
       ++summary.partial_sweeps;

@@ -31,6 +31,8 @@ class DeviceClock {
 /// The sweep index of a packet stream, packet by packet.
 class SweepIndexer {
  public:
+  /// Sweeps cut where the azimuth passes `scan_phase_deg`.
+  explicit SweepIndexer(double scan_phase_deg = 0.0);
   /// The next data packet: its stream position, header, unwrapped device time and the
   /// recorder's time of it (seconds since 1970).
   void add(std::int64_t position, const VelodynePacketHeader& h, double device_us, double host_s);
@@ -48,6 +50,8 @@ class SweepIndexer {
   std::size_t n_ = 0;
   double first_device_us_ = 0, first_host_s_ = 0, last_us_ = 0;
   std::uint8_t product_id_ = 0, return_byte_ = 0;
+  std::uint16_t phase_ = 0;                                     ///< centidegrees
+  std::vector<bool> seen_deg_ = std::vector<bool>(360, false);  ///< azimuths the packets cover
 };
 
 /// One packet of a sweep: its payload and its unwrapped device time.

@@ -9,6 +9,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <unordered_map>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -169,6 +170,76 @@ TEST(Rosbag2, VelodynePacketsAgainstNebulasReferenceCloud) {
   }
   EXPECT_GT(double(within_1cm) / double(ref.size()), 0.95);
   EXPECT_LT(worst, 0.05);
+}
+
+namespace {
+
+/// For each point of `ref`, the distance to the nearest point of `ours`, capped at 0.2 m (a grid
+/// of 0.2 m cells, the 27 around each point).
+std::vector<double> nearest_distances(const PointCloud& ref, const PointCloud& ours) {
+  const auto key = [](const Vec3f& p) {
+    const Eigen::Vector3i c = (p / 0.2f).array().floor().cast<int>();
+    return (std::int64_t(c.x()) * 73856093) ^ (std::int64_t(c.y()) * 19349663) ^
+           (std::int64_t(c.z()) * 83492791);
+  };
+  std::unordered_map<std::int64_t, std::vector<Vec3f>> grid;
+  for (const Vec3f& q : ours.xyz) grid[key(q)].push_back(q);
+  std::vector<double> d;
+  for (const Vec3f& p : ref.xyz) {
+    double best = 0.04;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = grid.find(key(p + 0.2f * Vec3f(float(dx), float(dy), float(dz))));
+          if (it == grid.end()) continue;
+          for (const Vec3f& q : it->second) best = std::min(best, double((p - q).squaredNorm()));
+        }
+    d.push_back(std::sqrt(best));
+  }
+  std::sort(d.begin(), d.end());
+  return d;
+}
+
+}  // namespace
+
+// nebula's VLP-32C packets (a sensor set to a forward view: each turn's packets cover 270-91
+// degrees) against nebula's cloud of the first view. Sweeps cut behind the vehicle (scan phase
+// 180 degrees). nebula keeps the points whose block azimuth is in 270-90 degrees; the lasers'
+// azimuth offsets (up to 4.2 degrees) move points across that border, so both clouds are
+// compared inside 275-85 degrees and 0.4-49.5 m. There the point counts agree to 0.1 %; the
+// positions differ by up to 5 cm because nebula gives each of the 32 lasers its own 2.304 us
+// slot of the firing (73.7 us, longer than the 55.3 us firing cycle), where ndtkit fires them
+// in pairs (the VLP-32C manual's timing, as the ROS velodyne driver does): nebula's azimuths
+// are up to 0.12 degrees larger for the last lasers.
+TEST(Rosbag2, NebulaVlp32cPacketsMatchNebulasCloud) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag2_sqlite/nebula_velodyne_vlp32c");
+  DriveOptions o;
+  o.velodyne.calibration = dir / "VLP32.yaml";
+  o.velodyne.scan_phase_deg = 180;
+  const auto d = open_scan_source(dir / "1713492677464078412", o);
+  EXPECT_EQ(d->summary().sensor, "VLP-32C");
+  ASSERT_EQ(d->size(), 5u);  // each turn's view; the last message's last blocks start a sixth
+  const PointCloud all = d->scan(0);
+  EXPECT_TRUE(std::is_sorted(all.time.begin(), all.time.end()));
+  const auto inside = [](const PointCloud& c) {
+    std::vector<std::uint8_t> keep(c.size());
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const Vec3f& p = c.xyz[i];
+      const double az = std::fmod(std::atan2(-p.y(), p.x()) * 180 / M_PI + 360.0, 360.0);
+      keep[i] = (az >= 275 || az <= 85) && p.norm() <= 49.5;
+    }
+    return select(c, keep);
+  };
+  const PointCloud ours = inside(all);
+  const PointCloud ref = inside(read_pcd(dir / "1713492677464078412.pcd"));
+  EXPECT_NEAR(double(ours.size()), double(ref.size()), 0.001 * double(ref.size()));
+  const std::vector<double> nn = nearest_distances(ref, ours);
+  const auto share_within = [&](double m) {
+    return double(std::upper_bound(nn.begin(), nn.end(), m) - nn.begin()) / double(nn.size());
+  };
+  EXPECT_GT(share_within(0.01), 0.8);  // measured: 82.8 %
+  EXPECT_LT(nn[nn.size() * 99 / 100], 0.03);
+  EXPECT_LT(nn.back(), 0.05);
 }
 
 TEST(Rosbag2, DamagedDatabasesAreRefusedNamingTheFile) {

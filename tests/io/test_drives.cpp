@@ -117,10 +117,11 @@ TEST(Velodyne, ModelFromIdAndPacketSpacing) {
   EXPECT_EQ(detect_velodyne_model(0x21, 1327, M::strongest), VelodyneModel::vlp16);
   EXPECT_EQ(detect_velodyne_model(0x21, 664, M::dual), VelodyneModel::vlp16);
   EXPECT_EQ(detect_velodyne_model(0x21, 276, M::dual), VelodyneModel::hdl32e);
-  EXPECT_FALSE(detect_velodyne_model(0x28, 663, M::strongest));  // VLP-32C: not decoded
+  EXPECT_EQ(detect_velodyne_model(0x28, 663, M::strongest), VelodyneModel::vlp32c);
+  EXPECT_FALSE(detect_velodyne_model(0xa1, 0, M::strongest));  // VLS-128: not decoded
   EXPECT_NEAR(velodyne_packet_period_s(VelodyneModel::vlp16, M::strongest), 1327.104e-6, 1e-12);
   EXPECT_EQ(parse_velodyne_model("VLP-16"), VelodyneModel::vlp16);
-  EXPECT_NE(error_of([] { parse_velodyne_model("vls128"); }).find("VLP-16 and HDL-32E"),
+  EXPECT_NE(error_of([] { parse_velodyne_model("vls128"); }).find("VLP-16, HDL-32E and VLP-32C"),
             std::string::npos);
   EXPECT_FALSE(parse_velodyne_header(std::vector<std::uint8_t>(1206, 0)));
 }

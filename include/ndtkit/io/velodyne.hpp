@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Velodyne data packets (the 1206-byte UDP payload of the VLP-16 and HDL-32E): laser tables,
-// packet fields and the decoding of one packet's returns, with each point's firing time. Written
-// to Velodyne's published packet layout and firing timing (the VLP-16 and HDL-32E user manuals);
-// no Debian package decodes them.
+// Velodyne data packets (the 1206-byte UDP payload of the VLP-16, HDL-32E and VLP-32C): laser
+// tables, packet fields and the decoding of one packet's returns, with each point's firing time.
+// Written to Velodyne's published packet layout and firing timing (the VLP-16, HDL-32E and
+// VLP-32C user manuals); no Debian package decodes them.
 #pragma once
 
 #include <Eigen/Core>
@@ -20,9 +20,10 @@
 namespace ndtkit::io {
 
 /// The sensors whose packets are decoded.
-enum class VelodyneModel { vlp16, hdl32e };
+enum class VelodyneModel { vlp16, hdl32e, vlp32c };
 const char* to_string(VelodyneModel model);
-/// "vlp16" / "VLP-16", "hdl32e" / "HDL-32E" (case-insensitive); InvalidArgument otherwise.
+/// "vlp16" / "VLP-16", "hdl32e" / "HDL-32E", "vlp32c" / "VLP-32C" (case-insensitive);
+/// InvalidArgument otherwise.
 VelodyneModel parse_velodyne_model(const std::string& text);
 
 /// How a sensor reports its returns (factory byte 1204 of each packet).
@@ -46,18 +47,19 @@ struct VelodyneLaser {
 /// A sensor's laser table, range unit and the returns kept.
 struct VelodyneCalibration {
   VelodyneModel model = VelodyneModel::vlp16;
-  std::vector<VelodyneLaser> lasers;  ///< 16 (VLP-16) or 32 (HDL-32E)
-  double distance_unit_m = 0.002;
-  double min_range_m = 0.4;    ///< closer returns are dropped (the housing, the vehicle)
-  double max_range_m = 200.0;  ///< farther returns are dropped
+  std::vector<VelodyneLaser> lasers;  ///< 16 (VLP-16) or 32 (HDL-32E, VLP-32C)
+  double distance_unit_m = 0.002;     ///< 0.004 for the VLP-32C
+  double min_range_m = 0.4;           ///< closer returns are dropped (the housing, the vehicle)
+  double max_range_m = 200.0;         ///< farther returns are dropped
 };
 
-/// The model's published laser table (elevations from the user manual, no offsets).
+/// The model's published laser table (elevations from the user manual; the VLP-32C's azimuth
+/// offsets).
 VelodyneCalibration velodyne_calibration(VelodyneModel model);
 /// The ROS velodyne_pointcloud calibration YAML (`lasers:` with laser_id, vert_correction,
-/// rot_correction, vert_offset_correction, dist_correction; the format nebula and the ROS driver
-/// ship). FormatError naming the file when a laser is missing, repeated or not finite, or the
-/// laser count does not fit `model`.
+/// rot_correction, vert_offset_correction, dist_correction; distance_resolution; the format
+/// nebula and the ROS driver ship). FormatError naming the file when a laser is missing, repeated
+/// or not finite, or the laser count does not fit `model`.
 VelodyneCalibration read_velodyne_calibration(const std::filesystem::path& path,
                                               VelodyneModel model);
 
@@ -66,7 +68,8 @@ VelodyneCalibration read_velodyne_calibration(const std::filesystem::path& path,
 struct VelodynePacketHeader {
   std::uint32_t timestamp_us = 0;  ///< microseconds past the hour, first firing of block 0
   std::uint8_t return_byte = 0;    ///< 0x37 strongest, 0x38 last, 0x39 dual
-  std::uint8_t product_id = 0;     ///< 0x21 HDL-32E, 0x22 VLP-16 (early VLP-16s also say 0x21)
+  std::uint8_t product_id = 0;     ///< 0x21 HDL-32E, 0x22 VLP-16 (early VLP-16s also say 0x21),
+                                   ///< 0x28 VLP-32C
   std::array<std::uint16_t, kVelodyneBlocks> azimuth_centideg{};
 };
 std::optional<VelodynePacketHeader> parse_velodyne_header(std::span<const std::uint8_t> payload);

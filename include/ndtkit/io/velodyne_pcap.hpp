@@ -24,8 +24,12 @@ struct VelodynePcapConfig {
   double min_range_m = 0.4;
   double max_range_m = 200.0;
   /// A sweep that covers less of a turn (the capture's first and last, cut by the recording) is
-  /// not a scan of the drive, degrees.
+  /// not a scan of the drive, degrees. A sensor set to a narrower field of view sends only its
+  /// part of each turn: then the sweeps need as large a share of the widest one.
   double min_sweep_deg = 350.0;
+  /// Sweeps are cut where the azimuth passes this angle, degrees: 0 straight ahead; 180 behind,
+  /// so that a forward field of view is not split across two scans.
+  double scan_phase_deg = 0.0;
 };
 
 /// What a stream of Velodyne packets (a capture, a recorded topic) holds, found when indexed.

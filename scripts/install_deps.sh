@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libtbb-dev libyaml-cpp-dev libfmt-dev libspdlog-dev nlohmann-json3-dev
   libcli11-dev robin-map-dev libnanoflann-dev zlib1g-dev libzstd-dev libpcl-dev libembree-dev libpng-dev
-  libpcap-dev libsqlite3-dev libgeographiclib-dev liblz4-dev librosbag-storage-dev libssl-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev liboctomap-dev
+  libpcap-dev libsqlite3-dev libgeographiclib-dev liblz4-dev libbz2-dev librosbag-storage-dev libssl-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev liboctomap-dev
   clang-format python3-numpy python3-matplotlib
   clang-14 libclang-rt-14-dev libfuzzer-14-dev
 )

@@ -10,6 +10,7 @@ pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(GEOGRAPHICLIB REQUIRED IMPORTED_TARGET geographiclib)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 find_package(nlohmann_json REQUIRED)
+find_package(BZip2 REQUIRED)
 # librosbag-storage's pkg-config file names a pluginlib.pc that Debian does not ship, and its
 # CMake file is catkin's: the libraries by name.
 set(NDTKIT_ROSBAG_LIBRARIES)
@@ -24,10 +25,11 @@ ndtkit_module(io
           io/recording_writer.cpp io/rosbag1_writer.cpp
           io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
           io/ouster.cpp io/ouster_frames.cpp io/ouster_pcap.cpp io/lidar_capture.cpp
+          io/decompress.cpp io/rosbag1_scan.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP PkgConfig::SQLITE3 PkgConfig::GEOGRAPHICLIB
                PkgConfig::LZ4 ${NDTKIT_ROSBAG_LIBRARIES} zstd::libzstd_shared ZLIB::ZLIB
-               yaml-cpp TBB::tbb nlohmann_json::nlohmann_json)
+               yaml-cpp TBB::tbb nlohmann_json::nlohmann_json BZip2::BZip2)
 target_include_directories(ndtkit_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # rosbag/bag.h includes Debian's ROS 2 pluginlib, which keeps its headers one folder down.
 foreach(pkg pluginlib class_loader rcpputils rcutils ament_index_cpp)

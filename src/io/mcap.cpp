@@ -6,7 +6,6 @@
 // the data section is scanned record by record.
 #include <fcntl.h>
 #include <fmt/format.h>
-#include <lz4frame.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -18,6 +17,7 @@
 #include <map>
 #include <mutex>
 
+#include "decompress.hpp"
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/bag.hpp"
 
@@ -295,7 +295,7 @@ class McapFile {
         throw FormatError(where +
                           ": zstd: " + (ZSTD_isError(got) ? ZSTD_getErrorName(got) : "short"));
     } else if (compression == "lz4") {
-      lz4(src, n, where);
+      detail::lz4_frame_decompress(src, n, cache_, where);
     } else {
       throw FormatError(where + ": compression '" + compression + "'");
     }
@@ -303,22 +303,6 @@ class McapFile {
       throw FormatError(where + ": CRC mismatch");
     cached_ = k;
     return cache_;
-  }
-
-  void lz4(const std::uint8_t* src, std::size_t n, const std::string& where) const {
-    LZ4F_dctx* ctx = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION)))
-      throw FormatError(where + ": lz4 context");
-    std::size_t out = 0, in = 0, rc = 1;
-    while (rc != 0 && in < n && out < cache_.size()) {
-      std::size_t dst = cache_.size() - out, s = n - in;
-      rc = LZ4F_decompress(ctx, cache_.data() + out, &dst, src + in, &s, nullptr);
-      if (LZ4F_isError(rc)) break;
-      out += dst, in += s;
-    }
-    LZ4F_freeDecompressionContext(ctx);
-    if (LZ4F_isError(rc) || out != cache_.size())
-      throw FormatError(where + ": lz4: " + (LZ4F_isError(rc) ? LZ4F_getErrorName(rc) : "short"));
   }
 
   fs::path path_;

@@ -12,6 +12,7 @@
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/bag.hpp"
+#include "rosbag1_scan.hpp"
 
 namespace ndtkit::io {
 
@@ -74,7 +75,14 @@ class Rosbag1 final : public BagReader {
 }  // namespace
 
 std::unique_ptr<BagReader> open_rosbag1(const std::filesystem::path& path) {
-  return std::make_unique<Rosbag1>(path);
+  try {
+    return std::make_unique<Rosbag1>(path);
+  } catch (const FormatError& e) {
+    // librosbag reads through the index; without one (a bag cut short) the records are walked.
+    std::string why = e.what();
+    if (why.starts_with(path.string() + ": ")) why.erase(0, path.string().size() + 2);
+    return detail::scan_rosbag1(path, why);
+  }
 }
 
 }  // namespace ndtkit::io

@@ -404,15 +404,39 @@ TEST(Rosbag1, TopicsCountsAndCompressions) {
             std::string::npos);
 }
 
-TEST(Rosbag1, DamagedBagsAreRefusedNamingTheFile) {
-  NDTKIT_REQUIRE_DATA(src, "formats/rosbag1/rosbagjs_example-lz4.bag");
-  const std::vector<std::uint8_t> bytes = read_file_bytes(src);
+// A bag cut short has no index, which librosbag needs: its records are read up to the cut, the
+// damage named with its offset; every message read is one of the whole bag's, byte for byte.
+TEST(Rosbag1, CutBagsAreReadUpToTheDamage) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag1");
   const test::TempDir d("bag1_damage");
-  for (const std::size_t cut :
-       {std::size_t{13}, std::size_t{4200}, bytes.size() / 2, bytes.size() - 10}) {
-    write_file_atomic(d / "cut.bag", std::span<const std::uint8_t>(bytes.data(), cut));
-    EXPECT_NE(error_of([&] { (void)all_messages(*open_rosbag1(d / "cut.bag")); }).find("cut.bag"),
-              std::string::npos)
-        << cut;
+  for (const char* name : {"rosbagjs_example.bag", "rosbagjs_example-lz4.bag"}) {
+    SCOPED_TRACE(name);
+    const std::vector<std::uint8_t> bytes = read_file_bytes(dir / name);
+    const auto whole = open_rosbag1(dir / name);
+    std::set<std::pair<std::int64_t, std::vector<std::uint8_t>>> known;
+    for (std::size_t t = 0; t < whole->topics().size(); ++t)
+      for (const BagMessageRef& m : whole->messages(t)) known.insert({m.stamp_ns, whole->read(m)});
+    std::size_t last = 0, partial = 0;
+    for (std::size_t cut = 13; cut < bytes.size(); cut += 1 + cut / 3) {
+      write_file_atomic(d / "cut.bag", std::span<const std::uint8_t>(bytes.data(), cut));
+      try {
+        const auto bag = open_rosbag1(d / "cut.bag");
+        ASSERT_FALSE(bag->warnings().empty());
+        EXPECT_NE(bag->warnings()[0].find("cut.bag: read without its index"), std::string::npos);
+        std::size_t n = 0;
+        for (std::size_t t = 0; t < bag->topics().size(); ++t)
+          for (const BagMessageRef& m : bag->messages(t)) {
+            EXPECT_TRUE(known.count({m.stamp_ns, bag->read(m)})) << cut;
+            ++n;
+          }
+        EXPECT_GE(n, last) << cut;  // a longer prefix never holds fewer messages
+        last = n;
+        partial += n > 0 && n < known.size();
+      } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("cut.bag"), std::string::npos) << e.what();
+      }
+    }
+    // Uncompressed: the one chunk's records up to the cut; lz4: the chunk whole or nothing.
+    EXPECT_EQ(partial > 0, std::string(name) == "rosbagjs_example.bag");
   }
 }

@@ -55,8 +55,9 @@ class BagReader {
 std::unique_ptr<BagReader> open_rosbag2(const std::filesystem::path& path);
 
 /// A ROS 1 bag (format 2.0; chunks uncompressed, bz2 or lz4), read with Debian's
-/// librosbag-storage through the bag's index. FormatError naming the file when librosbag cannot
-/// open it (a bag cut short has no index: `rosbag reindex` rebuilds one).
+/// librosbag-storage through the bag's index. A bag librosbag refuses (cut short, its index
+/// lost) is read record by record up to the first damage, which warnings() names with its file
+/// offset; FormatError naming the file when not even a connection can be read.
 std::unique_ptr<BagReader> open_rosbag1(const std::filesystem::path& path);
 
 /// MCAP files of one recording (`name`, for messages), read to the published specification:

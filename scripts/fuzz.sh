@@ -65,7 +65,7 @@ run_target() {  # run_target NAME: one fuzzing run, its summary line on stdout
            { printf '\x08'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
          for f in "$data"/formats/mcap/{rosbag2_talker,rosbag2_libmcap}/*.mcap; do
            { printf '\x09'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
-         for f in "$data"/formats/rosbag1/rosbagjs_{example-unsorted-chunks,no-messages}.bag; do
+         for f in "$data"/formats/rosbag1/{rosbagjs_example-unsorted-chunks,rosbagjs_no-messages,ouster_512x10_raw}.bag; do
            { printf '\x0a'; cat "$f"; } > "$work/$t/real/$(basename "$f")"; done
        fi ;;
     scenario) [[ -d $data/bad_inputs ]] && seeds+=("$work/$t/bad") && mkdir -p "$work/$t/bad" \

@@ -94,8 +94,30 @@ BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
   }
   if (const auto g = pick_topic(*bag_, config_.gnss_topic, {RosType::nav_sat_fix}, "--gnss-topic"))
     read_gnss(bag_->topics()[*g].name);
+  read_tf_static();
   if (const auto m = pick_topic(*bag_, config_.imu_topic, {RosType::imu}, "--imu-topic"))
     read_imu(bag_->topics()[*m].name);
+}
+
+void BagDrive::read_tf_static() {
+  for (std::size_t t = 0; t < bag_->topics().size(); ++t) {
+    const BagTopic& topic = bag_->topics()[t];
+    if (topic.name != "/tf_static" || ros_type(topic.type) != RosType::tf_message) continue;
+    const auto refs = bag_->messages(t);
+    for (std::size_t i = 0; i < refs.size(); ++i)
+      for (const FrameTransform& f :
+           decode_tf_message(bag_->read(refs[i]), topic.encoding, what(*bag_, topic, i)))
+        tf_.add(f);
+  }
+}
+
+std::string BagDrive::lidar_frame() const {
+  if (lidar_msgs_.empty() || lidar_kind_ == Lidar::ouster) return "";
+  const BagTopic& t = bag_->topics()[lidar_];
+  const auto bytes = bag_->read(lidar_msgs_.front());
+  return lidar_kind_ == Lidar::velodyne
+             ? decode_velodyne_scan(bytes, t.encoding, what(*bag_, t, 0)).header.frame_id
+             : decode_point_cloud2(bytes, t.encoding, what(*bag_, t, 0)).header.frame_id;
 }
 
 void BagDrive::index_packets() {
@@ -310,6 +332,15 @@ void BagDrive::read_imu(const std::string& topic) {
       s.t = 1e-9 * double(m.header.stamp_ns);
       s.gyro = Eigen::Vector3d(m.gyro[0], m.gyro[1], m.gyro[2]);
       s.accel = Eigen::Vector3d(m.accel[0], m.accel[1], m.accel[2]);
+      if (i == 0) {
+        imu_frame_ = m.header.frame_id;
+        const std::string lidar = lidar_frame();
+        if (!lidar.empty() && !imu_frame_.empty() && lidar != imu_frame_)
+          T_lidar_imu_ = tf_.transform(lidar, imu_frame_);
+      }
+      // Rotated into the lidar frame (the lever arm's centripetal terms are left out).
+      if (T_lidar_imu_)
+        s.gyro = T_lidar_imu_->linear() * s.gyro, s.accel = T_lidar_imu_->linear() * s.accel;
       if (s.gyro.allFinite() && s.accel.allFinite() && (imu_.empty() || s.t > imu_.back().t))
         imu_.push_back(s);
     }
@@ -342,6 +373,24 @@ DriveSummary BagDrive::summary() const {
              {"imu_topic", imu_topic_}};
   for (const BagTopic& t : bag_->topics())
     d.facts.push_back({"topic " + t.name, fmt::format("{} ({} messages)", t.type, t.messages)});
+  const std::string lidar = lidar_frame();
+  if (!lidar.empty()) d.facts.push_back({"lidar_frame", lidar});
+  if (!tf_.empty() && !lidar.empty()) {
+    const auto [root, T] = tf_.root_of(lidar);
+    const Eigen::Vector3d p = T.translation(), rpy = T.linear().eulerAngles(2, 1, 0).reverse();
+    d.facts.push_back(
+        {fmt::format("T_{}_{}", root, lidar),
+         fmt::format("{:.4f} {:.4f} {:.4f} m, rpy {:.3f} {:.3f} {:.3f} deg", p.x(), p.y(), p.z(),
+                     rpy[0] * 180 / M_PI, rpy[1] * 180 / M_PI, rpy[2] * 180 / M_PI)});
+  }
+  if (!imu_frame_.empty()) {
+    d.facts.push_back({"imu_frame", imu_frame_});
+    if (imu_frame_ != lidar && !lidar.empty() && !T_lidar_imu_)
+      d.warnings.push_back(fmt::format(
+          "{}: no /tf_static transform from the IMU's frame {} to the lidar's {}: the IMU is "
+          "taken to be mounted as the lidar",
+          name(), imu_frame_, lidar));
+  }
   if (origin_) {
     d.figures.push_back({"origin_latitude_deg", origin_->latitude_deg});
     d.figures.push_back({"origin_longitude_deg", origin_->longitude_deg});

@@ -199,6 +199,7 @@ RosType ros_type(const std::string& t) {
       n == "ouster_msgs/PacketMsg")
     return RosType::ouster_packet;
   if (n == "std_msgs/String") return RosType::string;
+  if (n == "tf2_msgs/TFMessage" || n == "tf/tfMessage") return RosType::tf_message;
   return RosType::other;
 }
 
@@ -362,6 +363,25 @@ std::vector<std::uint8_t> decode_packet_msg(std::span<const std::uint8_t> bytes,
   Reader r(bytes, enc, what);
   const auto p = r.bytes(r.count(1));  // uint8[] buf
   return {p.begin(), p.end()};
+}
+
+std::vector<FrameTransform> decode_tf_message(std::span<const std::uint8_t> bytes, RosEncoding enc,
+                                              const std::string& what) {
+  Reader r(bytes, enc, what);
+  std::vector<FrameTransform> out(r.count(72));  // stamp, two strings, 7 doubles
+  for (FrameTransform& t : out) {
+    t.parent = r.header().frame_id;
+    t.child = r.string();
+    Eigen::Vector3d p;
+    for (int k = 0; k < 3; ++k) p[k] = r.get<double>();
+    double q[4];  // x y z w
+    for (double& v : q) v = r.get<double>();
+    const Eigen::Quaterniond rot(q[3], q[0], q[1], q[2]);
+    if (!p.allFinite() || !std::isfinite(rot.norm()) || std::abs(rot.norm() - 1.0) > 1e-3)
+      r.fail(fmt::format("transform {} -> {}: not a rigid transform", t.parent, t.child));
+    t.T_parent_child = Eigen::Translation3d(p) * rot.normalized();
+  }
+  return out;
 }
 
 std::string decode_string(std::span<const std::uint8_t> bytes, RosEncoding enc,

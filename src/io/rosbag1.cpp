@@ -75,6 +75,10 @@ class Rosbag1 final : public BagReader {
 }  // namespace
 
 std::unique_ptr<BagReader> open_rosbag1(const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path))
+    throw IoError(fmt::format("{}: cannot open the ROS 1 bag", path.string()));
+  if (const std::string bad = detail::check_rosbag1_index(path); !bad.empty())
+    return detail::scan_rosbag1(path, "its index is damaged: " + bad);
   try {
     return std::make_unique<Rosbag1>(path);
   } catch (const FormatError& e) {

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <mutex>
 
@@ -211,7 +212,86 @@ class Rosbag1Scan final : public BagReader {
   mutable std::mutex mutex_;
 };
 
+/// Record headers of a file, read where asked.
+class RecordReader {
+ public:
+  explicit RecordReader(const std::filesystem::path& path)
+      : in_(path, std::ios::binary), size_(std::filesystem::file_size(path)) {}
+
+  /// The header fields of the record at `pos` and where its data is; a sentence when its lengths
+  /// leave the file.
+  std::string at(std::uint64_t pos, Record& r, std::uint32_t& data_len) {
+    if (pos > size_ || size_ - pos < 8) return fmt::format("offset {}: a record past the end", pos);
+    std::uint8_t len[4];
+    read(pos, len, 4);
+    const std::uint32_t h = u32(len);
+    if (h > size_ - pos - 8) return fmt::format("offset {}: a header of {} B", pos, h);
+    std::vector<std::uint8_t> head(h + 4);
+    read(pos + 4, head.data(), head.size());
+    r.fields.clear();
+    if (!parse_fields(head.data(), h, r.fields))
+      return fmt::format("offset {}: a broken record header", pos);
+    data_len = u32(head.data() + h);
+    if (data_len > size_ - pos - 8 - h)
+      return fmt::format("offset {}: {} B of data past the end", pos, data_len);
+    r.data = pos + 8 + h;
+    return "";
+  }
+
+ private:
+  void read(std::uint64_t pos, std::uint8_t* out, std::size_t n) {
+    in_.seekg(std::streamoff(pos));
+    in_.read(reinterpret_cast<char*>(out), std::streamsize(n));
+  }
+  std::ifstream in_;
+  std::uint64_t size_;
+};
+
+std::uint64_t u64_field(const Record& r, const char* name, bool& ok) {
+  const auto it = r.fields.find(name);
+  if (it == r.fields.end() || it->second.size() < 4) return ok = false, 0;
+  std::uint64_t v = 0;
+  std::memcpy(&v, it->second.data(), std::min<std::size_t>(8, it->second.size()));
+  return v;
+}
+
 }  // namespace
+
+std::string check_rosbag1_index(const std::filesystem::path& path) {
+  constexpr std::uint64_t kMaxChunk = 1ull << 30;  // librosbag's chunks are 768 KiB by default
+  RecordReader f(path);
+  Record r;
+  std::uint32_t len = 0;
+  bool ok = true;
+  if (std::string bad = f.at(13, r, len); !bad.empty()) return bad;
+  const std::uint64_t index = u64_field(r, "index_pos", ok);
+  const std::uint64_t conns = u64_field(r, "conn_count", ok) & 0xffffffffu;
+  const std::uint64_t chunks = u64_field(r, "chunk_count", ok) & 0xffffffffu;
+  if (!ok) return "the bag header lacks index_pos, conn_count or chunk_count";
+  std::uint64_t pos = index;
+  std::vector<std::uint64_t> chunk_at;
+  for (std::uint64_t k = 0; k < conns + chunks; ++k, pos = r.data + len) {
+    if (std::string bad = f.at(pos, r, len); !bad.empty()) return "index: " + bad;
+    if (k >= conns) chunk_at.push_back(u64_field(r, "chunk_pos", ok));
+  }
+  for (const std::uint64_t c : chunk_at) {
+    if (std::string bad = f.at(c, r, len); !bad.empty()) return "chunk: " + bad;
+    const std::uint64_t size = u64_field(r, "size", ok) & 0xffffffffu;
+    if (!ok || size > kMaxChunk || size > 512 * std::uint64_t{len} + 4096)
+      return fmt::format("offset {}: a chunk of {} B from {} B", c, size, len);
+    // The index data records after it, one per connection in the chunk.
+    for (pos = r.data + len;; pos = r.data + len) {
+      Record idx;
+      if (!f.at(pos, idx, len).empty() || !idx.fields.count("op") || idx.fields["op"] != "\x04")
+        break;
+      const std::uint64_t count = u64_field(idx, "count", ok) & 0xffffffffu;
+      if (!ok || count * 12 > len)
+        return fmt::format("offset {}: an index of {} entries", pos, count);
+      r = idx;
+    }
+  }
+  return "";
+}
 
 std::unique_ptr<BagReader> scan_rosbag1(const std::filesystem::path& path, const std::string& why) {
   return std::make_unique<Rosbag1Scan>(path, why);

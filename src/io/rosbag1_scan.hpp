@@ -15,4 +15,11 @@ namespace ndtkit::io::detail {
 /// the file when not even one connection is read.
 std::unique_ptr<BagReader> scan_rosbag1(const std::filesystem::path& path, const std::string& why);
 
+/// What librosbag would find wrong with the records it reads when it opens the bag and reads its
+/// chunks: the bag header, the index (connection and chunk info records), each chunk's header
+/// and the index data after it, every length inside the file and every size it allocates for
+/// plausible. Empty when they are sound. librosbag allocates what these lengths say before it
+/// checks them against the file, so a bag is only given to it once this passes.
+std::string check_rosbag1_index(const std::filesystem::path& path);
+
 }  // namespace ndtkit::io::detail

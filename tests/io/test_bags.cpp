@@ -3,6 +3,7 @@
 // by the Python rosbags library and by nebula's recorder, and nebula's decoded reference cloud.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -439,4 +440,83 @@ TEST(Rosbag1, CutBagsAreReadUpToTheDamage) {
     // Uncompressed: the one chunk's records up to the cut; lz4: the chunk whole or nothing.
     EXPECT_EQ(partial > 0, std::string(name) == "rosbagjs_example.bag");
   }
+}
+
+// tf2_msgs/TFMessage in both serializations: rosbag.js's turtlesim session (ROS 1: /tf_static
+// holds turtle1 -> carrot 1 m ahead; /tf the turtles on the plane) and the rosbags library's
+// synthetic CDR message (test_frame -> child_frame at 1, 2, 3).
+TEST(RosMessages, TfMessagesOfRealRecordings) {
+  NDTKIT_REQUIRE_DATA(ros1, "formats/rosbag1/rosbagjs_example.bag");
+  NDTKIT_REQUIRE_DATA(cdr, "formats/rosbag2_sqlite/synthetic_rosbags_rs");
+  const auto all = [](const BagReader& bag, const std::string& topic) {
+    std::vector<FrameTransform> out;
+    for (std::size_t t = 0; t < bag.topics().size(); ++t)
+      if (bag.topics()[t].name == topic)
+        for (const BagMessageRef& m : bag.messages(t))
+          for (const FrameTransform& f :
+               decode_tf_message(bag.read(m), bag.topics()[t].encoding, topic))
+            out.push_back(f);
+    return out;
+  };
+  const auto bag1 = open_rosbag1(ros1);
+  const std::vector<FrameTransform> st = all(*bag1, "/tf_static");
+  ASSERT_EQ(st.size(), 1u);
+  EXPECT_EQ(st[0].parent, "turtle1");
+  EXPECT_EQ(st[0].child, "carrot");
+  EXPECT_TRUE(st[0].T_parent_child.isApprox(Eigen::Isometry3d(Eigen::Translation3d(1, 0, 0))));
+  const std::vector<FrameTransform> tf = all(*bag1, "/tf");
+  EXPECT_EQ(tf.size(), 2688u);
+  for (const FrameTransform& f : tf) {
+    EXPECT_EQ(f.parent, "world");
+    EXPECT_NEAR(f.T_parent_child.translation().z(), 0.0, 1e-9);
+  }
+  const std::vector<FrameTransform> c = all(*open_rosbag2(cdr), "/test/tf2_msgs/tf_message");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0].parent, "test_frame");
+  EXPECT_EQ(c[0].child, "child_frame");
+  EXPECT_TRUE(c[0].T_parent_child.translation().isApprox(Eigen::Vector3d(1, 2, 3)));
+}
+
+// A lidar and an IMU on one vehicle: the IMU's axes in the lidar's through the vehicle frame.
+TEST(TfTree, TransformsBetweenFramesOfOneTree) {
+  TfTree tree;
+  const Eigen::Isometry3d T_base_lidar =
+      Eigen::Translation3d(1.2, 0, 1.8) * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ());
+  const Eigen::Isometry3d T_base_imu =
+      Eigen::Translation3d(0.3, 0.1, 0.5) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  tree.add({"base_link", "lidar", T_base_lidar});
+  tree.add({"base_link", "imu", T_base_imu});
+  tree.add({"map", "other", Eigen::Isometry3d::Identity()});
+  const auto T = tree.transform("lidar", "imu");
+  ASSERT_TRUE(T);
+  EXPECT_TRUE(T->isApprox(T_base_lidar.inverse() * T_base_imu));
+  EXPECT_EQ(tree.root_of("lidar").first, "base_link");
+  EXPECT_FALSE(tree.transform("lidar", "other"));                   // another tree
+  EXPECT_FALSE(tree.transform("lidar", "camera"));                  // a frame it lacks
+  tree.add({"lidar", "base_link", Eigen::Isometry3d::Identity()});  // a loop: no hang
+  EXPECT_NO_THROW((void)tree.root_of("imu"));
+}
+
+// librosbag allocates what a record's header says before checking it against the file: a
+// damaged index is found first and the bag read record by record instead.
+TEST(Rosbag1, ADamagedIndexIsNotGivenToLibrosbag) {
+  NDTKIT_REQUIRE_DATA(src, "formats/rosbag1/rosbagjs_example-lz4.bag");
+  std::vector<std::uint8_t> bytes = read_file_bytes(src);
+  const std::string key = "index_pos=";
+  const auto at = std::search(bytes.begin(), bytes.end(), key.begin(), key.end());
+  ASSERT_NE(at, bytes.end());
+  std::uint64_t index = 0;
+  std::memcpy(&index, &*(at + long(key.size())), 8);
+  ASSERT_LT(index + 4, bytes.size());
+  const std::uint32_t huge = 0xfffffff0u;  // the first connection record's header length
+  std::memcpy(bytes.data() + index, &huge, 4);
+  const test::TempDir d("bag1_index");
+  write_file_atomic(d / "damaged.bag", bytes);
+  const auto bag = open_rosbag1(d / "damaged.bag");
+  ASSERT_FALSE(bag->warnings().empty());
+  EXPECT_NE(bag->warnings()[0].find("its index is damaged: index: offset"), std::string::npos)
+      << bag->warnings()[0];
+  std::size_t n = 0;
+  for (std::size_t t = 0; t < bag->topics().size(); ++t) n += bag->messages(t).size();
+  EXPECT_EQ(n, 8647u);  // the chunk before the index is whole
 }

@@ -14,6 +14,7 @@
 #include "ndtkit/io/bag.hpp"
 #include "ndtkit/io/ouster_pcap.hpp"
 #include "ndtkit/io/scan_source.hpp"
+#include "ndtkit/io/tf_tree.hpp"
 #include "ndtkit/io/velodyne_pcap.hpp"
 
 namespace ndtkit::io {
@@ -37,9 +38,11 @@ class BagDrive final : public ScanSource {
  public:
   /// Indexes the lidar topic (a packet topic is read once to find its sweeps; Ouster packets need
   /// the metadata: the config's file, else the recording's std_msgs/String topic named
-  /// *metadata*) and decodes the GNSS and IMU topics. FormatError naming the recording when it has
-  /// no lidar topic, several without one chosen, a chosen topic it does not hold (listing those it
-  /// does), or a message type this reader does not decode.
+  /// *metadata*) and decodes the GNSS and IMU topics. With a /tf_static topic that links the IMU
+  /// messages' frame to the lidar messages', the IMU samples are rotated into the lidar frame.
+  /// FormatError naming the recording when it has no lidar topic, several without one chosen, a
+  /// chosen topic it does not hold (listing those it does), or a message type this reader does not
+  /// decode.
   BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config = {});
 
   std::size_t size() const override;
@@ -61,12 +64,16 @@ class BagDrive final : public ScanSource {
   /// Frame i of an Ouster packet topic, its fields as the sensor sent them.
   OusterFrame ouster_frame(std::size_t i) const;
   std::optional<GeodeticOrigin> origin() const { return origin_; }
+  /// The recording's /tf_static transforms (empty without the topic).
+  const TfTree& static_transforms() const { return tf_; }
 
  private:
   void index_packets();
   void index_ouster();
   void read_gnss(const std::string& topic);
   void read_imu(const std::string& topic);
+  void read_tf_static();
+  std::string lidar_frame() const;
   PointCloud sweep(std::size_t i) const;
 
   std::unique_ptr<BagReader> bag_;
@@ -89,7 +96,9 @@ class BagDrive final : public ScanSource {
   std::vector<GnssFix> gnss_;
   std::vector<ImuSample> imu_;
   std::optional<GeodeticOrigin> origin_;
-  std::string gnss_topic_, imu_topic_;
+  std::string gnss_topic_, imu_topic_, imu_frame_;
+  TfTree tf_;
+  std::optional<Eigen::Isometry3d> T_lidar_imu_;  ///< applied to the IMU samples
 };
 
 }  // namespace ndtkit::io

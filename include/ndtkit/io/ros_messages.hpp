@@ -11,6 +11,7 @@
 
 #include "ndtkit/core/point_cloud.hpp"
 #include "ndtkit/io/side_files.hpp"
+#include "ndtkit/io/tf_tree.hpp"
 
 namespace ndtkit::io {
 
@@ -74,6 +75,10 @@ RosPackets decode_velodyne_scan(std::span<const std::uint8_t> bytes, RosEncoding
 /// ouster_ros/PacketMsg (ROS 1), ouster_sensor_msgs/msg/PacketMsg (ROS 2): one UDP payload.
 std::vector<std::uint8_t> decode_packet_msg(std::span<const std::uint8_t> bytes,
                                             RosEncoding encoding, const std::string& what);
+/// tf2_msgs/TFMessage (and ROS 1's tf/tfMessage): geometry_msgs/TransformStamped[], each a
+/// child frame in its header's frame. FormatError naming `what` for a non-unit quaternion.
+std::vector<FrameTransform> decode_tf_message(std::span<const std::uint8_t> bytes,
+                                              RosEncoding encoding, const std::string& what);
 /// std_msgs/String (the Ouster drivers' metadata topic).
 std::string decode_string(std::span<const std::uint8_t> bytes, RosEncoding encoding,
                           const std::string& what);
@@ -86,7 +91,16 @@ std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& cloud, std::int6
 
 /// The message types decoded above, ROS 2 names ("sensor_msgs/msg/PointCloud2") or ROS 1
 /// ("sensor_msgs/PointCloud2").
-enum class RosType { point_cloud2, nav_sat_fix, imu, velodyne_scan, ouster_packet, string, other };
+enum class RosType {
+  point_cloud2,
+  nav_sat_fix,
+  imu,
+  velodyne_scan,
+  ouster_packet,
+  string,
+  tf_message,
+  other
+};
 RosType ros_type(const std::string& type_name);
 
 }  // namespace ndtkit::io

@@ -27,6 +27,16 @@ else
   ./build/apps/ndtkit map info build/ci-demo/map.ndtmap --json > /dev/null
   ./build/apps/ndtkit sim --scenario suburban --duration 0.3 --lidar hdl64 -o build/ci-sim > /dev/null
   ./build/apps/ndtkit map build --sequence build/ci-sim/february --cell-size 1 -o build/ci-sim/f.ndtmap > /dev/null
+  # The drive written as MCAP and as a ROS 1 bag positions as the KITTI folder does, pose for pose
+  # (the IMU left out: the recordings hold the scans; their stamps are rounded to nanoseconds).
+  ./build/apps/ndtkit localize --map build/ci-sim/f.ndtmap --sequence build/ci-sim/june --imu none \
+    -o build/ci-sim/loc-kitti.tum > /dev/null 2>&1
+  for rec in mcap bag; do
+    ./build/apps/ndtkit convert build/ci-sim/june -o build/ci-sim/june.$rec > /dev/null
+    ./build/apps/ndtkit localize --map build/ci-sim/f.ndtmap --sequence build/ci-sim/june.$rec --imu none \
+      --poses build/ci-sim/june/poses.txt --poses-format kitti -o build/ci-sim/loc-$rec.tum > /dev/null 2>&1
+    cmp <(cut -d' ' -f2- build/ci-sim/loc-kitti.tum) <(cut -d' ' -f2- build/ci-sim/loc-$rec.tum)
+  done
   ./build/apps/ndtkit map build --type ea-ndt --sequence build/ci-sim/february \
     -o build/ci-sim/f-ea.ndtmap --dump build/ci-sim/stages --json > /dev/null
   ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json > build/ci-sim/f-ea.json

@@ -394,7 +394,8 @@ void register_georef(CLI::App& app) {
     auto o = std::make_shared<OdometryOptions>();
     auto* cmd = app.add_subcommand("odometry", "KISS-ICP-style lidar odometry of a sequence");
     cmd->add_option("--sequence", o->sequence,
-                    "the drive: a KITTI folder, a folder of scan files, a capture or a recording (docs/drives.md)")
+                    "the drive: a KITTI folder, a folder of scan files, a capture or a recording "
+                    "(docs/drives.md)")
         ->required();
     add_drive_options(*cmd, o->drive);
     cmd->add_option("-o,--output", o->output, "poses (TUM, frame lidar0)")
@@ -423,7 +424,8 @@ void register_georef(CLI::App& app) {
     auto* cmd = app.add_subcommand(
         "georef", "georeference a map drive: odometry, loops, GNSS graph, Table 2");
     cmd->add_option("--sequence", o->sequence,
-                    "the drive: a KITTI folder, a folder of scan files, a capture or a recording (docs/drives.md)")
+                    "the drive: a KITTI folder, a folder of scan files, a capture or a recording "
+                    "(docs/drives.md)")
         ->required();
     add_drive_options(*cmd, o->drive);
     cmd->add_option("-o,--out", o->out, "output folder")->required()->check(output_dir());

@@ -122,7 +122,8 @@ void register_localize(CLI::App& app) {
       ->required();
   add_drive_options(*cmd, o->drive);
   cmd->add_option("--sequence", o->sequence,
-                  "the drive: a KITTI folder, a folder of scan files, a capture or a recording (docs/drives.md)")
+                  "the drive: a KITTI folder, a folder of scan files, a capture or a recording "
+                  "(docs/drives.md)")
       ->required();
   cmd->add_option("-o,--output", o->output, "estimated trajectory (TUM, T_map_lidar)")
       ->required()

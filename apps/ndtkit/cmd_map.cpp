@@ -464,7 +464,8 @@ void register_map(CLI::App& app) {
   auto* build = map_cmd->add_subcommand(
       "build", "build a map from a posed scan sequence or from a cloud in the map frame");
   build->add_option("--sequence", bo->sequence,
-                    "the drive: a KITTI folder, a folder of scan files, a capture or a recording (docs/drives.md)");
+                    "the drive: a KITTI folder, a folder of scan files, a capture or a recording "
+                    "(docs/drives.md)");
   add_drive_options(*build, bo->drive);
   build->add_option("--cloud", bo->cloud,
                     "instead of --sequence: a cloud in the map frame (.pcd or .ply; x y z, "

@@ -80,9 +80,10 @@ void add_poses_option(CLI::App& cmd, PosesOption& o, const std::string& what) {
 }
 
 void add_drive_options(CLI::App& cmd, DriveOption& o) {
-  cmd.add_option("--lidar-model", o.lidar_model,
-                 "the sensor of a capture (vlp16, hdl32e, vlp32c) when its packets do not say it "
-                 "right");
+  cmd.add_option(
+      "--lidar-model", o.lidar_model,
+      "the sensor of a capture (vlp16, hdl32e, vlp32c, vls128) when its packets do not say it "
+      "right");
   cmd.add_option("--lidar-calibration", o.lidar_calibration,
                  "the sensor's calibration: Velodyne: the ROS driver's YAML laser table; Ouster: "
                  "the sensor's metadata .json (found beside a capture when not given)")

@@ -35,6 +35,8 @@ Timing timing(VelodyneModel model) {
       return {16, 2, 1, 2.304, 55.296};
     case VelodyneModel::vlp32c:
       return {32, 1, 2, 2.304, 55.296};
+    case VelodyneModel::vls128:  // 4 blocks (banks of 32 lasers) per sequence; see decode_vls128
+      return {128, 1, 8, 2.665, 53.3};
     default:
       return {32, 1, 1, 1.152, 46.08};
   }
@@ -91,6 +93,8 @@ const char* to_string(VelodyneModel model) {
       return "VLP-16";
     case VelodyneModel::vlp32c:
       return "VLP-32C";
+    case VelodyneModel::vls128:
+      return "VLS-128";
     default:
       return "HDL-32E";
   }
@@ -103,8 +107,10 @@ VelodyneModel parse_velodyne_model(const std::string& text) {
   if (t == "vlp16") return VelodyneModel::vlp16;
   if (t == "hdl32e" || t == "hdl32") return VelodyneModel::hdl32e;
   if (t == "vlp32c" || t == "vlp32") return VelodyneModel::vlp32c;
+  if (t == "vls128") return VelodyneModel::vls128;
   throw InvalidArgument(fmt::format(
-      "lidar model '{}': the Velodyne models decoded are VLP-16, HDL-32E and VLP-32C", text));
+      "lidar model '{}': the Velodyne models decoded are VLP-16, HDL-32E, VLP-32C and VLS-128",
+      text));
 }
 
 const char* to_string(VelodyneReturnMode mode) {
@@ -121,6 +127,9 @@ const char* to_string(VelodyneReturnMode mode) {
 VelodyneCalibration velodyne_calibration(VelodyneModel model) {
   VelodyneCalibration c;
   c.model = model;
+  if (model == VelodyneModel::vls128)
+    throw InvalidArgument(
+        "the VLS-128 has no built-in laser table: give its calibration YAML (--lidar-calibration)");
   const double* table = model == VelodyneModel::vlp16    ? kVlp16Elevation
                         : model == VelodyneModel::vlp32c ? kVlp32Elevation
                                                          : kHdl32Elevation;
@@ -128,7 +137,7 @@ VelodyneCalibration velodyne_calibration(VelodyneModel model) {
   for (int i = 0; i < n; ++i)
     c.lasers.push_back({table[i] * kDeg,
                         model == VelodyneModel::vlp32c ? kVlp32Azimuth[i] * kDeg : 0.0, 0.0, 0.0});
-  if (model == VelodyneModel::vlp32c) c.distance_unit_m = 0.004;
+  if (model == VelodyneModel::vlp32c) c.distance_unit_m = 0.004;  // the packet format's unit
   finish(c.lasers);
   return c;
 }
@@ -146,7 +155,13 @@ VelodyneCalibration read_velodyne_calibration(const std::filesystem::path& path,
   } catch (const YAML::Exception& e) {
     throw fail(e.what());
   }
-  VelodyneCalibration c = velodyne_calibration(model);
+  VelodyneCalibration c;
+  if (model == VelodyneModel::vls128) {
+    c.model = model, c.distance_unit_m = 0.004;
+    c.lasers.resize(128);
+  } else {
+    c = velodyne_calibration(model);
+  }
   const YAML::Node lasers = root.IsMap() ? root["lasers"] : YAML::Node();
   if (!lasers || !lasers.IsSequence()) throw fail("no `lasers:` list");
   if (lasers.size() != c.lasers.size())
@@ -154,11 +169,6 @@ VelodyneCalibration read_velodyne_calibration(const std::filesystem::path& path,
         fmt::format("{} lasers, the {} has {}", lasers.size(), to_string(model), c.lasers.size()));
   std::vector<bool> seen(c.lasers.size(), false);
   try {
-    if (root["distance_resolution"]) {
-      c.distance_unit_m = root["distance_resolution"].as<double>();
-      if (!(c.distance_unit_m > 0 && c.distance_unit_m < 0.1))
-        throw fail(fmt::format("distance_resolution {} m", c.distance_unit_m));
-    }
     for (const YAML::Node& l : lasers) {
       const auto id = l["laser_id"].as<std::size_t>();
       if (id >= seen.size() || seen[id])
@@ -184,7 +194,17 @@ std::optional<VelodynePacketHeader> parse_velodyne_header(std::span<const std::u
   VelodynePacketHeader h;
   for (int b = 0; b < kVelodyneBlocks; ++b) {
     const std::uint8_t* block = payload.data() + b * kBlockBytes;
-    if (block[0] != 0xFF || block[1] != 0xEE) return std::nullopt;
+    if (block[0] != 0xFF) return std::nullopt;
+    switch (block[1]) {
+      case 0xEE:
+      case 0xDD:
+      case 0xCC:
+      case 0xBB:
+        h.bank[b] = static_cast<std::uint8_t>((0xEE - block[1]) / 0x11);
+        break;
+      default:
+        return std::nullopt;
+    }
     const std::uint16_t az = le16(block + 2);
     if (az > 36000) return std::nullopt;
     h.azimuth_centideg[b] = az == 36000 ? 0 : az;  // some firmware says 360.00 for 0
@@ -209,10 +229,17 @@ std::optional<VelodyneReturnMode> velodyne_return_mode(std::uint8_t return_byte)
 }
 
 double velodyne_packet_period_s(VelodyneModel model, VelodyneReturnMode mode) {
+  if (model == VelodyneModel::vls128) return 3 * 53.3e-6;  // three sequences of four blocks
   const Timing t = timing(model);
   const int firings_per_packet =
       kVelodyneBlocks * t.sequences / (mode == VelodyneReturnMode::dual ? 2 : 1);
   return firings_per_packet * t.sequence_us * 1e-6;
+}
+
+double velodyne_block_offset_s(VelodyneModel model, VelodyneReturnMode mode, int b) {
+  if (model == VelodyneModel::vls128) return (b / 4) * 53.3e-6;
+  const int stride = mode == VelodyneReturnMode::dual ? 2 : 1;
+  return velodyne_packet_period_s(model, mode) * (b / stride) / (12.0 / stride);
 }
 
 std::optional<VelodyneModel> detect_velodyne_model(std::uint8_t product_id,
@@ -220,6 +247,7 @@ std::optional<VelodyneModel> detect_velodyne_model(std::uint8_t product_id,
                                                    VelodyneReturnMode mode) {
   if (product_id == 0x22) return VelodyneModel::vlp16;
   if (product_id == 0x28) return VelodyneModel::vlp32c;
+  if (product_id == 0xa1) return VelodyneModel::vls128;
   if (product_id != 0x21) return std::nullopt;
   // Between the two models' packet periods (1327 / 553 us single return, half for dual).
   const double split_us = 1e6 * 0.5 *
@@ -228,6 +256,50 @@ std::optional<VelodyneModel> detect_velodyne_model(std::uint8_t product_id,
   return packet_interval_us > split_us ? VelodyneModel::vlp16 : VelodyneModel::hdl32e;
 }
 
+namespace {
+
+/// The VLS-128's blocks: four banks of 32 lasers share a firing sequence of 53.3 us and its
+/// azimuth, three sequences a packet. Its lasers fire 8 at a time, 2.665 us apart, with one idle
+/// slot after each 8 firings (the VLS-128 manual's timing table; the ROS velodyne driver's).
+std::size_t decode_vls128(const VelodynePacketHeader& h, std::span<const std::uint8_t> payload,
+                          const VelodyneCalibration& calibration, int first_block, int end_block,
+                          std::optional<std::uint16_t> next_azimuth_centideg, double packet_time_s,
+                          double time_origin_s, PointCloud& out) {
+  const std::size_t before = out.size();
+  for (int b = std::max(first_block, 0); b < std::min(end_block, kVelodyneBlocks); ++b) {
+    const int seq = b / 4;
+    int step = 0;  // the sequence's azimuth step: to the next sequence, else the previous step
+    if (seq < 2)
+      step = azimuth_step(h.azimuth_centideg[b], h.azimuth_centideg[4 * (seq + 1)]);
+    else if (next_azimuth_centideg)
+      step = azimuth_step(h.azimuth_centideg[b], *next_azimuth_centideg);
+    else
+      step = azimuth_step(h.azimuth_centideg[b - 4], h.azimuth_centideg[b]);
+    const std::uint8_t* block = payload.data() + b * kBlockBytes;
+    const double block_az = h.azimuth_centideg[b] * 0.01 * kDeg;
+    const double block_s = packet_time_s + seq * 53.3e-6 - time_origin_s;
+    for (int ch = 0; ch < 32; ++ch) {
+      const std::uint16_t raw = le16(block + 4 + 3 * ch);
+      if (raw == 0) continue;
+      const int laser = 32 * h.bank[b] + ch, group = laser / 8;
+      const double fire_us = (group + group / 8) * 2.665;
+      const VelodyneLaser& l = calibration.lasers[static_cast<std::size_t>(laser)];
+      const double range = raw * calibration.distance_unit_m + l.distance_offset_m;
+      if (range < calibration.min_range_m || range > calibration.max_range_m) continue;
+      const double az = block_az + step * fire_us / 53.3 * 0.01 * kDeg - l.azimuth_offset_rad;
+      const double xy = range * l.cos_elevation;
+      out.xyz.emplace_back(float(xy * std::cos(az)), float(-xy * std::sin(az)),
+                           float(range * l.sin_elevation + l.vertical_offset_m));
+      out.intensity.push_back(block[6 + 3 * ch]);
+      out.ring.push_back(l.ring);
+      out.time.push_back(float(block_s + fire_us * 1e-6));
+    }
+  }
+  return out.size() - before;
+}
+
+}  // namespace
+
 std::size_t decode_velodyne_blocks(std::span<const std::uint8_t> payload,
                                    const VelodyneCalibration& calibration, VelodyneReturnMode mode,
                                    int first_block, int end_block,
@@ -235,6 +307,12 @@ std::size_t decode_velodyne_blocks(std::span<const std::uint8_t> payload,
                                    double packet_time_s, double time_origin_s, PointCloud& out) {
   const std::optional<VelodynePacketHeader> h = parse_velodyne_header(payload);
   if (!h) throw InvalidArgument("decode_velodyne_blocks: not a Velodyne data packet");
+  if (calibration.model == VelodyneModel::vls128) {
+    if (mode == VelodyneReturnMode::dual)
+      throw InvalidArgument("decode_velodyne_blocks: dual-return VLS-128 packets are not decoded");
+    return decode_vls128(*h, payload, calibration, first_block, end_block, next_azimuth_centideg,
+                         packet_time_s, time_origin_s, out);
+  }
   const Timing t = timing(calibration.model);
   const int stride = mode == VelodyneReturnMode::dual ? 2 : 1;  // blocks per firing
   const std::size_t before = out.size();
@@ -252,6 +330,7 @@ std::size_t decode_velodyne_blocks(std::span<const std::uint8_t> payload,
     else if (b - stride >= 0)
       step = azimuth_step(h->azimuth_centideg[b - stride], h->azimuth_centideg[b]);
     const std::uint8_t* block = payload.data() + b * kBlockBytes;
+    if (h->bank[b] != 0) continue;  // a VLS-128's block
     // One sine and cosine per firing; each laser's share of the step is a small angle (under
     // a degree): its sine and cosine by the series to the fifth order, then angle addition,
     // also for the laser's azimuth offset.

@@ -21,12 +21,6 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-/// Seconds from a packet's first firing to the first firing of block b.
-double block_offset_s(VelodyneModel model, VelodyneReturnMode mode, int b) {
-  const int stride = mode == VelodyneReturnMode::dual ? 2 : 1;
-  return velodyne_packet_period_s(model, mode) * (b / stride) / (12.0 / stride);
-}
-
 }  // namespace
 
 std::optional<double> DeviceClock::unwrap(std::uint32_t raw) {
@@ -95,12 +89,19 @@ std::vector<VelodyneSweep> SweepIndexer::finish(const VelodynePcapConfig& config
           : detect_velodyne_model(product_id_, summary.packet_interval_us, summary.return_mode);
   if (!model)
     throw FormatError(
-        fmt::format("{}: Velodyne product id 0x{:02x}: ndtkit decodes the VLP-16, the HDL-32E "
-                    "and the VLP-32C (give the model when the id is wrong)",
+        fmt::format("{}: Velodyne product id 0x{:02x}: ndtkit decodes the VLP-16, the HDL-32E, "
+                    "the VLP-32C and the VLS-128 (give the model when the id is wrong)",
                     name, product_id_));
   summary.model = *model;
-  calibration = config.calibration.empty() ? velodyne_calibration(*model)
-                                           : read_velodyne_calibration(config.calibration, *model);
+  if (*model == VelodyneModel::vls128 && summary.return_mode == VelodyneReturnMode::dual)
+    throw FormatError(fmt::format("{}: dual-return VLS-128 packets are not decoded", name));
+  try {
+    calibration = config.calibration.empty()
+                      ? velodyne_calibration(*model)
+                      : read_velodyne_calibration(config.calibration, *model);
+  } catch (const InvalidArgument& e) {
+    throw FormatError(fmt::format("{}: {}", name, e.what()));
+  }
   calibration.min_range_m = config.min_range_m;
   calibration.max_range_m = config.max_range_m;
   // What a whole sweep covers: a full turn, or the field of view of a sensor that sends only
@@ -113,7 +114,7 @@ std::vector<VelodyneSweep> SweepIndexer::finish(const VelodynePcapConfig& config
   for (std::size_t k = 0; k < all_.size(); ++k) {
     VelodyneSweep& s = all_[k];
     s.stamp_s = first_host_s_ + 1e-6 * (s.device_us - first_device_us_) +
-                block_offset_s(*model, summary.return_mode, s.first_block);
+                velodyne_block_offset_s(*model, summary.return_mode, s.first_block);
     if (k + 1 < all_.size()) {
       s.packets = all_[k + 1].first_packet - s.first_packet + 1;
       s.end_block = all_[k + 1].first_block;
@@ -140,7 +141,7 @@ PointCloud decode_sweep(const std::vector<SweepPacket>& packets, const VelodyneS
   if (packets.empty()) return cloud;
   cloud.reserve(packets.size() * 384, false, true, true);
   const double origin =
-      1e-6 * packets[0].device_us + block_offset_s(calibration.model, mode, s.first_block);
+      1e-6 * packets[0].device_us + velodyne_block_offset_s(calibration.model, mode, s.first_block);
   for (std::size_t k = 0; k < packets.size(); ++k) {
     std::optional<std::uint16_t> next_az;
     if (k + 1 < packets.size())

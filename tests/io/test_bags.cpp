@@ -19,6 +19,7 @@
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/open_drive.hpp"
 #include "ndtkit/io/ros_messages.hpp"
+#include "ndtkit/io/velodyne.hpp"
 #include "test_data.hpp"
 
 using namespace ndtkit;
@@ -241,6 +242,45 @@ TEST(Rosbag2, NebulaVlp32cPacketsMatchNebulasCloud) {
   EXPECT_GT(share_within(0.01), 0.8);  // measured: 82.8 %
   EXPECT_LT(nn[nn.size() * 99 / 100], 0.03);
   EXPECT_LT(nn.back(), 0.05);
+}
+
+// nebula's VLS-128 packets against nebula's cloud of the first whole turn. The point counts
+// agree to 1 %. The four banks of a firing sequence share one azimuth and fire their lasers 8 at
+// a time over its 53.3 us; ndtkit turns each group of 8 by its firing time, as the ROS velodyne
+// driver does. nebula turns only the fourth bank's (it interpolates from each block to the next,
+// which in the first three banks holds the same azimuth): for lasers 0-7 (fired first) and
+// 96-127 both agree; for lasers 8-95 nebula's azimuths trail by 0.0104 degrees a group.
+TEST(Rosbag2, NebulaVls128PacketsMatchNebulasCloud) {
+  NDTKIT_REQUIRE_DATA(dir, "formats/rosbag2_sqlite/nebula_velodyne_vls128");
+  DriveOptions o;
+  o.velodyne.calibration = dir / "VLS128.yaml";
+  o.velodyne.min_range_m = 0.3;  // nebula's test settings
+  o.velodyne.max_range_m = 300;
+  const auto d = open_scan_source(dir / "1614315746471294674", o);
+  EXPECT_EQ(d->summary().sensor, "VLS-128");
+  ASSERT_EQ(d->size(), 3u);
+  const PointCloud ours = d->scan(0);
+  EXPECT_TRUE(std::is_sorted(ours.time.begin(), ours.time.end()));
+  const PointCloud ref = read_pcd(dir / "1585897255376374245.pcd");
+  EXPECT_NEAR(double(ours.size()), double(ref.size()), 0.01 * double(ref.size()));
+  // Each of nebula's points' laser, by its elevation.
+  const VelodyneCalibration cal =
+      read_velodyne_calibration(dir / "VLS128.yaml", VelodyneModel::vls128);
+  std::vector<std::uint8_t> agreeing(ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    const double e = std::asin(ref.xyz[i].z() / ref.xyz[i].norm());
+    std::size_t best = 0;
+    for (std::size_t l = 1; l < cal.lasers.size(); ++l)
+      if (std::abs(cal.lasers[l].elevation_rad - e) < std::abs(cal.lasers[best].elevation_rad - e))
+        best = l;
+    agreeing[i] = best < 8 || best >= 96;
+  }
+  const PointCloud same = select(ref, agreeing);
+  const std::vector<double> nn = nearest_distances(same, ours);
+  const double within = double(std::upper_bound(nn.begin(), nn.end(), 0.01) - nn.begin());
+  EXPECT_GT(within / double(nn.size()), 0.7);  // measured: 73.1 %
+  EXPECT_LT(nn[nn.size() / 2], 0.005);         // measured: see docs/drives.md
+  EXPECT_GT(same.size(), ref.size() / 4);
 }
 
 TEST(Rosbag2, DamagedDatabasesAreRefusedNamingTheFile) {

@@ -118,11 +118,13 @@ TEST(Velodyne, ModelFromIdAndPacketSpacing) {
   EXPECT_EQ(detect_velodyne_model(0x21, 664, M::dual), VelodyneModel::vlp16);
   EXPECT_EQ(detect_velodyne_model(0x21, 276, M::dual), VelodyneModel::hdl32e);
   EXPECT_EQ(detect_velodyne_model(0x28, 663, M::strongest), VelodyneModel::vlp32c);
-  EXPECT_FALSE(detect_velodyne_model(0xa1, 0, M::strongest));  // VLS-128: not decoded
+  EXPECT_EQ(detect_velodyne_model(0xa1, 0, M::strongest), VelodyneModel::vls128);
+  EXPECT_FALSE(detect_velodyne_model(0xa0, 0, M::strongest));  // an id of no decoded model
   EXPECT_NEAR(velodyne_packet_period_s(VelodyneModel::vlp16, M::strongest), 1327.104e-6, 1e-12);
   EXPECT_EQ(parse_velodyne_model("VLP-16"), VelodyneModel::vlp16);
-  EXPECT_NE(error_of([] { parse_velodyne_model("vls128"); }).find("VLP-16, HDL-32E and VLP-32C"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([] { parse_velodyne_model("hdl64e"); }).find("VLP-16, HDL-32E, VLP-32C and VLS-128"),
+      std::string::npos);
   EXPECT_FALSE(parse_velodyne_header(std::vector<std::uint8_t>(1206, 0)));
 }
 

@@ -20,10 +20,10 @@
 namespace ndtkit::io {
 
 /// The sensors whose packets are decoded.
-enum class VelodyneModel { vlp16, hdl32e, vlp32c };
+enum class VelodyneModel { vlp16, hdl32e, vlp32c, vls128 };
 const char* to_string(VelodyneModel model);
-/// "vlp16" / "VLP-16", "hdl32e" / "HDL-32E", "vlp32c" / "VLP-32C" (case-insensitive);
-/// InvalidArgument otherwise.
+/// "vlp16" / "VLP-16", "hdl32e" / "HDL-32E", "vlp32c" / "VLP-32C", "vls128" / "VLS-128"
+/// (case-insensitive); InvalidArgument otherwise.
 VelodyneModel parse_velodyne_model(const std::string& text);
 
 /// How a sensor reports its returns (factory byte 1204 of each packet).
@@ -48,18 +48,19 @@ struct VelodyneLaser {
 struct VelodyneCalibration {
   VelodyneModel model = VelodyneModel::vlp16;
   std::vector<VelodyneLaser> lasers;  ///< 16 (VLP-16) or 32 (HDL-32E, VLP-32C)
-  double distance_unit_m = 0.002;     ///< 0.004 for the VLP-32C
+  double distance_unit_m = 0.002;     ///< 0.004 for the VLP-32C and the VLS-128
   double min_range_m = 0.4;           ///< closer returns are dropped (the housing, the vehicle)
   double max_range_m = 200.0;         ///< farther returns are dropped
 };
 
 /// The model's published laser table (elevations from the user manual; the VLP-32C's azimuth
-/// offsets).
+/// offsets). The VLS-128 has none here: InvalidArgument asking for its calibration YAML.
 VelodyneCalibration velodyne_calibration(VelodyneModel model);
 /// The ROS velodyne_pointcloud calibration YAML (`lasers:` with laser_id, vert_correction,
-/// rot_correction, vert_offset_correction, dist_correction; distance_resolution; the format
-/// nebula and the ROS driver ship). FormatError naming the file when a laser is missing, repeated
-/// or not finite, or the laser count does not fit `model`.
+/// rot_correction, vert_offset_correction, dist_correction; the format nebula and the ROS driver
+/// ship). The range unit is the packet format's, whatever the file's distance_resolution says
+/// (nebula's VLS-128 file says 7 mm; its packets count 4 mm). FormatError naming the file when a
+/// laser is missing, repeated or not finite, or the laser count does not fit `model`.
 VelodyneCalibration read_velodyne_calibration(const std::filesystem::path& path,
                                               VelodyneModel model);
 
@@ -71,6 +72,9 @@ struct VelodynePacketHeader {
   std::uint8_t product_id = 0;     ///< 0x21 HDL-32E, 0x22 VLP-16 (early VLP-16s also say 0x21),
                                    ///< 0x28 VLP-32C
   std::array<std::uint16_t, kVelodyneBlocks> azimuth_centideg{};
+  /// Each block's laser bank by its flag (0xFFEE 0, 0xFFDD 1, 0xFFCC 2, 0xFFBB 3): the VLS-128's
+  /// 128 lasers come 32 to a block; the other models use bank 0 only.
+  std::array<std::uint8_t, kVelodyneBlocks> bank{};
 };
 std::optional<VelodynePacketHeader> parse_velodyne_header(std::span<const std::uint8_t> payload);
 /// The return mode of a factory byte; std::nullopt for an unknown byte.
@@ -84,6 +88,8 @@ std::optional<VelodyneModel> detect_velodyne_model(std::uint8_t product_id,
                                                    VelodyneReturnMode mode);
 /// Seconds from one packet to the next at the sensor's firing rate.
 double velodyne_packet_period_s(VelodyneModel model, VelodyneReturnMode mode);
+/// Seconds from a packet's first firing to the first firing of block b.
+double velodyne_block_offset_s(VelodyneModel model, VelodyneReturnMode mode, int b);
 
 /// Appends the returns of blocks [first_block, end_block) of a data packet to `out` (ring and
 /// time channels filled; time = seconds after `time_origin_s` of the firing, where the packet's

@@ -3,8 +3,10 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "ndtkit/core/error.hpp"
@@ -312,9 +314,9 @@ PointCloud ouster_cloud(const OusterFrame& f, const OusterRays& rays,
     throw InvalidArgument(fmt::format("an Ouster frame of {} x {} with rays of {} x {}", f.width,
                                       f.height, rays.width, rays.height));
   const std::size_t w = static_cast<std::size_t>(f.width), h = static_cast<std::size_t>(f.height);
-  std::uint64_t t0 = 0;
+  std::uint64_t t0 = std::numeric_limits<std::uint64_t>::max();
   for (std::size_t v = 0; v < w; ++v)
-    if ((f.status[v] & 1u) && (t0 == 0 || f.timestamp_ns[v] < t0)) t0 = f.timestamp_ns[v];
+    if (f.status[v] & 1u) t0 = std::min(t0, f.timestamp_ns[v]);
   cloud.reserve(f.range.size(), false, true, true);
   // Column by column: the points come in firing order.
   for (std::size_t v = 0; v < w; ++v) {

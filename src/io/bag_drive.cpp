@@ -9,6 +9,7 @@
 #include <deque>
 
 #include "ndtkit/core/error.hpp"
+#include "ndtkit/io/lidar_capture.hpp"
 #include "ouster_frames.hpp"
 #include "velodyne_sweeps.hpp"
 
@@ -94,6 +95,7 @@ BagDrive::BagDrive(std::unique_ptr<BagReader> bag, BagDriveConfig config)
   }
   if (const auto g = pick_topic(*bag_, config_.gnss_topic, {RosType::nav_sat_fix}, "--gnss-topic"))
     read_gnss(bag_->topics()[*g].name);
+  lidar_frame_ = read_lidar_frame();
   read_tf_static();
   if (const auto m = pick_topic(*bag_, config_.imu_topic, {RosType::imu}, "--imu-topic"))
     read_imu(bag_->topics()[*m].name);
@@ -111,7 +113,7 @@ void BagDrive::read_tf_static() {
   }
 }
 
-std::string BagDrive::lidar_frame() const {
+std::string BagDrive::read_lidar_frame() const {
   if (lidar_msgs_.empty() || lidar_kind_ == Lidar::ouster) return "";
   const BagTopic& t = bag_->topics()[lidar_];
   const auto bytes = bag_->read(lidar_msgs_.front());
@@ -334,9 +336,8 @@ void BagDrive::read_imu(const std::string& topic) {
       s.accel = Eigen::Vector3d(m.accel[0], m.accel[1], m.accel[2]);
       if (i == 0) {
         imu_frame_ = m.header.frame_id;
-        const std::string lidar = lidar_frame();
-        if (!lidar.empty() && !imu_frame_.empty() && lidar != imu_frame_)
-          T_lidar_imu_ = tf_.transform(lidar, imu_frame_);
+        if (!lidar_frame_.empty() && !imu_frame_.empty() && lidar_frame_ != imu_frame_)
+          T_lidar_imu_ = tf_.transform(lidar_frame_, imu_frame_);
       }
       // Rotated into the lidar frame (the lever arm's centripetal terms are left out).
       if (T_lidar_imu_)
@@ -373,7 +374,7 @@ DriveSummary BagDrive::summary() const {
              {"imu_topic", imu_topic_}};
   for (const BagTopic& t : bag_->topics())
     d.facts.push_back({"topic " + t.name, fmt::format("{} ({} messages)", t.type, t.messages)});
-  const std::string lidar = lidar_frame();
+  const std::string& lidar = lidar_frame_;
   if (!lidar.empty()) d.facts.push_back({"lidar_frame", lidar});
   if (!tf_.empty() && !lidar.empty()) {
     const auto [root, T] = tf_.root_of(lidar);
@@ -403,10 +404,9 @@ DriveSummary BagDrive::summary() const {
     d.figures.push_back({"lidar_packets", double(ouster_summary_.lidar_packets)});
     d.figures.push_back({"malformed_packets", double(ouster_summary_.malformed_packets)});
     d.figures.push_back({"partial_frames", double(ouster_summary_.partial_frames)});
-    if (ouster_summary_.malformed_packets)
-      d.warnings.push_back(fmt::format("{}: {} malformed packets skipped, the first at {}", name(),
-                                       ouster_summary_.malformed_packets,
-                                       ouster_summary_.first_malformed));
+    for (std::string& w : packet_stream_warnings(name(), "", ouster_summary_.malformed_packets,
+                                                 ouster_summary_.first_malformed))
+      d.warnings.push_back(std::move(w));
   }
   if (lidar_kind_ == Lidar::velodyne) {
     d.sensor = to_string(packets_summary_.model);
@@ -414,10 +414,9 @@ DriveSummary BagDrive::summary() const {
     d.figures.push_back({"data_packets", double(packets_summary_.data_packets)});
     d.figures.push_back({"malformed_packets", double(packets_summary_.malformed_packets)});
     d.figures.push_back({"partial_sweeps", double(packets_summary_.partial_sweeps)});
-    if (packets_summary_.malformed_packets)
-      d.warnings.push_back(fmt::format("{}: {} malformed packets skipped, the first at {}", name(),
-                                       packets_summary_.malformed_packets,
-                                       packets_summary_.first_malformed));
+    for (std::string& w : packet_stream_warnings(name(), "", packets_summary_.malformed_packets,
+                                                 packets_summary_.first_malformed))
+      d.warnings.push_back(std::move(w));
   }
   return d;
 }

@@ -236,10 +236,10 @@ void decode_pixel(const std::uint8_t* p, OusterProfile profile, std::size_t i, O
 
 }  // namespace
 
-std::vector<OusterColumn> ouster_packet_columns(std::span<const std::uint8_t> packet,
-                                                const OusterMetadata& m) {
-  std::vector<OusterColumn> out;
-  if (packet.size() != m.packet_bytes()) return out;
+void ouster_packet_columns(std::span<const std::uint8_t> packet, const OusterMetadata& m,
+                           std::vector<OusterColumn>& out) {
+  out.clear();
+  if (packet.size() != m.packet_bytes()) return;
   const std::size_t col_bytes = column_bytes(m), header = layout(m.profile).packet_header;
   for (int c = 0; c < m.columns_per_packet; ++c) {
     const std::uint8_t* col = packet.data() + header + std::size_t(c) * col_bytes;
@@ -249,7 +249,6 @@ std::vector<OusterColumn> ouster_packet_columns(std::span<const std::uint8_t> pa
                              : std::uint64_t{get<std::uint16_t>(col + 10)}};
     if (h.status & 1u) out.push_back(h);
   }
-  return out;
 }
 
 bool add_ouster_packet(std::span<const std::uint8_t> packet, const OusterMetadata& m,

@@ -26,7 +26,8 @@ bool OusterFrameIndexer::add(std::int64_t position, std::span<const std::uint8_t
   f.packets = n_ - f.first_packet + 1;
   ++n_;
   // The columns it holds, from the column headers alone.
-  for (const OusterColumn& c : ouster_packet_columns(packet, m_))
+  ouster_packet_columns(packet, m_, columns_);
+  for (const OusterColumn& c : columns_)
     if (c.measurement_id < seen_.size() && !seen_[c.measurement_id])
       seen_[c.measurement_id] = true, ++f.columns;
   return true;

@@ -27,7 +27,8 @@ class OusterFrameIndexer {
  private:
   const OusterMetadata& m_;
   std::vector<OusterFrameRef> all_;
-  std::vector<bool> seen_;  ///< the current frame's columns
+  std::vector<bool> seen_;             ///< the current frame's columns
+  std::vector<OusterColumn> columns_;  ///< the last packet's, reused
   std::size_t n_ = 0;
 };
 

@@ -139,13 +139,9 @@ DriveSummary OusterPcap::summary() const {
     d.warnings.push_back(fmt::format("{}: no frame with {:.0f} % of its columns ({} partial)",
                                      path_.string(), 100 * config_.min_frame_share,
                                      summary_.partial_frames));
-  if (!summary_.damage.empty())
-    d.warnings.push_back(
-        fmt::format("{}: read up to damage at {}", path_.string(), summary_.damage));
-  if (summary_.malformed_packets)
-    d.warnings.push_back(fmt::format("{}: {} malformed packets skipped, the first at {}",
-                                     path_.string(), summary_.malformed_packets,
-                                     summary_.first_malformed));
+  for (std::string& w : packet_stream_warnings(
+           path_.string(), summary_.damage, summary_.malformed_packets, summary_.first_malformed))
+    d.warnings.push_back(std::move(w));
   return d;
 }
 

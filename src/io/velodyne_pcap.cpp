@@ -145,13 +145,9 @@ DriveSummary VelodynePcap::summary() const {
     d.warnings.push_back(
         fmt::format("{}: no complete turn of the sensor ({} partial sweeps of less than {} deg)",
                     path_.string(), summary_.partial_sweeps, config_.min_sweep_deg));
-  if (!summary_.damage.empty())
-    d.warnings.push_back(
-        fmt::format("{}: read up to damage at {}", path_.string(), summary_.damage));
-  if (summary_.malformed_packets)
-    d.warnings.push_back(fmt::format("{}: {} malformed packets skipped, the first at {}",
-                                     path_.string(), summary_.malformed_packets,
-                                     summary_.first_malformed));
+  for (std::string& w : packet_stream_warnings(
+           path_.string(), summary_.damage, summary_.malformed_packets, summary_.first_malformed))
+    d.warnings.push_back(std::move(w));
   if (!config_.model && summary_.product_id == 0x21 && summary_.model == VelodyneModel::vlp16)
     d.warnings.push_back(
         fmt::format("{}: product id 0x21 (HDL-32E) with the VLP-16's packet spacing "

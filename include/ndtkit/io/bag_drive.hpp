@@ -73,7 +73,7 @@ class BagDrive final : public ScanSource {
   void read_gnss(const std::string& topic);
   void read_imu(const std::string& topic);
   void read_tf_static();
-  std::string lidar_frame() const;
+  std::string read_lidar_frame() const;
   PointCloud sweep(std::size_t i) const;
 
   std::unique_ptr<BagReader> bag_;
@@ -96,7 +96,7 @@ class BagDrive final : public ScanSource {
   std::vector<GnssFix> gnss_;
   std::vector<ImuSample> imu_;
   std::optional<GeodeticOrigin> origin_;
-  std::string gnss_topic_, imu_topic_, imu_frame_;
+  std::string gnss_topic_, imu_topic_, imu_frame_, lidar_frame_;
   TfTree tf_;
   std::optional<Eigen::Isometry3d> T_lidar_imu_;  ///< applied to the IMU samples
 };

@@ -11,6 +11,12 @@
 
 namespace ndtkit::io {
 
+/// The warnings of a packet stream read (a capture, a recorded packet topic) named `name`: the
+/// damage it was read up to and the malformed packets skipped, each a sentence; none when clean.
+std::vector<std::string> packet_stream_warnings(const std::string& name, const std::string& damage,
+                                                std::size_t malformed,
+                                                const std::string& first_malformed);
+
 class LidarCapture : public ScanSource {
  public:
   bool has_labels() const override { return false; }

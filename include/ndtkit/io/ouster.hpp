@@ -81,10 +81,10 @@ struct OusterColumn {
   std::uint16_t measurement_id = 0;
   std::uint64_t status = 0;
 };
-/// The valid columns of a lidar packet (status bit 0 set); none when its size is not the
-/// profile's.
-std::vector<OusterColumn> ouster_packet_columns(std::span<const std::uint8_t> packet,
-                                                const OusterMetadata& m);
+/// The valid columns of a lidar packet (status bit 0 set) into `out` (cleared first, so one
+/// vector serves a stream); none when its size is not the profile's.
+void ouster_packet_columns(std::span<const std::uint8_t> packet, const OusterMetadata& m,
+                           std::vector<OusterColumn>& out);
 /// Writes the valid columns of a lidar packet into `frame` (measurement ids past the width are
 /// left out). False when the packet's size is not the profile's.
 bool add_ouster_packet(std::span<const std::uint8_t> packet, const OusterMetadata& m,

@@ -121,6 +121,27 @@ else
   ./build/apps/ndtkit map build --sequence build/ci-geo/february --poses build/ci-geo/out/poses.tum \
     -o build/ci-geo/georef.ndtmap > /dev/null
   ./build/apps/ndtkit map info build/ci-geo/georef.ndtmap --json > /dev/null
+  # A drive placed on Earth: written as ROS 1 bags whose NavSatFix fixes put the simulator's world
+  # at a geodetic origin, georeferenced and mapped in that origin's frame (the map keeps it); a
+  # later part, recorded on its own (its first fix elsewhere), positioned from GNSS on the map: the
+  # map's origin puts its fixes in the map frame, and its poses are within 0.1 m of the truth.
+  origin="60.4518 22.2666 25"
+  ./build/apps/ndtkit convert build/ci-geo/february -o build/ci-geo/feb.bag --gnss ppk \
+    --geodetic-origin "$origin" > /dev/null 2>&1
+  ./build/apps/ndtkit convert build/ci-geo/february --frames 10: -o build/ci-geo/late.bag \
+    --gnss ppk --geodetic-origin "$origin" > /dev/null 2>&1
+  ./build/apps/ndtkit georef --sequence build/ci-geo/feb.bag --geodetic-origin "$origin" \
+    -o build/ci-geo/bag-out --no-entropy --no-cloud > /dev/null 2>&1
+  grep -q "^# geodetic_origin: $origin\$" build/ci-geo/bag-out/poses.tum
+  ./build/apps/ndtkit map build --sequence build/ci-geo/feb.bag --poses build/ci-geo/bag-out/poses.tum \
+    -o build/ci-geo/placed.ndtmap > /dev/null 2>&1
+  ./build/apps/ndtkit map info build/ci-geo/placed.ndtmap --json | grep -q '"latitude_deg": 60.4518'
+  tail -n +11 build/ci-geo/february/poses.txt > build/ci-geo/late_poses.txt
+  ./build/apps/ndtkit localize --map build/ci-geo/placed.ndtmap --sequence build/ci-geo/late.bag \
+    --init gnss --poses build/ci-geo/late_poses.txt --poses-format kitti -o build/ci-geo/late.tum \
+    2>&1 | grep "into the map's frame (geodetic origin $origin)" > /dev/null
+  ./build/apps/ndtkit eval --gt build/ci-geo/late_poses.txt --gt-format kitti \
+    --est build/ci-geo/late.tum --json | awk '/"ate_pos_m"/ {ok = $2 + 0 < 0.1} END {exit !ok}'
   data=${NDTKIT_DATA:-../shared/data}
   if [[ -d $data/kitti00_first16 ]]; then
     ./build/apps/ndtkit odometry --sequence "$data/kitti00_first16" -o build/ci-geo/kitti.tum --json > /dev/null

@@ -25,7 +25,7 @@ ndtkit_module(io
           io/recording_writer.cpp io/rosbag1_writer.cpp
           io/scan_folder.cpp io/text_cloud.cpp io/open_drive.cpp io/kitti_writer.cpp
           io/ouster.cpp io/ouster_frames.cpp io/ouster_pcap.cpp io/lidar_capture.cpp
-          io/decompress.cpp io/rosbag1_scan.cpp io/tf_tree.cpp
+          io/decompress.cpp io/rosbag1_scan.cpp io/tf_tree.cpp io/geodetic.cpp
   DEPS ndtkit::core
   PRIVATE_DEPS ${PCL_LIBRARIES} PNG::PNG PkgConfig::PCAP PkgConfig::SQLITE3 PkgConfig::GEOGRAPHICLIB
                PkgConfig::LZ4 ${NDTKIT_ROSBAG_LIBRARIES} zstd::libzstd_shared ZLIB::ZLIB

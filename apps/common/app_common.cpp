@@ -57,8 +57,16 @@ nlohmann::json to_json(const registration::RegistrationResult& r) {
           {"time_ms", r.time_ms}};
 }
 
+nlohmann::json geodetic_json(const io::Geodetic& g) {
+  return {{"latitude_deg", g.latitude_deg},
+          {"longitude_deg", g.longitude_deg},
+          {"altitude_m", g.altitude_m}};
+}
+
 io::DriveOptions drive_options(const DriveOption& o) {
   io::DriveOptions d;
+  if (!o.geodetic_origin.empty())
+    d.geodetic_origin = io::parse_geodetic(o.geodetic_origin, "--geodetic-origin");
   if (!o.lidar_model.empty()) d.velodyne.model = io::parse_velodyne_model(o.lidar_model);
   d.velodyne.scan_phase_deg = o.lidar_scan_phase_deg;
   if (std::filesystem::path(o.lidar_calibration).extension() == ".json")
@@ -80,12 +88,25 @@ std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
   return std::make_shared<io::WithPoses>(std::move(seq), t.poses, poses.file);
 }
 
+std::optional<io::Geodetic> poses_geodetic_origin(const PosesOption& poses) {
+  if (poses.file.empty() || poses.format != "tum") return std::nullopt;
+  return io::read_tum(poses.file).geodetic_origin;
+}
+
 std::vector<io::GnssFix> sequence_gnss(const io::ScanSource& seq, const std::string& which,
                                        bool named) {
   if (which == "none") return {};
   const io::GnssKind kind = which == "ppk" ? io::GnssKind::ppk : io::GnssKind::online;
   try {
-    return seq.gnss(kind, named ? io::Need::required : io::Need::optional);
+    std::vector<io::GnssFix> fixes =
+        seq.gnss(kind, named ? io::Need::required : io::Need::optional);
+    if (fixes.empty() && kind == io::GnssKind::ppk && !named) {
+      fixes = seq.gnss(io::GnssKind::online);
+      if (!fixes.empty())
+        spdlog::info("{}: no post-processed GNSS: its {} online fixes are used", seq.name(),
+                     fixes.size());
+    }
+    return fixes;
   } catch (const IoError& e) {
     throw IoError("--gnss " + which + ": " + e.what());
   }

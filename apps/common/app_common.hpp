@@ -36,6 +36,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0);
 nlohmann::json to_json(const Eigen::Isometry3d& T);  ///< 16 numbers, row-major
 nlohmann::json to_json(const Eigen::Vector3d& v);    ///< [x, y, z]
 nlohmann::json to_json(const registration::RegistrationResult& r);
+/// {"latitude_deg", "longitude_deg", "altitude_m"}.
+nlohmann::json geodetic_json(const io::Geodetic& g);
 
 /// Lidar poses of every scan that replace a drive's own (e.g. OUT/poses.tum of `ndtkit georef`).
 /// KITTI-format files here hold lidar poses, as `ndtkit georef` writes them (poses_kitti.txt),
@@ -49,6 +51,7 @@ struct DriveOption {
   std::string lidar_calibration;                   ///< empty: the model's published table
   double lidar_scan_phase_deg = 0.0;               ///< Velodyne: where the sweeps are cut
   std::string lidar_topic, gnss_topic, imu_topic;  ///< recordings; empty: the one of its type
+  std::string geodetic_origin;  ///< "LAT LON ALT" of a recording's GNSS frame; empty: first fix
 };
 io::DriveOptions drive_options(const DriveOption& o);
 /// The drive at `path` (io::open_scan_source), its reference poses replaced by the file of `poses`
@@ -58,7 +61,11 @@ std::shared_ptr<const io::ScanSource> open_sequence(const std::string& path,
                                                     const DriveOption& drive = {});
 /// The GNSS fixes of a drive (`which`: ppk, online or none). A drive may have none (KITTI): then
 /// the list is empty, unless the stream was asked for by name (`named`), which makes its absence
-/// an error.
+/// an error. ppk by default (not named) falls back to the online fixes of a drive without a PPK
+/// solution (a recording's NavSatFix fixes are online ones).
+/// The geodetic origin of the poses of `poses` (a TUM file of `ndtkit georef` fused with a
+/// recording's GNSS says it), if any.
+std::optional<io::Geodetic> poses_geodetic_origin(const PosesOption& poses);
 std::vector<io::GnssFix> sequence_gnss(const io::ScanSource& seq, const std::string& which,
                                        bool named);
 

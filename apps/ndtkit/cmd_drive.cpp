@@ -27,6 +27,7 @@ struct ConvertOptions {
   std::string drive, out, frames = "0:";
   DriveOption reader;
   PosesOption poses;
+  std::string gnss = "online";  ///< the fixes a recording gets as NavSatFix
   int threads = 2;
   bool json = false;
 };
@@ -114,7 +115,12 @@ void run_convert(const ConvertOptions& o) {
     io::RecordingWriteOptions w;
     w.format = mcap ? io::RecordingFormat::mcap : io::RecordingFormat::rosbag1;
     w.frames = frames;
+    w.gnss_kind = o.gnss == "ppk" ? io::GnssKind::ppk : io::GnssKind::online;
+    if (!o.reader.geodetic_origin.empty())
+      w.geodetic_origin = io::parse_geodetic(o.reader.geodetic_origin, "--geodetic-origin");
     j["scans"] = io::write_recording(*drive, o.out, w);
+    if (const auto g = w.geodetic_origin ? w.geodetic_origin : drive->geodetic_origin())
+      j["geodetic_origin"] = geodetic_json(*g);
     j["format"] = mcap ? "mcap" : "rosbag1";
   } else {
     io::KittiWriteOptions w;
@@ -165,6 +171,10 @@ void register_drive(CLI::App& app) {
     cmd->add_option("--frames", o->frames, "scans A:B[:STEP] (B exclusive)");
     add_drive_options(*cmd, o->reader);
     add_poses_option(*cmd, o->poses, "written as poses.txt");
+    cmd->add_option("--gnss", o->gnss,
+                    "a recording's NavSatFix topic: the drive's online (default) or ppk fixes, "
+                    "placed on Earth by --geodetic-origin (or the drive's own origin)")
+        ->check(CLI::IsMember({"online", "ppk"}));
     cmd->add_option("--threads", o->threads, "threads")->check(CLI::Range(1, 64));
     cmd->add_flag("--json", o->json, "print machine-readable JSON on stdout");
     cmd->callback([o] { run_convert(*o); });

@@ -26,9 +26,11 @@ namespace fs = std::filesystem;
 namespace {
 
 io::Trajectory trajectory(const std::vector<double>& stamps,
-                          const std::vector<Eigen::Isometry3d>& poses, const std::string& frame) {
+                          const std::vector<Eigen::Isometry3d>& poses, const std::string& frame,
+                          const std::optional<io::Geodetic>& geodetic_origin = std::nullopt) {
   io::Trajectory t;
   t.frame = frame;
+  t.geodetic_origin = geodetic_origin;
   t.stamps = stamps;
   t.poses = poses;
   return t;
@@ -265,11 +267,15 @@ void run_georef(const GeorefOptions& o) {
                      {"T_match_query", to_json(l.T_match_query)}});
   }
   spdlog::info("loop closures: {} of {} candidates accepted", accepted, r.loops.size());
+  // Fused with GNSS, the poses are in the frame of its fixes: a recording's lies on Earth there.
+  const std::optional<io::Geodetic> origin =
+      r.frame == "world" ? seq.geodetic_origin() : std::nullopt;
   for (const auto& v : r.variants) {
-    io::write_tum(out / "variants" / (v.name + ".tum"), trajectory(r.stamps, v.poses, r.frame));
+    io::write_tum(out / "variants" / (v.name + ".tum"),
+                  trajectory(r.stamps, v.poses, r.frame, origin));
   }
   const auto& best = r.best();
-  io::write_tum(out / "poses.tum", trajectory(r.stamps, best.poses, r.frame));
+  io::write_tum(out / "poses.tum", trajectory(r.stamps, best.poses, r.frame, origin));
   io::write_kitti_trajectory(out / "poses_kitti.txt", trajectory(r.stamps, best.poses, r.frame));
 
   georef::CloudConfig cc;
@@ -327,6 +333,7 @@ void run_georef(const GeorefOptions& o) {
                         {"entropy_scan_stride", o.entropy_stride},
                         {"entropy_max_range_m", o.entropy_range_m},
                         {"table2", rows}};
+  if (origin) report["geodetic_origin"] = geodetic_json(*origin);
   io::write_file_atomic(out / "loops.json", loops.dump(2) + "\n");
   io::write_file_atomic(out / "report.json", report.dump(2) + "\n");
   const std::string t2 = table2(rows);

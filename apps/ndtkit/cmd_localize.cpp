@@ -61,6 +61,24 @@ void log_class_matching(const localization::ClassMatching& cm, const LocalizeOpt
   }
 }
 
+/// The drive's reader settings with its GNSS fixes put in the map's frame, when the map says where
+/// that lies on Earth and --geodetic-origin does not say otherwise.
+DriveOption on_the_map(DriveOption drive, const tracking::MapWindow& window) {
+  const std::optional<io::Geodetic>& g = window.geodetic_origin();
+  if (!g) return drive;
+  if (drive.geodetic_origin.empty()) {
+    drive.geodetic_origin = io::to_string(*g);
+    spdlog::info("GNSS fixes of a recording go into the map's frame (geodetic origin {})",
+                 drive.geodetic_origin);
+  } else if (io::parse_geodetic(drive.geodetic_origin, "--geodetic-origin") != *g) {
+    spdlog::warn(
+        "--geodetic-origin {} is not the map's own ({}): GNSS fixes are put in the given "
+        "frame",
+        drive.geodetic_origin, io::to_string(*g));
+  }
+  return drive;
+}
+
 nlohmann::json run_localize(const LocalizeOptions& o) {
   config::Config cfg = load(o.common);
   if (o.source_cell > 0.0) cfg.source.cell_size_m = o.source_cell;
@@ -69,7 +87,8 @@ nlohmann::json run_localize(const LocalizeOptions& o) {
   tracking::MapWindow window(
       o.map,
       map_window_config(cfg, method, {.radius_m = o.tile_radius_m, .reload_m = o.tile_reload_m}));
-  const std::shared_ptr<const io::ScanSource> drive = open_sequence(o.sequence, o.poses, o.drive);
+  const std::shared_ptr<const io::ScanSource> drive =
+      open_sequence(o.sequence, o.poses, on_the_map(o.drive, window));
   const auto frames = io::parse_frame_range(o.frames, drive->size());
   localization::DriveLocalizer run(*drive, frames, sequence_gnss(*drive, o.gnss, o.gnss_named),
                                    window, localize_config(o, cfg));

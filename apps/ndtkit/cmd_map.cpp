@@ -76,8 +76,8 @@ eandt::SemanticVoxels sequence_voxels(const BuildOptions& o, const config::Confi
 /// Builds the EA-NDT map of `voxels`, writes it in `frame` (and the stage dumps), returns its
 /// JSON extras.
 nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
-                        const eandt::SemanticVoxels& voxels, const std::string& frame,
-                        double t_agg) {
+                        const eandt::SemanticVoxels& voxels, const std::string& frame, double t_agg,
+                        const std::optional<io::Geodetic>& geodetic = std::nullopt) {
   const bool geometric = voxels.label_space() == map::LabelSpace::geometric;
   spdlog::info("  {} voxels of {} m in {} classes ({} labels), {:.2f} s", voxels.voxels(),
                cfg.eandt.voxel_m, voxels.classes().size(), geometric ? "geometric" : "true", t_agg);
@@ -88,7 +88,7 @@ nlohmann::json build_ea(const BuildOptions& o, const config::Config& cfg,
   m.frame = frame;
   spdlog::info("  {} instances -> {} planes, {} cylinders, {} scattered -> {} cells", er.instances,
                er.planes, er.cylinders, er.scattered, er.cells);
-  eandt::save_ea_ndt_map(o.output, m, cfg.map_file);
+  eandt::save_ea_ndt_map(o.output, m, cfg.map_file, geodetic);
   if (!o.dump.empty()) {
     std::filesystem::create_directories(o.dump);
     std::vector<std::int32_t> sem(dump.semantic.begin(), dump.semantic.end());
@@ -128,7 +128,9 @@ nlohmann::json size_json(const std::string& path, const map::MapFileInfo& info) 
           {"bytes_per_cell_on_disk",
            info.cells > 0 ? static_cast<double>(info.file_bytes) / info.cells : 0.0},
           {"encoding", map::to_string(info.encoding.kind)},
-          {"cell_size_m", info.cell_size_m}};
+          {"cell_size_m", info.cell_size_m},
+          {"geodetic_origin",
+           info.geodetic_origin ? geodetic_json(*info.geodetic_origin) : nlohmann::json()}};
 }
 
 /// The quantisation of a compact map file and the largest error it allows per field.
@@ -199,13 +201,16 @@ nlohmann::json build_from_sequence(const BuildOptions& o, const config::Config& 
   const bool ea = o.type == "ea-ndt";
   spdlog::info("building {} map from {} scans of {} at {} m", o.type, frames.size(), o.sequence,
                ea ? cfg.eandt.cell_size_m : cfg.map.cell_size_m);
+  // Poses in a recording's GNSS frame (georef's) place the map on Earth.
+  const std::optional<io::Geodetic> geodetic = poses_geodetic_origin(o.poses);
+  if (geodetic) spdlog::info("  the map frame's geodetic origin: {}", io::to_string(*geodetic));
   if (ea) {
     const eandt::SemanticVoxels voxels = sequence_voxels(o, cfg, seq, frames, rep);
-    return build_ea(o, cfg, voxels, "lidar0", seconds_since(t0));
+    return build_ea(o, cfg, voxels, "lidar0", seconds_since(t0), geodetic);
   }
   const map::NdtMap m = map::build_ndt_map(seq, frames, cfg.map, scan_filter(o, cfg),
                                            cfg.registration.num_threads, &rep, progress_logger());
-  map::save_ndt_map(o.output, m, cfg.map_file);
+  map::save_ndt_map(o.output, m, cfg.map_file, geodetic);
   return nlohmann::json::object();
 }
 

@@ -98,6 +98,10 @@ void add_drive_options(CLI::App& cmd, DriveOption& o) {
   cmd.add_option("--gnss-topic", o.gnss_topic,
                  "a recording's NavSatFix topic (default: the only one)");
   cmd.add_option("--imu-topic", o.imu_topic, "a recording's Imu topic (default: the only one)");
+  cmd.add_option("--geodetic-origin", o.geodetic_origin,
+                 "\"LAT LON ALT\" (deg, deg, m): the origin of the east-north-up frame a "
+                 "recording's NavSatFix fixes are put in (default: its first fix; localize: the "
+                 "map's own origin when it has one)");
 }
 
 }  // namespace ndtkit::app

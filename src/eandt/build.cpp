@@ -472,9 +472,11 @@ map::MapFileContent to_map_file_content(const EaNdtMap& m) {
 }
 
 void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m,
-                     const map::MapEncoding& encoding) {
+                     const map::MapEncoding& encoding,
+                     const std::optional<io::Geodetic>& geodetic_origin) {
   map::MapFileContent content = to_map_file_content(m);
   content.info.encoding = encoding;
+  content.info.geodetic_origin = geodetic_origin;
   map::write_map_file(path, content);
 }
 

@@ -3,7 +3,6 @@
 
 #include <fmt/format.h>
 
-#include <GeographicLib/LocalCartesian.hpp>
 #include <algorithm>
 #include <cmath>
 #include <deque>
@@ -295,7 +294,8 @@ const Eigen::Isometry3d& BagDrive::T_lidar0_lidar(std::size_t) const {
 
 void BagDrive::read_gnss(const std::string& topic) {
   gnss_topic_ = topic;
-  std::optional<GeographicLib::LocalCartesian> enu;
+  std::optional<LocalEnu> enu;
+  if (config_.geodetic_origin) enu.emplace(*config_.geodetic_origin), origin_ = enu->origin();
   for (std::size_t t = 0; t < bag_->topics().size(); ++t) {
     if (bag_->topics()[t].name != topic) continue;
     const auto refs = bag_->messages(t);
@@ -306,15 +306,11 @@ void BagDrive::read_gnss(const std::string& topic) {
           !std::isfinite(f.altitude_m) || std::abs(f.latitude_deg) > 90 ||
           std::abs(f.longitude_deg) > 180)
         continue;  // no fix
-      if (!enu) {
-        enu.emplace(f.latitude_deg, f.longitude_deg, f.altitude_m);
-        origin_ = GeodeticOrigin{f.latitude_deg, f.longitude_deg, f.altitude_m};
-      }
+      const Geodetic fix{f.latitude_deg, f.longitude_deg, f.altitude_m};
+      if (!enu) enu.emplace(fix), origin_ = fix;
       GnssFix g;
       g.t = 1e-9 * double(f.header.stamp_ns);
-      double x, y, z;
-      enu->Forward(f.latitude_deg, f.longitude_deg, f.altitude_m, x, y, z);
-      g.position = Eigen::Vector3d(x, y, z);
+      g.position = enu->to_enu(fix);
       const double var = std::max(f.variance_east, f.variance_north);
       g.sigma_m = var > 0 && std::isfinite(var) ? std::sqrt(var) : 1.0;
       if (gnss_.empty() || g.t > gnss_.back().t) gnss_.push_back(g);

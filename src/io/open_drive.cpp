@@ -39,6 +39,7 @@ FileKind file_kind(const std::filesystem::path& path) {
 std::unique_ptr<ScanSource> bag_drive(std::unique_ptr<BagReader> bag, const DriveOptions& o) {
   BagDriveConfig c;
   c.lidar_topic = o.lidar_topic, c.gnss_topic = o.gnss_topic, c.imu_topic = o.imu_topic;
+  c.geodetic_origin = o.geodetic_origin;
   c.velodyne = o.velodyne;
   c.ouster = o.ouster;
   return std::make_unique<BagDrive>(std::move(bag), c);

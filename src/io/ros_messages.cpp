@@ -315,6 +315,19 @@ std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& c, std::int64_t 
   return std::move(b);
 }
 
+std::vector<std::uint8_t> encode_nav_sat_fix(const RosNavSatFix& f, RosEncoding enc) {
+  if (f.header.stamp_ns < 0) throw InvalidArgument("encode_nav_sat_fix: a stamp before 1970");
+  Writer w(enc);
+  w.header(f.header.stamp_ns, f.header.frame_id);
+  w.put(static_cast<std::int8_t>(f.status));
+  w.put<std::uint16_t>(1);  // SERVICE_GPS
+  w.put(f.latitude_deg), w.put(f.longitude_deg), w.put(f.altitude_m);
+  const double cov[9] = {f.variance_east, 0, 0, 0, f.variance_north, 0, 0, 0, f.variance_up};
+  for (double v : cov) w.put(v);
+  w.put<std::uint8_t>(2);  // COVARIANCE_TYPE_DIAGONAL_KNOWN
+  return std::move(w.bytes());
+}
+
 RosNavSatFix decode_nav_sat_fix(std::span<const std::uint8_t> bytes, RosEncoding enc,
                                 const std::string& what) {
   Reader r(bytes, enc, what);

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <string_view>
 
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/io/atomic_file.hpp"
@@ -14,6 +15,22 @@
 namespace ndtkit::io {
 namespace fs = std::filesystem;
 
+namespace {
+
+constexpr std::string_view kGeodeticLine = "# geodetic_origin: ";
+
+/// The frames of write_tum's header line "# T_<frame>_<child>: ..." (a child without '_').
+void read_tum_header(const std::string& line, Trajectory& traj) {
+  const std::size_t colon = line.find(':');
+  if (line.rfind("# T_", 0) != 0 || colon == std::string::npos) return;
+  const std::string name = line.substr(4, colon - 4);
+  const std::size_t cut = name.rfind('_');
+  if (cut == std::string::npos || cut == 0 || cut + 1 == name.size()) return;
+  traj.frame = name.substr(0, cut), traj.child_frame = name.substr(cut + 1);
+}
+
+}  // namespace
+
 Trajectory read_tum(const fs::path& path) {
   std::ifstream in(path);
   if (!in) throw IoError(fmt::format("{}: cannot open for reading", path.string()));
@@ -22,6 +39,14 @@ Trajectory read_tum(const fs::path& path) {
   std::vector<double> v;
   for (std::size_t ln = 1; std::getline(in, line); ++ln) {
     const auto first = line.find_first_not_of(" \t\r");
+    if (ln == 1) read_tum_header(line, traj);
+    if (line.rfind(kGeodeticLine, 0) == 0) {
+      try {
+        traj.geodetic_origin = parse_geodetic(line.substr(kGeodeticLine.size()), "geodetic_origin");
+      } catch (const InvalidArgument& e) {
+        throw FormatError(fmt::format("{}:{}: {}", path.string(), ln, e.what()));
+      }
+    }
     if (first == std::string::npos || line[first] == '#') continue;
     if (!detail::parse_doubles(line, v) || v.size() != 8) {
       throw FormatError(
@@ -69,6 +94,8 @@ void write_tum(const fs::path& path, const Trajectory& traj) {
                                       traj.stamps.size(), traj.poses.size()));
   }
   std::string s = tum_header(traj.frame, traj.child_frame);
+  if (traj.geodetic_origin)
+    s += std::string(kGeodeticLine) + to_string(*traj.geodetic_origin) + "\n";
   for (std::size_t i = 0; i < traj.size(); ++i) append_tum_row(s, traj.stamps[i], traj.poses[i]);
   write_file_atomic(path, s);
 }

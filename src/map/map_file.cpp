@@ -63,7 +63,10 @@ std::uint32_t header_crc(const std::uint8_t* file, std::size_t header_bytes,
 namespace {
 
 std::size_t header_bytes_of(std::uint32_t version) {
-  return version == 1 ? kMapHeaderBytesV1 : version == 2 ? kMapHeaderBytes : kMapHeaderBytesV3;
+  return version == 1   ? kMapHeaderBytesV1
+         : version == 2 ? kMapHeaderBytes
+         : version == 3 ? kMapHeaderBytesV3
+                        : kMapHeaderBytesV4;
 }
 
 /// The 44 / 48-byte records of ROADVIEW D5.7 Eq. 8 (version 2).
@@ -117,11 +120,17 @@ void put_header(std::vector<std::uint8_t>& out, const MapFileInfo& info, std::ui
   if (version < 3) return;
   const MapEncoding& e = info.encoding;
   put(out, 88, static_cast<std::uint32_t>(e.kind));
-  put(out, 92, e.mean_levels);
-  put(out, 96, e.eigen_steps_per_octave);
-  put(out, 100, e.rotation_levels);
-  put(out, 104, e.cells_per_block);
-  put(out, 108, static_cast<std::uint32_t>(e.zstd_level));
+  if (e.kind == MapEncodingKind::compact) {  // raw cells (version 4) leave 92..111 zero
+    put(out, 92, e.mean_levels);
+    put(out, 96, e.eigen_steps_per_octave);
+    put(out, 100, e.rotation_levels);
+    put(out, 104, e.cells_per_block);
+    put(out, 108, static_cast<std::uint32_t>(e.zstd_level));
+  }
+  if (version < 4) return;
+  put(out, 112, info.geodetic_origin->latitude_deg);
+  put(out, 120, info.geodetic_origin->longitude_deg);
+  put(out, 128, info.geodetic_origin->altitude_m);
 }
 
 }  // namespace
@@ -132,8 +141,12 @@ std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileCon
     throw InvalidArgument(
         fmt::format("{}: frame name longer than {} bytes", path.string(), kMaxFrameLength));
   }
+  if (info.geodetic_origin && !io::is_valid(*info.geodetic_origin)) {
+    throw InvalidArgument(fmt::format("{}: geodetic origin {} is not a position on Earth",
+                                      path.string(), io::to_string(*info.geodetic_origin)));
+  }
   const bool compact = info.encoding.kind == MapEncodingKind::compact;
-  const std::uint32_t version = compact ? 3 : 2;
+  const std::uint32_t version = info.geodetic_origin ? 4 : compact ? 3 : 2;
   std::vector<std::uint8_t> cells;
   try {
     cells = compact ? encode_cells(content.cells, info) : raw_cells(content);
@@ -188,6 +201,11 @@ void read_header(const std::vector<std::uint8_t>& in, MapFileInfo& info,
     info.label_space = static_cast<LabelSpace>(space);
     if (get<std::uint32_t>(in, 84) != 0) fail("reserved header bytes 84..87 are not zero");
   }
+  if (info.version >= 4) {
+    const io::Geodetic g{get<double>(in, 112), get<double>(in, 120), get<double>(in, 128)};
+    if (!io::is_valid(g)) fail("geodetic origin " + io::to_string(g) + " is not on Earth");
+    info.geodetic_origin = g;
+  }
   info.frame.assign(reinterpret_cast<const char*>(in.data()) + header_bytes, frame_len);
   if (!(info.cell_size_m > 0.0) || !std::isfinite(info.cell_size_m)) fail("invalid cell size");
   // The checksums only say the bytes are the ones written: what they say is checked too.
@@ -204,8 +222,18 @@ void read_encoding(const std::vector<std::uint8_t>& in, MapFileInfo& info,
     e.kind = MapEncodingKind::raw;
     return;
   }
-  if (get<std::uint32_t>(in, 88) != static_cast<std::uint32_t>(MapEncodingKind::compact)) {
-    fail(fmt::format("unknown cell encoding {}", get<std::uint32_t>(in, 88)));
+  const auto kind = get<std::uint32_t>(in, 88);
+  const bool raw_allowed = info.version >= 4;  // version 3 is always compact
+  if (kind != static_cast<std::uint32_t>(MapEncodingKind::compact) &&
+      !(raw_allowed && kind == static_cast<std::uint32_t>(MapEncodingKind::raw))) {
+    fail(fmt::format("unknown cell encoding {}", kind));
+  }
+  if (kind == static_cast<std::uint32_t>(MapEncodingKind::raw)) {
+    for (std::size_t at = 92; at < 112; at += 4)
+      if (get<std::uint32_t>(in, at) != 0) fail("raw cells with encoding parameters");
+    e = MapEncoding{};
+    e.kind = MapEncodingKind::raw;
+    return;
   }
   e.kind = MapEncodingKind::compact;
   e.mean_levels = get<std::uint32_t>(in, 92);
@@ -254,7 +282,8 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
   read_header(in, info, fail);
   read_encoding(in, info, fail);
   const std::size_t payload_at = header_bytes_of(info.version) + info.frame.size();
-  if (info.version < 3) {
+  const bool raw = info.encoding.kind == MapEncodingKind::raw;
+  if (raw) {
     const std::uint64_t expected = payload_at + info.cells * info.cell_bytes;
     if (info.cells > (in.size() / info.cell_bytes) || in.size() != expected) {
       fail(fmt::format(
@@ -266,8 +295,8 @@ MapFileContent read_map_file(const std::filesystem::path& path) {
     fail("cell data checksum mismatch (corrupted file)");
   }
   info.file_bytes = in.size();
-  content.cells = info.version < 3 ? read_raw_cells(in, payload_at, info)
-                                   : decode_cells(std::span(in).subspan(payload_at), info, name);
+  content.cells = raw ? read_raw_cells(in, payload_at, info)
+                      : decode_cells(std::span(in).subspan(payload_at), info, name);
   check_cells(content.cells, fail);
   return content;
 }
@@ -311,10 +340,11 @@ NdtMap from_map_file_content(const MapFileContent& content) {
   return map;
 }
 
-void save_ndt_map(const std::filesystem::path& path, const NdtMap& map,
-                  const MapEncoding& encoding) {
+void save_ndt_map(const std::filesystem::path& path, const NdtMap& map, const MapEncoding& encoding,
+                  const std::optional<io::Geodetic>& geodetic_origin) {
   MapFileContent content = to_map_file_content(map);
   content.info.encoding = encoding;
+  content.info.geodetic_origin = geodetic_origin;
   write_map_file(path, content);
 }
 

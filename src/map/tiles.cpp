@@ -47,8 +47,14 @@ std::string index_text(const MapTilesInfo& info) {
       << YAML::Key << "cell_size_m" << YAML::Value << info.cell_size_m << YAML::Key << "tile_size_m"
       << YAML::Value << info.tile_size_m << YAML::Key << "frame" << YAML::Value << info.frame
       << YAML::Key << "label_space" << YAML::Value << to_string(info.label_space) << YAML::Key
-      << "cells" << YAML::Value << info.cells << YAML::Key << "tiles" << YAML::Value
-      << YAML::BeginSeq;
+      << "cells" << YAML::Value << info.cells;
+  if (const auto& g = info.geodetic_origin) {
+    out << YAML::Key << "geodetic_origin" << YAML::Value << YAML::Flow << YAML::BeginMap
+        << YAML::Key << "latitude_deg" << YAML::Value << g->latitude_deg << YAML::Key
+        << "longitude_deg" << YAML::Value << g->longitude_deg << YAML::Key << "altitude_m"
+        << YAML::Value << g->altitude_m << YAML::EndMap;
+  }
+  out << YAML::Key << "tiles" << YAML::Value << YAML::BeginSeq;
   for (const MapTile& t : info.tiles) {
     out << YAML::Flow << YAML::BeginMap << YAML::Key << "x" << YAML::Value << t.x << YAML::Key
         << "y" << YAML::Value << t.y << YAML::Key << "cells" << YAML::Value << t.cells << YAML::Key
@@ -102,6 +108,7 @@ MapTilesInfo write_map_tiles(const fs::path& dir, const MapFileContent& map, dou
   info.tile_size_m = tile_size_m;
   info.frame = map.info.frame;
   info.label_space = map.info.label_space;
+  info.geodetic_origin = map.info.geodetic_origin;
   info.cells = map.cells.size();
   // Written beside `dir` and swapped in: an interrupted run leaves the old tiling whole.
   io::replace_directory(dir, [&](const fs::path& staging) {
@@ -146,6 +153,12 @@ MapTiles::MapTiles(fs::path dir) : dir_(std::move(dir)) {
       }
     }
     info_.cells = y["cells"].as<std::uint64_t>();
+    if (const YAML::Node g = y["geodetic_origin"]) {
+      info_.geodetic_origin =
+          io::Geodetic{g["latitude_deg"].as<double>(), g["longitude_deg"].as<double>(),
+                       g["altitude_m"].as<double>()};
+      if (!io::is_valid(*info_.geodetic_origin)) fail("geodetic origin is not on Earth");
+    }
     if (!(info_.cell_size_m > 0.0) || !(info_.tile_size_m > 0.0) ||
         !std::isfinite(info_.tile_size_m))
       fail("cell and tile sizes must be finite and > 0");
@@ -214,6 +227,7 @@ MapFileContent MapTiles::load_around(const Eigen::Vector2d& center, double radiu
     out.info.cell_size_m = info_.cell_size_m;
     out.info.frame = info_.frame;
     out.info.label_space = info_.label_space;
+    out.info.geodetic_origin = info_.geodetic_origin;
     out.info.cell_bytes = cell_bytes(info_.type);
   }
   out.info.cells = out.cells.size();
@@ -230,6 +244,8 @@ MapFileContent MapTiles::read_tile(const MapTile& t) const {
       (info_.label_space != LabelSpace::unstated && part.info.label_space != info_.label_space)) {
     fail("type, cell size or label space differs from the index");
   }
+  if (part.info.geodetic_origin != info_.geodetic_origin)
+    fail("its geodetic origin differs from the index's");
   if (version_ >= 2 && part.info.checksum != t.checksum) {
     fail(fmt::format("checksum {:08x}, the index says {:08x} (another tile's file?)",
                      part.info.checksum, t.checksum));

@@ -27,6 +27,7 @@ MapWindow::MapWindow(const std::filesystem::path& path, MapWindowConfig config) 
     type_ = tiles_->info().type;
     frame_ = tiles_->info().frame;
     label_space_ = tiles_->info().label_space;
+    geodetic_origin_ = tiles_->info().geodetic_origin;
     return;
   }
   if (std::filesystem::is_directory(path)) {
@@ -38,6 +39,7 @@ MapWindow::MapWindow(const std::filesystem::path& path, MapWindowConfig config) 
   type_ = m.info.type;
   frame_ = m.info.frame;
   label_space_ = m.info.label_space;
+  geodetic_origin_ = m.info.geodetic_origin;
   current_ = std::make_shared<const registration::NdtTarget>(registration::make_target(m));
   current_->neighbours(config_.warm);
 }

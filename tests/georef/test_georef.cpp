@@ -419,10 +419,28 @@ TEST(Drives, OdometryIsTheSameFromAKittiFolderMcapAndARos1Bag) {
   for (const io::RecordingFormat f : {io::RecordingFormat::mcap, io::RecordingFormat::rosbag1}) {
     io::RecordingWriteOptions w;
     w.format = f;
+    w.geodetic_origin = io::Geodetic{60.4518, 22.2666, 25.0};  // the folder's frame on Earth
     const auto path = *tmp / (f == io::RecordingFormat::mcap ? "drive.mcap" : "drive.bag");
     ASSERT_EQ(io::write_recording(kitti, path, w), kitti.size());
     const auto rec = io::open_scan_source(path);
     ASSERT_EQ(rec->size(), kitti.size());
+    // The fixes come back in the frame they left, once the recording is read at that origin.
+    io::DriveOptions at;
+    at.geodetic_origin = w.geodetic_origin;
+    const auto placed = io::open_scan_source(path, at);
+    const auto sent = kitti.gnss(io::GnssKind::online), got = placed->gnss(io::GnssKind::online);
+    ASSERT_FALSE(got.empty());
+    EXPECT_EQ(placed->geodetic_origin(), w.geodetic_origin);
+    const double t0 = kitti.stamp(0) - 1.0, t1 = kitti.stamp(kitti.size() - 1) + 1.0;
+    EXPECT_EQ(got.size(), std::count_if(sent.begin(), sent.end(), [&](const io::GnssFix& g) {
+                return g.t >= t0 && g.t <= t1;
+              }));
+    for (const io::GnssFix& g : got) {
+      const auto s = io::nearest_fix(sent, g.t, 1e-6);
+      ASSERT_TRUE(s) << g.t;
+      EXPECT_LT((s->position - g.position).norm(), 1e-6);
+      EXPECT_NEAR(s->sigma_m, g.sigma_m, 1e-9);
+    }
     ASSERT_TRUE(rec->has_labels() && rec->has_point_times());
     for (std::size_t i = 0; i < kitti.size(); ++i) {
       const PointCloud x = rec->scan(i), y = kitti.scan(i);

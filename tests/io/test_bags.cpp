@@ -136,18 +136,29 @@ TEST(Rosbag2, SensorMessagesOfTheRosbagsLibrary) {
   ReadReport rep;
   EXPECT_TRUE(d.scan(0, &rep).empty());  // its 3 points are all zeros: no returns
   EXPECT_EQ(rep.dropped_non_finite, 3u);
-  ASSERT_TRUE(d.origin());
-  EXPECT_DOUBLE_EQ(d.origin()->latitude_deg, 37.7749);
-  EXPECT_DOUBLE_EQ(d.origin()->longitude_deg, -122.4194);
+  ASSERT_TRUE(d.geodetic_origin());
+  EXPECT_DOUBLE_EQ(d.geodetic_origin()->latitude_deg, 37.7749);
+  EXPECT_DOUBLE_EQ(d.geodetic_origin()->longitude_deg, -122.4194);
   const auto fixes = d.gnss(GnssKind::online);
   ASSERT_EQ(fixes.size(), 2u);
   EXPECT_LT(fixes[1].position.norm(), 1e-6);  // the same place twice
   EXPECT_TRUE(d.gnss(GnssKind::ppk).empty());
   ASSERT_EQ(d.imu().size(), 2u);
   EXPECT_NE(error_of([&] {
-              BagDrive(open_rosbag2(dir), {"/nothing", "", "", {}, {}});
+              BagDrive(open_rosbag2(dir), {"/nothing", "", "", {}, {}, {}});
             }).find("no topic /nothing"),
             std::string::npos);
+  // In another origin's frame (a map's): 0.001 deg north of the fixes, 111.0 m at 37.8 deg.
+  BagDriveConfig at;
+  at.geodetic_origin = Geodetic{37.7759, -122.4194, 0.0};
+  const BagDrive moved(open_rosbag2(dir), at);
+  EXPECT_EQ(moved.geodetic_origin(), at.geodetic_origin);
+  const auto there = moved.gnss(GnssKind::online);
+  ASSERT_EQ(there.size(), 2u);
+  EXPECT_NEAR(there[0].position.y(), -111.0, 0.1);
+  EXPECT_NEAR(there[0].position.x(), 0.0, 1e-6);
+  const Eigen::Vector3d back = LocalEnu(*at.geodetic_origin).to_enu(*d.geodetic_origin());
+  EXPECT_LT((there[0].position - back).norm(), 1e-6);
 }
 
 // nebula's VLP-16 packets (dual return) against the cloud nebula's decoder made of them.
@@ -358,8 +369,8 @@ TEST(Mcap, TheSameMessagesAsTheSqliteRecording) {
   const auto split = open_rosbag2(dir / "mcap/rosbag2_multiple_files");
   EXPECT_EQ(split->topics().at(0).messages, 1324u + 1324 + 529);
   const BagDrive d(open_rosbag2(dir / "mcap/synthetic_rosbags_rs"));
-  ASSERT_TRUE(d.origin());
-  EXPECT_DOUBLE_EQ(d.origin()->latitude_deg, 37.7749);
+  ASSERT_TRUE(d.geodetic_origin());
+  EXPECT_DOUBLE_EQ(d.geodetic_origin()->latitude_deg, 37.7749);
   EXPECT_EQ(d.size(), 2u);
 }
 

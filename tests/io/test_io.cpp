@@ -407,6 +407,46 @@ TEST(Trajectory, TumRoundTripFullPrecisionAndErrors) {
   EXPECT_NE(error_of([&] { read_tum(d / "q.tum"); }).find("quaternion"), std::string::npos);
 }
 
+// write_tum's header names the frames and, when known, where the frame lies on Earth; read_tum
+// reads both back, and refuses an origin that is not on Earth.
+TEST(Trajectory, TumKeepsItsFramesAndGeodeticOrigin) {
+  const ndtkit::test::TempDir d("tum_geo");
+  Trajectory t;
+  t.frame = "world", t.child_frame = "lidar";
+  t.stamps = {0.0, 0.1};
+  t.poses = {Eigen::Isometry3d::Identity(), lie::pose_from_xyzrpy(1, 0, 0, 0, 0, 0)};
+  EXPECT_EQ(read_tum((write_tum(d / "a.tum", t), d / "a.tum")).geodetic_origin, std::nullopt);
+  t.geodetic_origin = Geodetic{60.451812345, -22.266612345, 25.125};
+  write_tum(d / "b.tum", t);
+  const Trajectory r = read_tum(d / "b.tum");
+  EXPECT_EQ(r.frame, "world");
+  EXPECT_EQ(r.child_frame, "lidar");
+  ASSERT_TRUE(r.geodetic_origin);
+  EXPECT_NEAR(r.geodetic_origin->latitude_deg, 60.451812345, 1e-9);
+  EXPECT_NEAR(r.geodetic_origin->longitude_deg, -22.266612345, 1e-9);
+  EXPECT_NEAR(r.geodetic_origin->altitude_m, 25.125, 1e-4);
+  std::ofstream(d / "c.tum") << "# T_world_lidar: t\n# geodetic_origin: 91 0 0\n0 0 0 0 0 0 0 1\n";
+  EXPECT_NE(error_of([&] { read_tum(d / "c.tum"); }).find("c.tum:2"), std::string::npos);
+}
+
+// The east-north-up frame of an origin: forward and back agree to the micrometre, a degree of
+// latitude is the meridian's 111 km, and text that is not a position on Earth is refused.
+TEST(Geodetic, LocalEnuRoundTripsAndParsesPositions) {
+  const LocalEnu enu(Geodetic{60.45, 22.27, 25.0});
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1234.5, -9876.5, 12.0),
+                                   Eigen::Vector3d(-50e3, 80e3, -30.0)}) {
+    EXPECT_LT((enu.to_enu(enu.to_geodetic(p)) - p).norm(), 1e-6) << p.transpose();
+  }
+  const Eigen::Vector3d north = enu.to_enu(Geodetic{60.46, 22.27, 25.0});
+  EXPECT_NEAR(north.y(), 1114.2, 0.5);  // 0.01 deg of latitude at 60.45 deg (WGS84)
+  EXPECT_NEAR(north.x(), 0.0, 1e-6);
+  EXPECT_EQ(parse_geodetic("60.45, 22.27, 25", "o"), (Geodetic{60.45, 22.27, 25.0}));
+  EXPECT_EQ(parse_geodetic(" -33.9 151.2 0 ", "o"), (Geodetic{-33.9, 151.2, 0.0}));
+  for (const char* bad : {"", "60 22", "60 22 1 4", "91 0 0", "0 181 0", "0 0 nan", "a b c"})
+    EXPECT_THROW(parse_geodetic(bad, "--geodetic-origin"), InvalidArgument) << bad;
+  EXPECT_THROW(LocalEnu(Geodetic{0, 200, 0}), InvalidArgument);
+}
+
 // A trajectory streamed pose by pose is on disk after each pose, and once whole it is the file
 // write_tum writes; a folder that cannot be written is an error before the first pose.
 TEST(Trajectory, StreamedTumIsReadableAfterEveryPose) {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The compact cell encoding of map files (version 3): tolerances, byte-identical re-encoding,
-// damage refused, tiles.
+// damage refused, tiles; and the geodetic origin of version 4.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -171,4 +172,47 @@ TEST(CompactMapFile, TilesOfACompactMapHoldItsCellsInTheirTiles) {
   for (const StoredCell& c : expected) {
     EXPECT_EQ(nearest(all.cells, c.mean).mean, c.mean);
   }
+}
+
+// A map placed on Earth is written in version 4 with its origin, raw or compact, and its tiles
+// keep it; a map without one is the same bytes as before (version 3 or 2). Every damaged byte
+// of the longer header is refused, and so is a tile whose origin is not its index's.
+TEST(MapFileVersion4, KeepsTheGeodeticOriginInFilesAndTiles) {
+  const ndtkit::test::TempDir dir{"geodetic"};
+  MapFileContent m = random_map(MapType::ndt, 7, 300);
+  write_map_file(dir.path() / "plain.ndtmap", m);
+  const io::Geodetic origin{60.4518, 22.2666, 25.5};
+  m.info.geodetic_origin = origin;
+  for (const MapEncodingKind kind : {MapEncodingKind::compact, MapEncodingKind::raw}) {
+    m.info.encoding.kind = kind;
+    const auto path = dir.path() / fmt::format("geo_{}.ndtmap", to_string(kind));
+    write_map_file(path, m);
+    const MapFileContent r = read_map_file(path);
+    EXPECT_EQ(r.info.version, 4u);
+    EXPECT_EQ(r.info.encoding.kind, kind);
+    EXPECT_EQ(r.info.geodetic_origin, origin);
+    EXPECT_EQ(r.cells.size(), m.cells.size());
+    std::vector<std::size_t> header;
+    for (std::size_t i = 0; i < kMapHeaderBytesV4 + 4; ++i) header.push_back(i);
+    test::expect_every_damage_refused(path, header, {0x01, 0x80});
+  }
+  const MapFileContent plain = read_map_file(dir.path() / "plain.ndtmap");
+  EXPECT_EQ(plain.info.version, 3u);
+  EXPECT_FALSE(plain.info.geodetic_origin);
+  m.info.geodetic_origin = io::Geodetic{95.0, 0.0, 0.0};
+  EXPECT_THROW(write_map_file(dir.path() / "bad.ndtmap", m), InvalidArgument);
+
+  m.info.geodetic_origin = origin;
+  m.info.encoding.kind = MapEncodingKind::compact;
+  const MapTilesInfo t = write_map_tiles(dir.path() / "tiles", m, 20.0);
+  EXPECT_EQ(t.geodetic_origin, origin);
+  MapTiles tiles(dir.path() / "tiles");
+  EXPECT_EQ(tiles.info().geodetic_origin, origin);
+  EXPECT_EQ(tiles.load_around(m.info.origin.head<2>(), 1000.0).info.geodetic_origin, origin);
+  // A tile of another map's placement, put under this index, is refused.
+  MapFileContent other = read_map_file(dir.path() / "tiles" / t.tiles[0].file);
+  other.info.geodetic_origin = io::Geodetic{60.0, 22.0, 0.0};
+  write_map_file(dir.path() / "tiles" / t.tiles[0].file, other);
+  MapTiles again(dir.path() / "tiles");
+  EXPECT_THROW(again.load_around(m.info.origin.head<2>(), 1000.0), FormatError);
 }

@@ -99,7 +99,9 @@ SemanticVoxels relabel_geometric(SemanticVoxels voxels, const GeometricLabellerC
 
 /// Map file content (type ea_ndt, 48-byte cells; cells below min_points dropped) in m.frame.
 map::MapFileContent to_map_file_content(const EaNdtMap& m);
+/// Writes the map file of `m`; with a geodetic origin, where m.frame lies on Earth.
 void save_ea_ndt_map(const std::filesystem::path& path, const EaNdtMap& m,
-                     const map::MapEncoding& encoding = {});
+                     const map::MapEncoding& encoding = {},
+                     const std::optional<io::Geodetic>& geodetic_origin = std::nullopt);
 
 }  // namespace ndtkit::eandt

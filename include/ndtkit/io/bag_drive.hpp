@@ -27,11 +27,9 @@ struct BagDriveConfig {
   VelodynePcapConfig velodyne;  ///< Velodyne packet topics: the sensor, its calibration, ranges
   /// Ouster packet topics: the metadata (empty: the recording's metadata topic), ranges.
   OusterConfig ouster;
-};
-
-/// The geodetic origin of a drive's local frame: its first GNSS fix.
-struct GeodeticOrigin {
-  double latitude_deg = 0, longitude_deg = 0, altitude_m = 0;
+  /// The origin of the east-north-up frame the NavSatFix fixes are turned into (a map's, so
+  /// that this drive's fixes are in its frame); none: the first fix.
+  std::optional<Geodetic> geodetic_origin;
 };
 
 class BagDrive final : public ScanSource {
@@ -56,6 +54,8 @@ class BagDrive final : public ScanSource {
   /// The GNSS topic's fixes as GnssKind::online; a recording holds no post-processed ones.
   std::vector<GnssFix> gnss(GnssKind kind, Need need = Need::optional) const override;
   std::vector<ImuSample> imu(Need need = Need::optional) const override;
+  /// The configured origin, else the first fix; none without a GNSS topic.
+  std::optional<Geodetic> geodetic_origin() const override { return origin_; }
   std::string name() const override { return bag_->name(); }
   std::string scan_name(std::size_t i) const override;
   DriveSummary summary() const override;
@@ -63,7 +63,6 @@ class BagDrive final : public ScanSource {
   const BagReader& bag() const { return *bag_; }
   /// Frame i of an Ouster packet topic, its fields as the sensor sent them.
   OusterFrame ouster_frame(std::size_t i) const;
-  std::optional<GeodeticOrigin> origin() const { return origin_; }
   /// The recording's /tf_static transforms (empty without the topic).
   const TfTree& static_transforms() const { return tf_; }
 
@@ -95,7 +94,7 @@ class BagDrive final : public ScanSource {
   OusterStreamSummary ouster_summary_;
   std::vector<GnssFix> gnss_;
   std::vector<ImuSample> imu_;
-  std::optional<GeodeticOrigin> origin_;
+  std::optional<Geodetic> origin_;
   std::string gnss_topic_, imu_topic_, imu_frame_, lidar_frame_;
   TfTree tf_;
   std::optional<Eigen::Isometry3d> T_lidar_imu_;  ///< applied to the IMU samples

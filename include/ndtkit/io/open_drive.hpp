@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "ndtkit/io/ouster_pcap.hpp"
@@ -18,6 +19,9 @@ struct DriveOptions {
   OusterConfig ouster;          ///< Ouster captures and packet topics
   /// Recordings: the topics (empty: the one of its type; io/bag_drive.hpp).
   std::string lidar_topic, gnss_topic, imu_topic;
+  /// Recordings: the origin of the east-north-up frame their NavSatFix fixes are turned into
+  /// (none: the first fix; io/bag_drive.hpp).
+  std::optional<Geodetic> geodetic_origin;
 };
 
 /// The drive at `path`:

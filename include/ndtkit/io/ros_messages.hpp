@@ -89,6 +89,9 @@ std::string decode_string(std::span<const std::uint8_t> bytes, RosEncoding encod
 std::vector<std::uint8_t> encode_point_cloud2(const PointCloud& cloud, std::int64_t stamp_ns,
                                               const std::string& frame_id, RosEncoding encoding);
 
+/// A fix as sensor_msgs/NavSatFix (service GPS, the covariance diagonal, type DIAGONAL_KNOWN).
+std::vector<std::uint8_t> encode_nav_sat_fix(const RosNavSatFix& fix, RosEncoding encoding);
+
 /// The message types decoded above, ROS 2 names ("sensor_msgs/msg/PointCloud2") or ROS 1
 /// ("sensor_msgs/PointCloud2").
 enum class RosType {

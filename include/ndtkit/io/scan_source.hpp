@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "ndtkit/core/point_cloud.hpp"
+#include "ndtkit/io/geodetic.hpp"
 #include "ndtkit/io/side_files.hpp"
 
 namespace ndtkit::io {
@@ -74,6 +75,10 @@ class ScanSource {
   virtual std::vector<GnssFix> gnss(GnssKind kind, Need need = Need::optional) const = 0;
   /// IMU samples in the lidar frame, sorted by time (empty when absent and optional).
   virtual std::vector<ImuSample> imu(Need need = Need::optional) const = 0;
+  /// Where the GNSS fixes' frame lies on Earth: the geodetic origin of the east-north-up frame
+  /// that geodetic fixes (a recording's NavSatFix) were turned into. None when the fixes are
+  /// given in a local frame (the side files of a folder, the simulator).
+  virtual std::optional<Geodetic> geodetic_origin() const { return std::nullopt; }
 
   /// Where the scans come from, for messages: a folder, a file, a simulated drive.
   virtual std::string name() const = 0;
@@ -119,6 +124,7 @@ class WithPoses final : public ScanSource {
     return base_->gnss(kind, need);
   }
   std::vector<ImuSample> imu(Need need = Need::optional) const override { return base_->imu(need); }
+  std::optional<Geodetic> geodetic_origin() const override { return base_->geodetic_origin(); }
   std::string name() const override { return base_->name(); }
   std::string scan_name(std::size_t i) const override { return base_->scan_name(i); }
   DriveSummary summary() const override { return base_->summary(); }

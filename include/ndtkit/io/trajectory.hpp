@@ -5,8 +5,11 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "ndtkit/io/geodetic.hpp"
 
 namespace ndtkit::io {
 
@@ -16,10 +19,15 @@ struct Trajectory {
   std::string child_frame = "lidar";
   std::vector<double> stamps;  ///< seconds; may be empty for KITTI files
   std::vector<Eigen::Isometry3d> poses;
+  /// Where `frame` lies on Earth, when known (an east-north-up frame of GNSS fixes); TUM files
+  /// keep it in a comment line "# geodetic_origin: LAT LON ALT".
+  std::optional<Geodetic> geodetic_origin;
   std::size_t size() const { return poses.size(); }
 };
 
-/// '#' lines are comments. FormatError names file and line on a malformed row.
+/// '#' lines are comments; the frames come from a first line "# T_<frame>_<child>: ..." as
+/// write_tum writes it (the defaults without one), the geodetic origin from its comment line.
+/// FormatError names file and line on a malformed row.
 Trajectory read_tum(const std::filesystem::path& path);
 void write_tum(const std::filesystem::path& path, const Trajectory& traj);
 

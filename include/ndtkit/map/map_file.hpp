@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The versioned binary map file shared by NDT and EA-NDT maps.
 //
-// Layout (little endian): a header (88 bytes in version 2, 112 in version 3), the frame name, then
-// the cells: `cells` raw records (version 2) or the compact encoding (version 3, cell_codec.hpp).
+// Layout (little endian): a header (88 bytes in version 2, 112 in 3, 136 in 4), the frame name,
+// then the cells: `cells` raw records (version 2) or the compact encoding (version 3,
+// cell_codec.hpp).
 //   0  char[8] magic "NDTKITMP"     8 u32 version (2, 3)   12 u32 type (1 ndt, 2 ea-ndt)
 //   16 u32 cell_bytes (44 | 48)    20 u32 frame length    24 f64 cell_size_m
 //   32 f64[3] origin (map frame)   56 u64 cell count      64 u32 min_points_per_cell
@@ -12,6 +13,9 @@
 // Version 3 adds the encoding: 88 u32 kind (1 compact), 92 u32 mean_levels,
 //   96 u32 eigen_steps_per_octave, 100 u32 rotation_levels, 104 u32 cells_per_block,
 //   108 u32 zstd_level.
+// Version 4 adds where the map frame lies on Earth (written only for maps that know it; the
+//   encoding at 88 may then be 0, raw records): 112 f64 latitude_deg, 120 f64 longitude_deg,
+//   128 f64 altitude_m (WGS84) of the frame's east-north-up origin.
 // Version 1 (still read) ends the header at byte 80, without the label space. `cell_bytes` is
 // always the ROADVIEW D5.7 Eq. 8 figure (44 or 48), whatever the encoding.
 // Cell record, 4-byte values as in ROADVIEW D5.7 Eq. 8: x y z (mean relative to origin, m),
@@ -23,9 +27,11 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "ndtkit/io/geodetic.hpp"
 #include "ndtkit/map/cell_codec.hpp"
 #include "ndtkit/map/label_vector.hpp"
 #include "ndtkit/map/ndt_map.hpp"
@@ -36,7 +42,10 @@ enum class MapType : std::uint32_t { ndt = 1, ea_ndt = 2 };
 
 const char* to_string(MapType t);
 
-inline constexpr std::uint32_t kMapFileVersion = 3;    ///< newest; raw encoding writes version 2
+/// Newest. A map with a geodetic origin is written in version 4, else in version 3 (compact)
+/// or 2 (raw), so that files without one stay readable by builds before version 4.
+inline constexpr std::uint32_t kMapFileVersion = 4;
+inline constexpr std::size_t kMapHeaderBytesV4 = 136;  ///< version 4
 inline constexpr std::size_t kMapHeaderBytesV3 = 112;  ///< version 3
 inline constexpr std::size_t kMapHeaderBytes = 88;     ///< version 2
 inline constexpr std::size_t kMapHeaderBytesV1 = 80;   ///< version 1
@@ -56,6 +65,9 @@ struct MapFileInfo {
   LabelSpace label_space = LabelSpace::unstated;
   /// How the cells are stored: written as asked, read from the file (raw for versions 1, 2).
   MapEncoding encoding;
+  /// Where the map frame lies on Earth: the WGS84 origin of its east-north-up frame (a map built
+  /// on poses in a recording's GNSS frame); none when unknown.
+  std::optional<io::Geodetic> geodetic_origin;
   std::uint64_t file_bytes = 0;  ///< total size on disk
   /// The header's CRC-32 (bytes 76..79), which covers the cells' CRC: it names the content
   /// (filled by read_map_file; write_map_file returns it).
@@ -92,13 +104,15 @@ struct MapFileContent {
 /// filled from the content. Returns the file's checksum (MapFileInfo::checksum).
 std::uint32_t write_map_file(const std::filesystem::path& path, const MapFileContent& content);
 
-/// Reads and checks a map file of version 1, 2 or 3: magic, version, type, label space, encoding,
+/// Reads and checks a map file of version 1 to 4: magic, version, type, label space, encoding,
 /// sizes, both checksums, every cell. FormatError names the file and the problem.
 MapFileContent read_map_file(const std::filesystem::path& path);
 
-/// Saves the cells of `map` that have at least min_points_per_cell points.
+/// Saves the cells of `map` that have at least min_points_per_cell points; with a geodetic
+/// origin, where the map's frame lies on Earth.
 void save_ndt_map(const std::filesystem::path& path, const NdtMap& map,
-                  const MapEncoding& encoding = {});
+                  const MapEncoding& encoding = {},
+                  const std::optional<io::Geodetic>& geodetic_origin = std::nullopt);
 NdtMap load_ndt_map(const std::filesystem::path& path);
 
 /// Converts an in-memory NDT map into stored records (cells below min_points dropped).

@@ -4,7 +4,8 @@
 // DIR/tiles.yaml. A vehicle loads only the tiles around it.
 //
 // Index (YAML): format: ndtkit-map-tiles, version: 2, type: ndt | ea-ndt, cell_size_m,
-// tile_size_m, frame, label_space, cells, and tiles: a list of {x, y, cells, file, crc32}, tile
+// tile_size_m, frame, label_space, cells, geodetic_origin (when the map has one: latitude_deg,
+// longitude_deg, altitude_m), and tiles: a list of {x, y, cells, file, crc32}, tile
 // (x, y) holding the cells whose mean lies in [x, x + 1) * tile_size_m by
 // [y, y + 1) * tile_size_m, crc32 its file's checksum (MapFileInfo::checksum). The last line,
 // "# crc32: XXXXXXXX", is the CRC-32 of the text before it. Version 1 (still read) has neither
@@ -14,6 +15,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +41,8 @@ struct MapTilesInfo {
   std::string frame = "map";
   LabelSpace label_space = LabelSpace::unstated;  ///< optional in the index: older ones lack it
   std::uint64_t cells = 0;
+  /// Where the map frame lies on Earth (MapFileInfo::geodetic_origin); optional in the index.
+  std::optional<io::Geodetic> geodetic_origin;
   std::vector<MapTile> tiles;
 };
 

@@ -51,6 +51,8 @@ class MapWindow {
   map::MapType type() const { return type_; }
   map::LabelSpace label_space() const { return label_space_; }
   const std::string& frame() const { return frame_; }
+  /// Where the map frame lies on Earth, if the map says (map::MapFileInfo::geodetic_origin).
+  const std::optional<io::Geodetic>& geodetic_origin() const { return geodetic_origin_; }
   const MapWindowConfig& config() const { return config_; }
   /// The target around `position` (blocking; for a tiled map the first window).
   std::shared_ptr<const registration::NdtTarget> initial(const Eigen::Vector3d& position);
@@ -66,6 +68,7 @@ class MapWindow {
   map::MapType type_ = map::MapType::ndt;
   map::LabelSpace label_space_ = map::LabelSpace::unstated;
   std::string frame_;
+  std::optional<io::Geodetic> geodetic_origin_;
   std::shared_ptr<const registration::NdtTarget> current_;
   Eigen::Vector2d center_ = Eigen::Vector2d::Zero(), pending_center_ = Eigen::Vector2d::Zero();
   std::future<std::shared_ptr<const registration::NdtTarget>> pending_;

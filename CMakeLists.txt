@@ -18,6 +18,7 @@ option(NDTKIT_BUILD_BENCH "Build benchmarks (needs PCL registration)" ON)
 option(NDTKIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NDTKIT_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (clang; scripts/fuzz.sh)" OFF)
 option(NDTKIT_WERROR "Treat compiler warnings as errors (scripts/test.sh turns it on)" OFF)
+option(NDTKIT_BUILD_PYTHON "Build the ndtkit Python module (pybind11; needs the apps)" ON)
 # No -march=native option: AVX changes Eigen's alignment of fixed-size types, so ndtkit code would
 # no longer agree with Debian's PCL and Ceres, built for plain x86-64 (CHANGELOG.md).
 
@@ -37,6 +38,9 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io)
 add_subdirectory(src)
 if(NDTKIT_BUILD_APPS)
   add_subdirectory(apps)
+  if(NDTKIT_BUILD_PYTHON)
+    add_subdirectory(python)
+  endif()
 endif()
 if(NDTKIT_BUILD_TESTS)
   enable_testing()

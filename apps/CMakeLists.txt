@@ -9,6 +9,8 @@ target_include_directories(ndtkit_app_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(ndtkit_app_common PUBLIC ndtkit::config ndtkit::io ndtkit::localization
   ndtkit::tracking nlohmann_json::nlohmann_json spdlog::spdlog)
 ndtkit_target_options(ndtkit_app_common)
+# The Python module (python/) links it into a shared object.
+set_target_properties(ndtkit_app_common PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The papers' experiments, outside the library and the program.
 add_subdirectory(${PROJECT_SOURCE_DIR}/experiments ${CMAKE_CURRENT_BINARY_DIR}/experiments)

@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libtbb-dev libyaml-cpp-dev libfmt-dev libspdlog-dev nlohmann-json3-dev
   libcli11-dev robin-map-dev libnanoflann-dev zlib1g-dev libzstd-dev libpcl-dev libembree-dev libpng-dev
   libpcap-dev libsqlite3-dev libgeographiclib-dev liblz4-dev libbz2-dev librosbag-storage-dev libssl-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev liboctomap-dev
-  clang-format python3-numpy python3-matplotlib
+  clang-format python3-numpy python3-matplotlib python3-dev python3-pytest pybind11-dev
   clang-14 libclang-rt-14-dev libfuzzer-14-dev
 )
 missing=()

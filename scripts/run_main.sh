@@ -10,6 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
 bash scripts/build.sh build -DNDTKIT_BUILD_TESTS=OFF
+bash scripts/install_python.sh build  # `import ndtkit` for /usr/bin/python3 (docs/python.md)
 out=${1:-out/positioning}
 ./build/apps/ndtkit experiment positioning --scenario suburban --out "$out" --threads "$(nproc)"
 # ROADVIEW D5.7 Figure 6 (box plots of horizontal and height error) and error over distance.

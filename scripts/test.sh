@@ -21,6 +21,12 @@ else
   ctest --test-dir build --output-on-failure --no-tests=error -j 2
   # ndtkit as a library: examples/ built against the installed package with find_package(ndtkit).
   bash scripts/test_examples.sh build
+  # The Python module installed for /usr/bin/python3 and used from outside the tree: the
+  # notebook-style example (ctest ran its pytest suite on the build tree).
+  bash scripts/install_python.sh build > /dev/null
+  (cd /tmp && /usr/bin/python3 -c "import ndtkit; help(ndtkit.register)" | grep -q "T_target_source")
+  /usr/bin/python3 examples/python/quickstart.py --scenario config/scenarios/suburban.yaml \
+    --out build/ci-python > /dev/null
   # The CLI end to end: the demo and a map round trip.
   ./build/apps/ndtkit config dump > /dev/null
   ./build/apps/ndtkit demo --out build/ci-demo --scans 9 > /dev/null

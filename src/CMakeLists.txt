@@ -104,7 +104,7 @@ ndtkit_module(localmap
 
 ndtkit_module(localization
   SOURCES localization/localizer.cpp localization/setup.cpp localization/drive.cpp
-          localization/integrity.cpp
+          localization/integrity.cpp localization/register_scan.cpp
   DEPS ndtkit::registration ndtkit::filters ndtkit::tracking ndtkit::eval)
 
 ndtkit_module(config

@@ -37,3 +37,11 @@ ndtkit_test(georef ndtkit::sim ndtkit::io ndtkit::eval)
 ndtkit_test(ndtom ndtkit::sim)
 ndtkit_test(localmap ndtkit::sim)
 ndtkit_test(update ndtkit::io)
+
+# The Python module with pytest (Debian's), against the command line on the same inputs.
+if(TARGET ndtkit_python)
+  add_test(NAME python COMMAND ${NDTKIT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                               ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;NDTKIT_BIN=$<TARGET_FILE:ndtkit>;NDTKIT_SCENARIOS=${PROJECT_SOURCE_DIR}/config/scenarios")
+endif()

@@ -12,6 +12,8 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/trajectory.hpp"
+#include "ndtkit/map/ndt_map.hpp"
+#include "ndtkit/registration/source.hpp"
 
 namespace ndtkit::app {
 
@@ -61,6 +63,36 @@ nlohmann::json geodetic_json(const io::Geodetic& g) {
   return {{"latitude_deg", g.latitude_deg},
           {"longitude_deg", g.longitude_deg},
           {"altitude_m", g.altitude_m}};
+}
+
+map::ScanFilter map_scan_filter(const config::Config& cfg, bool dror) {
+  map::ScanFilter filter;
+  filter.min_range_m = cfg.source.min_range_m;
+  filter.weather_filter = dror;
+  filter.dror = cfg.localization.dror;
+  return filter;
+}
+
+eandt::Labeller map_labeller(const std::string& labeller, bool labelled) {
+  const bool geometric = labeller == "geometric" || (labeller == "auto" && !labelled);
+  return geometric ? eandt::Labeller::geometric : eandt::Labeller::truth;
+}
+
+localization::RegisterConfig register_config(const config::Config& cfg, registration::Method method,
+                                             double coarse_cell_m) {
+  localization::RegisterConfig rc;
+  rc.method = method;
+  rc.settings = cfg.registration;
+  rc.source = cfg.source;
+  rc.source_cells = cfg.map;
+  rc.coarse_cell_m = coarse_cell_m;
+  rc.min_inlier_share = cfg.localization.min_inlier_share;
+  return rc;
+}
+
+registration::NdtTarget cloud_target(const PointCloud& cloud, const config::Config& cfg) {
+  return registration::make_target(
+      map::build_ndt_map(registration::range_filtered(cloud, cfg.source.min_range_m), cfg.map));
 }
 
 io::DriveOptions drive_options(const DriveOption& o) {

@@ -12,10 +12,13 @@
 #include <vector>
 
 #include "ndtkit/config/config.hpp"
+#include "ndtkit/eandt/build.hpp"
 #include "ndtkit/io/open_drive.hpp"
 #include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/io/side_files.hpp"
 #include "ndtkit/localization/drive.hpp"
+#include "ndtkit/localization/register_scan.hpp"
+#include "ndtkit/map/build.hpp"
 #include "ndtkit/registration/types.hpp"
 #include "ndtkit/tracking/map_window.hpp"
 
@@ -75,6 +78,19 @@ Eigen::Isometry3d parse_pose(const std::string& text, const std::string& option)
 /// The positioning settings of a configuration (its localization:, registration:, source: and
 /// map: sections) for `method`; the start stays the default (the reference poses).
 localization::DriveConfig drive_config(const config::Config& cfg, registration::Method method);
+/// The map scans' filter of `map build`: the source's minimum range, and DROR
+/// (localization.dror_*) when `dror`.
+map::ScanFilter map_scan_filter(const config::Config& cfg, bool dror);
+/// `map build --labeller`: "geometric", "truth", or "auto" (the scans' own labels when they have
+/// them).
+eandt::Labeller map_labeller(const std::string& labeller, bool labelled);
+/// `ndtkit register`'s settings for `method` from a configuration (registration:, source:, map:,
+/// localization.min_inlier_share).
+localization::RegisterConfig register_config(const config::Config& cfg, registration::Method method,
+                                             double coarse_cell_m = 0.0);
+/// A cloud as a registration target: its points past source.min_range_m in an NDT map of map:'s
+/// cells (`ndtkit register --target CLOUD`).
+registration::NdtTarget cloud_target(const PointCloud& cloud, const config::Config& cfg);
 /// `window` with its targets warmed for `method`'s neighbourhood.
 tracking::MapWindowConfig map_window_config(const config::Config& cfg, registration::Method method,
                                             tracking::MapWindowConfig window = {});

@@ -47,20 +47,12 @@ map::Progress progress_logger() {
   };
 }
 
-/// The map scans' filter: the source's minimum range, and DROR (localization.dror_*) with
-/// --weather-filter dror.
 map::ScanFilter scan_filter(const BuildOptions& o, const config::Config& cfg) {
-  map::ScanFilter filter;
-  filter.min_range_m = cfg.source.min_range_m;
-  filter.weather_filter = o.weather_filter == "dror";
-  filter.dror = cfg.localization.dror;
-  return filter;
+  return map_scan_filter(cfg, o.weather_filter == "dror");
 }
 
-/// --labeller: the geometric labeller, or the input's own labels (auto: when it has them).
 eandt::Labeller labeller_for(const BuildOptions& o, bool labelled) {
-  const bool geometric = o.labeller == "geometric" || (o.labeller == "auto" && !labelled);
-  return geometric ? eandt::Labeller::geometric : eandt::Labeller::truth;
+  return map_labeller(o.labeller, labelled);
 }
 
 /// The EA-NDT map's 10 cm voxels from the scans of a sequence.

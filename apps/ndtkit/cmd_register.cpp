@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spdlog/spdlog.h>
 
-#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <iostream>
 
@@ -10,7 +9,7 @@
 #include "ndtkit/core/lie.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
-#include "ndtkit/localization/integrity.hpp"
+#include "ndtkit/localization/register_scan.hpp"
 #include "ndtkit/map/map_file.hpp"
 #include "ndtkit/registration/align.hpp"
 #include "ndtkit/registration/source.hpp"
@@ -26,29 +25,6 @@ struct RegisterOptions {
   double coarse_cell = 0.0;  ///< D2D: coarse stage's source cell size, m (0 = one stage)
   int neighbourhood = 0;
 };
-
-/// How well the result fits: Autoware's transform probability (the NDT score per source element),
-/// and of the scan's points at the result, the mean of their best cell's exp(-m²/2) (m: the
-/// Mahalanobis distance; the nearest-voxel likelihood without the score's constants) and the
-/// share on a target surface; whether the result is a minimum (the cost's Hessian positive
-/// definite).
-struct Fitness {
-  double transform_probability = 0, nvtl = 0, inlier_share = 0;
-  bool minimum = false;
-};
-
-Fitness fitness(const registration::NdtTarget& target, const PointCloud& scan,
-                const registration::RegistrationResult& r, const config::Config& cfg) {
-  Fitness f;
-  f.transform_probability = r.num_source ? r.score / double(r.num_source) : 0.0;
-  const localization::MapAgreement a = localization::map_agreement(
-      target, registration::range_filtered(scan, cfg.source.min_range_m), r.T_target_source);
-  f.nvtl = a.nvtl;
-  f.inlier_share = a.inlier_share;
-  const Eigen::SelfAdjointEigenSolver<registration::Matrix6d> eig(r.H);
-  f.minimum = eig.eigenvalues().minCoeff() > 0.0;
-  return f;
-}
 
 /// T as 4 rows of 4 numbers at full precision, atomically.
 void write_transform(const std::string& path, const Eigen::Isometry3d& T) {
@@ -86,9 +62,7 @@ registration::NdtTarget load_target(const RegisterOptions& o, const config::Conf
     }
     return registration::make_target(m);
   }
-  const PointCloud cloud =
-      registration::range_filtered(io::read_cloud(o.target), cfg.source.min_range_m);
-  return registration::make_target(map::build_ndt_map(cloud, cfg.map));
+  return cloud_target(io::read_cloud(o.target), cfg);
 }
 
 void run(const RegisterOptions& o) {
@@ -114,18 +88,13 @@ void run(const RegisterOptions& o) {
   }
   const double index_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_index).count();
-  registration::RegistrationResult r;
-  if (o.method == "p2d") {
-    const auto pts = registration::prepare_p2d_source(scan, cfg.source);
-    r = registration::align_p2d(target, pts, T_init, cfg.registration);
-  } else {
-    r = registration::align_d2d_coarse_to_fine(target, scan, cfg.source, cfg.map, T_init,
-                                               cfg.registration, o.coarse_cell);
-  }
+  const localization::RegisterConfig rc =
+      register_config(cfg, registration::method_from_string(o.method), o.coarse_cell);
+  const localization::ScanRegistration fit = localization::register_scan(target, scan, T_init, rc);
+  const registration::RegistrationResult& r = fit.result;
   const Eigen::Vector3d t = r.T_target_source.translation();
   spdlog::info("{}: {} after {} iterations ({:.1f} ms), t = [{:.4f} {:.4f} {:.4f}] m", o.method,
                registration::to_string(r.reason), r.iterations, r.time_ms, t.x(), t.y(), t.z());
-  const Fitness fit = fitness(target, scan, r, cfg);
   spdlog::info(
       "fitness: transform probability {:.3f}, nvtl {:.3f}, {:.1f} % of points on the target{}",
       fit.transform_probability, fit.nvtl, 100.0 * fit.inlier_share,
@@ -134,14 +103,9 @@ void run(const RegisterOptions& o) {
           : "; the result is no minimum of the cost (its Hessian is not positive definite)");
   if (!o.output_transform.empty()) write_transform(o.output_transform, r.T_target_source);
   if (!o.output_cloud.empty()) write_aligned_cloud(o.output_cloud, scan, r.T_target_source);
-  // The localizer's judgement (localization.min_inlier_share): an optimum where most of the scan
-  // lies off the target's surfaces is a wrong one (from a start 120 degrees off, say).
-  const double min_share = cfg.localization.min_inlier_share;
-  const char* judgement = !r.converged                   ? "not_converged"
-                          : !fit.minimum                 ? "no_minimum"
-                          : fit.inlier_share < min_share ? "poor_fit"
-                                                         : "ok";
-  const bool converged = std::string_view(judgement) == "ok";
+  const char* judgement = localization::to_string(fit.verdict);
+  const bool converged = fit.accepted();
+  const double min_share = rc.min_inlier_share;
   if (o.common.json) {
     nlohmann::json j = to_json(r);
     j["converged"] = converged;

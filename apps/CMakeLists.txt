@@ -18,10 +18,10 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/experiments ${CMAKE_CURRENT_BINARY_DIR}/e
 add_executable(ndtkit ndtkit/main.cpp ndtkit/cmd_config.cpp ndtkit/cmd_map.cpp
   ndtkit/cmd_register.cpp ndtkit/cmd_demo.cpp ndtkit/cmd_sim.cpp ndtkit/cmd_eval.cpp
   ndtkit/cmd_localize.cpp ndtkit/cmd_experiment.cpp ndtkit/cmd_georef.cpp ndtkit/cmd_drive.cpp
-  ndtkit/common.cpp)
+  ndtkit/cmd_map_export.cpp ndtkit/common.cpp)
 target_link_libraries(ndtkit PRIVATE ndtkit_app_common ndtkit_experiments ndtkit::config
   ndtkit::registration ndtkit::map ndtkit::io ndtkit::sim ndtkit::eval ndtkit::localization
-  ndtkit::eandt ndtkit::georef ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::odometry
+  ndtkit::eandt ndtkit::interop ndtkit::georef ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::odometry
   TBB::tbb CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
 ndtkit_target_options(ndtkit)
 include(GNUInstallDirs)

@@ -23,6 +23,7 @@ ndtkit_fuzz(trajectory ndtkit::io)
 ndtkit_fuzz(side_files ndtkit::io)
 ndtkit_fuzz(config ndtkit::config)
 ndtkit_fuzz(scenario ndtkit::sim)
+ndtkit_fuzz(interop ndtkit::interop)
 
 # The seed corpus (fuzz/corpus) from ndtkit's own writers: an ordinary program.
 add_executable(fuzz_make_seeds make_seeds.cpp)

@@ -20,7 +20,7 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(map_file tile_index pcd ply kitti pcap ros trajectory side_files config scenario)
+all=(map_file tile_index pcd ply kitti pcap ros trajectory side_files config scenario interop)
 ((${#targets[@]})) || targets=("${all[@]}")
 bash scripts/install_deps.sh
 mkdir -p build-fuzz

@@ -71,6 +71,17 @@ else
   cmp build/ci-sim/f-ea.ndtmap build/ci-sim/again.ndtmap
   ./build/apps/ndtkit map info build/ci-sim/raw.ndtmap --json | grep -q '"encoding": "raw"'
   ./build/apps/ndtkit map info build/ci-sim/f-ea.ndtmap --json | grep -q '"bytes_per_cell_on_disk"'
+  # Exports: cells with covariances (PCD), sampled points (PCD, LAS), Autoware's divided map,
+  # which map build reads back.
+  for f in cells-pcd points-pcd las; do
+    ext=pcd; [[ $f == las ]] && ext=las
+    ./build/apps/ndtkit map export --map build/ci-sim/f-ea.ndtmap --format $f \
+      -o build/ci-sim/export-$f.$ext --json | grep -q '"points"'
+  done
+  ./build/apps/ndtkit map export --map build/ci-sim/f-ea.ndtmap --format autoware \
+    -o build/ci-sim/autoware --json | grep -q '"tiles"'
+  ./build/apps/ndtkit map build --cloud build/ci-sim/autoware -o build/ci-sim/from-autoware.ndtmap \
+    --json | grep -q '"cells"'
   # A tiled map and localisation on the window that follows the vehicle.
   ./build/apps/ndtkit map tile --map build/ci-sim/f.ndtmap -o build/ci-sim/tiles --tile-size 10 --json \
     | grep -q '"largest_tile_cells"'

@@ -107,6 +107,15 @@ ndtkit_module(localization
           localization/integrity.cpp localization/register_scan.cpp
   DEPS ndtkit::registration ndtkit::filters ndtkit::tracking ndtkit::eval)
 
+# Maps handed on to other tools and taken from them: PCD cells and points, LAS 1.4, Autoware's
+# divided point-cloud map.
+ndtkit_module(interop
+  SOURCES interop/las.cpp interop/map_export.cpp interop/autoware.cpp
+  DEPS ndtkit::core ndtkit::io ndtkit::map
+  PRIVATE_DEPS ${PCL_LIBRARIES} yaml-cpp)
+target_include_directories(ndtkit_interop SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(ndtkit_interop PRIVATE ${PCL_DEFINITIONS})
+
 ndtkit_module(config
   SOURCES config/config.cpp
   DEPS ndtkit::map ndtkit::registration ndtkit::eandt ndtkit::georef ndtkit::update
@@ -118,7 +127,7 @@ ndtkit_module(config
 add_library(ndtkit_all INTERFACE)
 add_library(ndtkit::ndtkit ALIAS ndtkit_all)
 set_target_properties(ndtkit_all PROPERTIES EXPORT_NAME ndtkit)
-target_link_libraries(ndtkit_all INTERFACE ndtkit::core ndtkit::io ndtkit::filters ndtkit::map
+target_link_libraries(ndtkit_all INTERFACE ndtkit::core ndtkit::io ndtkit::filters ndtkit::map ndtkit::interop
   ndtkit::registration ndtkit::tracking ndtkit::eandt ndtkit::sim ndtkit::eval ndtkit::odometry ndtkit::georef
   ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::localization ndtkit::config)
 install(TARGETS ndtkit_all EXPORT ndtkitTargets)

@@ -45,3 +45,8 @@ if(TARGET ndtkit_python)
   set_tests_properties(python PROPERTIES ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;NDTKIT_BIN=$<TARGET_FILE:ndtkit>;NDTKIT_SCENARIOS=${PROJECT_SOURCE_DIR}/config/scenarios")
 endif()
+
+# Exports opened by independent readers: PCL's PCD reader, yaml-cpp.
+ndtkit_test(interop yaml-cpp ${PCL_LIBRARIES})
+target_include_directories(test_interop SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(test_interop PRIVATE ${PCL_DEFINITIONS})

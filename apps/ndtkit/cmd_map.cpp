@@ -11,6 +11,7 @@
 #include "ndtkit/core/error.hpp"
 #include "ndtkit/eandt/build.hpp"
 #include "ndtkit/eval/descriptivity.hpp"
+#include "ndtkit/interop/autoware.hpp"
 #include "ndtkit/io/atomic_file.hpp"
 #include "ndtkit/io/cloud_file.hpp"
 #include "ndtkit/io/kitti.hpp"
@@ -150,7 +151,9 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
   }
   const auto t0 = std::chrono::steady_clock::now();
   io::CloudReadReport read;
-  PointCloud cloud = io::read_cloud(o.cloud, &read);
+  PointCloud cloud = interop::is_autoware_tiles(o.cloud) ? interop::read_autoware_tiles(o.cloud)
+                                                         : io::read_cloud(o.cloud, &read);
+  if (interop::is_autoware_tiles(o.cloud)) read.points_read = cloud.size();
   if (cloud.empty()) throw FormatError(o.cloud + ": no finite points");
   cloud.frame = o.cloud_frame;
   rep.points_in = read.points_read;
@@ -464,9 +467,11 @@ void register_map(CLI::App& app) {
                     "the drive: a KITTI folder, a folder of scan files, a capture or a recording "
                     "(docs/drives.md)");
   add_drive_options(*build, bo->drive);
-  build->add_option("--cloud", bo->cloud,
-                    "instead of --sequence: a cloud in the map frame (.pcd or .ply; x y z, "
-                    "intensity and label when present), e.g. OUT/cloud.pcd of ndtkit georef");
+  build->add_option(
+      "--cloud", bo->cloud,
+      "instead of --sequence: a cloud in the map frame (.pcd or .ply; x y z, "
+      "intensity and label when present), e.g. OUT/cloud.pcd of ndtkit georef, or "
+      "a folder of Autoware's divided point-cloud map (pointcloud_map_metadata.yaml)");
   build->add_option("--cloud-frame", bo->cloud_frame,
                     "--cloud: the name of its frame, stored in the map file (default map)");
   build->add_option("--frames", bo->frames, "A:B[:STEP], B exclusive (default: all)");
@@ -559,6 +564,7 @@ void register_map(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   tile->add_flag("--json", to->json, "print JSON");
   tile->callback([to] { run_tile(*to); });
+  register_map_export(*map_cmd);
 }
 
 }  // namespace ndtkit::app

@@ -33,6 +33,7 @@ std::filesystem::path resolve_scenario(const std::string& name_or_path);
 
 void register_config(CLI::App& app);
 void register_map(CLI::App& app);
+void register_map_export(CLI::App& map_cmd);
 void register_register(CLI::App& app);
 void register_demo(CLI::App& app);
 void register_sim(CLI::App& app);

@@ -18,7 +18,7 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/experiments ${CMAKE_CURRENT_BINARY_DIR}/e
 add_executable(ndtkit ndtkit/main.cpp ndtkit/cmd_config.cpp ndtkit/cmd_map.cpp
   ndtkit/cmd_register.cpp ndtkit/cmd_demo.cpp ndtkit/cmd_sim.cpp ndtkit/cmd_eval.cpp
   ndtkit/cmd_localize.cpp ndtkit/cmd_experiment.cpp ndtkit/cmd_georef.cpp ndtkit/cmd_drive.cpp
-  ndtkit/cmd_map_export.cpp ndtkit/common.cpp)
+  ndtkit/cmd_map_export.cpp ndtkit/cmd_view.cpp ndtkit/common.cpp)
 target_link_libraries(ndtkit PRIVATE ndtkit_app_common ndtkit_experiments ndtkit::config
   ndtkit::registration ndtkit::map ndtkit::io ndtkit::sim ndtkit::eval ndtkit::localization
   ndtkit::eandt ndtkit::interop ndtkit::georef ndtkit::ndtom ndtkit::update ndtkit::localmap ndtkit::odometry
@@ -27,6 +27,11 @@ ndtkit_target_options(ndtkit)
 include(GNUInstallDirs)
 target_compile_definitions(ndtkit PRIVATE
   NDTKIT_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/config/scenarios"
-  NDTKIT_INSTALLED_SCENARIO_DIR="${CMAKE_INSTALL_FULL_DATADIR}/ndtkit/scenarios")
+  NDTKIT_INSTALLED_SCENARIO_DIR="${CMAKE_INSTALL_FULL_DATADIR}/ndtkit/scenarios"
+  NDTKIT_VIEWER_BUNDLE="${PROJECT_SOURCE_DIR}/viewer/dist/viewer.js"
+  NDTKIT_INSTALLED_VIEWER_BUNDLE="${CMAKE_INSTALL_FULL_DATADIR}/ndtkit/viewer/viewer.js")
+# The viewer's script, when scripts/install_deps.sh has built it.
+install(FILES ${PROJECT_SOURCE_DIR}/viewer/dist/viewer.js DESTINATION ${CMAKE_INSTALL_DATADIR}/ndtkit/viewer
+  OPTIONAL)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/ndtkit)
 install(TARGETS ndtkit RUNTIME DESTINATION bin)

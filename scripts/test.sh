@@ -82,12 +82,21 @@ else
     -o build/ci-sim/autoware --json | grep -q '"tiles"'
   ./build/apps/ndtkit map build --cloud build/ci-sim/autoware -o build/ci-sim/from-autoware.ndtmap \
     --json | grep -q '"cells"'
+  # The 3-D viewer in headless Chromium: the page of the EA-NDT map with two trajectories and a
+  # scan builds its scene (the cell count read from the page is the map's) and is photographed.
+  bash scripts/test_viewer.sh build build/ci-sim/f-ea.ndtmap build/ci-view \
+    --trajectory build/ci-sim/loc-kitti.tum --reference build/ci-sim/loc-mcap.tum \
+    --scan build/ci-sim/june/velodyne/000002.bin | grep -q '"trajectories": 2'
   # A tiled map and localisation on the window that follows the vehicle.
   ./build/apps/ndtkit map tile --map build/ci-sim/f.ndtmap -o build/ci-sim/tiles --tile-size 10 --json \
     | grep -q '"largest_tile_cells"'
   ./build/apps/ndtkit localize --map build/ci-sim/tiles --sequence build/ci-sim/june --tile-radius 30 \
     --tile-reload 1 -o build/ci-sim/tiled.tum --json | grep -q '"reloads"'
   test -s build/ci-sim/change.png
+  # A tiled map, and the changes between two maps (a map update's before and after), viewed.
+  bash scripts/test_viewer.sh build build/ci-sim/tiles build/ci-view-tiles | grep -q '"tiles": [1-9]'
+  bash scripts/test_viewer.sh build build/ci-sim/f.ndtmap build/ci-view-changes \
+    --changes build/ci-sim/f-ea.ndtmap | grep -q '"changes": [1-9]'
   # Bad input: an error naming the problem (before any work where it can), no crash.
   expect_error() {  # expect_error TEXT COMMAND...: COMMAND must fail, not by a signal, printing TEXT
     local rc=0

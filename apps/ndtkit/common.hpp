@@ -45,5 +45,6 @@ void register_experiment_occupancy(CLI::App& experiment);
 void register_experiment_localmap(CLI::App& experiment);
 void register_georef(CLI::App& app);
 void register_drive(CLI::App& app);
+void register_view(CLI::App& app);
 
 }  // namespace ndtkit::app

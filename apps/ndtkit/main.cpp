@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   ndtkit::app::register_experiment(app);
   ndtkit::app::register_georef(app);
   ndtkit::app::register_drive(app);
+  ndtkit::app::register_view(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -226,7 +226,7 @@ Outcome run_localmap(const LocalMapOptions& o) {
                               {"rows", rows},
                               {"simulation_s", sim_s},
                               {"time_s", seconds_since(t_all)}};
-  write_results(out, result);
+  write_results(out, result, cfg);
   return {result, ""};
 }
 

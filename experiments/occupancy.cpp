@@ -257,7 +257,7 @@ Outcome run_occupancy(const OccupancyOptions& o) {
                               {"rows", rows},
                               {"tracking", tracking},
                               {"time_s", seconds_since(t_all)}};
-  write_results(out, result);
+  write_results(out, result, cfg);
   return {result, ""};
 }
 

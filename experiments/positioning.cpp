@@ -358,7 +358,7 @@ Outcome run_positioning(const PositioningOptions& o) {
                               {"maps", maps},
                               {"rows", rows},
                               {"time_s", since(t_all)}};
-  write_results(out, result);
+  write_results(out, result, cfg);
   spdlog::info("results: {}, {}, {} ({:.0f} s)", (out / "results.json").string(),
                (out / "table3.md").string(), (out / "table4.md").string(), since(t_all));
   return {result, "\nTable 3: positioning on the maps\n\n" + t3 + "\nTable 4: map sizes\n\n" + t4};

@@ -8,7 +8,9 @@
 
 namespace ndtkit::experiments {
 
-void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result) {
+void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result,
+                   const config::Config& cfg) {
+  io::write_file_atomic(out_dir / "config.yaml", config::dump_config(cfg));
   io::write_file_atomic(out_dir / "results.json", result.dump(2) + "\n");
 }
 

@@ -12,8 +12,10 @@
 
 namespace ndtkit::experiments {
 
-/// Writes OUT_DIR/results.json atomically.
-void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result);
+/// Writes OUT_DIR/results.json and, beside it, the configuration the experiment ran with
+/// (OUT_DIR/config.yaml, as `ndtkit config dump` prints it; `--config` reads it back), atomically.
+void write_results(const std::filesystem::path& out_dir, const nlohmann::json& result,
+                   const config::Config& cfg);
 
 /// One drive positioned from its reference start (perturbed) by D2D on one map file.
 struct PositioningRun {

@@ -239,7 +239,7 @@ Outcome run_update(const UpdateOptions& o) {
                               {"source_cell_m", o.source_cell},
                               {"rows", rows},
                               {"time_s", seconds_since(t_all)}};
-  write_results(out, result);
+  write_results(out, result, cfg);
   return {result, ""};
 }
 

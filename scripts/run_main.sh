@@ -16,5 +16,6 @@ out=${1:-out/positioning}
 # ROADVIEW D5.7 Figure 6 (box plots of horizontal and height error) and error over distance.
 /usr/bin/python3 scripts/plot_positioning.py "$out/results.json"
 echo "tables: $out/table3.md, $out/table4.md; every figure: $out/results.json;"
-echo "plots: $out/fig6_boxplots.png, $out/error_over_distance.png"
+echo "plots: $out/fig6_boxplots.png, $out/error_over_distance.png, $out/trajectory_errors.png;"
+echo "configuration: $out/config.yaml"
 echo "maps: $out/maps/; trajectories and per-scan reports: $out/estimates/; drives: $out/sim/"

@@ -187,6 +187,8 @@ else
     /usr/bin/python3 scripts/plot_positioning.py build/ci-kitti-pos/results.json > /dev/null
     test -s build/ci-kitti-pos/fig6_boxplots.png
     test -s build/ci-kitti-pos/error_over_distance.png
+    test -s build/ci-kitti-pos/trajectory_errors.png
+    ./build/apps/ndtkit config dump --config build/ci-kitti-pos/config.yaml > /dev/null  # reads back
   fi
   # Drives by path: a Velodyne capture described, converted to the KITTI layout, and its
   # odometry from the capture and from the conversion the same; a scan folder of its scans.

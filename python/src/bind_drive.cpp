@@ -161,6 +161,29 @@ void bind_eval(py::module_& m) {
       },
       py::arg("reference"), py::arg("estimate"), py::arg("delta_m") = 10.0,
       "Relative position error over `delta_m` of path, m (evo's RPE translation part).");
+  m.def(
+      "evaluate_positioning",
+      [](const py::array_t<double>& ref, const py::array_t<double>& est, double threshold_m) {
+        eval::PosePairs p{poses_of(ref, "reference"), poses_of(est, "estimate")};
+        if (p.ref.size() != p.est.size() || p.ref.empty())
+          throw InvalidArgument(
+              "evaluate_positioning: reference and estimate need the same, "
+              "non-zero length");
+        const eval::PositioningReport r =
+            eval::evaluate_positioning(p, Eigen::Isometry3d::Identity(), threshold_m);
+        py::dict d;
+        d["scans"] = r.scans, d["successful"] = r.successful, d["success_pct"] = r.success_pct;
+        d["ate_pos_m"] = r.ate_pos_m, d["ate_rot_deg"] = r.ate_rot_deg;
+        d["ate_pos_success_m"] = r.ate_pos_success_m;
+        d["ate_rot_success_deg"] = r.ate_rot_success_deg;
+        d["pos_err_m"] = r.pos_err_m, d["rot_err_deg"] = r.rot_err_deg;
+        d["rms_pos_axes_m"] = Eigen::Vector3d(r.rms_pos_axes_m);
+        d["rms_rot_axes_deg"] = Eigen::Vector3d(r.rms_rot_axes_deg);
+        return d;
+      },
+      py::arg("reference"), py::arg("estimate"), py::arg("success_threshold_m") = 1.0,
+      "ROADVIEW D5.7's positioning metrics (Eq. 2-7): success %, ATE position and rotation over "
+      "all and over successful scans, per-scan errors, RMS per axis of the reference frame.");
 }
 
 }  // namespace

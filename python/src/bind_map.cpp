@@ -12,6 +12,7 @@
 #include "ndtkit/io/scan_source.hpp"
 #include "ndtkit/map/build.hpp"
 #include "ndtkit/map/map_file.hpp"
+#include "ndtkit/map/map_scans.hpp"
 
 namespace ndtkit::python {
 namespace {
@@ -137,16 +138,29 @@ void bind_map(py::module_& m) {
                            c.info.frame);
       });
   m.def(
-      "build_ndt_map",
-      [](const PointCloud& cloud, const config::Config& cfg) {
+      "build_cloud_map",
+      [](const PointCloud& cloud, const std::string& type, const config::Config& cfg) {
         cfg.validate();
-        if (cloud.empty()) throw InvalidArgument("build_ndt_map: the cloud is empty");
-        MapFileContent c = map::to_map_file_content(map::build_ndt_map(cloud, cfg.map));
+        if (cloud.empty()) throw InvalidArgument("build_cloud_map: the cloud is empty");
+        MapFileContent c;
+        if (type == "ea-ndt") {
+          eandt::SemanticVoxels v = eandt::aggregate_cloud(
+              cloud, cfg.eandt, app::map_labeller("auto", cloud.has_labels()));
+          eandt::EaNdtMap m = eandt::build_ea_ndt(v, cfg.eandt, cfg.registration.num_threads);
+          m.frame = cloud.frame;
+          c = eandt::to_map_file_content(m);
+        } else if (type == "ndt") {
+          PointCloud kept = cloud.has_labels() ? map::without_transient(cloud) : cloud;
+          c = map::to_map_file_content(map::build_ndt_map(kept, cfg.map));
+        } else {
+          throw InvalidArgument("build_cloud_map: type is \"ndt\" or \"ea-ndt\"");
+        }
         c.info.encoding = cfg.map_file;
         return c;
       },
-      py::arg("cloud"), py::arg("config") = config::Config(),
-      "The NDT map of a cloud in its frame (map.cell_size_m cells), as `map build --cloud`.");
+      py::arg("cloud"), py::arg("type") = "ndt", py::arg("config") = config::Config(),
+      "The NDT or EA-NDT map of a cloud in its frame, as `map build --cloud` builds it (EA-NDT: "
+      "the cloud's labels when it has them, else the geometric labeller's).");
   m.def("build_map", &build_map, py::arg("drive"), py::arg("type") = "ndt",
         py::arg("config") = config::Config(), py::arg("frames") = "0:",
         "The NDT or EA-NDT (\"ea-ndt\") map of a drive on its reference poses, as `ndtkit map "

@@ -157,3 +157,29 @@ def test_simulated_drives_are_iterable_and_match_their_folder(sim):
     assert gen[-1].xyz.shape[1] == 3
     with pytest.raises(IndexError):
         gen[len(gen)]
+
+
+def test_cloud_maps_equal_the_command_line(sim, tmp_path):
+    drive = ndtkit.open_drive(str(sim / "february"))
+    ndtkit.write_cloud(str(tmp_path / "c.pcd"), drive[1])
+    cloud = ndtkit.read_cloud(str(tmp_path / "c.pcd"))
+    for kind in ("ndt", "ea-ndt"):
+        cli("map", "build", "--cloud", tmp_path / "c.pcd", "--type", kind, "--cloud-frame",
+            cloud.frame, "-o", tmp_path / f"cli-{kind}.ndtmap")
+        ndtkit.build_cloud_map(cloud, kind).write(str(tmp_path / f"py-{kind}.ndtmap"))
+        assert (tmp_path / f"py-{kind}.ndtmap").read_bytes() == \
+            (tmp_path / f"cli-{kind}.ndtmap").read_bytes(), kind
+    with pytest.raises(ValueError, match="type"):
+        ndtkit.build_cloud_map(cloud, "voxels")
+
+
+def test_roadview_metrics():
+    drive = ndtkit.simulate(str(SCENARIOS / "suburban.yaml"), 1)
+    ref = drive.poses[:20]
+    est = ref.copy()
+    est[:, 0, 3] += 0.3  # 0.3 m along x everywhere
+    est[5, 1, 3] += 2.0  # one scan 2 m off: not a success at 1 m
+    r = ndtkit.evaluate_positioning(ref, est)
+    assert r["scans"] == 20 and r["successful"] == 19 and r["success_pct"] == 95.0
+    assert abs(r["ate_pos_success_m"] - 0.3) < 1e-9
+    assert abs(r["pos_err_m"][5] - np.hypot(0.3, 2.0)) < 1e-9

@@ -151,9 +151,10 @@ nlohmann::json build_from_cloud(const BuildOptions& o, const config::Config& cfg
   }
   const auto t0 = std::chrono::steady_clock::now();
   io::CloudReadReport read;
-  PointCloud cloud = interop::is_autoware_tiles(o.cloud) ? interop::read_autoware_tiles(o.cloud)
-                                                         : io::read_cloud(o.cloud, &read);
-  if (interop::is_autoware_tiles(o.cloud)) read.points_read = cloud.size();
+  const bool autoware = interop::is_autoware_tiles(o.cloud);
+  PointCloud cloud =
+      autoware ? interop::read_autoware_tiles(o.cloud) : io::read_cloud(o.cloud, &read);
+  if (autoware) read.points_read = cloud.size();
   if (cloud.empty()) throw FormatError(o.cloud + ": no finite points");
   cloud.frame = o.cloud_frame;
   rep.points_in = read.points_read;

@@ -3,6 +3,8 @@
 // from a cloud or a drive as `ndtkit map build` builds it.
 #include <fmt/format.h>
 
+#include <filesystem>
+
 #include "app_common.hpp"
 #include "common.hpp"
 #include "ndtkit/config/config.hpp"
@@ -72,7 +74,7 @@ void bind_map(py::module_& m) {
           "write",
           [](MapFileContent& c, const std::string& path) {
             c.info.checksum = map::write_map_file(path, c);
-            c.info.file_bytes = map::read_map_file(path).info.file_bytes;
+            c.info.file_bytes = std::filesystem::file_size(path);
           },
           py::arg("path"), "Writes atomically in the map's encoding.")
       .def_property_readonly("type",
